@@ -20,7 +20,8 @@ TEST(LocalFrame, GeodesicOffsetsMatchEnuDistances) {
     g.Direct(o.lat_deg, o.lon_deg, azi, 1000.0, lat2, lon2);
     const auto enu = f.to_enu(lat2, lon2, 0.0);
     EXPECT_NEAR(std::hypot(enu.x(), enu.y()), 1000.0, 1e-3) << azi;
-    EXPECT_NEAR(std::atan2(enu.x(), enu.y()) * 180 / M_PI, azi > 180 ? azi - 360 : azi, 0.01);
+    const double bearing = std::atan2(enu.x(), enu.y()) * 180 / M_PI;
+    EXPECT_NEAR(std::remainder(bearing - azi, 360.0), 0.0, 0.01);
     // The curvature drop at 1 km: z ~ -s^2 / 2R ~ -0.078 m.
     EXPECT_NEAR(enu.z(), -0.0785, 0.002);
   }
