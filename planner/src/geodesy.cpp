@@ -46,6 +46,14 @@ SinCos sincosd(double x_deg) {
   }
 }
 
+// sin and cos of a latitude in [-90, 90] degrees: no reduction is needed, only the poles are made
+// exact (cos(pi/2) would give 6e-17 rather than 0). Much cheaper than sincosd (no remquo),
+// which matters for the Haversine and the bound, called in the A* inner loop.
+SinCos sincos_lat(double lat_deg) {
+  double r = lat_deg * kDegToRad;
+  return {std::sin(r), std::abs(lat_deg) == 90 ? 0.0 : std::cos(r)};
+}
+
 // Longitude difference lon2 - lon1 reduced to [-180, 180] degrees; exact when the inputs are
 // within 360 of each other.
 double ang_diff_deg(double lon1_deg, double lon2_deg) {
@@ -59,11 +67,15 @@ double norm_deg(double x_deg) {
 
 double atan2d(double y, double x) { return std::atan2(y, x) * kRadToDeg; }
 
+// sqrt(x^2 + y^2) for arguments of order 1 (sines and cosines): no overflow to guard against,
+// and several times cheaper than std::hypot.
+double norm2(double x, double y) { return std::sqrt(x * x + y * y); }
+
 // Reduced latitude beta, tan(beta) = (1 - f) tan(lat), as (sin, cos); cos >= 0. Written without
 // tan so the poles are exact.
 SinCos reduced(const SinCos& lat, double one_minus_f) {
   double s = one_minus_f * lat.s;
-  double h = std::hypot(s, lat.c);
+  double h = norm2(s, lat.c);
   return {s / h, lat.c / h};
 }
 
@@ -121,7 +133,7 @@ double haversine_m(double lat1_deg, double lon1_deg, double lat2_deg, double lon
                    double radius_m) {
   double dlat = std::sin((lat2_deg - lat1_deg) * (kDegToRad / 2));
   double dlon = std::sin(ang_diff_deg(lon1_deg, lon2_deg) * (kDegToRad / 2));
-  double h = dlat * dlat + sincosd(lat1_deg).c * sincosd(lat2_deg).c * dlon * dlon;
+  double h = dlat * dlat + sincos_lat(lat1_deg).c * sincos_lat(lat2_deg).c * dlon * dlon;
   return 2 * radius_m * std::asin(std::sqrt(std::min(h, 1.0)));
 }
 
@@ -154,7 +166,7 @@ DirectSolution haversine_direct(double lat1_deg, double lon1_deg, double azi1_de
   DirectSolution r;
   r.method = GeoMethod::kHaversine;
   // atan2 rather than asin keeps the latitude well conditioned near the poles.
-  r.lat2_deg = atan2d(p1.s * cs + p1.c * ss * a1.c, std::hypot(sin_alpha, x));
+  r.lat2_deg = atan2d(p1.s * cs + p1.c * ss * a1.c, norm2(sin_alpha, x));
   r.lon2_deg = norm_deg(lon1_deg + atan2d(ss * a1.s, p1.c * cs - p1.s * ss * a1.c));
   r.azi2_deg = atan2d(sin_alpha, -x) + 0.0;
   return r;
@@ -165,9 +177,9 @@ DirectSolution haversine_direct(double lat1_deg, double lon1_deg, double azi1_de
 double geodesic_lower_bound_m(double lat1_deg, double lon1_deg, double lat2_deg, double lon2_deg,
                               const Ellipsoid& e) {
   const double one_minus_f = 1 - e.f;
-  SinCos p1 = sincosd(lat1_deg), p2 = sincosd(lat2_deg);
-  double d1 = std::hypot(one_minus_f * p1.s, p1.c);
-  double d2 = std::hypot(one_minus_f * p2.s, p2.c);
+  SinCos p1 = sincos_lat(lat1_deg), p2 = sincos_lat(lat2_deg);
+  double d1 = norm2(one_minus_f * p1.s, p1.c);
+  double d2 = norm2(one_minus_f * p2.s, p2.c);
   // sin and cos of beta2 - beta1 from the identities
   //   sin(b2 - b1) = (1 - f) sin(lat2 - lat1) / (d1 d2),
   //   cos(b2 - b1) = (cos lat1 cos lat2 + (1 - f)^2 sin lat1 sin lat2) / (d1 d2),
@@ -190,20 +202,20 @@ InverseSolution vincenty_inverse(double lat1_deg, double lon1_deg, double lat2_d
   r.method = GeoMethod::kVincenty;
   const double f = e.f, a = e.a_m, b = e.b_m();
   const double big_l = ang_diff_deg(lon1_deg, lon2_deg) * kDegToRad;
-  SinCos u1 = reduced(sincosd(lat1_deg), 1 - f), u2 = reduced(sincosd(lat2_deg), 1 - f);
+  SinCos u1 = reduced(sincos_lat(lat1_deg), 1 - f), u2 = reduced(sincos_lat(lat2_deg), 1 - f);
 
   double lambda = big_l;
   double sin_sigma = 0, cos_sigma = 1, sigma = 0, cos2_alpha = 1, cos_2sm = 0, sin_lambda = 0,
-         cos_lambda = 1;
+         cos_lambda = 1, t1 = 0, t2 = 0;
   bool done = false;
   int it = 0;
   while (it < max_iterations) {
     ++it;
     sin_lambda = std::sin(lambda);
     cos_lambda = std::cos(lambda);
-    double t1 = u2.c * sin_lambda;
-    double t2 = u1.c * u2.s - u1.s * u2.c * cos_lambda;
-    sin_sigma = std::hypot(t1, t2);
+    t1 = u2.c * sin_lambda;
+    t2 = u1.c * u2.s - u1.s * u2.c * cos_lambda;
+    sin_sigma = norm2(t1, t2);
     cos_sigma = u1.s * u2.s + u1.c * u2.c * cos_lambda;
     if (sin_sigma == 0) {
       // Coincident points (cos sigma > 0) are an answer; exactly antipodal ones (cos sigma < 0)
@@ -237,12 +249,13 @@ InverseSolution vincenty_inverse(double lat1_deg, double lon1_deg, double lat2_d
     r.s12_m = r.azi1_deg = r.azi2_deg = std::numeric_limits<double>::quiet_NaN();
     return r;
   }
-  // Final values at the converged lambda.
+  // Final values at the converged lambda (re-evaluated rather than those of the previous step:
+  // one more sin/cos/atan2, ~10 % of the call, buys ~5 um of distance on the worst lines).
   sin_lambda = std::sin(lambda);
   cos_lambda = std::cos(lambda);
-  double t1 = u2.c * sin_lambda;
-  double t2 = u1.c * u2.s - u1.s * u2.c * cos_lambda;
-  sin_sigma = std::hypot(t1, t2);
+  t1 = u2.c * sin_lambda;
+  t2 = u1.c * u2.s - u1.s * u2.c * cos_lambda;
+  sin_sigma = norm2(t1, t2);
   cos_sigma = u1.s * u2.s + u1.c * u2.c * cos_lambda;
   sigma = std::atan2(sin_sigma, cos_sigma);
   double sin_alpha = sin_sigma != 0 ? u1.c * u2.c * sin_lambda / sin_sigma : 0;
@@ -266,7 +279,7 @@ DirectSolution vincenty_direct(double lat1_deg, double lon1_deg, double azi1_deg
   DirectSolution r;
   r.method = GeoMethod::kVincenty;
   const double f = e.f, a = e.a_m, b = e.b_m();
-  SinCos u1 = reduced(sincosd(lat1_deg), 1 - f), a1 = sincosd(azi1_deg);
+  SinCos u1 = reduced(sincos_lat(lat1_deg), 1 - f), a1 = sincosd(azi1_deg);
   double sigma1 = std::atan2(u1.s, u1.c * a1.c);  // eq. 1
   double sin_alpha = u1.c * a1.s;                 // eq. 2
   double cos2_alpha = 1 - sin_alpha * sin_alpha;
@@ -301,8 +314,8 @@ DirectSolution vincenty_direct(double lat1_deg, double lon1_deg, double azi1_deg
   cos_sigma = std::cos(sigma);
   cos_2sm = std::cos(2 * sigma1 + sigma);
   double x = u1.s * sin_sigma - u1.c * cos_sigma * a1.c;
-  r.lat2_deg = atan2d(u1.s * cos_sigma + u1.c * sin_sigma * a1.c,
-                      (1 - f) * std::hypot(sin_alpha, x));  // eq. 8
+  r.lat2_deg =
+      atan2d(u1.s * cos_sigma + u1.c * sin_sigma * a1.c, (1 - f) * norm2(sin_alpha, x));  // eq. 8
   double lambda = std::atan2(sin_sigma * a1.s, u1.c * cos_sigma - u1.s * sin_sigma * a1.c);
   double big_l = lambda - vincenty_lambda_correction(f, sin_alpha, cos2_alpha, sigma, sin_sigma,
                                                      cos_sigma, cos_2sm);
