@@ -354,22 +354,27 @@ DirectSolution karney_direct(double lat1_deg, double lon1_deg, double azi1_deg, 
 
 // ---- Wrappers ----------------------------------------------------------------------------------
 
+namespace {
+// Vincenty's answer when accepted, otherwise Karney's (keeping Vincenty's iteration count).
+template <class Solution, class KarneyFn>
+Solution or_karney(const Solution& vincenty, KarneyFn&& karney) {
+  if (vincenty.converged) return vincenty;
+  Solution k = karney();
+  k.iterations = vincenty.iterations;
+  return k;
+}
+}  // namespace
+
 InverseSolution geodesic_inverse(double lat1_deg, double lon1_deg, double lat2_deg, double lon2_deg,
                                  const Ellipsoid& e) {
-  InverseSolution v = vincenty_inverse(lat1_deg, lon1_deg, lat2_deg, lon2_deg, e);
-  if (v.converged) return v;
-  InverseSolution k = karney_inverse(lat1_deg, lon1_deg, lat2_deg, lon2_deg, e);
-  k.iterations = v.iterations;
-  return k;
+  return or_karney(vincenty_inverse(lat1_deg, lon1_deg, lat2_deg, lon2_deg, e),
+                   [&] { return karney_inverse(lat1_deg, lon1_deg, lat2_deg, lon2_deg, e); });
 }
 
 DirectSolution geodesic_direct(double lat1_deg, double lon1_deg, double azi1_deg, double s12_m,
                                const Ellipsoid& e) {
-  DirectSolution v = vincenty_direct(lat1_deg, lon1_deg, azi1_deg, s12_m, e);
-  if (v.converged) return v;
-  DirectSolution k = karney_direct(lat1_deg, lon1_deg, azi1_deg, s12_m, e);
-  k.iterations = v.iterations;
-  return k;
+  return or_karney(vincenty_direct(lat1_deg, lon1_deg, azi1_deg, s12_m, e),
+                   [&] { return karney_direct(lat1_deg, lon1_deg, azi1_deg, s12_m, e); });
 }
 
 LatLon step_enu(double lat_deg, double lon_deg, double east_m, double north_m, const Ellipsoid& e) {

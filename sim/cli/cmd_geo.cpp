@@ -90,28 +90,25 @@ std::string fixed(double v, int decimals) {
   return s;
 }
 
+// Calls the solver named by --method with the line's four numbers.
+template <class Haversine, class Karney, class Vincenty>
+auto solve(const std::array<double, 4>& in, const std::string& method, Haversine haversine,
+           Karney karney, Vincenty vincenty) {
+  if (method == "haversine") return haversine(in[0], in[1], in[2], in[3], geo::kMeanEarthRadius_m);
+  if (method == "karney") return karney(in[0], in[1], in[2], in[3], geo::kWgs84);
+  return vincenty(in[0], in[1], in[2], in[3], geo::kWgs84);  // falls back to Karney
+}
+
 std::string solve_inverse(const std::array<double, 4>& in, const std::string& method) {
-  geo::InverseSolution r;
-  if (method == "haversine") {
-    r = geo::haversine_inverse(in[0], in[1], in[2], in[3]);
-  } else if (method == "karney") {
-    r = geo::karney_inverse(in[0], in[1], in[2], in[3]);
-  } else {
-    r = geo::geodesic_inverse(in[0], in[1], in[2], in[3]);
-  }
+  geo::InverseSolution r =
+      solve(in, method, geo::haversine_inverse, geo::karney_inverse, geo::geodesic_inverse);
   return fixed(r.s12_m, 6) + " " + fixed(r.azi1_deg, 9) + " " + fixed(r.azi2_deg, 9) + " " +
          geo::to_string(r.method);
 }
 
 std::string solve_direct(const std::array<double, 4>& in, const std::string& method) {
-  geo::DirectSolution r;
-  if (method == "haversine") {
-    r = geo::haversine_direct(in[0], in[1], in[2], in[3]);
-  } else if (method == "karney") {
-    r = geo::karney_direct(in[0], in[1], in[2], in[3]);
-  } else {
-    r = geo::geodesic_direct(in[0], in[1], in[2], in[3]);
-  }
+  geo::DirectSolution r =
+      solve(in, method, geo::haversine_direct, geo::karney_direct, geo::geodesic_direct);
   return fixed(r.lat2_deg, 9) + " " + fixed(r.lon2_deg, 9) + " " + fixed(r.azi2_deg, 9);
 }
 

@@ -53,9 +53,10 @@ struct DirectSolution {
 // ---- Sphere ------------------------------------------------------------------------------------
 
 // Great-circle distance by the Haversine formula on a sphere of radius radius_m (metres).
-// Well conditioned for all separations, including coincident and antipodal points: the relative
-// rounding error is a few 1e-16 (sqrt(h) is clamped to 1 near antipodes). As a model of the
-// Earth (R = 6371008.8 m) it is off from the WGS84 geodesic by up to ~0.5 %.
+// Relative rounding error a few 1e-16 up to ~170 degrees of arc, coincident points exact (0);
+// towards the antipode it grows to ~1e-8 (the formula's known weakness: asin near 1), ~0.2 m on
+// the Earth. As a model of the Earth (R = 6371008.8 m) it is off from the WGS84 geodesic by up to
+// ~0.5 %.
 double haversine_m(double lat1_deg, double lon1_deg, double lat2_deg, double lon2_deg,
                    double radius_m = kMeanEarthRadius_m);
 
