@@ -246,6 +246,7 @@ TEST(GeodesyVectors, VincentyInverseRows) {
       continue;
     }
     EXPECT_NEAR(w.s12_m, s_exp, tol_s) << id << " answered by " << geo::to_string(w.method);
+    EXPECT_LE(geo::geodesic_lower_bound_m(lat1, lon1, lat2, lon2, e), s_exp - tol_s) << id;
     if (!std::isnan(az1_exp)) {
       EXPECT_LE(azi_diff_deg(w.azi1_deg, az1_exp), tol_az_deg) << id;
     }
