@@ -246,7 +246,10 @@ TEST(GeodesyVectors, VincentyInverseRows) {
       continue;
     }
     EXPECT_NEAR(w.s12_m, s_exp, tol_s) << id << " answered by " << geo::to_string(w.method);
-    EXPECT_LE(geo::geodesic_lower_bound_m(lat1, lon1, lat2, lon2, e), s_exp - tol_s) << id;
+    // The source rounds (to 1 mm): judge the bound by GeographicLib on the same ellipsoid.
+    double s_gl;
+    GeographicLib::Geodesic(e.a_m, e.f).Inverse(lat1, lon1, lat2, lon2, s_gl);
+    EXPECT_LE(geo::geodesic_lower_bound_m(lat1, lon1, lat2, lon2, e), s_gl) << id;
     if (!std::isnan(az1_exp)) {
       EXPECT_LE(azi_diff_deg(w.azi1_deg, az1_exp), tol_az_deg) << id;
     }
