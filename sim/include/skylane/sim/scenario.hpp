@@ -1,34 +1,28 @@
 #pragma once
 // A scenario: everything one run needs, validated, in SI units and the local ENU frame.
 // Loaded from YAML by load_scenario(); every error names file:line:column, the field and the rule.
+#include <Eigen/Core>
 #include <cstdint>
 #include <filesystem>
 #include <string>
+#include <string_view>
+#include <utility>
 #include <vector>
 
 #include "skylane/planner/airspace_spec.hpp"
 #include "skylane/planner/result.hpp"
+#include "skylane/sim/procedural_city.hpp"
 #include "skylane/traffic/traffic_spec.hpp"
 
 namespace skylane::sim {
-
-// How the city's buildings came to be (after loading, airspace.buildings holds them all).
-struct ProceduralCity {
-  std::uint64_t seed = 1;
-  double block_m = 80;           // block edge
-  double street_m = 20;          // street width
-  double height_min_m = 10;      // building height distribution: lognormal clipped to
-  double height_max_m = 100;     // [min, max] with the given median
-  double height_median_m = 25;
-  double fill = 0.8;             // fraction of a block's lots that hold a building
-};
 
 struct SimSpec {
   double dt_s = 0.1;
   double duration_s = 1800;
   double gps_sigma_h_m = 0;  // GPS error model on the position the controller sees
   double gps_sigma_v_m = 0;
-  Eigen::Vector3d wind_mps{0, 0, 0};
+  std::uint64_t gps_seed = 1;  // GPS error stream; derived from the scenario seed unless given
+  Eigen::Vector3d wind_mps{0, 0, 0};  // ENU, constant
 };
 
 struct OutputSpec {
@@ -51,7 +45,10 @@ struct Scenario {
   std::uint64_t seed = 1;
   planner::AirspaceSpec airspace;
   bool procedural = false;
-  ProceduralCity city;  // when procedural
+  ProceduralCity city;                    // when procedural
+  std::filesystem::path city_file;        // when from GeoJSON (absolute)
+  double default_building_height_m = 10;  // GeoJSON features with neither height nor levels
+  double level_height_m = 3;              // metres per `building:levels`
   traffic::FleetSpec fleet;
   traffic::UavModel uav;
   traffic::SeparationSpec separation;
@@ -61,10 +58,28 @@ struct Scenario {
   SimSpec sim;
   OutputSpec outputs;
   DdsSpec dds;
+  // What the loader changed or dropped on import (features outside the area, ...), one line each;
+  // also logged at info level.
+  std::vector<std::string> notes;
 };
+
+// `key.path=value` settings applied to the YAML tree before validation (the CLI's --set and
+// sweep): the value is parsed as YAML (so `[[60, 120]]` is a list); sequence items are addressed
+// by index (`zones.0.floor_m`). Errors in an overridden value name the override.
+using Overrides = std::vector<std::pair<std::string, std::string>>;
+
+// Seed of one consumer's stream ("fleet", "city", "gps", ...) derived from the scenario seed:
+// splitmix64 of the seed mixed with a 64-bit FNV-1a hash of the name. Stable across builds.
+std::uint64_t derive_seed(std::uint64_t scenario_seed, std::string_view stream);
 
 // Reads, validates and fully resolves a scenario file (GeoJSON imports read, procedural city
 // generated). Errors read "file:line:column: field.path: what is wrong".
-Result<Scenario> load_scenario(const std::filesystem::path& file);
+// At most kMaxErrors are listed (then "... and N more"), one per line in the message.
+inline constexpr int kMaxErrors = 50;
+Result<Scenario> load_scenario(const std::filesystem::path& file, const Overrides& overrides = {});
+
+// Same from YAML text; `file` names it in messages and its folder resolves relative paths.
+Result<Scenario> load_scenario_text(const std::string& yaml, const std::filesystem::path& file,
+                                    const Overrides& overrides = {});
 
 }  // namespace skylane::sim

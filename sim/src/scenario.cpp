@@ -1,0 +1,1509 @@
+#include "skylane/sim/scenario.hpp"
+
+#include <spdlog/spdlog.h>
+#include <yaml-cpp/yaml.h>
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <limits>
+#include <map>
+#include <optional>
+#include <set>
+#include <sstream>
+
+#include "skylane/planner/local_frame.hpp"
+#include "skylane/planner/polygon.hpp"
+#include "skylane/traffic/names.hpp"
+
+namespace skylane::sim {
+
+std::uint64_t derive_seed(std::uint64_t scenario_seed, std::string_view stream) {
+  std::uint64_t h = 0xcbf29ce484222325ull;  // FNV-1a 64
+  for (unsigned char c : stream) {
+    h ^= c;
+    h *= 0x100000001b3ull;
+  }
+  std::uint64_t z = scenario_seed ^ h;  // splitmix64 finaliser
+  z += 0x9e3779b97f4a7c15ull;
+  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
+  z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
+  return z ^ (z >> 31);
+}
+
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr double kDegToRad = 0.017453292519943295;
+constexpr std::size_t kMaxRingVertices = 100000;  // ring_problem is O(n^2)
+
+// ---------------------------------------------------------------------------------------------
+// Error collection: every message "file:line:column: field: what".
+
+struct Diagnostics {
+  std::vector<std::string> errors;
+  std::size_t total = 0;
+  std::vector<std::pair<std::string, std::string>> overrides;  // (path, value) applied
+
+  void add(const std::string& file, const YAML::Mark& mark, const std::string& field,
+           const std::string& what) {
+    ++total;
+    if (errors.size() >= static_cast<std::size_t>(kMaxErrors)) return;
+    std::ostringstream os;
+    // A field that came from an override has no place in the file: name the override instead.
+    for (const auto& [path, value] : overrides) {
+      if (field == path || field.rfind(path + ".", 0) == 0 || field.rfind(path + "[", 0) == 0) {
+        os << "override " << path << "=" << value << ": " << field << ": " << what;
+        errors.push_back(os.str());
+        return;
+      }
+    }
+    os << file;
+    if (!mark.is_null()) os << ":" << mark.line + 1 << ":" << mark.column + 1;
+    os << ": " << field << ": " << what;
+    errors.push_back(os.str());
+  }
+  std::string message() const {
+    std::string m;
+    for (const auto& e : errors) m += e + "\n";
+    if (total > errors.size()) m += "... and " + std::to_string(total - errors.size()) + " more\n";
+    if (!m.empty()) m.pop_back();
+    return m;
+  }
+};
+
+// Where a node lives: the file (for messages) and the dotted field path.
+struct Ctx {
+  Diagnostics* diag;
+  std::string file;
+  void error(const YAML::Node& n, const std::string& field, const std::string& what) const {
+    diag->add(file, n.IsDefined() ? n.Mark() : YAML::Mark::null_mark(), field, what);
+  }
+};
+
+std::string join(const std::string& path, const std::string& key) {
+  return path.empty() ? key : path + "." + key;
+}
+std::string index(const std::string& path, std::size_t i) {
+  return path + "[" + std::to_string(i) + "]";
+}
+
+std::string fmt(double v) {
+  std::ostringstream os;
+  os.precision(10);
+  os << v;
+  return os.str();
+}
+
+std::size_t edit_distance(std::string_view a, std::string_view b) {
+  std::vector<std::size_t> prev(b.size() + 1), cur(b.size() + 1);
+  for (std::size_t j = 0; j <= b.size(); ++j) prev[j] = j;
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    cur[0] = i;
+    for (std::size_t j = 1; j <= b.size(); ++j) {
+      cur[j] = std::min({prev[j] + 1, cur[j - 1] + 1, prev[j - 1] + (a[i - 1] != b[j - 1])});
+    }
+    std::swap(prev, cur);
+  }
+  return prev[b.size()];
+}
+
+std::string describe(const YAML::Node& n) {
+  switch (n.Type()) {
+    case YAML::NodeType::Map:
+      return "a mapping";
+    case YAML::NodeType::Sequence:
+      return "a list";
+    case YAML::NodeType::Null:
+      return "nothing (null)";
+    case YAML::NodeType::Scalar:
+      return "'" + n.Scalar() + "'";
+    default:
+      return "nothing";
+  }
+}
+
+// A numeric range; messages spell it as an interval.
+struct Range {
+  double lo = -kInf, hi = kInf;
+  bool lo_open = false, hi_open = false;
+  bool contains(double v) const {
+    return (lo_open ? v > lo : v >= lo) && (hi_open ? v < hi : v <= hi);
+  }
+  std::string text() const {
+    if (hi == kInf) return std::string(lo_open ? "> " : ">= ") + fmt(lo);
+    if (lo == -kInf) return std::string(hi_open ? "< " : "<= ") + fmt(hi);
+    return std::string(lo_open ? "(" : "[") + fmt(lo) + ", " + fmt(hi) + (hi_open ? ")" : "]");
+  }
+};
+constexpr Range kAny{};
+constexpr Range kPositive{0, kInf, true, false};
+constexpr Range kNonNegative{0, kInf, false, false};
+constexpr Range between(double lo, double hi) { return Range{lo, hi, false, false}; }
+
+std::optional<double> as_number(const Ctx& c, const YAML::Node& n, const std::string& field,
+                                Range r = kAny) {
+  if (!n.IsScalar()) {
+    c.error(n, field, "expected a number, got " + describe(n));
+    return std::nullopt;
+  }
+  double v = 0;
+  try {
+    v = n.as<double>();
+  } catch (const YAML::Exception&) {
+    c.error(n, field, "expected a number, got " + describe(n));
+    return std::nullopt;
+  }
+  if (!std::isfinite(v)) {
+    c.error(n, field, "must be a finite number, got " + n.Scalar());
+    return std::nullopt;
+  }
+  if (!r.contains(v)) {
+    c.error(n, field, "must be " + r.text() + ", got " + fmt(v));
+    return std::nullopt;
+  }
+  return v;
+}
+
+std::optional<long long> as_integer(const Ctx& c, const YAML::Node& n, const std::string& field,
+                                    long long lo, long long hi) {
+  if (!n.IsScalar()) {
+    c.error(n, field, "expected an integer, got " + describe(n));
+    return std::nullopt;
+  }
+  long long v = 0;
+  try {
+    v = n.as<long long>();
+  } catch (const YAML::Exception&) {
+    c.error(n, field, "expected an integer, got " + describe(n));
+    return std::nullopt;
+  }
+  if (v < lo || v > hi) {
+    c.error(n, field,
+            "must be in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got " +
+                std::to_string(v));
+    return std::nullopt;
+  }
+  return v;
+}
+
+std::optional<std::uint64_t> as_seed(const Ctx& c, const YAML::Node& n, const std::string& field) {
+  if (!n.IsScalar()) {
+    c.error(n, field, "expected a non-negative integer seed, got " + describe(n));
+    return std::nullopt;
+  }
+  const std::string& s = n.Scalar();
+  if (s.empty() || s.find_first_not_of("0123456789") != std::string::npos || s.size() > 20) {
+    c.error(n, field, "expected a non-negative integer seed, got " + describe(n));
+    return std::nullopt;
+  }
+  try {
+    return n.as<std::uint64_t>();
+  } catch (const YAML::Exception&) {
+    c.error(n, field, "seed must fit in 64 bits, got " + s);
+    return std::nullopt;
+  }
+}
+
+std::optional<bool> as_bool(const Ctx& c, const YAML::Node& n, const std::string& field) {
+  try {
+    if (n.IsScalar()) return n.as<bool>();
+  } catch (const YAML::Exception&) {
+  }
+  c.error(n, field, "expected true or false, got " + describe(n));
+  return std::nullopt;
+}
+
+std::optional<std::string> as_string(const Ctx& c, const YAML::Node& n, const std::string& field,
+                                     bool allow_empty = false) {
+  if (!n.IsScalar() || (!allow_empty && n.Scalar().empty())) {
+    c.error(n, field, "expected a non-empty string, got " + describe(n));
+    return std::nullopt;
+  }
+  return n.Scalar();
+}
+
+// A list of exactly `count` numbers, each in r.
+std::optional<std::vector<double>> as_numbers(const Ctx& c, const YAML::Node& n,
+                                              const std::string& field, std::size_t count,
+                                              Range r = kAny) {
+  if (!n.IsSequence() || n.size() != count) {
+    c.error(n, field,
+            "expected a list of " + std::to_string(count) + " numbers, got " +
+                (n.IsSequence() ? "a list of " + std::to_string(n.size()) : describe(n)));
+    return std::nullopt;
+  }
+  std::vector<double> out;
+  for (std::size_t i = 0; i < count; ++i) {
+    auto v = as_number(c, n[i], index(field, i), r);
+    if (!v) return std::nullopt;
+    out.push_back(*v);
+  }
+  return out;
+}
+
+// A mapping whose keys are checked against the allowed set; accessors remember what was read.
+class Map {
+ public:
+  Map(const Ctx& c, YAML::Node node, std::string path, std::vector<std::string_view> allowed)
+      : c_(c), node_(std::move(node)), path_(std::move(path)) {
+    if (!node_.IsDefined() || node_.IsNull()) {  // absent section: every default applies
+      empty_ = true;
+      return;
+    }
+    if (!node_.IsMap()) {
+      c_.error(node_, path_.empty() ? "(top level)" : path_,
+               "expected a mapping, got " + describe(node_));
+      ok_ = false;
+      empty_ = true;
+      return;
+    }
+    std::set<std::string> seen;
+    for (auto it = node_.begin(); it != node_.end(); ++it) {
+      const YAML::Node& k = it->first;
+      if (!k.IsScalar()) {
+        c_.error(k, path_.empty() ? "(top level)" : path_, "keys must be plain names");
+        continue;
+      }
+      const std::string key = k.Scalar();
+      if (!seen.insert(key).second) {
+        c_.error(k, join(path_, key), "duplicate key");
+        continue;
+      }
+      if (std::find(allowed.begin(), allowed.end(), key) != allowed.end()) continue;
+      std::string what = "unknown key";
+      std::string_view best;
+      std::size_t best_d = std::numeric_limits<std::size_t>::max();
+      for (auto a : allowed) {
+        const std::size_t d = edit_distance(key, a);
+        if (d < best_d) best_d = d, best = a;
+      }
+      if (!best.empty() && best_d <= std::max<std::size_t>(2, key.size() / 3)) {
+        what += " (did you mean '" + std::string(best) + "'?)";
+      }
+      c_.error(k, join(path_, key), what);
+    }
+  }
+
+  bool ok() const { return ok_; }
+  bool has(const std::string& key) const {
+    return !empty_ && node_[key].IsDefined() && !node_[key].IsNull();
+  }
+  YAML::Node operator[](const std::string& key) const { return empty_ ? YAML::Node() : node_[key]; }
+  const YAML::Node& node() const { return node_; }
+  std::string path(const std::string& key) const { return join(path_, key); }
+  const Ctx& ctx() const { return c_; }
+
+  // Optional fields: leave `out` (the default) alone when absent.
+  void number(const std::string& key, double& out, Range r = kAny) const {
+    if (!has(key)) return;
+    if (auto v = as_number(c_, (*this)[key], path(key), r)) out = *v;
+  }
+  template <class I>
+  void integer(const std::string& key, I& out, long long lo, long long hi) const {
+    if (!has(key)) return;
+    if (auto v = as_integer(c_, (*this)[key], path(key), lo, hi)) out = static_cast<I>(*v);
+  }
+  void seed(const std::string& key, std::uint64_t& out) const {
+    if (!has(key)) return;
+    if (auto v = as_seed(c_, (*this)[key], path(key))) out = *v;
+  }
+  void boolean(const std::string& key, bool& out) const {
+    if (!has(key)) return;
+    if (auto v = as_bool(c_, (*this)[key], path(key))) out = *v;
+  }
+  void string(const std::string& key, std::string& out, bool allow_empty = false) const {
+    if (!has(key)) return;
+    if (auto v = as_string(c_, (*this)[key], path(key), allow_empty)) out = *v;
+  }
+  void required(const std::string& key) const {
+    if (!has(key)) c_.error(node_, path(key), "required key is missing");
+  }
+  void error(const std::string& key, const std::string& what) const {
+    c_.error(has(key) ? (*this)[key] : node_, path(key), what);
+  }
+
+ private:
+  Ctx c_;
+  YAML::Node node_;
+  std::string path_;
+  bool ok_ = true;
+  bool empty_ = false;
+};
+
+// ---------------------------------------------------------------------------------------------
+// Geometry helpers.
+
+struct Box {
+  double min_e = kInf, min_n = kInf, max_e = -kInf, max_n = -kInf;
+  void add(const Eigen::Vector2d& p) {
+    min_e = std::min(min_e, p.x()), max_e = std::max(max_e, p.x());
+    min_n = std::min(min_n, p.y()), max_n = std::max(max_n, p.y());
+  }
+  bool overlaps(const planner::Area& a) const {
+    return max_e > a.min_e_m && min_e < a.max_e_m && max_n > a.min_n_m && min_n < a.max_n_m;
+  }
+};
+
+Box box_of(const planner::Ring& r) {
+  Box b;
+  for (const auto& p : r) b.add(p);
+  return b;
+}
+
+bool zone_overlaps_area(const planner::NoFlyZone& z, const planner::Area& a) {
+  if (z.shape == planner::NoFlyZone::Shape::kCircle) {
+    Box b;
+    b.add(z.center_m - Eigen::Vector2d(z.radius_m, z.radius_m));
+    b.add(z.center_m + Eigen::Vector2d(z.radius_m, z.radius_m));
+    return b.overlaps(a);
+  }
+  return box_of(z.polygon.outer).overlaps(a);
+}
+
+// A ring from a list of [a, b] pairs, converted by `to_enu`. GeoJSON closes its rings: a last
+// vertex equal to the first is dropped.
+template <class F>
+std::optional<planner::Ring> read_ring(const Ctx& c, const YAML::Node& n, const std::string& field,
+                                       Range ra, Range rb, F to_enu) {
+  if (!n.IsSequence() || n.size() < 3) {
+    c.error(n, field,
+            "expected a list of at least 3 vertices, got " +
+                (n.IsSequence() ? "a list of " + std::to_string(n.size()) : describe(n)));
+    return std::nullopt;
+  }
+  if (n.size() > kMaxRingVertices) {
+    c.error(n, field,
+            "too many vertices (" + std::to_string(n.size()) + ", at most " +
+                std::to_string(kMaxRingVertices) + ")");
+    return std::nullopt;
+  }
+  std::vector<std::pair<double, double>> raw;
+  bool ok = true;
+  for (std::size_t i = 0; i < n.size(); ++i) {
+    const YAML::Node& v = n[i];
+    const std::string f = index(field, i);
+    // GeoJSON positions may carry a third (altitude) value, which footprints ignore.
+    if (!v.IsSequence() || v.size() < 2 || v.size() > 3) {
+      c.error(v, f, "expected a vertex [" + std::string("a, b") + "], got " + describe(v));
+      ok = false;
+      continue;
+    }
+    auto a = as_number(c, v[0], index(f, 0), ra);
+    auto b = as_number(c, v[1], index(f, 1), rb);
+    if (!a || !b) {
+      ok = false;
+      continue;
+    }
+    raw.emplace_back(*a, *b);
+  }
+  if (!ok) return std::nullopt;
+  if (raw.size() > 3 && raw.front() == raw.back()) raw.pop_back();
+  planner::Ring ring;
+  ring.reserve(raw.size());
+  for (const auto& [a, b] : raw) ring.push_back(to_enu(a, b));
+  if (auto why = planner::ring_problem(ring)) {
+    c.error(n, field, "not a simple polygon: " + *why);
+    return std::nullopt;
+  }
+  return ring;
+}
+
+// ---------------------------------------------------------------------------------------------
+// The loader.
+
+class Loader {
+ public:
+  Loader(Diagnostics& diag, std::filesystem::path file)
+      : diag_(diag), file_(std::move(file)), dir_(file_.parent_path()) {}
+
+  std::optional<Scenario> load(const YAML::Node& root);
+
+ private:
+  Ctx ctx() const { return Ctx{&diag_, file_.string()}; }
+  std::optional<std::filesystem::path> input_file(const Map& m, const std::string& key) const;
+
+  void read_origin(const Map& top);
+  void read_area(const Map& top);
+  void read_city(const Map& top);
+  void read_procedural(const Map& m);
+  void read_geojson_city(const Map& m, const std::filesystem::path& file);
+  void read_zones(const Map& top);
+  void read_zone(const Ctx& c, const YAML::Node& n, const std::string& field);
+  void read_zone_files(const Map& top);
+  void read_geojson_zones(const Map& entry, const std::filesystem::path& file);
+  void read_ed269_zones(const Map& entry, const std::filesystem::path& file);
+  void read_echelons(const Map& top);
+  void read_fleet(const Map& top);
+  std::optional<traffic::Region> read_region(const Map& m, const std::string& key);
+  void read_uav(const Map& top);
+  void read_separation(const Map& top);
+  void read_policy(const Map& top);
+  void read_obstacles(const Map& top);
+  void read_sim(const Map& top);
+  void read_outputs(const Map& top);
+  void read_dds(const Map& top);
+  std::optional<planner::TimeWindow> read_window(const Map& m, const std::string& key);
+  std::optional<YAML::Node> load_json(const Map& m, const std::string& key,
+                                      const std::filesystem::path& file);
+  void note(std::string line) {
+    spdlog::info("scenario {}: {}", file_.filename().string(), line);
+    s_.notes.push_back(std::move(line));
+  }
+  Eigen::Vector2d lonlat_to_enu(double lon_deg, double lat_deg) const {
+    return frame_->to_enu(lat_deg, lon_deg, 0.0).head<2>();
+  }
+
+  Diagnostics& diag_;
+  std::filesystem::path file_, dir_;
+  Scenario s_;
+  std::optional<planner::LocalFrame> frame_;
+  bool area_ok_ = true;
+  std::set<std::string> zone_ids_;
+};
+
+std::optional<std::filesystem::path> Loader::input_file(const Map& m,
+                                                        const std::string& key) const {
+  std::string rel;
+  m.string(key, rel);
+  if (rel.empty()) return std::nullopt;
+  std::filesystem::path p(rel);
+  if (p.is_relative()) p = dir_ / p;
+  p = p.lexically_normal();
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(p, ec)) {
+    m.error(key, "file not found: " + p.string());
+    return std::nullopt;
+  }
+  return p;
+}
+
+std::optional<Scenario> Loader::load(const YAML::Node& root) {
+  const Map top(ctx(), root, "",
+                {"name", "seed", "origin", "area", "city", "zones", "zone_files", "zone_buffer_m",
+                 "echelons", "resolution_m", "fleet", "uav", "separation", "echelon_policy",
+                 "avoidance", "obstacles", "sim", "outputs", "dds"});
+  if (!root.IsDefined() || root.IsNull()) {
+    diag_.add(file_.string(), YAML::Mark::null_mark(), "(top level)", "the scenario is empty");
+    return std::nullopt;
+  }
+  if (!top.ok()) return std::nullopt;
+  s_.file = file_;
+  s_.name = file_.stem().string();
+  top.string("name", s_.name);
+  top.seed("seed", s_.seed);
+  s_.fleet.seed = derive_seed(s_.seed, "fleet");
+  s_.city.seed = derive_seed(s_.seed, "city");
+  s_.sim.gps_seed = derive_seed(s_.seed, "gps");
+
+  read_origin(top);
+  read_area(top);
+  top.number("zone_buffer_m", s_.airspace.zone_buffer_m, kNonNegative);
+  top.number("resolution_m", s_.airspace.resolution_m, Range{0, 50, true, false});
+  read_uav(top);  // before the city: buildings are inflated by the UAV radius
+  if (frame_ && area_ok_) {
+    read_city(top);
+    read_zones(top);
+    read_zone_files(top);
+  }
+  read_echelons(top);
+  read_fleet(top);
+  read_separation(top);
+  read_policy(top);
+  read_obstacles(top);
+  read_sim(top);
+  read_outputs(top);
+  read_dds(top);
+  if (diag_.total > 0) return std::nullopt;
+  return std::move(s_);
+}
+
+void Loader::read_origin(const Map& top) {
+  top.required("origin");
+  if (!top.has("origin")) return;
+  const Map m(ctx(), top["origin"], "origin", {"lat_deg", "lon_deg", "ground_height_m"});
+  m.required("lat_deg");
+  m.required("lon_deg");
+  const std::size_t before = diag_.total;
+  auto& o = s_.airspace.origin;
+  m.number("lat_deg", o.lat_deg, between(-90, 90));
+  m.number("lon_deg", o.lon_deg, between(-180, 180));
+  // From the Dead Sea shore to the highest towns, with margin for ellipsoidal vs sea level.
+  m.number("ground_height_m", o.ground_height_m, between(-1000, 9000));
+  if (m.ok() && diag_.total == before && m.has("lat_deg") && m.has("lon_deg")) frame_.emplace(o);
+}
+
+void Loader::read_area(const Map& top) {
+  top.required("area");
+  if (!top.has("area")) {
+    area_ok_ = false;
+    return;
+  }
+  const Map m(ctx(), top["area"], "area",
+              {"size_m", "min_e_m", "min_n_m", "max_e_m", "max_n_m", "max_alt_m"});
+  const std::size_t before = diag_.total;
+  auto& a = s_.airspace.area;
+  const bool corners = m.has("min_e_m") || m.has("min_n_m") || m.has("max_e_m") || m.has("max_n_m");
+  if (m.has("size_m") && corners) {
+    m.error("size_m", "give either size_m (centred on the origin) or min/max corners, not both");
+  } else if (m.has("size_m")) {
+    const YAML::Node n = m["size_m"];
+    std::optional<std::vector<double>> wh;
+    if (n.IsScalar()) {
+      if (auto v = as_number(m.ctx(), n, m.path("size_m"), kPositive)) wh = {*v, *v};
+    } else {
+      wh = as_numbers(m.ctx(), n, m.path("size_m"), 2, kPositive);
+    }
+    if (wh) {
+      a.min_e_m = -0.5 * (*wh)[0], a.max_e_m = 0.5 * (*wh)[0];
+      a.min_n_m = -0.5 * (*wh)[1], a.max_n_m = 0.5 * (*wh)[1];
+    }
+  } else if (corners) {
+    for (const char* k : {"min_e_m", "min_n_m", "max_e_m", "max_n_m"}) m.required(k);
+    m.number("min_e_m", a.min_e_m, between(-1e6, 1e6));
+    m.number("min_n_m", a.min_n_m, between(-1e6, 1e6));
+    m.number("max_e_m", a.max_e_m, between(-1e6, 1e6));
+    m.number("max_n_m", a.max_n_m, between(-1e6, 1e6));
+    if (diag_.total == before && !(a.max_e_m > a.min_e_m && a.max_n_m > a.min_n_m)) {
+      m.error("max_e_m", "empty area: max_e_m must exceed min_e_m and max_n_m exceed min_n_m");
+    }
+  } else {
+    m.error("size_m", "required: size_m or the min/max corners");
+  }
+  m.number("max_alt_m", a.max_alt_m, Range{0, 10000, true, false});
+  area_ok_ = m.ok() && diag_.total == before;
+}
+
+void Loader::read_city(const Map& top) {
+  if (!top.has("city")) return;
+  const Map m(ctx(), top["city"], "city",
+              {"procedural", "geojson", "default_height_m", "level_height_m"});
+  if (!m.ok()) return;
+  if (m.has("procedural") == m.has("geojson")) {
+    m.error("procedural", "give exactly one of procedural or geojson");
+    return;
+  }
+  if (m.has("procedural")) {
+    if (m.has("default_height_m") || m.has("level_height_m")) {
+      m.error(m.has("default_height_m") ? "default_height_m" : "level_height_m",
+              "only for a geojson city");
+    }
+    read_procedural(
+        Map(ctx(), m["procedural"], m.path("procedural"),
+            {"seed", "block_m", "street_m", "lots_per_side", "setback_m", "height_min_m",
+             "height_max_m", "height_median_m", "height_sigma", "fill"}));
+    return;
+  }
+  m.number("default_height_m", s_.default_building_height_m, kPositive);
+  m.number("level_height_m", s_.level_height_m, kPositive);
+  if (auto f = input_file(m, "geojson")) read_geojson_city(m, *f);
+}
+
+void Loader::read_procedural(const Map& m) {
+  if (!m.ok()) return;
+  const std::size_t before = diag_.total;
+  auto& c = s_.city;
+  s_.procedural = true;
+  m.seed("seed", c.seed);
+  m.number("block_m", c.block_m, between(1, 10000));
+  m.number("street_m", c.street_m, between(1, 1000));
+  m.integer("lots_per_side", c.lots_per_side, 1, 16);
+  m.number("setback_m", c.setback_m, kNonNegative);
+  m.number("height_min_m", c.height_min_m, kPositive);
+  m.number("height_max_m", c.height_max_m, kPositive);
+  m.number("height_median_m", c.height_median_m, kPositive);
+  m.number("height_sigma", c.height_sigma, between(0, 5));
+  m.number("fill", c.fill, between(0, 1));
+  if (diag_.total != before) return;
+  if (c.height_min_m > c.height_max_m) {
+    m.error("height_min_m", "must not exceed height_max_m (" + fmt(c.height_max_m) + ")");
+  }
+  if (2 * c.setback_m >= c.block_m / c.lots_per_side) {
+    m.error("setback_m",
+            "leaves no room for a building: 2 x setback_m must be below the lot edge "
+            "(block_m / lots_per_side = " +
+                fmt(c.block_m / c.lots_per_side) + ")");
+  }
+  if (diag_.total != before) return;
+  s_.airspace.buildings = generate_city(c, s_.airspace.area);
+}
+
+std::optional<YAML::Node> Loader::load_json(const Map& m, const std::string& key,
+                                            const std::filesystem::path& file) {
+  // GeoJSON is JSON, and JSON is YAML: yaml-cpp's parser gives every node its line and column.
+  try {
+    return YAML::LoadFile(file.string());
+  } catch (const YAML::ParserException& e) {
+    diag_.add(file.string(), e.mark, "(json)", e.msg);
+  } catch (const YAML::Exception& e) {
+    m.error(key, std::string("cannot read ") + file.string() + ": " + e.what());
+  }
+  return std::nullopt;
+}
+
+// Leading number of a GeoJSON property that may be a number or a string such as "12 m".
+std::optional<double> property_number(const YAML::Node& n) {
+  if (!n.IsDefined() || !n.IsScalar()) return std::nullopt;
+  const std::string& s = n.Scalar();
+  char* end = nullptr;
+  const double v = std::strtod(s.c_str(), &end);
+  if (end == s.c_str() || !std::isfinite(v)) return std::nullopt;
+  return v;
+}
+
+// Calls f(ctx, polygon_rings_node, field, part) for each polygon of a Polygon or MultiPolygon
+// feature; reports other geometry types.
+template <class F>
+void for_each_polygon(const Ctx& c, const YAML::Node& feature, const std::string& field, F f) {
+  const YAML::Node g = feature["geometry"];
+  const std::string gf = join(field, "geometry");
+  if (!g.IsMap()) {
+    c.error(g.IsDefined() ? g : feature, gf, "expected a geometry object, got " + describe(g));
+    return;
+  }
+  const YAML::Node type = g["type"];
+  const YAML::Node coords = g["coordinates"];
+  const std::string t = type.IsScalar() ? type.Scalar() : "";
+  if (!coords.IsSequence()) {
+    c.error(coords.IsDefined() ? coords : g, join(gf, "coordinates"), "expected a list");
+    return;
+  }
+  if (t == "Polygon") {
+    f(coords, join(gf, "coordinates"), -1);
+  } else if (t == "MultiPolygon") {
+    for (std::size_t i = 0; i < coords.size(); ++i) {
+      f(coords[i], index(join(gf, "coordinates"), i), static_cast<int>(i));
+    }
+  } else {
+    c.error(type.IsDefined() ? type : g, join(gf, "type"),
+            "expected Polygon or MultiPolygon, got " + describe(type));
+  }
+}
+
+// The polygon (outer ring and holes) of GeoJSON rings in lon/lat degrees.
+template <class F>
+std::optional<planner::Polygon> read_lonlat_polygon(const Ctx& c, const YAML::Node& rings,
+                                                    const std::string& field, F to_enu) {
+  if (!rings.IsSequence() || rings.size() == 0) {
+    c.error(rings, field, "expected a list of rings, got " + describe(rings));
+    return std::nullopt;
+  }
+  planner::Polygon poly;
+  for (std::size_t r = 0; r < rings.size(); ++r) {
+    auto ring =
+        read_ring(c, rings[r], index(field, r), between(-180, 180), between(-90, 90), to_enu);
+    if (!ring) return std::nullopt;
+    if (r == 0) {
+      poly.outer = std::move(*ring);
+    } else {
+      poly.holes.push_back(std::move(*ring));
+    }
+  }
+  return poly;
+}
+
+std::string feature_id(const YAML::Node& feature, const std::string& fallback) {
+  const YAML::Node id = feature["id"];
+  if (id.IsScalar() && !id.Scalar().empty()) return id.Scalar();
+  const YAML::Node props = feature["properties"];
+  if (props.IsMap()) {
+    for (const char* k : {"id", "@id", "name"}) {
+      if (props[k].IsScalar() && !props[k].Scalar().empty()) return props[k].Scalar();
+    }
+  }
+  return fallback;
+}
+
+// The "features" list of a FeatureCollection, or nullopt with the error reported.
+std::optional<YAML::Node> features_of(const Ctx& c, const YAML::Node& root) {
+  if (!root.IsMap() || !root["features"].IsSequence()) {
+    c.error(root, "features", "expected a GeoJSON FeatureCollection with a features list");
+    return std::nullopt;
+  }
+  return root["features"];
+}
+
+std::string list_ids(const std::vector<std::string>& ids) {
+  std::string s;
+  const std::size_t shown = std::min<std::size_t>(ids.size(), 10);
+  for (std::size_t i = 0; i < shown; ++i) s += (i ? ", " : "") + ids[i];
+  if (ids.size() > shown) s += ", ... (" + std::to_string(ids.size() - shown) + " more)";
+  return s;
+}
+
+void Loader::read_geojson_city(const Map& m, const std::filesystem::path& file) {
+  auto root = load_json(m, "geojson", file);
+  if (!root) return;
+  const Ctx c{&diag_, file.string()};
+  auto features = features_of(c, *root);
+  if (!features) return;
+  s_.city_file = file;
+  std::vector<std::string> dropped;
+  auto to_enu = [this](double lon, double lat) { return lonlat_to_enu(lon, lat); };
+  for (std::size_t i = 0; i < features->size(); ++i) {
+    const YAML::Node feature = (*features)[i];
+    const std::string field = index("features", i);
+    if (!feature.IsMap()) {
+      c.error(feature, field, "expected a Feature object, got " + describe(feature));
+      continue;
+    }
+    const YAML::Node props = feature["properties"];
+    double height_m = s_.default_building_height_m;
+    if (props.IsMap() && props["height"].IsDefined() && !props["height"].IsNull()) {
+      auto h = property_number(props["height"]);
+      if (!h || *h <= 0) {
+        c.error(props["height"], join(field, "properties.height"),
+                "must be a positive height in metres, got " + describe(props["height"]));
+        continue;
+      }
+      height_m = *h;
+    } else if (props.IsMap() && props["building:levels"].IsDefined() &&
+               !props["building:levels"].IsNull()) {
+      auto l = property_number(props["building:levels"]);
+      if (!l || *l <= 0) {
+        c.error(props["building:levels"], join(field, "properties.building:levels"),
+                "must be a positive number of levels, got " + describe(props["building:levels"]));
+        continue;
+      }
+      height_m = *l * s_.level_height_m;
+    }
+    const std::string id = feature_id(feature, "building-" + std::to_string(i));
+    for_each_polygon(c, feature, field,
+                     [&](const YAML::Node& rings, const std::string& f, int part) {
+                       auto poly = read_lonlat_polygon(c, rings, f, to_enu);
+                       if (!poly) return;
+                       planner::Building b;
+                       b.id = part < 0 ? id : id + "#" + std::to_string(part);
+                       if (!box_of(poly->outer).overlaps(s_.airspace.area)) {
+                         dropped.push_back(b.id);
+                         return;
+                       }
+                       b.footprint = std::move(*poly);
+                       b.height_m = height_m;
+                       s_.airspace.buildings.push_back(std::move(b));
+                     });
+  }
+  if (!dropped.empty()) {
+    note(std::to_string(dropped.size()) + " building footprint(s) of " + file.filename().string() +
+         " outside the area dropped: " + list_ids(dropped));
+  }
+}
+
+std::optional<planner::TimeWindow> Loader::read_window(const Map& m, const std::string& key) {
+  if (!m.has(key)) return std::nullopt;
+  const Map w(m.ctx(), m[key], m.path(key), {"start_s", "end_s"});
+  if (!w.ok()) return std::nullopt;
+  const std::size_t before = diag_.total;
+  planner::TimeWindow tw;
+  w.number("start_s", tw.start_s, kNonNegative);
+  w.number("end_s", tw.end_s, kNonNegative);
+  if (diag_.total != before) return std::nullopt;
+  if (!(tw.end_s > tw.start_s)) {
+    w.error("end_s", "must be after start_s (" + fmt(tw.start_s) + "), got " + fmt(tw.end_s));
+    return std::nullopt;
+  }
+  return tw;
+}
+
+void Loader::read_zones(const Map& top) {
+  if (!top.has("zones")) return;
+  const YAML::Node zs = top["zones"];
+  if (!zs.IsSequence()) {
+    top.error("zones", "expected a list of zones, got " + describe(zs));
+    return;
+  }
+  for (std::size_t i = 0; i < zs.size(); ++i) read_zone(ctx(), zs[i], index("zones", i));
+}
+
+void Loader::read_zone(const Ctx& c, const YAML::Node& n, const std::string& field) {
+  const Map m(c, n, field,
+              {"id", "polygon_m", "polygon_lat_lon_deg", "center_m", "center_lat_lon_deg",
+               "radius_m", "floor_m", "ceiling_m", "active"});
+  if (!m.ok()) return;
+  const std::size_t before = diag_.total;
+  planner::NoFlyZone z;
+  z.id = "zone-" + std::to_string(s_.airspace.zones.size());
+  m.string("id", z.id);
+  const int shapes = m.has("polygon_m") + m.has("polygon_lat_lon_deg") + m.has("center_m") +
+                     m.has("center_lat_lon_deg");
+  if (shapes != 1) {
+    c.error(n, field,
+            shapes == 0 ? "needs a shape: polygon_m, polygon_lat_lon_deg, center_m or "
+                          "center_lat_lon_deg (with radius_m)"
+                        : "give only one shape of polygon_m, polygon_lat_lon_deg, center_m, "
+                          "center_lat_lon_deg");
+    return;
+  }
+  if (m.has("polygon_m") || m.has("polygon_lat_lon_deg")) {
+    if (m.has("radius_m"))
+      m.error("radius_m", "only for a circle (center_m or center_lat_lon_deg)");
+    std::optional<planner::Ring> ring;
+    if (m.has("polygon_m")) {
+      ring =
+          read_ring(c, m["polygon_m"], m.path("polygon_m"), between(-1e6, 1e6), between(-1e6, 1e6),
+                    [](double e, double nn) { return Eigen::Vector2d(e, nn); });
+    } else {
+      ring = read_ring(c, m["polygon_lat_lon_deg"], m.path("polygon_lat_lon_deg"), between(-90, 90),
+                       between(-180, 180),
+                       [this](double lat, double lon) { return lonlat_to_enu(lon, lat); });
+    }
+    if (!ring) return;
+    z.shape = planner::NoFlyZone::Shape::kPolygon;
+    z.polygon.outer = std::move(*ring);
+  } else {
+    z.shape = planner::NoFlyZone::Shape::kCircle;
+    m.required("radius_m");
+    m.number("radius_m", z.radius_m, kPositive);
+    if (m.has("center_m")) {
+      auto v = as_numbers(c, m["center_m"], m.path("center_m"), 2, between(-1e6, 1e6));
+      if (v) z.center_m = {(*v)[0], (*v)[1]};
+    } else {
+      const YAML::Node cn = m["center_lat_lon_deg"];
+      const std::string f = m.path("center_lat_lon_deg");
+      if (!cn.IsSequence() || cn.size() != 2) {
+        c.error(cn, f, "expected [lat, lon] in degrees, got " + describe(cn));
+      } else {
+        auto lat = as_number(c, cn[0], index(f, 0), between(-90, 90));
+        auto lon = as_number(c, cn[1], index(f, 1), between(-180, 180));
+        if (lat && lon) z.center_m = lonlat_to_enu(*lon, *lat);
+      }
+    }
+  }
+  m.number("floor_m", z.floor_m, kNonNegative);
+  m.number("ceiling_m", z.ceiling_m, kPositive);
+  if (diag_.total == before && !(z.ceiling_m > z.floor_m)) {
+    m.error(
+        m.has("floor_m") ? "floor_m" : "ceiling_m",
+        "floor (" + fmt(z.floor_m) + " m) must be below the ceiling (" + fmt(z.ceiling_m) + " m)");
+  }
+  z.active = read_window(m, "active");
+  if (diag_.total != before) return;
+  if (!zone_overlaps_area(z, s_.airspace.area)) {
+    c.error(n, field, "zone '" + z.id + "' lies entirely outside the area");
+    return;
+  }
+  if (!zone_ids_.insert(z.id).second) {
+    m.error("id", "duplicate zone id '" + z.id + "'");
+    return;
+  }
+  s_.airspace.zones.push_back(std::move(z));
+}
+
+void Loader::read_zone_files(const Map& top) {
+  if (!top.has("zone_files")) return;
+  const YAML::Node zs = top["zone_files"];
+  if (!zs.IsSequence()) {
+    top.error("zone_files",
+              "expected a list of {file, format, floor_m, ceiling_m}, got " + describe(zs));
+    return;
+  }
+  for (std::size_t i = 0; i < zs.size(); ++i) {
+    const Map m(ctx(), zs[i], index("zone_files", i),
+                {"file", "format", "floor_m", "ceiling_m", "active"});
+    if (!m.ok()) continue;
+    m.required("file");
+    std::string format = "geojson";
+    m.string("format", format);
+    if (format != "geojson" && format != "ed269") {
+      m.error("format", "must be geojson or ed269, got '" + format + "'");
+      continue;
+    }
+    auto f = input_file(m, "file");
+    if (!f) continue;
+    if (format == "geojson") {
+      read_geojson_zones(m, *f);
+    } else {
+      read_ed269_zones(m, *f);
+    }
+  }
+}
+
+void Loader::read_geojson_zones(const Map& entry, const std::filesystem::path& file) {
+  const std::size_t before = diag_.total;
+  double floor_m = 0, ceiling_m = s_.airspace.area.max_alt_m;
+  entry.number("floor_m", floor_m, kNonNegative);
+  entry.number("ceiling_m", ceiling_m, kPositive);
+  auto window = read_window(entry, "active");
+  if (diag_.total != before) return;
+  auto root = load_json(entry, "file", file);
+  if (!root) return;
+  const Ctx c{&diag_, file.string()};
+  auto features = features_of(c, *root);
+  if (!features) return;
+  std::vector<std::string> dropped;
+  auto to_enu = [this](double lon, double lat) { return lonlat_to_enu(lon, lat); };
+  for (std::size_t i = 0; i < features->size(); ++i) {
+    const YAML::Node feature = (*features)[i];
+    const std::string field = index("features", i);
+    if (!feature.IsMap()) {
+      c.error(feature, field, "expected a Feature object, got " + describe(feature));
+      continue;
+    }
+    // Per-feature limits override the file's.
+    double fl = floor_m, ce = ceiling_m;
+    const YAML::Node props = feature["properties"];
+    if (props.IsMap()) {
+      if (props["floor_m"].IsDefined()) {
+        if (auto v =
+                as_number(c, props["floor_m"], join(field, "properties.floor_m"), kNonNegative))
+          fl = *v;
+      }
+      if (props["ceiling_m"].IsDefined()) {
+        if (auto v =
+                as_number(c, props["ceiling_m"], join(field, "properties.ceiling_m"), kPositive))
+          ce = *v;
+      }
+    }
+    if (!(ce > fl)) {
+      c.error(feature, field,
+              "floor (" + fmt(fl) + " m) must be below the ceiling (" + fmt(ce) + " m)");
+      continue;
+    }
+    const std::string id = feature_id(feature, file.stem().string() + "-" + std::to_string(i));
+    for_each_polygon(c, feature, field,
+                     [&](const YAML::Node& rings, const std::string& f, int part) {
+                       auto poly = read_lonlat_polygon(c, rings, f, to_enu);
+                       if (!poly) return;
+                       planner::NoFlyZone z;
+                       z.id = part < 0 ? id : id + "#" + std::to_string(part);
+                       z.shape = planner::NoFlyZone::Shape::kPolygon;
+                       z.polygon = std::move(*poly);
+                       z.floor_m = fl;
+                       z.ceiling_m = ce;
+                       z.active = window;
+                       if (!zone_overlaps_area(z, s_.airspace.area)) {
+                         dropped.push_back(z.id);
+                         return;
+                       }
+                       if (!zone_ids_.insert(z.id).second) {
+                         c.error(feature, field, "duplicate zone id '" + z.id + "'");
+                         return;
+                       }
+                       s_.airspace.zones.push_back(std::move(z));
+                     });
+  }
+  if (!dropped.empty()) {
+    note(std::to_string(dropped.size()) + " zone(s) of " + file.filename().string() +
+         " outside the area dropped: " + list_ids(dropped));
+  }
+}
+
+// EUROCAE ED-269 UASZoneList: polygons and circles with lower/upper limits in M or FT. Only AGL
+// limits map onto the scenario's heights above ground; AMSL/WGS84 limits are converted with the
+// origin's ground height (exact for a flat ground at the origin's height).
+void Loader::read_ed269_zones(const Map& entry, const std::filesystem::path& file) {
+  auto root = load_json(entry, "file", file);
+  if (!root) return;
+  const Ctx c{&diag_, file.string()};
+  const YAML::Node list = (*root)["UASZoneList"];
+  if (!root->IsMap() || !list.IsSequence()) {
+    c.error(*root, "UASZoneList", "expected an ED-269 document with a UASZoneList list");
+    return;
+  }
+  std::vector<std::string> dropped;
+  auto to_enu = [this](double lon, double lat) { return lonlat_to_enu(lon, lat); };
+  for (std::size_t i = 0; i < list.size(); ++i) {
+    const YAML::Node zn = list[i];
+    const std::string field = index("UASZoneList", i);
+    const YAML::Node geoms = zn["geometry"];
+    if (!zn.IsMap() || !geoms.IsSequence()) {
+      c.error(zn, field, "expected a zone with a geometry list");
+      continue;
+    }
+    const std::string id =
+        zn["identifier"].IsScalar() ? zn["identifier"].Scalar() : "ed269-" + std::to_string(i);
+    for (std::size_t g = 0; g < geoms.size(); ++g) {
+      const YAML::Node geom = geoms[g];
+      const std::string gf = index(join(field, "geometry"), g);
+      const std::string uom =
+          geom["uomDimensions"].IsScalar() ? geom["uomDimensions"].Scalar() : "M";
+      if (uom != "M" && uom != "FT") {
+        c.error(geom["uomDimensions"], join(gf, "uomDimensions"), "must be M or FT, got " + uom);
+        continue;
+      }
+      const double unit_m = uom == "FT" ? 0.3048 : 1.0;
+      auto limit = [&](const char* key, const char* ref_key,
+                       double absent) -> std::optional<double> {
+        const YAML::Node v = geom[key];
+        if (!v.IsDefined() || v.IsNull()) return absent;
+        auto x = property_number(v);
+        if (!x) {
+          c.error(v, join(gf, key), "expected a number, got " + describe(v));
+          return std::nullopt;
+        }
+        double h = *x * unit_m;
+        const YAML::Node ref = geom[ref_key];
+        if (ref.IsScalar() && ref.Scalar() != "AGL") h -= s_.airspace.origin.ground_height_m;
+        return std::max(0.0, h);
+      };
+      auto lo = limit("lowerLimit", "lowerVerticalReference", 0.0);
+      auto hi = limit("upperLimit", "upperVerticalReference", 1e4);
+      if (!lo || !hi) continue;
+      if (!(*hi > *lo)) {
+        c.error(geom, gf,
+                "lower limit (" + fmt(*lo) + " m) must be below the upper (" + fmt(*hi) + " m)");
+        continue;
+      }
+      planner::NoFlyZone z;
+      z.id = geoms.size() == 1 ? id : id + "#" + std::to_string(g);
+      z.floor_m = *lo;
+      z.ceiling_m = *hi;
+      const YAML::Node hp = geom["horizontalProjection"];
+      const std::string hf = join(gf, "horizontalProjection");
+      const std::string type = hp["type"].IsScalar() ? hp["type"].Scalar() : "";
+      if (type == "Polygon") {
+        auto poly = read_lonlat_polygon(c, hp["coordinates"], join(hf, "coordinates"), to_enu);
+        if (!poly) continue;
+        z.shape = planner::NoFlyZone::Shape::kPolygon;
+        z.polygon = std::move(*poly);
+      } else if (type == "Circle") {
+        const YAML::Node cn = hp["center"];
+        auto r = as_number(c, hp["radius"], join(hf, "radius"), kPositive);
+        if (!cn.IsSequence() || cn.size() != 2) {
+          c.error(hp, join(hf, "center"), "expected [lon, lat]");
+          continue;
+        }
+        auto lon = as_number(c, cn[0], index(join(hf, "center"), 0), between(-180, 180));
+        auto lat = as_number(c, cn[1], index(join(hf, "center"), 1), between(-90, 90));
+        if (!r || !lon || !lat) continue;
+        z.shape = planner::NoFlyZone::Shape::kCircle;
+        z.center_m = lonlat_to_enu(*lon, *lat);
+        z.radius_m = *r * unit_m;
+      } else {
+        c.error(hp.IsDefined() ? hp : geom, join(hf, "type"), "expected Polygon or Circle");
+        continue;
+      }
+      if (!zone_overlaps_area(z, s_.airspace.area)) {
+        dropped.push_back(z.id);
+        continue;
+      }
+      if (!zone_ids_.insert(z.id).second) {
+        c.error(geom, gf, "duplicate zone id '" + z.id + "'");
+        continue;
+      }
+      s_.airspace.zones.push_back(std::move(z));
+    }
+  }
+  if (!dropped.empty()) {
+    note(std::to_string(dropped.size()) + " zone(s) of " + file.filename().string() +
+         " outside the area dropped: " + list_ids(dropped));
+  }
+}
+
+void Loader::read_echelons(const Map& top) {
+  auto& ech = s_.airspace.echelons;
+  const double top_m = s_.airspace.area.max_alt_m;
+  if (!top.has("echelons")) {
+    for (int i = 0; i < 5; ++i) ech.push_back({60.0 + 12.0 * i, 72.0 + 12.0 * i});
+    if (area_ok_ && top_m < 120) {
+      top.error("area", "the default echelons reach 120 m, above area.max_alt_m (" + fmt(top_m) +
+                            "); raise it or give echelons");
+    }
+    return;
+  }
+  const YAML::Node n = top["echelons"];
+  if (!n.IsSequence() || n.size() == 0) {
+    top.error("echelons", "expected a non-empty list of [floor_m, ceiling_m], got " + describe(n));
+    return;
+  }
+  if (n.size() > 255) {  // DDS carries the echelon as uint8
+    top.error("echelons", "at most 255 echelons, got " + std::to_string(n.size()));
+    return;
+  }
+  for (std::size_t i = 0; i < n.size(); ++i) {
+    const std::string f = index("echelons", i);
+    auto v = as_numbers(ctx(), n[i], f, 2, kNonNegative);
+    if (!v) continue;
+    const planner::Echelon e{(*v)[0], (*v)[1]};
+    if (!(e.ceiling_m > e.floor_m)) {
+      ctx().error(n[i], f,
+                  "floor (" + fmt(e.floor_m) + " m) must be below the ceiling (" +
+                      fmt(e.ceiling_m) + " m)");
+      continue;
+    }
+    if (area_ok_ && e.ceiling_m > top_m) {
+      ctx().error(n[i], f,
+                  "ceiling " + fmt(e.ceiling_m) + " m is above the map's top (area." +
+                      "max_alt_m = " + fmt(top_m) + ")");
+      continue;
+    }
+    if (!ech.empty() && e.floor_m < ech.back().ceiling_m) {
+      ctx().error(n[i], f,
+                  "overlaps or is below the previous echelon [" + fmt(ech.back().floor_m) + ", " +
+                      fmt(ech.back().ceiling_m) +
+                      "]: list echelons from lowest to highest, without overlap");
+      continue;
+    }
+    ech.push_back(e);
+  }
+}
+
+std::optional<traffic::Region> Loader::read_region(const Map& m, const std::string& key) {
+  if (!m.has(key)) return traffic::Region{};
+  const Map r(m.ctx(), m[key], m.path(key), {"min_e_m", "min_n_m", "max_e_m", "max_n_m"});
+  if (!r.ok()) return std::nullopt;
+  const std::size_t before = diag_.total;
+  traffic::Region g;
+  for (const char* k : {"min_e_m", "min_n_m", "max_e_m", "max_n_m"}) r.required(k);
+  r.number("min_e_m", g.min_e_m);
+  r.number("min_n_m", g.min_n_m);
+  r.number("max_e_m", g.max_e_m);
+  r.number("max_n_m", g.max_n_m);
+  if (diag_.total != before) return std::nullopt;
+  if (g.empty()) {
+    m.error(key, "empty region: max_e_m must exceed min_e_m and max_n_m exceed min_n_m");
+    return std::nullopt;
+  }
+  const auto& a = s_.airspace.area;
+  if (area_ok_ && (g.min_e_m < a.min_e_m || g.max_e_m > a.max_e_m || g.min_n_m < a.min_n_m ||
+                   g.max_n_m > a.max_n_m)) {
+    m.error(key, "region must lie inside the area [" + fmt(a.min_e_m) + ", " + fmt(a.max_e_m) +
+                     "] x [" + fmt(a.min_n_m) + ", " + fmt(a.max_n_m) + "] m");
+    return std::nullopt;
+  }
+  return g;
+}
+
+void Loader::read_fleet(const Map& top) {
+  const Map m(ctx(), top["fleet"], "fleet",
+              {"count", "seed", "spawn_region", "destination_region", "departure_window_s",
+               "departures", "cruise_speed_mps", "min_trip_m", "planner"});
+  if (!m.ok()) return;
+  const std::size_t before = diag_.total;
+  auto& f = s_.fleet;
+  m.integer("count", f.count, 0, 10'000'000);
+  m.seed("seed", f.seed);
+  auto spawn = read_region(m, "spawn_region");
+  auto dest = read_region(m, "destination_region");
+  if (spawn) f.spawn_region = *spawn;
+  if (dest) f.destination_region = *dest;
+  if (m.has("departure_window_s")) {
+    if (auto w = as_numbers(m.ctx(), m["departure_window_s"], m.path("departure_window_s"), 2,
+                            kNonNegative)) {
+      if ((*w)[1] < (*w)[0]) {
+        m.error("departure_window_s",
+                "end (" + fmt((*w)[1]) + " s) is before start (" + fmt((*w)[0]) + " s)");
+      } else {
+        f.departure_start_s = (*w)[0], f.departure_end_s = (*w)[1];
+      }
+    }
+  }
+  if (m.has("departures")) {
+    std::string d;
+    m.string("departures", d);
+    if (auto p = traffic::departure_process_from_string(d)) {
+      f.departures = *p;
+    } else if (!d.empty()) {
+      m.error("departures", "must be uniform or poisson, got '" + d + "'");
+    }
+  }
+  if (m.has("cruise_speed_mps")) {
+    if (auto v =
+            as_numbers(m.ctx(), m["cruise_speed_mps"], m.path("cruise_speed_mps"), 2, kPositive)) {
+      if ((*v)[1] < (*v)[0]) {
+        m.error("cruise_speed_mps",
+                "max (" + fmt((*v)[1]) + ") is below min (" + fmt((*v)[0]) + ")");
+      } else {
+        f.cruise_speed_min_mps = (*v)[0], f.cruise_speed_max_mps = (*v)[1];
+      }
+    }
+  }
+  m.number("min_trip_m", f.min_trip_m, kNonNegative);
+  m.string("planner", f.planner);
+  if (diag_.total != before) return;
+  if (f.cruise_speed_max_mps > s_.uav.max_speed_mps) {
+    m.error("cruise_speed_mps", "max cruise speed " + fmt(f.cruise_speed_max_mps) +
+                                    " m/s exceeds uav.max_speed_mps (" + fmt(s_.uav.max_speed_mps) +
+                                    ")");
+  }
+  // The longest possible trip: between the farthest corners of the two regions.
+  if (area_ok_) {
+    const auto& a = s_.airspace.area;
+    const traffic::Region whole{a.min_e_m, a.min_n_m, a.max_e_m, a.max_n_m};
+    const auto& sr = f.spawn_region.empty() ? whole : f.spawn_region;
+    const auto& dr = f.destination_region.empty() ? whole : f.destination_region;
+    const double de =
+        std::max(std::abs(dr.max_e_m - sr.min_e_m), std::abs(sr.max_e_m - dr.min_e_m));
+    const double dn =
+        std::max(std::abs(dr.max_n_m - sr.min_n_m), std::abs(sr.max_n_m - dr.min_n_m));
+    if (f.count > 0 && f.min_trip_m >= std::hypot(de, dn)) {
+      m.error("min_trip_m",
+              "no trip can be that long: the farthest points of the spawn and "
+              "destination regions are " +
+                  fmt(std::hypot(de, dn)) + " m apart");
+    }
+  }
+}
+
+void Loader::read_uav(const Map& top) {
+  const Map m(ctx(), top["uav"], "uav",
+              {"radius_m", "mass_kg", "max_speed_mps", "max_accel_mps2", "max_climb_mps",
+               "max_descent_mps", "max_path_pitch_deg", "acceptance_radius_m"});
+  if (!m.ok()) return;
+  auto& u = s_.uav;
+  m.number("radius_m", u.radius_m, Range{0, 20, true, false});
+  m.number("mass_kg", u.mass_kg, Range{0, 1000, true, false});
+  m.number("max_speed_mps", u.max_speed_mps, Range{0, 150, true, false});
+  m.number("max_accel_mps2", u.max_accel_mps2, Range{0, 100, true, false});
+  m.number("max_climb_mps", u.max_climb_mps, Range{0, 50, true, false});
+  m.number("max_descent_mps", u.max_descent_mps, Range{0, 50, true, false});
+  double pitch_deg = u.max_path_pitch_rad / kDegToRad;
+  m.number("max_path_pitch_deg", pitch_deg, Range{0, 90, true, false});
+  u.max_path_pitch_rad = pitch_deg * kDegToRad;
+  m.number("acceptance_radius_m", u.acceptance_radius_m, between(1, 2));
+  s_.airspace.uav_radius_m = u.radius_m;
+}
+
+void Loader::read_separation(const Map& top) {
+  const Map m(ctx(), top["separation"], "separation",
+              {"rpz_m", "hpz_m", "lookahead_s", "interval_s", "hysteresis_s"});
+  if (!m.ok()) return;
+  auto& s = s_.separation;
+  m.number("rpz_m", s.rpz_m, kPositive);
+  m.number("hpz_m", s.hpz_m, kPositive);
+  m.number("lookahead_s", s.lookahead_s, between(0, 3600));
+  m.number("interval_s", s.interval_s, between(0, 3600));
+  m.number("hysteresis_s", s.hysteresis_s, between(0, 3600));
+}
+
+void Loader::read_policy(const Map& top) {
+  if (top.has("echelon_policy")) {
+    std::string p;
+    top.string("echelon_policy", p);
+    if (auto v = traffic::echelon_policy_from_string(p)) {
+      s_.echelon_policy = *v;
+    } else if (!p.empty()) {
+      top.error("echelon_policy",
+                "must be single, heading, length or conflict-aware, got '" + p + "'");
+    }
+  }
+  const Map m(ctx(), top["avoidance"], "avoidance", {"mode", "margin_m"});
+  if (!m.ok()) return;
+  if (m.has("mode")) {
+    std::string mode;
+    m.string("mode", mode);
+    if (auto v = traffic::avoidance_mode_from_string(mode)) {
+      s_.avoidance.mode = *v;
+    } else if (!mode.empty()) {
+      m.error("mode", "must be none or circular, got '" + mode + "'");
+    }
+  }
+  m.number("margin_m", s_.avoidance.margin_m, kNonNegative);
+}
+
+void Loader::read_obstacles(const Map& top) {
+  if (!top.has("obstacles")) return;
+  const YAML::Node os = top["obstacles"];
+  if (!os.IsSequence()) {
+    top.error("obstacles", "expected a list of moving obstacles, got " + describe(os));
+    return;
+  }
+  std::set<std::string> ids;
+  for (std::size_t i = 0; i < os.size(); ++i) {
+    const std::string f = index("obstacles", i);
+    const Map m(ctx(), os[i], f,
+                {"id", "radius_m", "start_m", "velocity_mps", "circle_radius_m", "angular_rate_dps",
+                 "active"});
+    if (!m.ok()) continue;
+    const std::size_t before = diag_.total;
+    traffic::MovingObstacleSpec o;
+    o.id = "obstacle-" + std::to_string(i);
+    m.string("id", o.id);
+    m.required("start_m");
+    m.number("radius_m", o.radius_m, kPositive);
+    auto vec3 = [&](const char* key, Eigen::Vector3d& out) {
+      if (!m.has(key)) return;
+      if (auto v = as_numbers(m.ctx(), m[key], m.path(key), 3, between(-1e6, 1e6))) {
+        out = {(*v)[0], (*v)[1], (*v)[2]};
+      }
+    };
+    vec3("start_m", o.start_m);
+    vec3("velocity_mps", o.velocity_mps);
+    m.number("circle_radius_m", o.circle_radius_m, kNonNegative);
+    double rate_dps = 0;
+    m.number("angular_rate_dps", rate_dps, between(-3600, 3600));
+    o.angular_rate_rps = rate_dps * kDegToRad;
+    if (auto w = read_window(m, "active")) o.active = *w;
+    if (diag_.total != before) continue;
+    if (o.circle_radius_m > 0 && o.velocity_mps.squaredNorm() > 0) {
+      m.error("velocity_mps",
+              "give either velocity_mps (straight track) or circle_radius_m and "
+              "angular_rate_dps (circular track), not both");
+      continue;
+    }
+    if (o.circle_radius_m > 0 && rate_dps == 0) {
+      m.error("angular_rate_dps", "a circular track needs a non-zero angular_rate_dps");
+      continue;
+    }
+    if (o.start_m.z() < 0) {
+      m.error("start_m", "altitude (third value) must be >= 0, got " + fmt(o.start_m.z()));
+      continue;
+    }
+    if (!ids.insert(o.id).second) {
+      m.error("id", "duplicate obstacle id '" + o.id + "'");
+      continue;
+    }
+    s_.obstacles.push_back(std::move(o));
+  }
+}
+
+void Loader::read_sim(const Map& top) {
+  const Map m(ctx(), top["sim"], "sim",
+              {"dt_s", "duration_s", "gps_sigma_h_m", "gps_sigma_v_m", "gps_seed", "wind_mps"});
+  if (!m.ok()) return;
+  auto& s = s_.sim;
+  m.number("dt_s", s.dt_s, Range{0, 10, true, false});
+  m.number("duration_s", s.duration_s, Range{0, 30 * 86400.0, true, false});
+  m.number("gps_sigma_h_m", s.gps_sigma_h_m, between(0, 100));
+  m.number("gps_sigma_v_m", s.gps_sigma_v_m, between(0, 100));
+  m.seed("gps_seed", s.gps_seed);
+  if (m.has("wind_mps")) {
+    if (auto v = as_numbers(m.ctx(), m["wind_mps"], m.path("wind_mps"), 3, between(-100, 100))) {
+      s.wind_mps = {(*v)[0], (*v)[1], (*v)[2]};
+    }
+  }
+}
+
+void Loader::read_outputs(const Map& top) {
+  const Map m(ctx(), top["outputs"], "outputs",
+              {"report", "trajectories", "trajectory_every_ticks", "geojson"});
+  if (!m.ok()) return;
+  auto& o = s_.outputs;
+  // Output paths stay relative to the working directory (where the user runs skylane).
+  std::string s;
+  if (m.has("report")) {
+    m.string("report", s);
+    o.report = s;
+  }
+  s.clear();
+  if (m.has("trajectories")) {
+    m.string("trajectories", s, true);
+    o.trajectories = s;
+  }
+  s.clear();
+  if (m.has("geojson")) {
+    m.string("geojson", s, true);
+    o.geojson = s;
+  }
+  m.integer("trajectory_every_ticks", o.trajectory_every_ticks, 1, 1'000'000);
+}
+
+void Loader::read_dds(const Map& top) {
+  const Map m(ctx(), top["dds"], "dds", {"enabled", "domain", "interface", "state_every_ticks"});
+  if (!m.ok()) return;
+  auto& d = s_.dds;
+  m.boolean("enabled", d.enabled);
+  m.integer("domain", d.domain, 0, 232);  // the DDS domain id range Cyclone accepts
+  m.string("interface", d.interface, true);
+  m.integer("state_every_ticks", d.state_every_ticks, 1, 1'000'000);
+}
+
+// Applies `a.b.c=value` to the tree; returns an error message or empty.
+std::string apply_override(YAML::Node& root, const std::string& key, const std::string& value) {
+  if (key.empty()) return "empty key";
+  YAML::Node parsed;
+  try {
+    parsed = YAML::Load(value);
+  } catch (const YAML::Exception& e) {
+    return "value is not valid YAML: " + std::string(e.what());
+  }
+  std::vector<std::string> parts;
+  std::size_t start = 0;
+  while (true) {
+    const std::size_t dot = key.find('.', start);
+    parts.push_back(key.substr(start, dot - start));
+    if (dot == std::string::npos) break;
+    start = dot + 1;
+  }
+  if (!root.IsDefined() || root.IsNull()) root = YAML::Node(YAML::NodeType::Map);
+  YAML::Node cur;
+  cur.reset(root);
+  for (std::size_t i = 0; i < parts.size(); ++i) {
+    const std::string& p = parts[i];
+    if (p.empty()) return "empty component in key";
+    const bool last = i + 1 == parts.size();
+    if (cur.IsSequence()) {
+      if (p.find_first_not_of("0123456789") != std::string::npos) {
+        return "'" + p + "' is not an index into a list";
+      }
+      const std::size_t idx = std::stoul(p);
+      if (idx >= cur.size()) return "index " + p + " is past the end of the list";
+      if (last) {
+        cur[idx] = parsed;
+        return "";
+      }
+      YAML::Node next = cur[idx];
+      cur.reset(next);
+      continue;
+    }
+    if (!cur.IsMap()) return "'" + p + "' cannot be set inside a value that is not a mapping";
+    if (last) {
+      cur[p] = parsed;
+      return "";
+    }
+    if (!cur[p].IsDefined() || cur[p].IsNull()) cur[p] = YAML::Node(YAML::NodeType::Map);
+    YAML::Node next = cur[p];
+    cur.reset(next);
+  }
+  return "";
+}
+
+Result<Scenario> load_root(YAML::Node root, const std::filesystem::path& file,
+                           const Overrides& overrides) {
+  Diagnostics diag;
+  for (const auto& [k, v] : overrides) {
+    const std::string why = apply_override(root, k, v);
+    if (!why.empty()) {
+      diag.add("override " + k + "=" + v, YAML::Mark::null_mark(), k, why);
+    } else {
+      // Normalise "zones.0.floor_m" to the loader's field spelling "zones[0].floor_m".
+      std::string field;
+      std::size_t start = 0;
+      while (true) {
+        const std::size_t dot = k.find('.', start);
+        const std::string p = k.substr(start, dot - start);
+        if (!field.empty() && p.find_first_not_of("0123456789") == std::string::npos) {
+          field += "[" + p + "]";
+        } else {
+          field = field.empty() ? p : field + "." + p;
+        }
+        if (dot == std::string::npos) break;
+        start = dot + 1;
+      }
+      diag.overrides.emplace_back(field, v);
+    }
+  }
+  if (diag.total > 0) return Error{diag.message()};
+  Loader loader(diag, file);
+  auto s = loader.load(root);
+  if (!s) return Error{diag.message()};
+  return std::move(*s);
+}
+
+}  // namespace
+
+Result<Scenario> load_scenario_text(const std::string& yaml, const std::filesystem::path& file,
+                                    const Overrides& overrides) {
+  YAML::Node root;
+  try {
+    root = YAML::Load(yaml);
+  } catch (const YAML::ParserException& e) {
+    Diagnostics d;
+    d.add(file.string(), e.mark, "(yaml)", e.msg);
+    return Error{d.message()};
+  }
+  return load_root(root, file, overrides);
+}
+
+Result<Scenario> load_scenario(const std::filesystem::path& file, const Overrides& overrides) {
+  std::ifstream in(file, std::ios::binary);
+  if (!in) {
+    return Error{file.string() + ": cannot open the scenario file (" +
+                 (std::filesystem::exists(file) ? "not readable" : "no such file") + ")"};
+  }
+  std::ostringstream text;
+  text << in.rdbuf();
+  return load_scenario_text(text.str(), file, overrides);
+}
+
+}  // namespace skylane::sim
