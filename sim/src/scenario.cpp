@@ -109,6 +109,7 @@ std::size_t edit_distance(std::string_view a, std::string_view b) {
 }
 
 std::string describe(const YAML::Node& n) {
+  if (!n.IsDefined()) return "nothing";
   switch (n.Type()) {
     case YAML::NodeType::Map:
       return "a mapping";
@@ -121,6 +122,16 @@ std::string describe(const YAML::Node& n) {
     default:
       return "nothing";
   }
+}
+
+// n[key] when n is a mapping holding key, else an undefined node that is safe to query (yaml-cpp
+// throws on most queries of the "zombie" node a missing key gives).
+YAML::Node child(const YAML::Node& n, const std::string& key) {
+  if (n.IsDefined() && n.IsMap()) {
+    YAML::Node c = n[key];
+    if (c.IsDefined()) return c;
+  }
+  return YAML::Node(YAML::NodeType::Undefined);
 }
 
 // A numeric range; messages spell it as an interval.
@@ -319,8 +330,13 @@ class Map {
   void required(const std::string& key) const {
     if (!has(key)) c_.error(node_, path(key), "required key is missing");
   }
+  // A rule broken by a default value says so (the key is not in the file to point at).
   void error(const std::string& key, const std::string& what) const {
-    c_.error(has(key) ? (*this)[key] : node_, path(key), what);
+    if (has(key)) {
+      c_.error((*this)[key], path(key), what);
+    } else {
+      c_.error(node_, path(key), what + " (the default; set " + path(key) + " to change it)");
+    }
   }
 
  private:
@@ -655,14 +671,14 @@ std::optional<double> property_number(const YAML::Node& n) {
 // feature; reports other geometry types.
 template <class F>
 void for_each_polygon(const Ctx& c, const YAML::Node& feature, const std::string& field, F f) {
-  const YAML::Node g = feature["geometry"];
+  const YAML::Node g = child(feature, "geometry");
   const std::string gf = join(field, "geometry");
   if (!g.IsMap()) {
     c.error(g.IsDefined() ? g : feature, gf, "expected a geometry object, got " + describe(g));
     return;
   }
-  const YAML::Node type = g["type"];
-  const YAML::Node coords = g["coordinates"];
+  const YAML::Node type = child(g, "type");
+  const YAML::Node coords = child(g, "coordinates");
   const std::string t = type.IsScalar() ? type.Scalar() : "";
   if (!coords.IsSequence()) {
     c.error(coords.IsDefined() ? coords : g, join(gf, "coordinates"), "expected a list");
@@ -703,12 +719,13 @@ std::optional<planner::Polygon> read_lonlat_polygon(const Ctx& c, const YAML::No
 }
 
 std::string feature_id(const YAML::Node& feature, const std::string& fallback) {
-  const YAML::Node id = feature["id"];
+  const YAML::Node id = child(feature, "id");
   if (id.IsScalar() && !id.Scalar().empty()) return id.Scalar();
-  const YAML::Node props = feature["properties"];
+  const YAML::Node props = child(feature, "properties");
   if (props.IsMap()) {
     for (const char* k : {"id", "@id", "name"}) {
-      if (props[k].IsScalar() && !props[k].Scalar().empty()) return props[k].Scalar();
+      if (child(props, k).IsScalar() && !child(props, k).Scalar().empty())
+        return child(props, k).Scalar();
     }
   }
   return fallback;
@@ -716,11 +733,11 @@ std::string feature_id(const YAML::Node& feature, const std::string& fallback) {
 
 // The "features" list of a FeatureCollection, or nullopt with the error reported.
 std::optional<YAML::Node> features_of(const Ctx& c, const YAML::Node& root) {
-  if (!root.IsMap() || !root["features"].IsSequence()) {
+  if (!root.IsMap() || !child(root, "features").IsSequence()) {
     c.error(root, "features", "expected a GeoJSON FeatureCollection with a features list");
     return std::nullopt;
   }
-  return root["features"];
+  return child(root, "features");
 }
 
 std::string list_ids(const std::vector<std::string>& ids) {
@@ -747,22 +764,23 @@ void Loader::read_geojson_city(const Map& m, const std::filesystem::path& file) 
       c.error(feature, field, "expected a Feature object, got " + describe(feature));
       continue;
     }
-    const YAML::Node props = feature["properties"];
+    const YAML::Node props = child(feature, "properties");
     double height_m = s_.default_building_height_m;
-    if (props.IsMap() && props["height"].IsDefined() && !props["height"].IsNull()) {
-      auto h = property_number(props["height"]);
+    if (props.IsMap() && child(props, "height").IsDefined() && !child(props, "height").IsNull()) {
+      auto h = property_number(child(props, "height"));
       if (!h || *h <= 0) {
-        c.error(props["height"], join(field, "properties.height"),
-                "must be a positive height in metres, got " + describe(props["height"]));
+        c.error(child(props, "height"), join(field, "properties.height"),
+                "must be a positive height in metres, got " + describe(child(props, "height")));
         continue;
       }
       height_m = *h;
-    } else if (props.IsMap() && props["building:levels"].IsDefined() &&
-               !props["building:levels"].IsNull()) {
-      auto l = property_number(props["building:levels"]);
+    } else if (props.IsMap() && child(props, "building:levels").IsDefined() &&
+               !child(props, "building:levels").IsNull()) {
+      auto l = property_number(child(props, "building:levels"));
       if (!l || *l <= 0) {
-        c.error(props["building:levels"], join(field, "properties.building:levels"),
-                "must be a positive number of levels, got " + describe(props["building:levels"]));
+        c.error(child(props, "building:levels"), join(field, "properties.building:levels"),
+                "must be a positive number of levels, got " +
+                    describe(child(props, "building:levels")));
         continue;
       }
       height_m = *l * s_.level_height_m;
@@ -941,16 +959,16 @@ void Loader::read_geojson_zones(const Map& entry, const std::filesystem::path& f
     }
     // Per-feature limits override the file's.
     double fl = floor_m, ce = ceiling_m;
-    const YAML::Node props = feature["properties"];
+    const YAML::Node props = child(feature, "properties");
     if (props.IsMap()) {
-      if (props["floor_m"].IsDefined()) {
-        if (auto v =
-                as_number(c, props["floor_m"], join(field, "properties.floor_m"), kNonNegative))
+      if (child(props, "floor_m").IsDefined()) {
+        if (auto v = as_number(c, child(props, "floor_m"), join(field, "properties.floor_m"),
+                               kNonNegative))
           fl = *v;
       }
-      if (props["ceiling_m"].IsDefined()) {
-        if (auto v =
-                as_number(c, props["ceiling_m"], join(field, "properties.ceiling_m"), kPositive))
+      if (child(props, "ceiling_m").IsDefined()) {
+        if (auto v = as_number(c, child(props, "ceiling_m"), join(field, "properties.ceiling_m"),
+                               kPositive))
           ce = *v;
       }
     }
@@ -995,7 +1013,7 @@ void Loader::read_ed269_zones(const Map& entry, const std::filesystem::path& fil
   auto root = load_json(entry, "file", file);
   if (!root) return;
   const Ctx c{&diag_, file.string()};
-  const YAML::Node list = (*root)["UASZoneList"];
+  const YAML::Node list = child(*root, "UASZoneList");
   if (!root->IsMap() || !list.IsSequence()) {
     c.error(*root, "UASZoneList", "expected an ED-269 document with a UASZoneList list");
     return;
@@ -1005,20 +1023,21 @@ void Loader::read_ed269_zones(const Map& entry, const std::filesystem::path& fil
   for (std::size_t i = 0; i < list.size(); ++i) {
     const YAML::Node zn = list[i];
     const std::string field = index("UASZoneList", i);
-    const YAML::Node geoms = zn["geometry"];
+    const YAML::Node geoms = child(zn, "geometry");
     if (!zn.IsMap() || !geoms.IsSequence()) {
       c.error(zn, field, "expected a zone with a geometry list");
       continue;
     }
-    const std::string id =
-        zn["identifier"].IsScalar() ? zn["identifier"].Scalar() : "ed269-" + std::to_string(i);
+    const std::string id = child(zn, "identifier").IsScalar() ? child(zn, "identifier").Scalar()
+                                                              : "ed269-" + std::to_string(i);
     for (std::size_t g = 0; g < geoms.size(); ++g) {
       const YAML::Node geom = geoms[g];
       const std::string gf = index(join(field, "geometry"), g);
       const std::string uom =
-          geom["uomDimensions"].IsScalar() ? geom["uomDimensions"].Scalar() : "M";
+          child(geom, "uomDimensions").IsScalar() ? child(geom, "uomDimensions").Scalar() : "M";
       if (uom != "M" && uom != "FT") {
-        c.error(geom["uomDimensions"], join(gf, "uomDimensions"), "must be M or FT, got " + uom);
+        c.error(child(geom, "uomDimensions"), join(gf, "uomDimensions"),
+                "must be M or FT, got " + uom);
         continue;
       }
       const double unit_m = uom == "FT" ? 0.3048 : 1.0;
@@ -1048,17 +1067,18 @@ void Loader::read_ed269_zones(const Map& entry, const std::filesystem::path& fil
       z.id = geoms.size() == 1 ? id : id + "#" + std::to_string(g);
       z.floor_m = *lo;
       z.ceiling_m = *hi;
-      const YAML::Node hp = geom["horizontalProjection"];
+      const YAML::Node hp = child(geom, "horizontalProjection");
       const std::string hf = join(gf, "horizontalProjection");
-      const std::string type = hp["type"].IsScalar() ? hp["type"].Scalar() : "";
+      const std::string type = child(hp, "type").IsScalar() ? child(hp, "type").Scalar() : "";
       if (type == "Polygon") {
-        auto poly = read_lonlat_polygon(c, hp["coordinates"], join(hf, "coordinates"), to_enu);
+        auto poly =
+            read_lonlat_polygon(c, child(hp, "coordinates"), join(hf, "coordinates"), to_enu);
         if (!poly) continue;
         z.shape = planner::NoFlyZone::Shape::kPolygon;
         z.polygon = std::move(*poly);
       } else if (type == "Circle") {
-        const YAML::Node cn = hp["center"];
-        auto r = as_number(c, hp["radius"], join(hf, "radius"), kPositive);
+        const YAML::Node cn = child(hp, "center");
+        auto r = as_number(c, child(hp, "radius"), join(hf, "radius"), kPositive);
         if (!cn.IsSequence() || cn.size() != 2) {
           c.error(hp, join(hf, "center"), "expected [lon, lat]");
           continue;
@@ -1169,7 +1189,6 @@ void Loader::read_fleet(const Map& top) {
               {"count", "seed", "spawn_region", "destination_region", "departure_window_s",
                "departures", "cruise_speed_mps", "min_trip_m", "planner"});
   if (!m.ok()) return;
-  const std::size_t before = diag_.total;
   auto& f = s_.fleet;
   m.integer("count", f.count, 0, 10'000'000);
   m.seed("seed", f.seed);
@@ -1210,7 +1229,7 @@ void Loader::read_fleet(const Map& top) {
   }
   m.number("min_trip_m", f.min_trip_m, kNonNegative);
   m.string("planner", f.planner);
-  if (diag_.total != before) return;
+  // Cross-field rules on the values that parsed (the others keep their defaults).
   if (f.cruise_speed_max_mps > s_.uav.max_speed_mps) {
     m.error("cruise_speed_mps", "max cruise speed " + fmt(f.cruise_speed_max_mps) +
                                     " m/s exceeds uav.max_speed_mps (" + fmt(s_.uav.max_speed_mps) +
