@@ -36,40 +36,70 @@ namespace {
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kDegToRad = 0.017453292519943295;
 constexpr std::size_t kMaxRingVertices = 100000;  // ring_problem is O(n^2)
+constexpr double kMaxVoxels = 4e9;                // area x height / resolution^3
 
 // ---------------------------------------------------------------------------------------------
 // Error collection: every message "file:line:column: field: what".
 
 struct Diagnostics {
-  std::vector<std::string> errors;
+  struct Entry {
+    std::string file;
+    int line, column;  // 0-based; -1 when there is no place in the file to point at
+    std::string text;
+  };
+  std::vector<Entry> entries;
   std::size_t total = 0;
-  std::vector<std::pair<std::string, std::string>> overrides;  // (path, value) applied
+  std::vector<std::pair<std::string, std::string>> overrides;  // (field path, value) applied
 
   void add(const std::string& file, const YAML::Mark& mark, const std::string& field,
            const std::string& what) {
     ++total;
-    if (errors.size() >= static_cast<std::size_t>(kMaxErrors)) return;
+    if (entries.size() >= kKeep) return;
     std::ostringstream os;
     // A field that came from an override has no place in the file: name the override instead.
     for (const auto& [path, value] : overrides) {
       if (field == path || field.rfind(path + ".", 0) == 0 || field.rfind(path + "[", 0) == 0) {
         os << "override " << path << "=" << value << ": " << field << ": " << what;
-        errors.push_back(os.str());
+        entries.push_back({"", -1, -1, os.str()});
         return;
       }
     }
     os << file;
     if (!mark.is_null()) os << ":" << mark.line + 1 << ":" << mark.column + 1;
     os << ": " << field << ": " << what;
-    errors.push_back(os.str());
+    entries.push_back(
+        {file, mark.is_null() ? -1 : mark.line, mark.is_null() ? -1 : mark.column, os.str()});
   }
-  std::string message() const {
+  // In file order (files in order of first mention), at most kMaxErrors lines.
+  std::string message() {
+    std::vector<std::string> files;
+    for (const auto& e : entries) {
+      if (std::find(files.begin(), files.end(), e.file) == files.end()) files.push_back(e.file);
+    }
+    auto rank = [&](const Entry& e) {
+      return std::find(files.begin(), files.end(), e.file) - files.begin();
+    };
+    std::stable_sort(entries.begin(), entries.end(), [&](const Entry& a, const Entry& b) {
+      if (rank(a) != rank(b)) return rank(a) < rank(b);
+      if (a.line != b.line) return a.line < b.line;
+      return a.column < b.column;
+    });
     std::string m;
-    for (const auto& e : errors) m += e + "\n";
-    if (total > errors.size()) m += "... and " + std::to_string(total - errors.size()) + " more\n";
+    const std::size_t kept = entries.size();
+    // The same file imported twice (as city and zones) reports its errors once.
+    entries.erase(std::unique(entries.begin(), entries.end(),
+                              [](const Entry& a, const Entry& b) { return a.text == b.text; }),
+                  entries.end());
+    const std::size_t dups = kept - entries.size();
+    const std::size_t shown = std::min<std::size_t>(entries.size(), kMaxErrors);
+    for (std::size_t i = 0; i < shown; ++i) m += entries[i].text + "\n";
+    if (total - dups > shown) m += "... and " + std::to_string(total - dups - shown) + " more\n";
     if (!m.empty()) m.pop_back();
     return m;
   }
+
+ private:
+  static constexpr std::size_t kKeep = 10000;  // kept for sorting; the rest only counted
 };
 
 // Where a node lives: the file (for messages) and the dotted field path.
@@ -114,7 +144,7 @@ std::string describe(const YAML::Node& n) {
     case YAML::NodeType::Map:
       return "a mapping";
     case YAML::NodeType::Sequence:
-      return "a list";
+      return n.size() == 0 ? "an empty list" : "a list";
     case YAML::NodeType::Null:
       return "nothing (null)";
     case YAML::NodeType::Scalar:
@@ -517,10 +547,25 @@ std::optional<Scenario> Loader::load(const YAML::Node& root) {
   top.number("zone_buffer_m", s_.airspace.zone_buffer_m, kNonNegative);
   top.number("resolution_m", s_.airspace.resolution_m, Range{0, 50, true, false});
   read_uav(top);  // before the city: buildings are inflated by the UAV radius
-  if (frame_ && area_ok_) {
+  // With a broken origin or area the sections below are still checked (every error at once),
+  // against a stand-in frame; the outcome is discarded anyway.
+  const bool frame_ok = frame_.has_value();
+  if (!frame_ok) frame_.emplace(planner::GeoOrigin{});
+  {
     read_city(top);
     read_zones(top);
     read_zone_files(top);
+  }
+  if (area_ok_) {
+    // The planner cuts dense grids from the map: bound the voxel count of the whole volume.
+    const auto& a = s_.airspace.area;
+    const double res = s_.airspace.resolution_m;
+    const double voxels = std::ceil((a.max_e_m - a.min_e_m) / res) *
+                          std::ceil((a.max_n_m - a.min_n_m) / res) * std::ceil(a.max_alt_m / res);
+    if (voxels > kMaxVoxels) {
+      top.error("resolution_m", "too fine for this area: " + fmt(voxels) + " voxels (at most " +
+                                    fmt(kMaxVoxels) + ")");
+    }
   }
   read_echelons(top);
   read_fleet(top);
@@ -557,6 +602,10 @@ void Loader::read_area(const Map& top) {
   }
   const Map m(ctx(), top["area"], "area",
               {"size_m", "min_e_m", "min_n_m", "max_e_m", "max_n_m", "max_alt_m"});
+  if (!m.ok()) {
+    area_ok_ = false;
+    return;
+  }
   const std::size_t before = diag_.total;
   auto& a = s_.airspace.area;
   const bool corners = m.has("min_e_m") || m.has("min_n_m") || m.has("max_e_m") || m.has("max_n_m");
@@ -640,7 +689,7 @@ void Loader::read_procedural(const Map& m) {
             "(block_m / lots_per_side = " +
                 fmt(c.block_m / c.lots_per_side) + ")");
   }
-  if (diag_.total != before) return;
+  if (diag_.total != before || !area_ok_) return;
   s_.airspace.buildings = generate_city(c, s_.airspace.area);
 }
 
@@ -896,7 +945,7 @@ void Loader::read_zone(const Ctx& c, const YAML::Node& n, const std::string& fie
   }
   z.active = read_window(m, "active");
   if (diag_.total != before) return;
-  if (!zone_overlaps_area(z, s_.airspace.area)) {
+  if (area_ok_ && !zone_overlaps_area(z, s_.airspace.area)) {
     c.error(n, field, "zone '" + z.id + "' lies entirely outside the area");
     return;
   }
@@ -1043,7 +1092,7 @@ void Loader::read_ed269_zones(const Map& entry, const std::filesystem::path& fil
       const double unit_m = uom == "FT" ? 0.3048 : 1.0;
       auto limit = [&](const char* key, const char* ref_key,
                        double absent) -> std::optional<double> {
-        const YAML::Node v = geom[key];
+        const YAML::Node v = child(geom, key);
         if (!v.IsDefined() || v.IsNull()) return absent;
         auto x = property_number(v);
         if (!x) {
@@ -1051,7 +1100,7 @@ void Loader::read_ed269_zones(const Map& entry, const std::filesystem::path& fil
           return std::nullopt;
         }
         double h = *x * unit_m;
-        const YAML::Node ref = geom[ref_key];
+        const YAML::Node ref = child(geom, ref_key);
         if (ref.IsScalar() && ref.Scalar() != "AGL") h -= s_.airspace.origin.ground_height_m;
         return std::max(0.0, h);
       };
@@ -1373,6 +1422,9 @@ void Loader::read_sim(const Map& top) {
   auto& s = s_.sim;
   m.number("dt_s", s.dt_s, Range{0, 10, true, false});
   m.number("duration_s", s.duration_s, Range{0, 30 * 86400.0, true, false});
+  if (s.duration_s / s.dt_s > 1e9) {
+    m.error("duration_s", "more than 1e9 ticks of dt_s = " + fmt(s.dt_s) + " s");
+  }
   m.number("gps_sigma_h_m", s.gps_sigma_h_m, between(0, 100));
   m.number("gps_sigma_v_m", s.gps_sigma_v_m, between(0, 100));
   m.seed("gps_seed", s.gps_seed);
@@ -1494,7 +1546,13 @@ Result<Scenario> load_root(YAML::Node root, const std::filesystem::path& file,
   }
   if (diag.total > 0) return Error{diag.message()};
   Loader loader(diag, file);
-  auto s = loader.load(root);
+  std::optional<Scenario> s;
+  try {
+    s = loader.load(root);
+  } catch (const YAML::Exception& e) {
+    // Every node is type-checked before use; this only turns a missed case into a message.
+    diag.add(file.string(), e.mark, "(yaml)", e.msg);
+  }
   if (!s) return Error{diag.message()};
   return std::move(*s);
 }

@@ -280,6 +280,12 @@ TEST(ScenarioErrors, AcceptanceRadiusAndDt) {
   EXPECT_HAS(e, "t.yaml:5:9: sim.dt_s: must be (0, 10], got 0");
 }
 
+TEST(ScenarioErrors, ResolutionTooFineForTheArea) {
+  const auto e = errors_of(kBase + "resolution_m: 0.05\n");
+  // 40000 x 40000 x 3000 voxels.
+  EXPECT_HAS(e, "t.yaml:3:15: resolution_m: too fine for this area: 4.8e+12 voxels");
+}
+
 TEST(ScenarioErrors, SelfIntersectingPolygon) {
   const auto e = errors_of(kBase +
                            "zones:\n"
