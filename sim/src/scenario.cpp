@@ -492,6 +492,20 @@ class Loader {
   std::optional<planner::TimeWindow> read_window(const Map& m, const std::string& key);
   std::optional<YAML::Node> load_json(const Map& m, const std::string& key,
                                       const std::filesystem::path& file);
+  // An imported zone joins the airspace unless it lies wholly outside the area (then dropped,
+  // said in a note) or its id is taken (an error at `at`).
+  void add_imported_zone(const Ctx& c, const YAML::Node& at, const std::string& field,
+                         planner::NoFlyZone z, std::vector<std::string>& dropped) {
+    if (!zone_overlaps_area(z, s_.airspace.area)) {
+      dropped.push_back(z.id);
+    } else if (!zone_ids_.insert(z.id).second) {
+      c.error(at, field, "duplicate zone id '" + z.id + "'");
+    } else {
+      s_.airspace.zones.push_back(std::move(z));
+    }
+  }
+  void note_dropped(const std::vector<std::string>& ids, const char* what,
+                    const std::filesystem::path& file);
   void note(std::string line) {
     spdlog::info("scenario {}: {}", file_.filename().string(), line);
     s_.notes.push_back(std::move(line));
@@ -797,6 +811,13 @@ std::string list_ids(const std::vector<std::string>& ids) {
   return s;
 }
 
+void Loader::note_dropped(const std::vector<std::string>& ids, const char* what,
+                          const std::filesystem::path& file) {
+  if (ids.empty()) return;
+  note(std::to_string(ids.size()) + " " + what + " of " + file.filename().string() +
+       " outside the area dropped: " + list_ids(ids));
+}
+
 void Loader::read_geojson_city(const Map& m, const std::filesystem::path& file) {
   auto root = load_json(m, "geojson", file);
   if (!root) return;
@@ -850,10 +871,7 @@ void Loader::read_geojson_city(const Map& m, const std::filesystem::path& file) 
                        s_.airspace.buildings.push_back(std::move(b));
                      });
   }
-  if (!dropped.empty()) {
-    note(std::to_string(dropped.size()) + " building footprint(s) of " + file.filename().string() +
-         " outside the area dropped: " + list_ids(dropped));
-  }
+  note_dropped(dropped, "building footprint(s)", file);
 }
 
 std::optional<planner::TimeWindow> Loader::read_window(const Map& m, const std::string& key) {
@@ -1038,21 +1056,10 @@ void Loader::read_geojson_zones(const Map& entry, const std::filesystem::path& f
                        z.floor_m = fl;
                        z.ceiling_m = ce;
                        z.active = window;
-                       if (!zone_overlaps_area(z, s_.airspace.area)) {
-                         dropped.push_back(z.id);
-                         return;
-                       }
-                       if (!zone_ids_.insert(z.id).second) {
-                         c.error(feature, field, "duplicate zone id '" + z.id + "'");
-                         return;
-                       }
-                       s_.airspace.zones.push_back(std::move(z));
+                       add_imported_zone(c, feature, field, std::move(z), dropped);
                      });
   }
-  if (!dropped.empty()) {
-    note(std::to_string(dropped.size()) + " zone(s) of " + file.filename().string() +
-         " outside the area dropped: " + list_ids(dropped));
-  }
+  note_dropped(dropped, "zone(s)", file);
 }
 
 // EUROCAE ED-269 UASZoneList: polygons and circles with lower/upper limits in M or FT. Only AGL
@@ -1142,21 +1149,10 @@ void Loader::read_ed269_zones(const Map& entry, const std::filesystem::path& fil
         c.error(hp.IsDefined() ? hp : geom, join(hf, "type"), "expected Polygon or Circle");
         continue;
       }
-      if (!zone_overlaps_area(z, s_.airspace.area)) {
-        dropped.push_back(z.id);
-        continue;
-      }
-      if (!zone_ids_.insert(z.id).second) {
-        c.error(geom, gf, "duplicate zone id '" + z.id + "'");
-        continue;
-      }
-      s_.airspace.zones.push_back(std::move(z));
+      add_imported_zone(c, geom, gf, std::move(z), dropped);
     }
   }
-  if (!dropped.empty()) {
-    note(std::to_string(dropped.size()) + " zone(s) of " + file.filename().string() +
-         " outside the area dropped: " + list_ids(dropped));
-  }
+  note_dropped(dropped, "zone(s)", file);
 }
 
 void Loader::read_echelons(const Map& top) {

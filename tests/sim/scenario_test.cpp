@@ -40,6 +40,15 @@ std::filesystem::path temp_dir(const std::string& name) {
 
 void write(const std::filesystem::path& p, const std::string& text) { std::ofstream(p) << text; }
 
+// A scenario of one zone_files entry, written to its own folder and loaded.
+skylane::Result<Scenario> load_with_zone_file(const std::string& name, const std::string& origin,
+                                              double size_m, const std::string& entry) {
+  const auto dir = temp_dir(name);
+  write(dir / "s.yaml", "origin: " + origin + "\narea: {size_m: " + std::to_string(size_m) +
+                            "}\nzone_files:\n  - " + entry + "\n");
+  return load_scenario(dir / "s.yaml");
+}
+
 #define EXPECT_HAS(haystack, needle)                                                            \
   EXPECT_NE((haystack).find(needle), std::string::npos) << "missing: " << (needle) << "\nin:\n" \
                                                         << (haystack)
@@ -158,15 +167,9 @@ TEST(Scenario, GeojsonVertexMatchesGeographicLib) {
 TEST(Scenario, FinnishZonesImportAroundHelsinkiVantaa) {
   const auto zones = skylane::test::shared_data("geozones/finland_dronemap/valvottu.geojson");
   SKYLANE_REQUIRE_DATA(zones);
-  const auto dir = temp_dir("finland");
   // Helsinki-Vantaa: the CTR polygons cover the area; zones elsewhere in Finland are dropped.
-  write(dir / "s.yaml",
-        "origin: {lat_deg: 60.3172, lon_deg: 24.9633}\n"
-        "area: {size_m: 4000}\n"
-        "zone_files:\n"
-        "  - {file: " +
-            zones.string() + ", floor_m: 0, ceiling_m: 150}\n");
-  auto r = load_scenario(dir / "s.yaml");
+  auto r = load_with_zone_file("finland", "{lat_deg: 60.3172, lon_deg: 24.9633}", 4000,
+                               "{file: " + zones.string() + ", floor_m: 0, ceiling_m: 150}");
   ASSERT_TRUE(r.ok()) << r.error();
   ASSERT_FALSE(r->airspace.zones.empty());
   ASSERT_EQ(r->notes.size(), 1u);
@@ -189,14 +192,8 @@ TEST(Scenario, FinnishZonesImportAroundHelsinkiVantaa) {
 TEST(Scenario, Ed269ZoneImport) {
   const auto file = skylane::test::shared_data("geozones/interuss_cis_source_sample_ed269.json");
   SKYLANE_REQUIRE_DATA(file);
-  const auto dir = temp_dir("ed269");
-  write(dir / "s.yaml",
-        "origin: {lat_deg: 46.2150, lon_deg: 6.1685}\n"
-        "area: {size_m: 3000}\n"
-        "zone_files:\n"
-        "  - {file: " +
-            file.string() + ", format: ed269}\n");
-  auto r = load_scenario(dir / "s.yaml");
+  auto r = load_with_zone_file("ed269", "{lat_deg: 46.2150, lon_deg: 6.1685}", 3000,
+                               "{file: " + file.string() + ", format: ed269}");
   ASSERT_TRUE(r.ok()) << r.error();
   ASSERT_EQ(r->airspace.zones.size(), 1u);
   const auto& z = r->airspace.zones[0];
