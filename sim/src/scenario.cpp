@@ -455,6 +455,15 @@ std::optional<planner::Ring> read_ring(const Ctx& c, const YAML::Node& n, const 
   return ring;
 }
 
+// The "features" list of a FeatureCollection, or nullopt with the error reported.
+std::optional<YAML::Node> features_of(const Ctx& c, const YAML::Node& root) {
+  if (!root.IsMap() || !child(root, "features").IsSequence()) {
+    c.error(root, "features", "expected a GeoJSON FeatureCollection with a features list");
+    return std::nullopt;
+  }
+  return child(root, "features");
+}
+
 // ---------------------------------------------------------------------------------------------
 // The loader.
 
@@ -506,6 +515,26 @@ class Loader {
   }
   void note_dropped(const std::vector<std::string>& ids, const char* what,
                     const std::filesystem::path& file);
+  // Loads the FeatureCollection `file` (named by m[key]) and calls f(ctx, feature, field, index)
+  // for each Feature object; reports the other items.
+  template <class F>
+  void for_each_feature(const Map& m, const std::string& key, const std::filesystem::path& file,
+                        F f) {
+    auto root = load_json(m, key, file);
+    if (!root) return;
+    const Ctx c{&diag_, file.string()};
+    auto features = features_of(c, *root);
+    if (!features) return;
+    for (std::size_t i = 0; i < features->size(); ++i) {
+      const YAML::Node feature = (*features)[i];
+      const std::string field = index("features", i);
+      if (!feature.IsMap()) {
+        c.error(feature, field, "expected a Feature object, got " + describe(feature));
+        continue;
+      }
+      f(c, feature, field, i);
+    }
+  }
   void note(std::string line) {
     spdlog::info("scenario {}: {}", file_.filename().string(), line);
     s_.notes.push_back(std::move(line));
@@ -794,15 +823,6 @@ std::string feature_id(const YAML::Node& feature, const std::string& fallback) {
   return fallback;
 }
 
-// The "features" list of a FeatureCollection, or nullopt with the error reported.
-std::optional<YAML::Node> features_of(const Ctx& c, const YAML::Node& root) {
-  if (!root.IsMap() || !child(root, "features").IsSequence()) {
-    c.error(root, "features", "expected a GeoJSON FeatureCollection with a features list");
-    return std::nullopt;
-  }
-  return child(root, "features");
-}
-
 std::string list_ids(const std::vector<std::string>& ids) {
   std::string s;
   const std::size_t shown = std::min<std::size_t>(ids.size(), 10);
@@ -819,58 +839,50 @@ void Loader::note_dropped(const std::vector<std::string>& ids, const char* what,
 }
 
 void Loader::read_geojson_city(const Map& m, const std::filesystem::path& file) {
-  auto root = load_json(m, "geojson", file);
-  if (!root) return;
-  const Ctx c{&diag_, file.string()};
-  auto features = features_of(c, *root);
-  if (!features) return;
   s_.city_file = file;
   std::vector<std::string> dropped;
   auto to_enu = [this](double lon, double lat) { return lonlat_to_enu(lon, lat); };
-  for (std::size_t i = 0; i < features->size(); ++i) {
-    const YAML::Node feature = (*features)[i];
-    const std::string field = index("features", i);
-    if (!feature.IsMap()) {
-      c.error(feature, field, "expected a Feature object, got " + describe(feature));
-      continue;
-    }
-    const YAML::Node props = child(feature, "properties");
-    double height_m = s_.default_building_height_m;
-    if (props.IsMap() && child(props, "height").IsDefined() && !child(props, "height").IsNull()) {
-      auto h = property_number(child(props, "height"));
-      if (!h || *h <= 0) {
-        c.error(child(props, "height"), join(field, "properties.height"),
-                "must be a positive height in metres, got " + describe(child(props, "height")));
-        continue;
-      }
-      height_m = *h;
-    } else if (props.IsMap() && child(props, "building:levels").IsDefined() &&
-               !child(props, "building:levels").IsNull()) {
-      auto l = property_number(child(props, "building:levels"));
-      if (!l || *l <= 0) {
-        c.error(child(props, "building:levels"), join(field, "properties.building:levels"),
-                "must be a positive number of levels, got " +
-                    describe(child(props, "building:levels")));
-        continue;
-      }
-      height_m = *l * s_.level_height_m;
-    }
-    const std::string id = feature_id(feature, "building-" + std::to_string(i));
-    for_each_polygon(c, feature, field,
-                     [&](const YAML::Node& rings, const std::string& f, int part) {
-                       auto poly = read_lonlat_polygon(c, rings, f, to_enu);
-                       if (!poly) return;
-                       planner::Building b;
-                       b.id = part < 0 ? id : id + "#" + std::to_string(part);
-                       if (!box_of(poly->outer).overlaps(s_.airspace.area)) {
-                         dropped.push_back(b.id);
-                         return;
-                       }
-                       b.footprint = std::move(*poly);
-                       b.height_m = height_m;
-                       s_.airspace.buildings.push_back(std::move(b));
-                     });
-  }
+  for_each_feature(
+      m, "geojson", file,
+      [&](const Ctx& c, const YAML::Node& feature, const std::string& field, std::size_t i) {
+        const YAML::Node props = child(feature, "properties");
+        double height_m = s_.default_building_height_m;
+        if (props.IsMap() && child(props, "height").IsDefined() &&
+            !child(props, "height").IsNull()) {
+          auto h = property_number(child(props, "height"));
+          if (!h || *h <= 0) {
+            c.error(child(props, "height"), join(field, "properties.height"),
+                    "must be a positive height in metres, got " + describe(child(props, "height")));
+            return;
+          }
+          height_m = *h;
+        } else if (props.IsMap() && child(props, "building:levels").IsDefined() &&
+                   !child(props, "building:levels").IsNull()) {
+          auto l = property_number(child(props, "building:levels"));
+          if (!l || *l <= 0) {
+            c.error(child(props, "building:levels"), join(field, "properties.building:levels"),
+                    "must be a positive number of levels, got " +
+                        describe(child(props, "building:levels")));
+            return;
+          }
+          height_m = *l * s_.level_height_m;
+        }
+        const std::string id = feature_id(feature, "building-" + std::to_string(i));
+        for_each_polygon(c, feature, field,
+                         [&](const YAML::Node& rings, const std::string& f, int part) {
+                           auto poly = read_lonlat_polygon(c, rings, f, to_enu);
+                           if (!poly) return;
+                           planner::Building b;
+                           b.id = part < 0 ? id : id + "#" + std::to_string(part);
+                           if (!box_of(poly->outer).overlaps(s_.airspace.area)) {
+                             dropped.push_back(b.id);
+                             return;
+                           }
+                           b.footprint = std::move(*poly);
+                           b.height_m = height_m;
+                           s_.airspace.buildings.push_back(std::move(b));
+                         });
+      });
   note_dropped(dropped, "building footprint(s)", file);
 }
 
@@ -1010,55 +1022,46 @@ void Loader::read_geojson_zones(const Map& entry, const std::filesystem::path& f
   entry.number("ceiling_m", ceiling_m, kPositive);
   auto window = read_window(entry, "active");
   if (diag_.total != before) return;
-  auto root = load_json(entry, "file", file);
-  if (!root) return;
-  const Ctx c{&diag_, file.string()};
-  auto features = features_of(c, *root);
-  if (!features) return;
   std::vector<std::string> dropped;
   auto to_enu = [this](double lon, double lat) { return lonlat_to_enu(lon, lat); };
-  for (std::size_t i = 0; i < features->size(); ++i) {
-    const YAML::Node feature = (*features)[i];
-    const std::string field = index("features", i);
-    if (!feature.IsMap()) {
-      c.error(feature, field, "expected a Feature object, got " + describe(feature));
-      continue;
-    }
-    // Per-feature limits override the file's.
-    double fl = floor_m, ce = ceiling_m;
-    const YAML::Node props = child(feature, "properties");
-    if (props.IsMap()) {
-      if (child(props, "floor_m").IsDefined()) {
-        if (auto v = as_number(c, child(props, "floor_m"), join(field, "properties.floor_m"),
-                               kNonNegative))
-          fl = *v;
-      }
-      if (child(props, "ceiling_m").IsDefined()) {
-        if (auto v = as_number(c, child(props, "ceiling_m"), join(field, "properties.ceiling_m"),
-                               kPositive))
-          ce = *v;
-      }
-    }
-    if (!(ce > fl)) {
-      c.error(feature, field,
-              "floor (" + fmt(fl) + " m) must be below the ceiling (" + fmt(ce) + " m)");
-      continue;
-    }
-    const std::string id = feature_id(feature, file.stem().string() + "-" + std::to_string(i));
-    for_each_polygon(c, feature, field,
-                     [&](const YAML::Node& rings, const std::string& f, int part) {
-                       auto poly = read_lonlat_polygon(c, rings, f, to_enu);
-                       if (!poly) return;
-                       planner::NoFlyZone z;
-                       z.id = part < 0 ? id : id + "#" + std::to_string(part);
-                       z.shape = planner::NoFlyZone::Shape::kPolygon;
-                       z.polygon = std::move(*poly);
-                       z.floor_m = fl;
-                       z.ceiling_m = ce;
-                       z.active = window;
-                       add_imported_zone(c, feature, field, std::move(z), dropped);
-                     });
-  }
+  for_each_feature(
+      entry, "file", file,
+      [&](const Ctx& c, const YAML::Node& feature, const std::string& field, std::size_t i) {
+        // Per-feature limits override the file's.
+        double fl = floor_m, ce = ceiling_m;
+        const YAML::Node props = child(feature, "properties");
+        if (props.IsMap()) {
+          if (child(props, "floor_m").IsDefined()) {
+            if (auto v = as_number(c, child(props, "floor_m"), join(field, "properties.floor_m"),
+                                   kNonNegative))
+              fl = *v;
+          }
+          if (child(props, "ceiling_m").IsDefined()) {
+            if (auto v = as_number(c, child(props, "ceiling_m"),
+                                   join(field, "properties.ceiling_m"), kPositive))
+              ce = *v;
+          }
+        }
+        if (!(ce > fl)) {
+          c.error(feature, field,
+                  "floor (" + fmt(fl) + " m) must be below the ceiling (" + fmt(ce) + " m)");
+          return;
+        }
+        const std::string id = feature_id(feature, file.stem().string() + "-" + std::to_string(i));
+        for_each_polygon(c, feature, field,
+                         [&](const YAML::Node& rings, const std::string& f, int part) {
+                           auto poly = read_lonlat_polygon(c, rings, f, to_enu);
+                           if (!poly) return;
+                           planner::NoFlyZone z;
+                           z.id = part < 0 ? id : id + "#" + std::to_string(part);
+                           z.shape = planner::NoFlyZone::Shape::kPolygon;
+                           z.polygon = std::move(*poly);
+                           z.floor_m = fl;
+                           z.ceiling_m = ce;
+                           z.active = window;
+                           add_imported_zone(c, feature, field, std::move(z), dropped);
+                         });
+      });
   note_dropped(dropped, "zone(s)", file);
 }
 
