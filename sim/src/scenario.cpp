@@ -14,6 +14,7 @@
 
 #include "skylane/planner/local_frame.hpp"
 #include "skylane/planner/polygon.hpp"
+#include "skylane/sim/osm_buildings.hpp"
 #include "skylane/traffic/names.hpp"
 
 namespace skylane::sim {
@@ -69,6 +70,11 @@ struct Diagnostics {
     os << ": " << field << ": " << what;
     entries.push_back(
         {file, mark.is_null() ? -1 : mark.line, mark.is_null() ? -1 : mark.column, os.str()});
+  }
+  // A message already located by its producer ("file:line: what").
+  void add_raw(std::string text) {
+    ++total;
+    if (entries.size() < kKeep) entries.push_back({"", -1, -1, std::move(text)});
   }
   // In file order (files in order of first mention), at most kMaxErrors lines.
   std::string message() {
@@ -464,6 +470,22 @@ std::optional<YAML::Node> features_of(const Ctx& c, const YAML::Node& root) {
   return child(root, "features");
 }
 
+// The leading number of a tag such as "12", "12.5 m" or "12m"; nullopt when there is none.
+std::optional<double> leading_number(const std::string& s) {
+  char* end = nullptr;
+  const double v = std::strtod(s.c_str(), &end);
+  if (end == s.c_str() || !std::isfinite(v)) return std::nullopt;
+  return v;
+}
+
+std::string list_ids(const std::vector<std::string>& ids) {
+  std::string s;
+  const std::size_t shown = std::min<std::size_t>(ids.size(), 10);
+  for (std::size_t i = 0; i < shown; ++i) s += (i ? ", " : "") + ids[i];
+  if (ids.size() > shown) s += ", ... (" + std::to_string(ids.size() - shown) + " more)";
+  return s;
+}
+
 // ---------------------------------------------------------------------------------------------
 // The loader.
 
@@ -483,6 +505,7 @@ class Loader {
   void read_city(const Map& top);
   void read_procedural(const Map& m);
   void read_geojson_city(const Map& m, const std::filesystem::path& file);
+  void read_osm_city(const std::filesystem::path& file);
   void read_zones(const Map& top);
   void read_zone(const Ctx& c, const YAML::Node& n, const std::string& field);
   void read_zone_files(const Map& top);
@@ -685,16 +708,16 @@ void Loader::read_area(const Map& top) {
 void Loader::read_city(const Map& top) {
   if (!top.has("city")) return;
   const Map m(ctx(), top["city"], "city",
-              {"procedural", "geojson", "default_height_m", "level_height_m"});
+              {"procedural", "geojson", "osm", "default_height_m", "level_height_m"});
   if (!m.ok()) return;
-  if (m.has("procedural") == m.has("geojson")) {
-    m.error("procedural", "give exactly one of procedural or geojson");
+  if (m.has("procedural") + m.has("geojson") + m.has("osm") != 1) {
+    m.ctx().error(m.node(), "city", "give exactly one of procedural, geojson or osm");
     return;
   }
   if (m.has("procedural")) {
     if (m.has("default_height_m") || m.has("level_height_m")) {
       m.error(m.has("default_height_m") ? "default_height_m" : "level_height_m",
-              "only for a geojson city");
+              "only for an imported (geojson or osm) city");
     }
     read_procedural(
         Map(ctx(), m["procedural"], m.path("procedural"),
@@ -704,7 +727,70 @@ void Loader::read_city(const Map& top) {
   }
   m.number("default_height_m", s_.default_building_height_m, kPositive);
   m.number("level_height_m", s_.level_height_m, kPositive);
-  if (auto f = input_file(m, "geojson")) read_geojson_city(m, *f);
+  if (m.has("geojson")) {
+    if (auto f = input_file(m, "geojson")) read_geojson_city(m, *f);
+  } else if (auto f = input_file(m, "osm")) {
+    read_osm_city(*f);
+  }
+}
+
+// OSM is third-party data: a footprint that is not a simple polygon is skipped and said in a
+// note rather than failing the scenario (a GeoJSON city is the user's own and is held to it).
+void Loader::read_osm_city(const std::filesystem::path& file) {
+  auto extract = read_osm_buildings(file);
+  if (!extract) {
+    diag_.add_raw(extract.error());
+    return;
+  }
+  s_.city_file = file;
+  std::vector<std::string> dropped, invalid;
+  std::size_t defaulted = 0;
+  for (const auto& w : extract->buildings) {
+    planner::Building b;
+    b.id = "way/" + std::to_string(w.way_id);
+    planner::Ring ring;
+    for (std::size_t i = 0; i + 1 < w.lat_lon_deg.size(); ++i) {
+      ring.push_back(lonlat_to_enu(w.lat_lon_deg[i].second, w.lat_lon_deg[i].first));
+    }
+    if (auto why = planner::ring_problem(ring)) {
+      invalid.push_back(b.id + " (line " + std::to_string(w.line) + ": " + *why + ")");
+      continue;
+    }
+    if (!box_of(ring).overlaps(s_.airspace.area)) {
+      dropped.push_back(b.id);
+      continue;
+    }
+    // 0 stands for "absent or unusable".
+    const double h = w.height ? leading_number(*w.height).value_or(0) : 0;
+    const double l = w.levels ? leading_number(*w.levels).value_or(0) : 0;
+    if (h > 0) {
+      b.height_m = h;
+    } else if (l > 0) {
+      b.height_m = l * s_.level_height_m;
+    } else {
+      b.height_m = s_.default_building_height_m;
+      ++defaulted;
+    }
+    b.footprint.outer = std::move(ring);
+    s_.airspace.buildings.push_back(std::move(b));
+  }
+  note_dropped(dropped, "building footprint(s)", file);
+  const std::string name = file.filename().string();
+  if (!invalid.empty()) {
+    note(std::to_string(invalid.size()) + " building footprint(s) of " + name +
+         " skipped, not simple polygons: " + list_ids(invalid));
+  }
+  if (defaulted > 0) {
+    note(std::to_string(defaulted) + " building(s) of " + name +
+         " without a usable height or building:levels got city.default_height_m (" +
+         fmt(s_.default_building_height_m) + " m)");
+  }
+  if (extract->open_ways + extract->incomplete_ways + extract->relations > 0) {
+    note(name + ": not imported: " + std::to_string(extract->open_ways) + " unclosed and " +
+         std::to_string(extract->incomplete_ways) +
+         " incomplete building ways (nodes outside the extract), " +
+         std::to_string(extract->relations) + " building multipolygon relations");
+  }
 }
 
 void Loader::read_procedural(const Map& m) {
@@ -752,11 +838,7 @@ std::optional<YAML::Node> Loader::load_json(const Map& m, const std::string& key
 // Leading number of a GeoJSON property that may be a number or a string such as "12 m".
 std::optional<double> property_number(const YAML::Node& n) {
   if (!n.IsDefined() || !n.IsScalar()) return std::nullopt;
-  const std::string& s = n.Scalar();
-  char* end = nullptr;
-  const double v = std::strtod(s.c_str(), &end);
-  if (end == s.c_str() || !std::isfinite(v)) return std::nullopt;
-  return v;
+  return leading_number(n.Scalar());
 }
 
 // Calls f(ctx, polygon_rings_node, field, part) for each polygon of a Polygon or MultiPolygon
@@ -821,14 +903,6 @@ std::string feature_id(const YAML::Node& feature, const std::string& fallback) {
     }
   }
   return fallback;
-}
-
-std::string list_ids(const std::vector<std::string>& ids) {
-  std::string s;
-  const std::size_t shown = std::min<std::size_t>(ids.size(), 10);
-  for (std::size_t i = 0; i < shown; ++i) s += (i ? ", " : "") + ids[i];
-  if (ids.size() > shown) s += ", ... (" + std::to_string(ids.size() - shown) + " more)";
-  return s;
 }
 
 void Loader::note_dropped(const std::vector<std::string>& ids, const char* what,

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <GeographicLib/LocalCartesian.hpp>
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <set>
@@ -187,6 +188,35 @@ TEST(Scenario, FinnishZonesImportAroundHelsinkiVantaa) {
     EXPECT_DOUBLE_EQ(z.ceiling_m, 150);
   }
   EXPECT_TRUE(found);
+}
+
+TEST(Scenario, OsmCityFromLowerManhattan) {
+  const auto osm = skylane::test::shared_data("osm/nyc_lower_manhattan_valhalla.osm");
+  SKYLANE_REQUIRE_DATA(osm);
+  auto r = load_scenario_text(
+      "origin: {lat_deg: 40.7364, lon_deg: -74.0066}\n"
+      "area: {size_m: [1400, 900]}\n"
+      "city: {osm: " +
+          osm.string() + "}\n",
+      "t.yaml");
+  ASSERT_TRUE(r.ok()) << r.error();
+  const auto& b = r->airspace.buildings;
+  ASSERT_GT(b.size(), 1000u);
+  // Way 248163356 (height 16.2): its first node 2550051811 is at 40.7334894, -74.0005831.
+  const auto it =
+      std::find_if(b.begin(), b.end(), [](const auto& x) { return x.id == "way/248163356"; });
+  ASSERT_NE(it, b.end());
+  EXPECT_DOUBLE_EQ(it->height_m, 16.2);
+  EXPECT_EQ(it->footprint.outer.size(), 9u);  // 10 refs, closed
+  const GeographicLib::LocalCartesian lc(40.7364, -74.0066, 0);
+  double x, y, h;
+  lc.Forward(40.7334894, -74.0005831, 0, x, y, h);
+  EXPECT_NEAR(it->footprint.outer[0].x(), x, 1e-6);
+  EXPECT_NEAR(it->footprint.outer[0].y(), y, 1e-6);
+  for (const auto& x : b) {
+    ASSERT_GT(x.height_m, 0) << x.id;
+    ASSERT_FALSE(skylane::planner::ring_problem(x.footprint.outer)) << x.id;
+  }
 }
 
 TEST(Scenario, Ed269ZoneImport) {
