@@ -414,10 +414,13 @@ bool zone_overlaps_area(const planner::NoFlyZone& z, const planner::Area& a) {
 }
 
 // A ring from a list of [a, b] pairs, converted by `to_enu`. GeoJSON closes its rings: a last
-// vertex equal to the first is dropped.
+// vertex equal to the first is dropped, and so are consecutive repeats of a vertex (common in
+// digitised data, and the same ring). With `cull`, a ring wholly outside that area comes back
+// empty without the simplicity check: imported data far from the scenario is dropped, not judged.
 template <class F>
 std::optional<planner::Ring> read_ring(const Ctx& c, const YAML::Node& n, const std::string& field,
-                                       Range ra, Range rb, F to_enu) {
+                                       Range ra, Range rb, F to_enu,
+                                       const planner::Area* cull = nullptr) {
   if (!n.IsSequence() || n.size() < 3) {
     c.error(n, field,
             "expected a list of at least 3 vertices, got " +
@@ -450,10 +453,12 @@ std::optional<planner::Ring> read_ring(const Ctx& c, const YAML::Node& n, const 
     raw.emplace_back(*a, *b);
   }
   if (!ok) return std::nullopt;
-  if (raw.size() > 3 && raw.front() == raw.back()) raw.pop_back();
+  raw.erase(std::unique(raw.begin(), raw.end()), raw.end());
+  while (raw.size() > 1 && raw.front() == raw.back()) raw.pop_back();
   planner::Ring ring;
   ring.reserve(raw.size());
   for (const auto& [a, b] : raw) ring.push_back(to_enu(a, b));
+  if (cull && !box_of(ring).overlaps(*cull)) return planner::Ring{};
   if (auto why = planner::ring_problem(ring)) {
     c.error(n, field, "not a simple polygon: " + *why);
     return std::nullopt;
@@ -870,19 +875,22 @@ void for_each_polygon(const Ctx& c, const YAML::Node& feature, const std::string
   }
 }
 
-// The polygon (outer ring and holes) of GeoJSON rings in lon/lat degrees.
+// The polygon (outer ring and holes) of GeoJSON rings in lon/lat degrees; an empty outer ring
+// when it lies wholly outside `cull`.
 template <class F>
 std::optional<planner::Polygon> read_lonlat_polygon(const Ctx& c, const YAML::Node& rings,
-                                                    const std::string& field, F to_enu) {
+                                                    const std::string& field, F to_enu,
+                                                    const planner::Area* cull) {
   if (!rings.IsSequence() || rings.size() == 0) {
     c.error(rings, field, "expected a list of rings, got " + describe(rings));
     return std::nullopt;
   }
   planner::Polygon poly;
   for (std::size_t r = 0; r < rings.size(); ++r) {
-    auto ring =
-        read_ring(c, rings[r], index(field, r), between(-180, 180), between(-90, 90), to_enu);
+    auto ring = read_ring(c, rings[r], index(field, r), between(-180, 180), between(-90, 90),
+                          to_enu, r == 0 ? cull : nullptr);
     if (!ring) return std::nullopt;
+    if (r == 0 && ring->empty()) return poly;  // outside: the caller drops it
     if (r == 0) {
       poly.outer = std::move(*ring);
     } else {
@@ -944,7 +952,7 @@ void Loader::read_geojson_city(const Map& m, const std::filesystem::path& file) 
         const std::string id = feature_id(feature, "building-" + std::to_string(i));
         for_each_polygon(c, feature, field,
                          [&](const YAML::Node& rings, const std::string& f, int part) {
-                           auto poly = read_lonlat_polygon(c, rings, f, to_enu);
+                           auto poly = read_lonlat_polygon(c, rings, f, to_enu, &s_.airspace.area);
                            if (!poly) return;
                            planner::Building b;
                            b.id = part < 0 ? id : id + "#" + std::to_string(part);
@@ -1124,7 +1132,7 @@ void Loader::read_geojson_zones(const Map& entry, const std::filesystem::path& f
         const std::string id = feature_id(feature, file.stem().string() + "-" + std::to_string(i));
         for_each_polygon(c, feature, field,
                          [&](const YAML::Node& rings, const std::string& f, int part) {
-                           auto poly = read_lonlat_polygon(c, rings, f, to_enu);
+                           auto poly = read_lonlat_polygon(c, rings, f, to_enu, &s_.airspace.area);
                            if (!poly) return;
                            planner::NoFlyZone z;
                            z.id = part < 0 ? id : id + "#" + std::to_string(part);
@@ -1204,8 +1212,8 @@ void Loader::read_ed269_zones(const Map& entry, const std::filesystem::path& fil
       const std::string hf = join(gf, "horizontalProjection");
       const std::string type = child(hp, "type").IsScalar() ? child(hp, "type").Scalar() : "";
       if (type == "Polygon") {
-        auto poly =
-            read_lonlat_polygon(c, child(hp, "coordinates"), join(hf, "coordinates"), to_enu);
+        auto poly = read_lonlat_polygon(c, child(hp, "coordinates"), join(hf, "coordinates"),
+                                        to_enu, &s_.airspace.area);
         if (!poly) continue;
         z.shape = planner::NoFlyZone::Shape::kPolygon;
         z.polygon = std::move(*poly);

@@ -219,6 +219,41 @@ TEST(Scenario, OsmCityFromLowerManhattan) {
   }
 }
 
+// All four Finnish files at once: real digitised data (repeated vertices, 400-gons) loads, and
+// features far from the area are dropped before their geometry is judged.
+TEST(Scenario, AllFinnishZoneFilesLoad) {
+  const auto dir = skylane::test::shared_data("geozones/finland_dronemap");
+  SKYLANE_REQUIRE_DATA(dir);
+  std::string yaml =
+      "origin: {lat_deg: 60.3172, lon_deg: 24.9633}\narea: {size_m: 4000}\n"
+      "zone_files:\n";
+  for (const char* f : {"lentokentat", "rajoitukset", "sup", "valvottu"}) {
+    yaml += "  - {file: " + (dir / (std::string(f) + ".geojson")).string() + "}\n";
+  }
+  auto r = load_scenario_text(yaml, "t.yaml");
+  ASSERT_TRUE(r.ok()) << r.error();
+  EXPECT_EQ(r->notes.size(), 4u);
+  std::set<std::string> ids;
+  for (const auto& z : r->airspace.zones) ids.insert(z.id);
+  EXPECT_TRUE(ids.count("EFHK_CTR_N"));
+}
+
+TEST(Scenario, RepeatedConsecutiveVerticesAreTheSameRing) {
+  auto r =
+      load_scenario_text(kBase +
+                             "zones:\n"
+                             "  - polygon_m: [[0, 0], [100, 0], [100, 0], [100, 100], [0, 0]]\n",
+                         "t.yaml");
+  ASSERT_TRUE(r.ok()) << r.error();
+  EXPECT_EQ(r->airspace.zones[0].polygon.outer.size(), 3u);
+  // A repeat that is not consecutive is a pinch, still an error.
+  const auto e = errors_of(kBase +
+                           "zones:\n"
+                           "  - polygon_m: [[0, 0], [50, 50], [100, 0], [100, 100], [50, 50], "
+                           "[0, 100]]\n");
+  EXPECT_HAS(e, "t.yaml:4:16: zones[0].polygon_m: not a simple polygon");
+}
+
 TEST(Scenario, Ed269ZoneImport) {
   const auto file = skylane::test::shared_data("geozones/interuss_cis_source_sample_ed269.json");
   SKYLANE_REQUIRE_DATA(file);
