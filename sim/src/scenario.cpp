@@ -620,13 +620,10 @@ std::optional<Scenario> Loader::load(const YAML::Node& root) {
   read_uav(top);  // before the city: buildings are inflated by the UAV radius
   // With a broken origin or area the sections below are still checked (every error at once),
   // against a stand-in frame; the outcome is discarded anyway.
-  const bool frame_ok = frame_.has_value();
-  if (!frame_ok) frame_.emplace(planner::GeoOrigin{});
-  {
-    read_city(top);
-    read_zones(top);
-    read_zone_files(top);
-  }
+  if (!frame_) frame_.emplace(planner::GeoOrigin{});
+  read_city(top);
+  read_zones(top);
+  read_zone_files(top);
   if (area_ok_) {
     // The planner cuts dense grids from the map: bound the voxel count of the whole volume.
     const auto& a = s_.airspace.area;
