@@ -1,0 +1,40 @@
+#pragma once
+// The run checksum: a 64-bit FNV-1a over 64-bit words (instead of bytes), with a splitmix
+// finaliser per tick. States are quantised first (mm, mm/s) so the hash says "same trajectory to
+// the millimetre", and two runs compare at a glance.
+#include <cmath>
+#include <cstdint>
+
+#include <Eigen/Core>
+
+namespace skylane::sim {
+
+class Checksum {
+ public:
+  static constexpr std::uint64_t kOffset = 0xcbf29ce484222325ull;
+  static constexpr std::uint64_t kPrime = 0x100000001b3ull;
+
+  void word(std::uint64_t w) { h_ = (h_ ^ w) * kPrime; }
+  // Quantised to 1/scale (scale 1000: mm for metres), rounded half away from zero.
+  void quantised(double x, double scale = 1000.0) {
+    word(static_cast<std::uint64_t>(std::llround(x * scale)));
+  }
+  void vec(const Eigen::Vector3d& v, double scale = 1000.0) {
+    quantised(v.x(), scale);
+    quantised(v.y(), scale);
+    quantised(v.z(), scale);
+  }
+  // Closes a tick: avalanche so that a change in tick k spreads into every later value.
+  void seal() {
+    std::uint64_t x = h_ + 0x9e3779b97f4a7c15ull;
+    x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ull;
+    x = (x ^ (x >> 27)) * 0x94d049bb133111ebull;
+    h_ = x ^ (x >> 31);
+  }
+  std::uint64_t value() const { return h_; }
+
+ private:
+  std::uint64_t h_ = kOffset;
+};
+
+}  // namespace skylane::sim

@@ -1,0 +1,87 @@
+#pragma once
+// The flight controller: follows the route's waypoint stack (the paper's scheme: the next
+// waypoint is popped once the UAV is within the acceptance radius), turns the wanted velocity
+// into a thrust force for the dynamics, and moves the UAV through its phases
+//   TAKEOFF (next waypoint index <= 1: the vertical climb) -> CRUISE -> LANDING (the last
+//   waypoint is next) -> LANDED (within the acceptance radius horizontally and less than one
+//   UAV radius above the destination);
+// AVOIDING flies the externally commanded velocity instead of the route until released.
+//
+// Limits: the wanted velocity never exceeds the max speed (3D), the cruise speed (horizontal),
+// the climb and descent rates; the velocity loop moves the velocity along a straight line
+// towards the wanted one (per axis group, horizontal and vertical), so the true velocity stays in the
+// same limits up to the disturbance the observer has not yet cancelled. The commanded
+// acceleration is clamped to max_accel. Before a waypoint the speed is cut so that the UAV can
+// brake (at half the max acceleration) to the corner speed of the next leg, and to zero at the
+// destination, so it lands inside the acceptance radius.
+//
+// Thrust = m (a_cmd + g z) - drag(v, no wind) - m d_hat, where d_hat is a disturbance observer's
+// low-passed estimate of the unexplained acceleration (wind, drag error): the controller does not
+// know the wind, it compensates what it measures.
+//
+// GPS error model (optional): the controller sees pos + e, with e a first-order Gauss-Markov
+// process per axis (time constant gps_tau_s, stationary sigma h / v), drawn from a counter-based
+// generator keyed by (seed, UAV id, tick, axis): independent of slot order and thread count.
+// Velocity is seen true (GNSS Doppler and the IMU are far better than position).
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "skylane/sim/world.hpp"
+
+namespace skylane::sim {
+
+struct ControllerConfig {
+  double dt_s = 0.1;
+  double gravity_mps2 = 9.80665;
+  double gps_sigma_h_m = 0;  // 0: no GPS error
+  double gps_sigma_v_m = 0;
+  double gps_tau_s = 30;     // correlation time of the GPS error
+  std::uint64_t gps_seed = 1;
+};
+
+// What the controller reports back for one tick.
+struct ControllerEvents {
+  std::vector<UavId> landed;     // ids that touched down this tick (phase now kLanded)
+  std::vector<UavId> popped;     // ids that popped a waypoint this tick (one entry per pop)
+};
+
+class Controller {
+ public:
+  Controller(const UavParams& params, const ControllerConfig& config);
+
+  // One tick for every non-external slot: GPS error, waypoint pops, phase changes, the wanted
+  // velocity and w.thrust_N. routes_m is indexed by UAV id (the route each UAV flies).
+  void update(World& w, std::span<const std::vector<Eigen::Vector3d>> routes_m, std::int64_t tick,
+              ControllerEvents& events);
+
+  // The wanted velocity towards `target` from `pos`, for a leg whose end has the corner speed
+  // `end_speed_mps`, within the UAV's limits and the cruise speed. Pure; exposed for tests.
+  Eigen::Vector3d wanted_velocity(const Eigen::Vector3d& pos_m, const Eigen::Vector3d& target_m,
+                                  double cruise_mps, double end_speed_mps) const;
+
+  // Largest speed along unit direction u allowed by max speed, cruise (horizontal), climb and
+  // descent rates.
+  double speed_limit(const Eigen::Vector3d& u, double cruise_mps) const;
+
+  // The velocity clamped into the same limits (used for commanded AVOIDING velocities).
+  Eigen::Vector3d clamp_velocity(const Eigen::Vector3d& v_mps, double cruise_mps) const;
+
+  // The phase implied by the next waypoint index on a route of n waypoints.
+  static Phase route_phase(std::uint32_t next_waypoint, std::size_t n);
+
+  const UavParams& params() const { return params_; }
+
+ private:
+  double corner_speed(std::span<const Eigen::Vector3d> route, std::uint32_t k, double cruise_mps) const;
+  void gps(World& w, std::uint32_t s, std::int64_t tick) const;
+
+  UavParams params_;
+  ControllerConfig config_;
+  double gps_decay_ = 0;   // exp(-dt / tau)
+  double gps_drive_ = 0;   // sqrt(1 - decay^2)
+};
+
+}  // namespace skylane::sim

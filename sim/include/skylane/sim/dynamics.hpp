@@ -1,0 +1,81 @@
+#pragma once
+// The physical world, in Bullet: each airborne UAV is a btRigidBody sphere (radius and mass from
+// UavParams) driven by the controller's thrust plus quadratic aerodynamic drag against the wind,
+// under gravity; the buildings are static btBvhTriangleMeshShape prisms extruded from their real
+// footprints. One fixed Bullet step of exactly dt per tick (stepSimulation(dt, 0)).
+//
+// Contacts: Bullet's btDbvtBroadphase yields candidate pairs over each body's swept AABB for the
+// step (start to end position); every candidate is then tested exactly over the whole step, so a
+// fast UAV cannot tunnel through a wall or through another UAV between two ticks:
+//   - UAV vs building: Bullet's swept-sphere cast (objectQuerySingle) from the start to the end
+//     position, plus a discrete contact test at the end position;
+//   - UAV vs UAV: closest approach of the two linear motions within the step <= r_a + r_b;
+//   - UAV vs ground: the centre below z = -radius (a crash unless it was landing).
+// Bullet's own narrowphase and contact response are switched off: a touch is a crash, not a
+// bounce. Bullet types stay inside dynamics.cpp.
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "skylane/planner/airspace_spec.hpp"
+#include "skylane/sim/world.hpp"
+
+namespace skylane::sim {
+
+struct DynamicsConfig {
+  double dt_s = 0.1;
+  Eigen::Vector3d wind_mps{0, 0, 0};  // ENU air velocity, constant over the run
+  double gravity_mps2 = 9.80665;
+};
+
+enum class ContactKind : std::uint8_t { kBuilding, kUav, kGround };
+
+struct Contact {
+  UavId uav = 0;
+  ContactKind kind = ContactKind::kBuilding;
+  std::uint32_t other = 0;      // kUav: the other UAV's id (> uav); kBuilding: building index
+  Eigen::Vector3d where_m{0, 0, 0};  // ENU point of first touch (UAV centre at impact)
+  double fraction = 1;          // of the step at which the touch happened, [0, 1]
+};
+
+class Dynamics {
+ public:
+  Dynamics(const UavParams& params, const DynamicsConfig& config);
+  ~Dynamics();
+  Dynamics(const Dynamics&) = delete;
+  Dynamics& operator=(const Dynamics&) = delete;
+
+  // Static prisms, one Bullet object per building (so the broadphase only pairs a UAV with the
+  // buildings near it). Contacts name the building by its index in this span.
+  void add_buildings(std::span<const planner::Building> buildings);
+  std::size_t building_count() const;
+
+  // Mirror World's slots: add_body for the slot World::add just made (slot == body count),
+  // remove_body with the same slot right before World::remove (swap-remove as well).
+  void add_body(std::uint32_t slot, UavId id, const Eigen::Vector3d& pos_m,
+                const Eigen::Vector3d& vel_mps);
+  void remove_body(std::uint32_t slot);
+  std::size_t body_count() const;
+
+  // Applies w.thrust_N and the drag to every body, steps Bullet once by dt, writes the new
+  // w.pos_m / w.vel_mps / w.flown_m, and appends this step's contacts to `contacts`, sorted by
+  // (uav, kind, other). External slots (kFlagExternal) are moved to their given state instead.
+  void step(World& w, std::vector<Contact>& contacts);
+
+  // Drag force (N) on a UAV flying at ground velocity v in wind w: -k |v - w| (v - w).
+  static Eigen::Vector3d drag_N(double k_kg_m, const Eigen::Vector3d& vel_mps,
+                                const Eigen::Vector3d& wind_mps);
+
+  const DynamicsConfig& config() const { return config_; }
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+  UavParams params_;
+  DynamicsConfig config_;
+};
+
+}  // namespace skylane::sim

@@ -1,0 +1,154 @@
+#include "skylane/sim/controller.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "skylane/sim/random.hpp"
+
+namespace skylane::sim {
+
+Controller::Controller(const UavParams& params, const ControllerConfig& config)
+    : params_(params), config_(config) {
+  gps_decay_ = config.gps_tau_s > 0 ? std::exp(-config.dt_s / config.gps_tau_s) : 0.0;
+  gps_drive_ = std::sqrt(1.0 - gps_decay_ * gps_decay_);
+}
+
+Phase Controller::route_phase(std::uint32_t k, std::size_t n) {
+  if (k + 1 >= n) return Phase::kLanding;
+  if (k <= 1) return Phase::kTakeoff;
+  return Phase::kCruise;
+}
+
+double Controller::speed_limit(const Eigen::Vector3d& u, double cruise_mps) const {
+  double s = params_.max_speed_mps;
+  const double h = std::hypot(u.x(), u.y());
+  if (h > 1e-12) s = std::min(s, cruise_mps / h);
+  if (u.z() > 1e-12) s = std::min(s, params_.max_climb_mps / u.z());
+  if (u.z() < -1e-12) s = std::min(s, params_.max_descent_mps / -u.z());
+  return std::max(s, 0.0);
+}
+
+Eigen::Vector3d Controller::clamp_velocity(const Eigen::Vector3d& v, double cruise_mps) const {
+  const double n = v.norm();
+  if (n <= 0) return Eigen::Vector3d::Zero();
+  return v / n * std::min(n, speed_limit(v / n, cruise_mps));
+}
+
+Eigen::Vector3d Controller::wanted_velocity(const Eigen::Vector3d& pos, const Eigen::Vector3d& target,
+                                            double cruise_mps, double end_speed_mps) const {
+  const Eigen::Vector3d d = target - pos;
+  const double dist = d.norm();
+  if (dist <= 1e-9) return Eigen::Vector3d::Zero();
+  const Eigen::Vector3d u = d / dist;
+  const double brake = 0.5 * params_.max_accel_mps2;
+  const double s = std::min(speed_limit(u, cruise_mps), std::sqrt(end_speed_mps * end_speed_mps + 2 * brake * dist));
+  return u * s;
+}
+
+double Controller::corner_speed(std::span<const Eigen::Vector3d> route, std::uint32_t k, double cruise) const {
+  if (k + 1 >= route.size()) return 0;  // the destination: stop there
+  if (k == 0) return speed_limit(Eigen::Vector3d::UnitZ(), cruise);
+  const Eigen::Vector3d in = route[k] - route[k - 1], out = route[k + 1] - route[k];
+  if (in.norm() < 1e-9 || out.norm() < 1e-9) return 0;
+  const double c = in.normalized().dot(out.normalized());
+  // The slowest speed kept through a corner: one that turns 90 degrees within the acceptance
+  // radius at max acceleration.
+  const double v_min = std::sqrt(params_.max_accel_mps2 * params_.acceptance_radius_m);
+  const double v_out = speed_limit(out.normalized(), cruise);
+  const double v_in = speed_limit(in.normalized(), cruise);
+  return std::min({v_in, v_out, std::max(v_min, v_out * std::max(c, 0.0))});
+}
+
+void Controller::gps(World& w, std::uint32_t s, std::int64_t tick) const {
+  Eigen::Vector3d& e = w.gps_error_m[s];
+  if (!(w.flags[s] & kFlagGpsError)) {
+    w.seen_m[s] = w.pos_m[s];
+    return;
+  }
+  const double sigma[3] = {config_.gps_sigma_h_m, config_.gps_sigma_h_m, config_.gps_sigma_v_m};
+  const auto t = static_cast<std::uint64_t>(tick);
+  for (int a = 0; a < 3; ++a) {
+    const double n = normal01(key64(config_.gps_seed, w.id[s], t, 2 * a), key64(config_.gps_seed, w.id[s], t, 2 * a + 1));
+    e[a] = gps_decay_ * e[a] + gps_drive_ * sigma[a] * n;
+  }
+  w.seen_m[s] = w.pos_m[s] + e;
+}
+
+void Controller::update(World& w, std::span<const std::vector<Eigen::Vector3d>> routes_m, std::int64_t tick,
+                        ControllerEvents& events) {
+  const double dt = config_.dt_s;
+  const double m = params_.mass_kg;
+  const bool gps_on = config_.gps_sigma_h_m > 0 || config_.gps_sigma_v_m > 0;
+  const double acc_r = params_.acceptance_radius_m;
+  for (std::uint32_t s = 0; s < w.size(); ++s) {
+    if (w.flags[s] & kFlagExternal) continue;
+    if (gps_on) w.flags[s] |= kFlagGpsError;
+    gps(w, s, tick);
+    const std::vector<Eigen::Vector3d>& route = routes_m[w.id[s]];
+    const std::size_t n = route.size();
+    const Eigen::Vector3d& p = w.seen_m[s];
+    const double cruise = w.cruise_speed_mps[s];
+
+    // Waypoint stack: pop every waypoint already within the acceptance radius (not the last).
+    std::uint32_t& k = w.waypoint[s];
+    while (k + 1 < n && (route[k] - p).norm() < acc_r) {
+      ++k;
+      events.popped.push_back(w.id[s]);
+    }
+    if (w.phase[s] != Phase::kAvoiding) w.phase[s] = route_phase(k, n);
+    if (w.phase[s] == Phase::kLanding && n > 0) {
+      const Eigen::Vector3d d = route[n - 1] - p;
+      if (std::hypot(d.x(), d.y()) < acc_r && -d.z() < params_.radius_m) {
+        w.phase[s] = Phase::kLanded;
+        w.thrust_N[s].setZero();
+        events.landed.push_back(w.id[s]);
+        continue;
+      }
+    }
+
+    Eigen::Vector3d v_want;
+    if (w.phase[s] == Phase::kAvoiding) {
+      v_want = clamp_velocity(w.cmd_vel_mps[s], std::max(cruise, w.cmd_vel_mps[s].head<2>().norm()));
+    } else {
+      v_want = wanted_velocity(p, route[k], cruise, corner_speed(route, k, cruise));
+    }
+
+    // Disturbance observer: the acceleration measured over the last tick minus the one asked.
+    const Eigen::Vector3d& v = w.vel_mps[s];
+    {
+      const Eigen::Vector3d a_meas = (v - w.last_vel_mps[s]) / dt;
+      const Eigen::Vector3d e = a_meas - w.accel_cmd_mps2[s] + w.disturbance_mps2[s];
+      w.disturbance_mps2[s] += params_.observer_gain * (e - w.disturbance_mps2[s]);
+    }
+    w.last_vel_mps[s] = v;
+
+    // Velocity loop; each step is a fraction (gain dt <= 1) of the way to v_want, so it never
+    // overshoots. The acceleration budget goes to the vertical first (holding the echelon matters
+    // more than the track), the horizontal gets what is left: |a| <= max_accel always.
+    Eigen::Vector3d a = params_.velocity_gain_per_s * (v_want - v);
+    const double a_max = params_.max_accel_mps2;
+    a.z() = std::clamp(a.z(), -a_max, a_max);
+    const double h_budget = std::sqrt(std::max(0.0, a_max * a_max - a.z() * a.z()));
+    const double ah = std::hypot(a.x(), a.y());
+    if (ah > h_budget) a.head<2>() *= h_budget / ah;
+    w.accel_cmd_mps2[s] = a;
+    const Eigen::Vector3d drag_est = -params_.drag_coeff_kg_m * v.norm() * v;
+    w.thrust_N[s] = m * (a - w.disturbance_mps2[s]) - drag_est;
+    w.thrust_N[s].z() += m * config_.gravity_mps2;
+
+    // Attitude bookkeeping: heading from the track, bank of a coordinated turn.
+    const double vh = std::hypot(v.x(), v.y());
+    if (vh > 0.1) {
+      const double heading = std::atan2(v.y(), v.x());
+      double turn = heading - w.heading_rad[s];
+      turn = std::remainder(turn, 6.283185307179586);
+      const double bank = std::atan(vh * (turn / dt) / config_.gravity_mps2);
+      w.roll_rate_rps[s] = (bank - w.bank_rad[s]) / dt;
+      w.bank_rad[s] = bank;
+      w.heading_rad[s] = heading;
+    }
+  }
+}
+
+}  // namespace skylane::sim

@@ -1,0 +1,233 @@
+#include "skylane/sim/dynamics.hpp"
+
+#include <btBulletCollisionCommon.h>
+#include <btBulletDynamicsCommon.h>
+#include <BulletCollision/CollisionDispatch/btSimulationIslandManager.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "skylane/sim/footprint_mesh.hpp"
+
+namespace skylane::sim {
+
+namespace {
+
+// Collision groups: UAVs meet buildings and UAVs; buildings never meet buildings.
+constexpr int kGroupUav = 1 << 6;
+constexpr int kGroupBuilding = 1 << 7;
+// User index 2 says what a collision object is.
+constexpr int kTagUav = 1;
+constexpr int kTagBuilding = 2;
+
+btVector3 bt(const Eigen::Vector3d& v) {
+  return {static_cast<btScalar>(v.x()), static_cast<btScalar>(v.y()), static_cast<btScalar>(v.z())};
+}
+Eigen::Vector3d eig(const btVector3& v) { return {v.x(), v.y(), v.z()}; }
+
+// Bullet's narrowphase is not used: contacts come from the exact swept tests in step().
+void no_narrowphase(btBroadphasePair&, btCollisionDispatcher&, const btDispatcherInfo&) {}
+
+struct DiscreteTouch : btCollisionWorld::ContactResultCallback {
+  bool hit = false;
+  btVector3 where{0, 0, 0};
+  btScalar addSingleResult(btManifoldPoint& cp, const btCollisionObjectWrapper*, int, int,
+                           const btCollisionObjectWrapper*, int, int) override {
+    if (cp.getDistance() <= 0) {
+      hit = true;
+      where = cp.getPositionWorldOnA();
+    }
+    return 0;
+  }
+};
+
+// Fraction s in [0, 1] minimising |d0 + s dd|.
+double closest_fraction(const Eigen::Vector3d& d0, const Eigen::Vector3d& dd) {
+  const double a = dd.squaredNorm();
+  if (a <= 0) return 0;
+  return std::clamp(-d0.dot(dd) / a, 0.0, 1.0);
+}
+
+}  // namespace
+
+struct Dynamics::Impl {
+  btDefaultCollisionConfiguration collision_config;
+  btCollisionDispatcher dispatcher{&collision_config};
+  btDbvtBroadphase broadphase;
+  btSequentialImpulseConstraintSolver solver;
+  btDiscreteDynamicsWorld world{&dispatcher, &broadphase, &solver, &collision_config};
+  btSphereShape sphere;
+
+  struct BuildingBody {
+    std::unique_ptr<btTriangleMesh> mesh;
+    std::unique_ptr<btBvhTriangleMeshShape> shape;
+    std::unique_ptr<btCollisionObject> object;
+  };
+  std::vector<BuildingBody> buildings;
+  std::vector<std::unique_ptr<btRigidBody>> bodies;  // (n) parallel to World's slots
+  std::vector<Eigen::Vector3d> start_m;              // (n) scratch: positions before the step
+
+  explicit Impl(double radius_m) : sphere(static_cast<btScalar>(radius_m)) {
+    dispatcher.setNearCallback(no_narrowphase);
+    // One island for everything: no per-step island sorting, nothing to solve anyway.
+    world.getSimulationIslandManager()->setSplitIslands(false);
+    world.getSolverInfo().m_numIterations = 1;
+  }
+  ~Impl() {
+    for (auto& b : bodies) world.removeRigidBody(b.get());
+    for (auto& b : buildings) world.removeCollisionObject(b.object.get());
+  }
+};
+
+Dynamics::Dynamics(const UavParams& params, const DynamicsConfig& config)
+    : impl_(std::make_unique<Impl>(params.radius_m)), params_(params), config_(config) {
+  impl_->world.setGravity(btVector3(0, 0, static_cast<btScalar>(-config.gravity_mps2)));
+}
+
+Dynamics::~Dynamics() = default;
+
+Eigen::Vector3d Dynamics::drag_N(double k_kg_m, const Eigen::Vector3d& vel_mps,
+                                 const Eigen::Vector3d& wind_mps) {
+  const Eigen::Vector3d air = vel_mps - wind_mps;
+  return -k_kg_m * air.norm() * air;
+}
+
+void Dynamics::add_buildings(std::span<const planner::Building> buildings) {
+  for (const auto& b : buildings) {
+    const PrismMesh prism = extrude(b.footprint, 0.0, b.height_m);
+    Impl::BuildingBody body;
+    body.mesh = std::make_unique<btTriangleMesh>(true, false);
+    for (const auto& t : prism.triangles)
+      body.mesh->addTriangle(bt(prism.vertices_m[t[0]]), bt(prism.vertices_m[t[1]]),
+                             bt(prism.vertices_m[t[2]]), false);
+    if (body.mesh->getNumTriangles() == 0) continue;
+    body.shape = std::make_unique<btBvhTriangleMeshShape>(body.mesh.get(), true, true);
+    body.object = std::make_unique<btCollisionObject>();
+    body.object->setCollisionShape(body.shape.get());
+    body.object->setCollisionFlags(btCollisionObject::CF_STATIC_OBJECT);
+    body.object->setUserIndex(static_cast<int>(&b - buildings.data()));
+    body.object->setUserIndex2(kTagBuilding);
+    impl_->world.addCollisionObject(body.object.get(), kGroupBuilding, kGroupUav);
+    impl_->buildings.push_back(std::move(body));
+  }
+}
+
+std::size_t Dynamics::building_count() const { return impl_->buildings.size(); }
+std::size_t Dynamics::body_count() const { return impl_->bodies.size(); }
+
+void Dynamics::add_body(std::uint32_t slot, UavId id, const Eigen::Vector3d& pos_m,
+                        const Eigen::Vector3d& vel_mps) {
+  const auto mass = static_cast<btScalar>(params_.mass_kg);
+  btVector3 inertia(0, 0, 0);
+  impl_->sphere.calculateLocalInertia(mass, inertia);
+  btRigidBody::btRigidBodyConstructionInfo info(mass, nullptr, &impl_->sphere, inertia);
+  info.m_startWorldTransform.setIdentity();
+  info.m_startWorldTransform.setOrigin(bt(pos_m));
+  info.m_linearDamping = 0;  // drag is applied explicitly against the wind
+  info.m_angularDamping = 0;
+  auto body = std::make_unique<btRigidBody>(info);
+  body->setLinearVelocity(bt(vel_mps));
+  body->setAngularFactor(0);
+  body->setActivationState(DISABLE_DEACTIVATION);
+  body->setCollisionFlags(body->getCollisionFlags() | btCollisionObject::CF_NO_CONTACT_RESPONSE);
+  body->setUserIndex(static_cast<int>(id));
+  body->setUserIndex2(kTagUav);
+  impl_->world.addRigidBody(body.get(), kGroupUav, kGroupUav | kGroupBuilding);
+  if (slot != impl_->bodies.size()) std::abort();  // slots must mirror World::add
+  impl_->bodies.push_back(std::move(body));
+}
+
+void Dynamics::remove_body(std::uint32_t slot) {
+  auto& bodies = impl_->bodies;
+  impl_->world.removeRigidBody(bodies[slot].get());
+  if (slot + 1 != bodies.size()) bodies[slot] = std::move(bodies.back());
+  bodies.pop_back();
+}
+
+void Dynamics::step(World& w, std::vector<Contact>& contacts) {
+  auto& I = *impl_;
+  const std::size_t n = w.size();
+  I.start_m.resize(n);
+  const double dt = config_.dt_s;
+  for (std::size_t s = 0; s < n; ++s) {
+    btRigidBody& b = *I.bodies[s];
+    I.start_m[s] = w.pos_m[s];
+    if (w.flags[s] & kFlagExternal) {
+      // Kinematic: the commanded state is the truth; gravity and thrust are cancelled.
+      b.setLinearVelocity(bt(w.vel_mps[s]));
+      b.applyCentralForce(btVector3(0, 0, static_cast<btScalar>(params_.mass_kg * config_.gravity_mps2)));
+      continue;
+    }
+    const Eigen::Vector3d f = w.thrust_N[s] + drag_N(params_.drag_coeff_kg_m, w.vel_mps[s], config_.wind_mps);
+    b.applyCentralForce(bt(f));
+  }
+  I.world.stepSimulation(static_cast<btScalar>(dt), 0, static_cast<btScalar>(dt));
+  for (std::size_t s = 0; s < n; ++s) {
+    const btRigidBody& b = *I.bodies[s];
+    w.pos_m[s] = eig(b.getWorldTransform().getOrigin());
+    w.vel_mps[s] = eig(b.getLinearVelocity());
+    w.flown_m[s] += (w.pos_m[s] - I.start_m[s]).norm();
+  }
+
+  // Exact tests over the broadphase's candidate pairs (swept AABBs of this step).
+  const std::size_t first = contacts.size();
+  const double r = params_.radius_m;
+  btOverlappingPairCache* cache = I.world.getBroadphase()->getOverlappingPairCache();
+  const int np = cache->getNumOverlappingPairs();
+  btBroadphasePair* pairs = np > 0 ? cache->getOverlappingPairArrayPtr() : nullptr;
+  for (int k = 0; k < np; ++k) {
+    auto* a = static_cast<btCollisionObject*>(pairs[k].m_pProxy0->m_clientObject);
+    auto* c = static_cast<btCollisionObject*>(pairs[k].m_pProxy1->m_clientObject);
+    if (a->getUserIndex2() != kTagUav) std::swap(a, c);
+    if (a->getUserIndex2() != kTagUav) continue;
+    const auto ida = static_cast<UavId>(a->getUserIndex());
+    const std::uint32_t sa = w.slot(ida);
+    if (c->getUserIndex2() == kTagUav) {
+      const auto idc = static_cast<UavId>(c->getUserIndex());
+      const std::uint32_t sc = w.slot(idc);
+      const Eigen::Vector3d d0 = I.start_m[sa] - I.start_m[sc];
+      const Eigen::Vector3d dd = (w.pos_m[sa] - I.start_m[sa]) - (w.pos_m[sc] - I.start_m[sc]);
+      const double f = closest_fraction(d0, dd);
+      if ((d0 + f * dd).norm() <= 2 * r) {
+        const Eigen::Vector3d pa = I.start_m[sa] + f * (w.pos_m[sa] - I.start_m[sa]);
+        const Eigen::Vector3d pc = I.start_m[sc] + f * (w.pos_m[sc] - I.start_m[sc]);
+        contacts.push_back({std::min(ida, idc), ContactKind::kUav, std::max(ida, idc), 0.5 * (pa + pc), f});
+      }
+      continue;
+    }
+    // UAV vs building: swept sphere, then the end position (covers a touch with no motion).
+    btTransform from, to;
+    from.setIdentity();
+    to.setIdentity();
+    from.setOrigin(bt(I.start_m[sa]));
+    to.setOrigin(bt(w.pos_m[sa]));
+    bool hit = false;
+    Contact ct{ida, ContactKind::kBuilding, static_cast<std::uint32_t>(c->getUserIndex()), w.pos_m[sa], 1};
+    if ((w.pos_m[sa] - I.start_m[sa]).squaredNorm() > 1e-12) {
+      btCollisionWorld::ClosestConvexResultCallback cb(from.getOrigin(), to.getOrigin());
+      btCollisionWorld::objectQuerySingle(&I.sphere, from, to, c, c->getCollisionShape(),
+                                          c->getWorldTransform(), cb, 0);
+      if (cb.hasHit()) {
+        hit = true;
+        ct.fraction = cb.m_closestHitFraction;
+        ct.where_m = I.start_m[sa] + ct.fraction * (w.pos_m[sa] - I.start_m[sa]);
+      }
+    }
+    if (!hit) {
+      DiscreteTouch touch;
+      I.world.contactPairTest(a, c, touch);
+      hit = touch.hit;
+    }
+    if (hit) contacts.push_back(ct);
+  }
+  for (std::size_t s = 0; s < n; ++s)
+    if (w.pos_m[s].z() < -r && w.phase[s] != Phase::kLanding)
+      contacts.push_back({w.id[s], ContactKind::kGround, 0, w.pos_m[s], 1});
+  std::sort(contacts.begin() + static_cast<long>(first), contacts.end(), [](const Contact& x, const Contact& y) {
+    if (x.uav != y.uav) return x.uav < y.uav;
+    if (x.kind != y.kind) return x.kind < y.kind;
+    return x.other < y.other;
+  });
+}
+
+}  // namespace skylane::sim

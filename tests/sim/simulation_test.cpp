@@ -1,0 +1,191 @@
+#include "skylane/sim/simulation.hpp"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "skylane/sim/signals.hpp"
+
+namespace skylane::sim {
+namespace {
+
+// Climb to 40 m, an L-shaped cruise (200 m east, 150 m north), descent.
+FlightSpec l_route(double speed = 12) {
+  FlightSpec f;
+  f.waypoints_m = {{0, 0, 0}, {0, 0, 40}, {200, 0, 40}, {200, 150, 40}, {200, 150, 0}};
+  f.cruise_speed_mps = speed;
+  f.echelon = 0;
+  return f;
+}
+
+// Records per-tick maxima of the true state for the limit checks.
+struct LimitProbe : TickHook {
+  double max_speed = 0, max_climb = 0, max_descent = 0, max_h = 0;
+  void on_tick(const TickView& v, Simulation&) override {
+    for (const auto& vel : v.vel_mps) {
+      max_speed = std::max(max_speed, vel.norm());
+      max_h = std::max(max_h, std::hypot(vel.x(), vel.y()));
+      max_climb = std::max(max_climb, vel.z());
+      max_descent = std::max(max_descent, -vel.z());
+    }
+  }
+};
+
+TEST(Simulation, SingleUavFliesLRouteAndLandsWithinAcceptanceRadius) {
+  SimConfig cfg;
+  Simulation sim(cfg, {});
+  const UavId id = sim.add_flight(l_route());
+  LimitProbe probe;
+  sim.add_hook(HookStage::kMetrics, &probe);
+  const RunOutcome out = sim.run(400);
+  ASSERT_TRUE(out.finished);
+  const FlightRecord& r = sim.records()[id];
+  EXPECT_EQ(r.phase, Phase::kLanded);
+  const Eigen::Vector3d dest(200, 150, 0);
+  EXPECT_LT(std::hypot(r.end_pos_m.x() - dest.x(), r.end_pos_m.y() - dest.y()), cfg.uav.acceptance_radius_m);
+  EXPECT_LT(std::abs(r.end_pos_m.z()), cfg.uav.radius_m);
+  // Limits (true velocity): tolerance only for single-precision Bullet state.
+  EXPECT_LE(probe.max_speed, cfg.uav.max_speed_mps + 1e-3);
+  EXPECT_LE(probe.max_h, 12 + 1e-3);
+  EXPECT_LE(probe.max_climb, cfg.uav.max_climb_mps + 1e-3);
+  EXPECT_LE(probe.max_descent, cfg.uav.max_descent_mps + 1e-3);
+  EXPECT_GT(probe.max_h, 11.5);  // it did reach cruise speed
+  // Flown length close to the planned 430 m (corners are cut inside the acceptance radius).
+  EXPECT_NEAR(r.flown_m, 430.0, 8.0);
+  // It cannot be faster than the legs at their speed limits.
+  EXPECT_GE(r.end_s - r.departure_s, r.nominal_time_s);
+  EXPECT_NEAR(r.nominal_time_s, 40.0 / 5 + 350.0 / 12 + 40.0 / 3, 1e-9);
+  EXPECT_TRUE(sim.collisions().empty());
+}
+
+TEST(Simulation, SameRunTwiceGivesTheSameChecksum) {
+  auto run = [](double gps_sigma) {
+    SimConfig cfg;
+    cfg.wind_mps = {2, -1, 0};
+    cfg.gps_sigma_h_m = gps_sigma;
+    cfg.gps_sigma_v_m = gps_sigma;
+    cfg.seed = 7;
+    Simulation sim(cfg, {});
+    for (int i = 0; i < 5; ++i) {
+      FlightSpec f = l_route(9 + i);
+      for (auto& w : f.waypoints_m) w.x() += 30.0 * i;
+      f.departure_s = 2.0 * i;
+      sim.add_flight(f);
+    }
+    sim.run(120);
+    return sim.checksum();
+  };
+  EXPECT_EQ(run(0), run(0));
+  EXPECT_EQ(run(1.5), run(1.5));
+  EXPECT_NE(run(0), run(1.5));
+}
+
+TEST(Simulation, WindIsCompensatedAndTheUavStillLands) {
+  SimConfig cfg;
+  cfg.wind_mps = {4, 3, 0};
+  Simulation sim(cfg, {});
+  const UavId id = sim.add_flight(l_route());
+  ASSERT_TRUE(sim.run(400).finished);
+  const FlightRecord& r = sim.records()[id];
+  EXPECT_EQ(r.phase, Phase::kLanded);
+  EXPECT_LT(std::hypot(r.end_pos_m.x() - 200, r.end_pos_m.y() - 150), cfg.uav.acceptance_radius_m);
+}
+
+TEST(Simulation, TwoUavsFlownIntoEachOtherBothCrash) {
+  SimConfig cfg;
+  Simulation sim(cfg, {});
+  FlightSpec a, b;
+  a.waypoints_m = {{0, 0, 0}, {0, 0, 30}, {200, 0, 30}, {200, 0, 0}};
+  b.waypoints_m = {{200, 0, 0}, {200, 0, 30}, {0, 0, 30}, {0, 0, 0}};
+  a.cruise_speed_mps = b.cruise_speed_mps = 15;
+  const UavId ia = sim.add_flight(a), ib = sim.add_flight(b);
+  sim.run(100);
+  EXPECT_EQ(sim.phase(ia), Phase::kCrashed);
+  EXPECT_EQ(sim.phase(ib), Phase::kCrashed);
+  ASSERT_EQ(sim.collisions().size(), 1u);
+  const CollisionEvent& e = sim.collisions()[0];
+  EXPECT_EQ(e.kind, ContactKind::kUav);
+  EXPECT_EQ(e.uav, ia);
+  EXPECT_EQ(e.other, ib);
+  EXPECT_NEAR(e.where_m.x(), 100, 2.0);  // symmetric flights meet half way
+  EXPECT_NEAR(e.where_m.z(), 30, 0.5);
+  EXPECT_EQ(e.phase_uav, Phase::kCruise);
+  EXPECT_EQ(sim.airborne(), 0u);
+}
+
+TEST(Simulation, RouteThroughABuildingEndsInACrash) {
+  planner::Building wall{"wall", {{{100, -50}, {110, -50}, {110, 50}, {100, 50}}, {}}, 60};
+  SimConfig cfg;
+  Simulation sim(cfg, std::span<const planner::Building>(&wall, 1));
+  FlightSpec f;
+  f.waypoints_m = {{0, 0, 0}, {0, 0, 30}, {200, 0, 30}, {200, 0, 0}};
+  f.cruise_speed_mps = 15;
+  const UavId id = sim.add_flight(f);
+  sim.run(100);
+  EXPECT_EQ(sim.phase(id), Phase::kCrashed);
+  ASSERT_EQ(sim.collisions().size(), 1u);
+  EXPECT_EQ(sim.collisions()[0].kind, ContactKind::kBuilding);
+  EXPECT_EQ(sim.collisions()[0].other, 0u);
+  // The sphere touches the west face: centre one radius before x = 100.
+  EXPECT_NEAR(sim.collisions()[0].where_m.x(), 100 - cfg.uav.radius_m, 0.05);
+}
+
+TEST(Simulation, AvoidCommandOverridesTheRouteUntilReleased) {
+  struct Avoider : TickHook {
+    UavId id = 0;
+    void on_tick(const TickView& v, Simulation& sim) override {
+      if (v.tick == 100) sim.queue({v.tick + 1, 0, id, CommandKind::kAvoid, {0, 6, 0}});
+      if (v.tick == 150) sim.queue({v.tick + 1, 0, id, CommandKind::kRelease});
+    }
+  } avoider;
+  SimConfig cfg;
+  Simulation sim(cfg, {});
+  avoider.id = sim.add_flight(l_route());
+  sim.add_hook(HookStage::kTraffic, &avoider);
+  sim.run(10.15);  // tick 101 done: the command has been flown for one tick
+  EXPECT_EQ(sim.phase(avoider.id), Phase::kAvoiding);
+  sim.run(15.05);
+  const std::uint32_t s = sim.world().slot(avoider.id);
+  EXPECT_NEAR(sim.world().vel_mps[s].y(), 6.0, 0.3);  // north, as commanded
+  sim.run(15.25);
+  EXPECT_EQ(sim.phase(avoider.id), Phase::kCruise);
+  EXPECT_TRUE(sim.run(500).finished);
+  EXPECT_EQ(sim.records()[avoider.id].phase, Phase::kLanded);
+  EXPECT_GT(sim.records()[avoider.id].avoid_ticks, 45u);
+}
+
+TEST(Simulation, StopFlagInterruptsAtATickBoundary) {
+  SimConfig cfg;
+  Simulation sim(cfg, {});
+  sim.add_flight(l_route());
+  std::atomic<bool> stop{false};
+  struct Stopper : TickHook {
+    std::atomic<bool>* flag;
+    void on_tick(const TickView& v, Simulation&) override {
+      if (v.tick == 41) flag->store(true);
+    }
+  } stopper;
+  stopper.flag = &stop;
+  sim.add_hook(HookStage::kMetrics, &stopper);
+  const RunOutcome out = sim.run(400, &stop);
+  EXPECT_TRUE(out.interrupted);
+  EXPECT_EQ(sim.tick(), 42);
+  EXPECT_EQ(out.ticks, 42);
+  sim.finish();
+  EXPECT_EQ(sim.records()[0].phase, Phase::kAborted);
+  EXPECT_EQ(sim.records()[0].reason, AbortReason::kTimeout);
+}
+
+TEST(Simulation, ShortRouteIsAbortedAndCounted) {
+  Simulation sim(SimConfig{}, {});
+  FlightSpec f;
+  f.waypoints_m = {{0, 0, 0}};
+  const UavId id = sim.add_flight(f);
+  EXPECT_EQ(sim.phase(id), Phase::kAborted);
+  EXPECT_EQ(sim.records()[id].reason, AbortReason::kNoRoute);
+  EXPECT_TRUE(sim.all_final());
+}
+
+}  // namespace
+}  // namespace skylane::sim
