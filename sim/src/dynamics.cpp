@@ -2,7 +2,6 @@
 
 #include <btBulletCollisionCommon.h>
 #include <btBulletDynamicsCommon.h>
-#include <BulletCollision/CollisionDispatch/btSimulationIslandManager.h>
 
 #include <algorithm>
 #include <cmath>
@@ -48,6 +47,29 @@ double closest_fraction(const Eigen::Vector3d& d0, const Eigen::Vector3d& dd) {
   return std::clamp(-d0.dot(dd) / a, 0.0, 1.0);
 }
 
+// Bullet's world without the parts a touch-is-a-crash world never needs: no constraint solver
+// pass (there are no constraints and no contact manifolds), no islands, no sleeping. Measured:
+// these were ~15% of a 10,000-UAV step. Bullet normally applies the forces inside the solver;
+// here the velocities are integrated (v += F/m dt, semi-implicit Euler as Bullet does) before
+// the motion is predicted, so the predicted transform, and with it each body's swept broadphase
+// AABB, is exactly this step's motion from start to end.
+class FlightWorld : public btDiscreteDynamicsWorld {
+ public:
+  using btDiscreteDynamicsWorld::btDiscreteDynamicsWorld;
+
+ protected:
+  void predictUnconstraintMotion(btScalar dt) override {
+    for (int i = 0; i < m_nonStaticRigidBodies.size(); ++i) {
+      btRigidBody* b = m_nonStaticRigidBodies[i];
+      b->integrateVelocities(dt);
+      b->predictIntegratedTransform(dt, b->getInterpolationWorldTransform());
+    }
+  }
+  void solveConstraints(btContactSolverInfo&) override {}
+  void calculateSimulationIslands() override {}
+  void updateActivationState(btScalar) override {}
+};
+
 }  // namespace
 
 struct Dynamics::Impl {
@@ -55,7 +77,7 @@ struct Dynamics::Impl {
   btCollisionDispatcher dispatcher{&collision_config};
   btDbvtBroadphase broadphase;
   btSequentialImpulseConstraintSolver solver;
-  btDiscreteDynamicsWorld world{&dispatcher, &broadphase, &solver, &collision_config};
+  FlightWorld world{&dispatcher, &broadphase, &solver, &collision_config};
   btSphereShape sphere;
 
   struct BuildingBody {
@@ -69,9 +91,9 @@ struct Dynamics::Impl {
 
   explicit Impl(double radius_m) : sphere(static_cast<btScalar>(radius_m)) {
     dispatcher.setNearCallback(no_narrowphase);
-    // One island for everything: no per-step island sorting, nothing to solve anyway.
-    world.getSimulationIslandManager()->setSplitIslands(false);
-    world.getSolverInfo().m_numIterations = 1;
+    // Fatter broadphase leaves along the motion: a cruising UAV's leaf is re-inserted every few
+    // steps instead of every step (the pairs stay a superset; the exact tests sort them out).
+    broadphase.setVelocityPrediction(4);
   }
   ~Impl() {
     for (auto& b : bodies) world.removeRigidBody(b.get());
@@ -129,6 +151,7 @@ void Dynamics::add_body(std::uint32_t slot, UavId id, const Eigen::Vector3d& pos
   body->setLinearVelocity(bt(vel_mps));
   body->setAngularFactor(0);
   body->setActivationState(DISABLE_DEACTIVATION);
+  body->setFlags(0);  // no gyroscopic term: the sphere never spins (angular factor 0)
   body->setCollisionFlags(body->getCollisionFlags() | btCollisionObject::CF_NO_CONTACT_RESPONSE);
   body->setUserIndex(static_cast<int>(id));
   body->setUserIndex2(kTagUav);
