@@ -160,19 +160,22 @@ PrismMesh extrude(const planner::Polygon& footprint, double floor_m, double top_
   }
   // Walls: one quad per edge of every ring (rings are stored back to back in input order).
   std::uint32_t base = 0;
-  auto walls = [&](const planner::Ring& r) {
+  // Outward normals: along a counter-clockwise outer ring (clockwise hole) the solid is on the left.
+  auto walls = [&](const planner::Ring& r, bool outer) {
     if (r.size() < 3) return;  // not added by triangulate() either
     const auto k = static_cast<std::uint32_t>(r.size());
+    const bool flip = (planner::signed_area(r) > 0) != outer;
     for (std::uint32_t i = 0; i < k; ++i) {
-      const std::uint32_t a = base + i, b = base + (i + 1) % k;
+      std::uint32_t a = base + i, b = base + (i + 1) % k;
+      if (flip) std::swap(a, b);
       m.triangles.push_back({a, b, b + n});
       m.triangles.push_back({a, b + n, a + n});
     }
     base += k;
   };
   if (footprint.outer.size() < 3) return m;
-  walls(footprint.outer);
-  for (const auto& h : footprint.holes) walls(h);
+  walls(footprint.outer, true);
+  for (const auto& h : footprint.holes) walls(h, false);
   return m;
 }
 
