@@ -40,11 +40,17 @@ struct DiscreteTouch : btCollisionWorld::ContactResultCallback {
   }
 };
 
-// Fraction s in [0, 1] minimising |d0 + s dd|.
-double closest_fraction(const Eigen::Vector3d& d0, const Eigen::Vector3d& dd) {
+// First s in [0, 1] with |d0 + s dd| <= reach (0 when already touching), or 2 when none.
+double first_touch_fraction(const Eigen::Vector3d& d0, const Eigen::Vector3d& dd, double reach) {
+  const double c = d0.squaredNorm() - reach * reach;
+  if (c <= 0) return 0;
   const double a = dd.squaredNorm();
-  if (a <= 0) return 0;
-  return std::clamp(-d0.dot(dd) / a, 0.0, 1.0);
+  const double b = d0.dot(dd);
+  if (a <= 0 || b >= 0) return 2;  // not approaching
+  const double disc = b * b - a * c;
+  if (disc < 0) return 2;  // closest approach stays outside reach
+  const double s = (-b - std::sqrt(disc)) / a;
+  return s <= 1 ? s : 2;
 }
 
 // Bullet's world without the parts a touch-is-a-crash world never needs: no constraint solver
@@ -167,6 +173,17 @@ void Dynamics::remove_body(std::uint32_t slot) {
   bodies.pop_back();
 }
 
+void Dynamics::set_state(std::uint32_t slot, const Eigen::Vector3d& pos_m, const Eigen::Vector3d& vel_mps) {
+  btRigidBody& b = *impl_->bodies[slot];
+  btTransform t;
+  t.setIdentity();
+  t.setOrigin(bt(pos_m));
+  b.setWorldTransform(t);
+  b.setInterpolationWorldTransform(t);
+  b.setLinearVelocity(bt(vel_mps));
+  b.setInterpolationLinearVelocity(bt(vel_mps));
+}
+
 void Dynamics::step(World& w, std::vector<Contact>& contacts) {
   auto& I = *impl_;
   const std::size_t n = w.size();
@@ -176,8 +193,7 @@ void Dynamics::step(World& w, std::vector<Contact>& contacts) {
     btRigidBody& b = *I.bodies[s];
     I.start_m[s] = w.pos_m[s];
     if (w.flags[s] & kFlagExternal) {
-      // Kinematic: the commanded state is the truth; gravity and thrust are cancelled.
-      b.setLinearVelocity(bt(w.vel_mps[s]));
+      // Coasting on its telemetry: gravity cancelled, no thrust, no drag.
       b.applyCentralForce(btVector3(0, 0, static_cast<btScalar>(params_.mass_kg * config_.gravity_mps2)));
       continue;
     }
@@ -210,8 +226,8 @@ void Dynamics::step(World& w, std::vector<Contact>& contacts) {
       const std::uint32_t sc = w.slot(idc);
       const Eigen::Vector3d d0 = I.start_m[sa] - I.start_m[sc];
       const Eigen::Vector3d dd = (w.pos_m[sa] - I.start_m[sa]) - (w.pos_m[sc] - I.start_m[sc]);
-      const double f = closest_fraction(d0, dd);
-      if ((d0 + f * dd).norm() <= 2 * r) {
+      const double f = first_touch_fraction(d0, dd, 2 * r);
+      if (f <= 1) {
         const Eigen::Vector3d pa = I.start_m[sa] + f * (w.pos_m[sa] - I.start_m[sa]);
         const Eigen::Vector3d pc = I.start_m[sc] + f * (w.pos_m[sc] - I.start_m[sc]);
         contacts.push_back({std::min(ida, idc), ContactKind::kUav, std::max(ida, idc), 0.5 * (pa + pc), f});

@@ -173,6 +173,7 @@ void Simulation::apply_commands() {
       case CommandKind::kSetState:
         world_.pos_m[s] = c.vec;
         world_.vel_mps[s] = c.vec2;
+        dynamics_->set_state(s, c.vec, c.vec2);
         break;
       case CommandKind::kLand:
         leave(s, Phase::kLanded, AbortReason::kNone, time_s());

@@ -58,11 +58,14 @@ class Dynamics {
   void add_body(std::uint32_t slot, UavId id, const Eigen::Vector3d& pos_m,
                 const Eigen::Vector3d& vel_mps);
   void remove_body(std::uint32_t slot);
+  // Teleports a body (telemetry of an external UAV, tests): position and velocity now.
+  void set_state(std::uint32_t slot, const Eigen::Vector3d& pos_m, const Eigen::Vector3d& vel_mps);
   std::size_t body_count() const;
 
   // Applies w.thrust_N and the drag to every body, steps Bullet once by dt, writes the new
   // w.pos_m / w.vel_mps / w.flown_m, and appends this step's contacts to `contacts`, sorted by
-  // (uav, kind, other). External slots (kFlagExternal) are moved to their given state instead.
+  // (uav, kind, other). External slots (kFlagExternal) coast at their given velocity (gravity
+  // cancelled, no thrust, no drag) until the next set_state.
   void step(World& w, std::vector<Contact>& contacts);
 
   // Drag force (N) on a UAV flying at ground velocity v in wind w: -k |v - w| (v - w).
