@@ -1,0 +1,115 @@
+#include "skylane/sim/controller.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+namespace skylane::sim {
+namespace {
+
+TEST(Controller, SpeedLimitIsTheTightestOfTheFourLimits) {
+  UavParams p;  // max 20 m/s, climb 5, descent 3
+  Controller c(p, {});
+  // (3, 0, 4) / 5 at cruise 12: horizontal allows 12 / 0.6 = 20, climb 5 / 0.8 = 6.25.
+  EXPECT_DOUBLE_EQ(c.speed_limit(Eigen::Vector3d(3, 0, 4) / 5, 12), 6.25);
+  // Descending at the same slope: 3 / 0.8.
+  EXPECT_DOUBLE_EQ(c.speed_limit(Eigen::Vector3d(3, 0, -4) / 5, 12), 3.75);
+  // Level: the cruise speed; the max speed when the cruise asks for more.
+  EXPECT_DOUBLE_EQ(c.speed_limit(Eigen::Vector3d(0, 1, 0), 12), 12);
+  EXPECT_DOUBLE_EQ(c.speed_limit(Eigen::Vector3d(0, 1, 0), 30), 20);
+  EXPECT_DOUBLE_EQ(c.speed_limit(Eigen::Vector3d(0, 0, 1), 12), 5);
+  const Eigen::Vector3d v = c.clamp_velocity({30, 0, -10}, 12);
+  EXPECT_NEAR(v.z() / v.x(), -10.0 / 30, 1e-12);  // direction kept
+  EXPECT_NEAR(std::hypot(v.x(), v.y()), 9.0, 1e-9);  // descent 3 m/s binds: 3 * 3 horizontally
+}
+
+TEST(Controller, WantedVelocityBrakesToTheCornerSpeed) {
+  UavParams p;
+  Controller c(p, {});
+  const Eigen::Vector3d pos(0, 0, 50);
+  // Far away: the limit. 2 m before a stop: sqrt(2 * (a/2) * 2) = sqrt(8).
+  EXPECT_NEAR(c.wanted_velocity(pos, {1000, 0, 50}, 12, 0).norm(), 12, 1e-12);
+  EXPECT_NEAR(c.wanted_velocity(pos, {2, 0, 50}, 12, 0).norm(), std::sqrt(8.0), 1e-12);
+  EXPECT_NEAR(c.wanted_velocity(pos, {2, 0, 50}, 12, 3).norm(), std::sqrt(9.0 + 8.0), 1e-12);
+  EXPECT_TRUE(c.wanted_velocity(pos, pos, 12, 0).isZero());
+  const Eigen::Vector3d v = c.wanted_velocity(pos, {0, 100, 50}, 12, 0);
+  EXPECT_NEAR(v.y(), 12, 1e-12);
+  EXPECT_NEAR(v.x(), 0, 1e-12);
+}
+
+TEST(Controller, PhaseFollowsTheWaypointStack) {
+  EXPECT_EQ(Controller::route_phase(0, 5), Phase::kTakeoff);
+  EXPECT_EQ(Controller::route_phase(1, 5), Phase::kTakeoff);
+  EXPECT_EQ(Controller::route_phase(2, 5), Phase::kCruise);
+  EXPECT_EQ(Controller::route_phase(3, 5), Phase::kCruise);
+  EXPECT_EQ(Controller::route_phase(4, 5), Phase::kLanding);
+}
+
+TEST(Controller, HoverThrustBalancesGravityAndPopsWithinTheAcceptanceRadius) {
+  UavParams p;
+  ControllerConfig cfg;
+  Controller c(p, cfg);
+  World w;
+  const std::uint32_t s = w.add(0);
+  w.pos_m[s] = {0, 0, 40};
+  w.cruise_speed_mps[s] = 10;
+  w.waypoint[s] = 1;
+  std::vector<std::vector<Eigen::Vector3d>> routes = {
+      {{0, 0, 0}, {0, 0, 40.9}, {100, 0, 40}, {100, 0, 0}}};
+  ControllerEvents ev;
+  c.update(w, routes, 0, ev);
+  // 0.9 m from waypoint 1 (< 1.5 m): popped, cruising to waypoint 2.
+  EXPECT_EQ(w.waypoint[s], 2u);
+  ASSERT_EQ(ev.popped.size(), 1u);
+  EXPECT_EQ(w.phase[s], Phase::kCruise);
+  // At rest, asking for +x: thrust = m (a + g z) with |a| = max_accel along +x (gain 2 * 10
+  // m/s exceeds 4 m/s^2), vertical slightly down towards 40 m.
+  EXPECT_NEAR(w.thrust_N[s].z() / p.mass_kg, cfg.gravity_mps2 + w.accel_cmd_mps2[s].z(), 1e-12);
+  EXPECT_NEAR(w.accel_cmd_mps2[s].norm(), p.max_accel_mps2, 1e-12);
+  EXPECT_GT(w.accel_cmd_mps2[s].x(), 3.9);
+}
+
+TEST(Controller, GpsErrorHasTheGivenSigmaAndIsSeeded) {
+  UavParams p;
+  ControllerConfig cfg;
+  cfg.gps_sigma_h_m = 2.0;
+  cfg.gps_sigma_v_m = 0.5;
+  cfg.gps_tau_s = 1.0;  // short correlation: many independent samples in a short run
+  auto sample = [&](std::uint64_t seed) {
+    cfg.gps_seed = seed;
+    Controller c(p, cfg);
+    World w;
+    std::vector<std::vector<Eigen::Vector3d>> routes;
+    for (UavId i = 0; i < 100; ++i) {
+      const std::uint32_t s = w.add(i);
+      w.pos_m[s] = {10.0 * i, 0, 30};
+      w.cruise_speed_mps[s] = 10;
+      w.waypoint[s] = 2;
+      routes.push_back({{10.0 * i, 0, 0}, {10.0 * i, 0, 30}, {10.0 * i + 500, 0, 30}, {10.0 * i + 500, 0, 0}});
+    }
+    ControllerEvents ev;
+    double sxx = 0, szz = 0, sx = 0;
+    int n = 0;
+    for (int t = 0; t < 400; ++t) {
+      c.update(w, routes, t, ev);
+      if (t < 50) continue;  // let the process reach its stationary spread
+      for (std::uint32_t s = 0; s < w.size(); ++s) {
+        const Eigen::Vector3d e = w.seen_m[s] - w.pos_m[s];
+        sx += e.x();
+        sxx += e.x() * e.x();
+        szz += e.z() * e.z();
+        ++n;
+      }
+    }
+    return std::tuple(std::sqrt(sxx / n), std::sqrt(szz / n), sx / n, w.seen_m[7]);
+  };
+  const auto [sh, sv, mean, seen] = sample(3);
+  EXPECT_NEAR(sh, 2.0, 0.1);
+  EXPECT_NEAR(sv, 0.5, 0.025);
+  EXPECT_NEAR(mean, 0.0, 0.1);
+  EXPECT_EQ(std::get<3>(sample(3)), seen);  // same seed, same draws
+  EXPECT_NE(std::get<3>(sample(4)), seen);
+}
+
+}  // namespace
+}  // namespace skylane::sim
