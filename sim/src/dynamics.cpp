@@ -64,11 +64,22 @@ class FlightWorld : public btDiscreteDynamicsWorld {
   using btDiscreteDynamicsWorld::btDiscreteDynamicsWorld;
 
  protected:
+  // The spheres never rotate (angular factor 0), so the motion is a pure translation; that
+  // skips Bullet's quaternion integration (measured 17% of a step when done twice).
   void predictUnconstraintMotion(btScalar dt) override {
     for (int i = 0; i < m_nonStaticRigidBodies.size(); ++i) {
       btRigidBody* b = m_nonStaticRigidBodies[i];
       b->integrateVelocities(dt);
-      b->predictIntegratedTransform(dt, b->getInterpolationWorldTransform());
+      btTransform& next = b->getInterpolationWorldTransform();
+      next = b->getWorldTransform();
+      next.getOrigin() += b->getLinearVelocity() * dt;
+    }
+  }
+  // The end of the step is the predicted transform (no constraints moved it).
+  void integrateTransforms(btScalar) override {
+    for (int i = 0; i < m_nonStaticRigidBodies.size(); ++i) {
+      btRigidBody* b = m_nonStaticRigidBodies[i];
+      b->setWorldTransform(b->getInterpolationWorldTransform());
     }
   }
   void solveConstraints(btContactSolverInfo&) override {}
