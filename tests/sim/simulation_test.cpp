@@ -155,6 +155,65 @@ TEST(Simulation, AvoidCommandOverridesTheRouteUntilReleased) {
   EXPECT_GT(sim.records()[avoider.id].avoid_ticks, 45u);
 }
 
+TEST(Simulation, CommandsOfOneTickApplyInSequenceOrder) {
+  // Queued for the same tick: the later sequence number wins, whatever the order in the vector.
+  auto final_phase = [](bool release_last) {
+    Simulation sim(SimConfig{}, {});
+    const UavId id = sim.add_flight(l_route());
+    sim.run(20);
+    const std::int64_t t = sim.tick() + 3;
+    if (release_last) {
+      sim.queue({t, 0, id, CommandKind::kAvoid, {0, 5, 0}});
+      sim.queue({t, 0, id, CommandKind::kRelease});
+    } else {
+      sim.queue({t, 0, id, CommandKind::kRelease});
+      sim.queue({t, 0, id, CommandKind::kAvoid, {0, 5, 0}});
+    }
+    sim.queue({t + 1, 0, id, CommandKind::kHold});  // a later tick: not yet
+    sim.run(sim.time_s() + 0.35);  // ticks t-3 .. t-1 and t... (t + 1 not reached)
+    EXPECT_EQ(sim.tick(), t + 1);
+    return sim.phase(id);
+  };
+  EXPECT_EQ(final_phase(true), Phase::kCruise);
+  EXPECT_EQ(final_phase(false), Phase::kAvoiding);
+}
+
+TEST(Simulation, HooksSeeDenseSpansInStageOrder) {
+  struct Probe : TickHook {
+    std::vector<int>* log;
+    int tag;
+    std::size_t n = 0;
+    void on_tick(const TickView& v, Simulation& sim) override {
+      log->push_back(tag);
+      n = v.ids.size();
+      EXPECT_EQ(v.pos_m.size(), n);
+      EXPECT_EQ(v.vel_mps.size(), n);
+      EXPECT_EQ(v.phase.size(), n);
+      EXPECT_EQ(n, sim.airborne());
+      for (std::size_t s = 0; s < n; ++s) EXPECT_EQ(sim.world().slot(v.ids[s]), s);
+    }
+  };
+  std::vector<int> log;
+  Probe metrics, safety, traffic;
+  metrics.log = safety.log = traffic.log = &log;
+  metrics.tag = 3, safety.tag = 2, traffic.tag = 1;
+  Simulation sim(SimConfig{}, {});
+  for (int i = 0; i < 3; ++i) {
+    FlightSpec f = l_route();
+    for (auto& w : f.waypoints_m) w.y() += 50.0 * i;
+    f.departure_s = 1.0 * i;
+    sim.add_flight(f);
+  }
+  sim.add_hook(HookStage::kMetrics, &metrics);
+  sim.add_hook(HookStage::kSafety, &safety);
+  sim.add_hook(HookStage::kTraffic, &traffic);
+  sim.step();
+  EXPECT_EQ(log, (std::vector<int>{1, 2, 3}));
+  EXPECT_EQ(traffic.n, 1u);  // departures at 0, 1, 2 s
+  sim.run(2.05);
+  EXPECT_EQ(traffic.n, 3u);
+}
+
 TEST(Simulation, StopFlagInterruptsAtATickBoundary) {
   SimConfig cfg;
   Simulation sim(cfg, {});

@@ -8,10 +8,10 @@
 // AVOIDING flies the externally commanded velocity instead of the route until released.
 //
 // Limits: the wanted velocity never exceeds the max speed (3D), the cruise speed (horizontal),
-// the climb and descent rates; the velocity loop moves the velocity along a straight line
-// towards the wanted one (per axis group, horizontal and vertical), so the true velocity stays in the
-// same limits up to the disturbance the observer has not yet cancelled. The commanded
-// acceleration is clamped to max_accel. Before a waypoint the speed is cut so that the UAV can
+// the climb and descent rates; each tick the velocity loop moves the horizontal velocity along a
+// straight line towards the wanted one and the vertical monotonically towards it, so the true
+// velocity stays in the same limits up to the disturbance the observer has not yet cancelled.
+// The commanded acceleration is clamped to max_accel, the vertical served first. Before a waypoint the speed is cut so that the UAV can
 // brake (at half the max acceleration) to the corner speed of the next leg, and to zero at the
 // destination, so it lands inside the acceptance radius.
 //
