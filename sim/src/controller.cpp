@@ -35,18 +35,21 @@ Eigen::Vector3d Controller::clamp_velocity(const Eigen::Vector3d& v, double crui
   return v / n * std::min(n, speed_limit(v / n, cruise_mps));
 }
 
-Eigen::Vector3d Controller::wanted_velocity(const Eigen::Vector3d& pos, const Eigen::Vector3d& target,
-                                            double cruise_mps, double end_speed_mps) const {
+Eigen::Vector3d Controller::wanted_velocity(const Eigen::Vector3d& pos,
+                                            const Eigen::Vector3d& target, double cruise_mps,
+                                            double end_speed_mps) const {
   const Eigen::Vector3d d = target - pos;
   const double dist = d.norm();
   if (dist <= 1e-9) return Eigen::Vector3d::Zero();
   const Eigen::Vector3d u = d / dist;
   const double brake = 0.5 * params_.max_accel_mps2;
-  const double s = std::min(speed_limit(u, cruise_mps), std::sqrt(end_speed_mps * end_speed_mps + 2 * brake * dist));
+  const double s = std::min(speed_limit(u, cruise_mps),
+                            std::sqrt(end_speed_mps * end_speed_mps + 2 * brake * dist));
   return u * s;
 }
 
-double Controller::corner_speed(std::span<const Eigen::Vector3d> route, std::uint32_t k, double cruise) const {
+double Controller::corner_speed(std::span<const Eigen::Vector3d> route, std::uint32_t k,
+                                double cruise) const {
   if (k + 1 >= route.size()) return 0;  // the destination: stop there
   if (k == 0) return speed_limit(Eigen::Vector3d::UnitZ(), cruise);
   const Eigen::Vector3d in = route[k] - route[k - 1], out = route[k + 1] - route[k];
@@ -69,14 +72,15 @@ void Controller::gps(World& w, std::uint32_t s, std::int64_t tick) const {
   const double sigma[3] = {config_.gps_sigma_h_m, config_.gps_sigma_h_m, config_.gps_sigma_v_m};
   const auto t = static_cast<std::uint64_t>(tick);
   for (int a = 0; a < 3; ++a) {
-    const double n = normal01(key64(config_.gps_seed, w.id[s], t, 2 * a), key64(config_.gps_seed, w.id[s], t, 2 * a + 1));
+    const double n = normal01(key64(config_.gps_seed, w.id[s], t, 2 * a),
+                              key64(config_.gps_seed, w.id[s], t, 2 * a + 1));
     e[a] = gps_decay_ * e[a] + gps_drive_ * sigma[a] * n;
   }
   w.seen_m[s] = w.pos_m[s] + e;
 }
 
-void Controller::update(World& w, std::span<const std::vector<Eigen::Vector3d>> routes_m, std::int64_t tick,
-                        ControllerEvents& events) {
+void Controller::update(World& w, std::span<const std::vector<Eigen::Vector3d>> routes_m,
+                        std::int64_t tick, ControllerEvents& events) {
   const double dt = config_.dt_s;
   const double m = params_.mass_kg;
   const bool gps_on = config_.gps_sigma_h_m > 0 || config_.gps_sigma_v_m > 0;
@@ -109,7 +113,8 @@ void Controller::update(World& w, std::span<const std::vector<Eigen::Vector3d>> 
 
     Eigen::Vector3d v_want;
     if (w.phase[s] == Phase::kAvoiding) {
-      v_want = clamp_velocity(w.cmd_vel_mps[s], std::max(cruise, w.cmd_vel_mps[s].head<2>().norm()));
+      v_want =
+          clamp_velocity(w.cmd_vel_mps[s], std::max(cruise, w.cmd_vel_mps[s].head<2>().norm()));
     } else {
       v_want = wanted_velocity(p, route[k], cruise, corner_speed(route, k, cruise));
     }

@@ -184,7 +184,8 @@ void Dynamics::remove_body(std::uint32_t slot) {
   bodies.pop_back();
 }
 
-void Dynamics::set_state(std::uint32_t slot, const Eigen::Vector3d& pos_m, const Eigen::Vector3d& vel_mps) {
+void Dynamics::set_state(std::uint32_t slot, const Eigen::Vector3d& pos_m,
+                         const Eigen::Vector3d& vel_mps) {
   btRigidBody& b = *impl_->bodies[slot];
   btTransform t;
   t.setIdentity();
@@ -205,10 +206,12 @@ void Dynamics::step(World& w, std::vector<Contact>& contacts) {
     I.start_m[s] = w.pos_m[s];
     if (w.flags[s] & kFlagExternal) {
       // Coasting on its telemetry: gravity cancelled, no thrust, no drag.
-      b.applyCentralForce(btVector3(0, 0, static_cast<btScalar>(params_.mass_kg * config_.gravity_mps2)));
+      b.applyCentralForce(
+          btVector3(0, 0, static_cast<btScalar>(params_.mass_kg * config_.gravity_mps2)));
       continue;
     }
-    const Eigen::Vector3d f = w.thrust_N[s] + drag_N(params_.drag_coeff_kg_m, w.vel_mps[s], config_.wind_mps);
+    const Eigen::Vector3d f =
+        w.thrust_N[s] + drag_N(params_.drag_coeff_kg_m, w.vel_mps[s], config_.wind_mps);
     b.applyCentralForce(bt(f));
   }
   I.world.stepSimulation(static_cast<btScalar>(dt), 0, static_cast<btScalar>(dt));
@@ -241,7 +244,8 @@ void Dynamics::step(World& w, std::vector<Contact>& contacts) {
       if (f <= 1) {
         const Eigen::Vector3d pa = I.start_m[sa] + f * (w.pos_m[sa] - I.start_m[sa]);
         const Eigen::Vector3d pc = I.start_m[sc] + f * (w.pos_m[sc] - I.start_m[sc]);
-        contacts.push_back({std::min(ida, idc), ContactKind::kUav, std::max(ida, idc), 0.5 * (pa + pc), f});
+        contacts.push_back(
+            {std::min(ida, idc), ContactKind::kUav, std::max(ida, idc), 0.5 * (pa + pc), f});
       }
       continue;
     }
@@ -252,7 +256,8 @@ void Dynamics::step(World& w, std::vector<Contact>& contacts) {
     from.setOrigin(bt(I.start_m[sa]));
     to.setOrigin(bt(w.pos_m[sa]));
     bool hit = false;
-    Contact ct{ida, ContactKind::kBuilding, static_cast<std::uint32_t>(c->getUserIndex()), w.pos_m[sa], 1};
+    Contact ct{ida, ContactKind::kBuilding, static_cast<std::uint32_t>(c->getUserIndex()),
+               w.pos_m[sa], 1};
     if ((w.pos_m[sa] - I.start_m[sa]).squaredNorm() > 1e-12) {
       btCollisionWorld::ClosestConvexResultCallback cb(from.getOrigin(), to.getOrigin());
       btCollisionWorld::objectQuerySingle(&I.sphere, from, to, c, c->getCollisionShape(),
@@ -273,11 +278,12 @@ void Dynamics::step(World& w, std::vector<Contact>& contacts) {
   for (std::size_t s = 0; s < n; ++s)
     if (w.pos_m[s].z() < -r && w.phase[s] != Phase::kLanding)
       contacts.push_back({w.id[s], ContactKind::kGround, 0, w.pos_m[s], 1});
-  std::sort(contacts.begin() + static_cast<long>(first), contacts.end(), [](const Contact& x, const Contact& y) {
-    if (x.uav != y.uav) return x.uav < y.uav;
-    if (x.kind != y.kind) return x.kind < y.kind;
-    return x.other < y.other;
-  });
+  std::sort(contacts.begin() + static_cast<long>(first), contacts.end(),
+            [](const Contact& x, const Contact& y) {
+              if (x.uav != y.uav) return x.uav < y.uav;
+              if (x.kind != y.kind) return x.kind < y.kind;
+              return x.other < y.other;
+            });
 }
 
 }  // namespace skylane::sim

@@ -160,7 +160,8 @@ PrismMesh extrude(const planner::Polygon& footprint, double floor_m, double top_
   }
   // Walls: one quad per edge of every ring (rings are stored back to back in input order).
   std::uint32_t base = 0;
-  // Outward normals: along a counter-clockwise outer ring (clockwise hole) the solid is on the left.
+  // Outward normals: along a counter-clockwise outer ring (clockwise hole) the solid is on the
+  // left.
   auto walls = [&](const planner::Ring& r, bool outer) {
     if (r.size() < 3) return;  // not added by triangulate() either
     const auto k = static_cast<std::uint32_t>(r.size());

@@ -7,7 +7,6 @@
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
-
 #include <nlohmann/json.hpp>
 
 #include "skylane/sim/build_info.hpp"
@@ -27,9 +26,12 @@ std::string hex64(std::uint64_t v) {
 
 std::string_view collision_type(ContactKind k) {
   switch (k) {
-    case ContactKind::kBuilding: return "collision-building";
-    case ContactKind::kUav: return "collision-uav";
-    case ContactKind::kGround: return "collision-ground";
+    case ContactKind::kBuilding:
+      return "collision-building";
+    case ContactKind::kUav:
+      return "collision-uav";
+    case ContactKind::kGround:
+      return "collision-ground";
   }
   return "collision";
 }
@@ -57,14 +59,21 @@ RunReport make_report(const Simulation& sim, const RunOutcome& outcome, const st
   for (UavId id = 0; id < sim.records().size(); ++id) {
     const FlightRecord& f = sim.records()[id];
     switch (sim.phase(id)) {
-      case Phase::kLanded: ++r.landed; break;
-      case Phase::kCrashed: ++r.crashed; break;
+      case Phase::kLanded:
+        ++r.landed;
+        break;
+      case Phase::kCrashed:
+        ++r.crashed;
+        break;
       case Phase::kAborted:
         ++r.aborted;
         ++r.aborted_by_reason[std::string(to_string(f.reason))];
         break;
-      case Phase::kWaiting: ++r.still_waiting; break;
-      default: break;
+      case Phase::kWaiting:
+        ++r.still_waiting;
+        break;
+      default:
+        break;
     }
     if (f.departure_s >= 0) {
       r.planned_length_m += f.planned_length_m;
@@ -184,7 +193,8 @@ Result<RunReport> parse_report(const std::string& text) {
     r.landed = c.at("landed").get<std::uint64_t>();
     r.crashed = c.at("crashed").get<std::uint64_t>();
     r.aborted = c.at("aborted").get<std::uint64_t>();
-    for (const auto& [k, v] : c.at("aborted_by_reason").items()) r.aborted_by_reason[k] = v.get<std::uint64_t>();
+    for (const auto& [k, v] : c.at("aborted_by_reason").items())
+      r.aborted_by_reason[k] = v.get<std::uint64_t>();
     r.still_waiting = c.at("still_waiting").get<std::uint64_t>();
     r.collisions = c.at("collisions").get<std::uint64_t>();
     r.building_collisions = c.at("building_collisions").get<std::uint64_t>();
@@ -223,7 +233,8 @@ Result<RunReport> parse_report(const std::string& text) {
   }
 }
 
-Result<std::filesystem::path> write_report_atomic(const std::filesystem::path& file, const RunReport& report) {
+Result<std::filesystem::path> write_report_atomic(const std::filesystem::path& file,
+                                                  const RunReport& report) {
   const std::string text = to_json(report);
   const std::filesystem::path tmp = file.string() + ".tmp";
   const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
@@ -256,7 +267,8 @@ Result<std::filesystem::path> write_report_atomic(const std::filesystem::path& f
     return Error{file.string() + ": rename from " + tmp.string() + " failed: " + why};
   }
   // The rename itself is durable once the folder is synced.
-  const std::filesystem::path dir = file.has_parent_path() ? file.parent_path() : std::filesystem::path(".");
+  const std::filesystem::path dir =
+      file.has_parent_path() ? file.parent_path() : std::filesystem::path(".");
   const int dfd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
   if (dfd >= 0) {
     ::fsync(dfd);

@@ -52,7 +52,8 @@ std::int64_t tick_at(double t_s, double dt_s) {
 
 Simulation::Simulation(const SimConfig& config, std::span<const planner::Building> buildings)
     : config_(config),
-      dynamics_(std::make_unique<Dynamics>(config.uav, DynamicsConfig{config.dt_s, config.wind_mps, config.gravity_mps2})),
+      dynamics_(std::make_unique<Dynamics>(
+          config.uav, DynamicsConfig{config.dt_s, config.wind_mps, config.gravity_mps2})),
       controller_(config.uav, controller_config(config)) {
   dynamics_->add_buildings(buildings);
 }
@@ -107,9 +108,7 @@ Phase Simulation::phase(UavId id) const {
   return s != kNoSlot ? world_.phase[s] : records_[id].phase;
 }
 
-bool Simulation::all_final() const {
-  return world_.size() == 0 && pending_.empty();
-}
+bool Simulation::all_final() const { return world_.size() == 0 && pending_.empty(); }
 
 void Simulation::leave(std::uint32_t s, Phase final_phase, AbortReason reason, double t_s) {
   const UavId id = world_.id[s];
@@ -123,7 +122,8 @@ void Simulation::leave(std::uint32_t s, Phase final_phase, AbortReason reason, d
   world_.remove(s);
 }
 
-void Simulation::leave_ids(std::vector<UavId>& ids, Phase final_phase, AbortReason reason, double t_s) {
+void Simulation::leave_ids(std::vector<UavId>& ids, Phase final_phase, AbortReason reason,
+                           double t_s) {
   std::sort(ids.begin(), ids.end());
   ids.erase(std::unique(ids.begin(), ids.end()), ids.end());
   for (UavId id : ids) {
@@ -138,8 +138,10 @@ void Simulation::apply_commands() {
   due_.clear();
   auto keep = commands_.begin();
   for (auto it = commands_.begin(); it != commands_.end(); ++it) {
-    if (it->tick <= tick_) due_.push_back(std::move(*it));
-    else *keep++ = std::move(*it);
+    if (it->tick <= tick_)
+      due_.push_back(std::move(*it));
+    else
+      *keep++ = std::move(*it);
   }
   commands_.erase(keep, commands_.end());
   std::sort(due_.begin(), due_.end(), [](const Command& a, const Command& b) {
@@ -165,7 +167,8 @@ void Simulation::apply_commands() {
         if (world_.phase[s] != Phase::kAvoiding)
           world_.phase[s] = Controller::route_phase(0, routes_[c.id].size());
         // A new route is flown from its first waypoint: skip the climb semantics of index 0/1.
-        if (world_.phase[s] == Phase::kTakeoff && routes_[c.id].size() > 2) world_.phase[s] = Phase::kCruise;
+        if (world_.phase[s] == Phase::kTakeoff && routes_[c.id].size() > 2)
+          world_.phase[s] = Phase::kCruise;
         break;
       case CommandKind::kAbort:
         leave(s, Phase::kAborted, c.reason, time_s());
@@ -300,7 +303,8 @@ RunOutcome Simulation::run(double until_s, const std::atomic<bool>* stop) {
 
 void Simulation::finish() {
   while (world_.size() > 0)
-    leave(static_cast<std::uint32_t>(world_.size() - 1), Phase::kAborted, AbortReason::kTimeout, time_s());
+    leave(static_cast<std::uint32_t>(world_.size() - 1), Phase::kAborted, AbortReason::kTimeout,
+          time_s());
 }
 
 }  // namespace skylane::sim

@@ -34,25 +34,38 @@ void for_each_array(W& w, F&& f) {
 
 std::string_view to_string(Phase p) {
   switch (p) {
-    case Phase::kWaiting: return "waiting";
-    case Phase::kTakeoff: return "takeoff";
-    case Phase::kCruise: return "cruise";
-    case Phase::kAvoiding: return "avoiding";
-    case Phase::kLanding: return "landing";
-    case Phase::kLanded: return "landed";
-    case Phase::kAborted: return "aborted";
-    case Phase::kCrashed: return "crashed";
+    case Phase::kWaiting:
+      return "waiting";
+    case Phase::kTakeoff:
+      return "takeoff";
+    case Phase::kCruise:
+      return "cruise";
+    case Phase::kAvoiding:
+      return "avoiding";
+    case Phase::kLanding:
+      return "landing";
+    case Phase::kLanded:
+      return "landed";
+    case Phase::kAborted:
+      return "aborted";
+    case Phase::kCrashed:
+      return "crashed";
   }
   return "unknown";
 }
 
 std::string_view to_string(AbortReason r) {
   switch (r) {
-    case AbortReason::kNone: return "none";
-    case AbortReason::kCommanded: return "commanded";
-    case AbortReason::kNoRoute: return "no-route";
-    case AbortReason::kTimeout: return "timeout";
-    case AbortReason::kLeftArea: return "left-area";
+    case AbortReason::kNone:
+      return "none";
+    case AbortReason::kCommanded:
+      return "commanded";
+    case AbortReason::kNoRoute:
+      return "no-route";
+    case AbortReason::kTimeout:
+      return "timeout";
+    case AbortReason::kLeftArea:
+      return "left-area";
   }
   return "unknown";
 }

@@ -19,7 +19,7 @@ TEST(Controller, SpeedLimitIsTheTightestOfTheFourLimits) {
   EXPECT_DOUBLE_EQ(c.speed_limit(Eigen::Vector3d(0, 1, 0), 30), 20);
   EXPECT_DOUBLE_EQ(c.speed_limit(Eigen::Vector3d(0, 0, 1), 12), 5);
   const Eigen::Vector3d v = c.clamp_velocity({30, 0, -10}, 12);
-  EXPECT_NEAR(v.z() / v.x(), -10.0 / 30, 1e-12);  // direction kept
+  EXPECT_NEAR(v.z() / v.x(), -10.0 / 30, 1e-12);     // direction kept
   EXPECT_NEAR(std::hypot(v.x(), v.y()), 9.0, 1e-9);  // descent 3 m/s binds: 3 * 3 horizontally
 }
 
@@ -85,7 +85,8 @@ TEST(Controller, GpsErrorHasTheGivenSigmaAndIsSeeded) {
       w.pos_m[s] = {10.0 * i, 0, 30};
       w.cruise_speed_mps[s] = 10;
       w.waypoint[s] = 2;
-      routes.push_back({{10.0 * i, 0, 0}, {10.0 * i, 0, 30}, {10.0 * i + 500, 0, 30}, {10.0 * i + 500, 0, 0}});
+      routes.push_back(
+          {{10.0 * i, 0, 0}, {10.0 * i, 0, 30}, {10.0 * i + 500, 0, 30}, {10.0 * i + 500, 0, 0}});
     }
     ControllerEvents ev;
     double sxx = 0, szz = 0, sx = 0;

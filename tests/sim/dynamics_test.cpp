@@ -133,7 +133,7 @@ TEST(Dynamics, HeadOnUavsCollideBetweenTicks) {
   ASSERT_EQ(rig.contacts.size(), 1u);
   const Contact& c = rig.contacts[0];
   EXPECT_EQ(c.kind, ContactKind::kUav);
-  EXPECT_EQ(c.uav, 2u);   // the lower id first
+  EXPECT_EQ(c.uav, 2u);  // the lower id first
   EXPECT_EQ(c.other, 5u);
   // Touch at gap 1 m: 9.5 m closed at 30 m/s = 0.3167 s, fraction 0.1667 of step 4.
   EXPECT_NEAR(c.fraction, (9.5 / 30 - 0.3) / 0.1, 1e-3);

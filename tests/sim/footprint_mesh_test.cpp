@@ -2,11 +2,10 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
 #include <cmath>
 #include <map>
 #include <utility>
-
-#include <Eigen/Geometry>
 
 #include "skylane/planner/polygon.hpp"
 
@@ -37,13 +36,16 @@ void check_triangulation(const Polygon& p) {
     const double a = tri_area(t, tr);
     EXPECT_GT(a, 0) << "triangles are counter-clockwise";
     sum += a;
-    const Eigen::Vector2d c = (t.vertices_m[tr[0]] + t.vertices_m[tr[1]] + t.vertices_m[tr[2]]) / 3.0;
+    const Eigen::Vector2d c =
+        (t.vertices_m[tr[0]] + t.vertices_m[tr[1]] + t.vertices_m[tr[2]]) / 3.0;
     EXPECT_TRUE(planner::point_in_polygon(p, c)) << c.transpose();
   }
   EXPECT_NEAR(sum, area, 1e-9 * std::max(1.0, area));
 }
 
-TEST(FootprintMesh, ConvexSquare) { check_triangulation({{{0, 0}, {10, 0}, {10, 10}, {0, 10}}, {}}); }
+TEST(FootprintMesh, ConvexSquare) {
+  check_triangulation({{{0, 0}, {10, 0}, {10, 10}, {0, 10}}, {}});
+}
 
 TEST(FootprintMesh, ConcaveLShapeClockwise) {
   check_triangulation({{{0, 0}, {0, 60}, {20, 60}, {20, 20}, {60, 20}, {60, 0}}, {}});

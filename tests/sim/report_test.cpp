@@ -86,9 +86,7 @@ TEST(Report, CountsTheRunAndRoundTripsThroughJson) {
 TEST(Report, WrittenAtomicallyAndMarkedInterrupted) {
   TempDir dir;
   const fs::path file = dir.path / "report.json";
-  {
-    std::ofstream(file) << "old contents";
-  }
+  { std::ofstream(file) << "old contents"; }
   Simulation sim(SimConfig{}, {});
   small_run(sim);
   std::atomic<bool> stop{true};
@@ -108,7 +106,8 @@ TEST(Report, WrittenAtomicallyAndMarkedInterrupted) {
 TEST(Report, UnwritableFolderIsAClearError) {
   const auto r = write_report_atomic("/nonexistent-folder/x/report.json", RunReport{});
   ASSERT_FALSE(r.ok());
-  EXPECT_NE(r.error().find("/nonexistent-folder/x/report.json.tmp"), std::string::npos) << r.error();
+  EXPECT_NE(r.error().find("/nonexistent-folder/x/report.json.tmp"), std::string::npos)
+      << r.error();
   EXPECT_FALSE(parse_report("{\"scenario\": 1}").ok());
   EXPECT_FALSE(parse_report("not json").ok());
 }

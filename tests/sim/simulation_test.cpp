@@ -43,7 +43,8 @@ TEST(Simulation, SingleUavFliesLRouteAndLandsWithinAcceptanceRadius) {
   const FlightRecord& r = sim.records()[id];
   EXPECT_EQ(r.phase, Phase::kLanded);
   const Eigen::Vector3d dest(200, 150, 0);
-  EXPECT_LT(std::hypot(r.end_pos_m.x() - dest.x(), r.end_pos_m.y() - dest.y()), cfg.uav.acceptance_radius_m);
+  EXPECT_LT(std::hypot(r.end_pos_m.x() - dest.x(), r.end_pos_m.y() - dest.y()),
+            cfg.uav.acceptance_radius_m);
   EXPECT_LT(std::abs(r.end_pos_m.z()), cfg.uav.radius_m);
   // Limits (true velocity): tolerance only for single-precision Bullet state.
   EXPECT_LE(probe.max_speed, cfg.uav.max_speed_mps + 1e-3);
@@ -170,7 +171,7 @@ TEST(Simulation, CommandsOfOneTickApplyInSequenceOrder) {
       sim.queue({t, 0, id, CommandKind::kAvoid, {0, 5, 0}});
     }
     sim.queue({t + 1, 0, id, CommandKind::kHold});  // a later tick: not yet
-    sim.run(sim.time_s() + 0.35);  // ticks t-3 .. t-1 and t... (t + 1 not reached)
+    sim.run(sim.time_s() + 0.35);                   // ticks t-3 .. t-1 and t... (t + 1 not reached)
     EXPECT_EQ(sim.tick(), t + 1);
     return sim.phase(id);
   };

@@ -2,10 +2,9 @@
 // The run checksum: a 64-bit FNV-1a over 64-bit words (instead of bytes), with a splitmix
 // finaliser per tick. States are quantised first (mm, mm/s) so the hash says "same trajectory to
 // the millimetre", and two runs compare at a glance.
+#include <Eigen/Core>
 #include <cmath>
 #include <cstdint>
-
-#include <Eigen/Core>
 
 namespace skylane::sim {
 

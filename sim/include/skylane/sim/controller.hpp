@@ -11,9 +11,9 @@
 // the climb and descent rates; each tick the velocity loop moves the horizontal velocity along a
 // straight line towards the wanted one and the vertical monotonically towards it, so the true
 // velocity stays in the same limits up to the disturbance the observer has not yet cancelled.
-// The commanded acceleration is clamped to max_accel, the vertical served first. Before a waypoint the speed is cut so that the UAV can
-// brake (at half the max acceleration) to the corner speed of the next leg, and to zero at the
-// destination, so it lands inside the acceptance radius.
+// The commanded acceleration is clamped to max_accel, the vertical served first. Before a waypoint
+// the speed is cut so that the UAV can brake (at half the max acceleration) to the corner speed of
+// the next leg, and to zero at the destination, so it lands inside the acceptance radius.
 //
 // Thrust = m (a_cmd + g z) - drag(v, no wind) - m d_hat, where d_hat is a disturbance observer's
 // low-passed estimate of the unexplained acceleration (wind, drag error): the controller does not
@@ -23,11 +23,10 @@
 // process per axis (time constant gps_tau_s, stationary sigma h / v), drawn from a counter-based
 // generator keyed by (seed, UAV id, tick, axis): independent of slot order and thread count.
 // Velocity is seen true (GNSS Doppler and the IMU are far better than position).
+#include <Eigen/Core>
 #include <cstdint>
 #include <span>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "skylane/sim/world.hpp"
 
@@ -38,14 +37,14 @@ struct ControllerConfig {
   double gravity_mps2 = 9.80665;
   double gps_sigma_h_m = 0;  // 0: no GPS error
   double gps_sigma_v_m = 0;
-  double gps_tau_s = 30;     // correlation time of the GPS error
+  double gps_tau_s = 30;  // correlation time of the GPS error
   std::uint64_t gps_seed = 1;
 };
 
 // What the controller reports back for one tick.
 struct ControllerEvents {
-  std::vector<UavId> landed;     // ids that touched down this tick (phase now kLanded)
-  std::vector<UavId> popped;     // ids that popped a waypoint this tick (one entry per pop)
+  std::vector<UavId> landed;  // ids that touched down this tick (phase now kLanded)
+  std::vector<UavId> popped;  // ids that popped a waypoint this tick (one entry per pop)
 };
 
 class Controller {
@@ -75,13 +74,14 @@ class Controller {
   const UavParams& params() const { return params_; }
 
  private:
-  double corner_speed(std::span<const Eigen::Vector3d> route, std::uint32_t k, double cruise_mps) const;
+  double corner_speed(std::span<const Eigen::Vector3d> route, std::uint32_t k,
+                      double cruise_mps) const;
   void gps(World& w, std::uint32_t s, std::int64_t tick) const;
 
   UavParams params_;
   ControllerConfig config_;
-  double gps_decay_ = 0;   // exp(-dt / tau)
-  double gps_drive_ = 0;   // sqrt(1 - decay^2)
+  double gps_decay_ = 0;  // exp(-dt / tau)
+  double gps_drive_ = 0;  // sqrt(1 - decay^2)
 };
 
 }  // namespace skylane::sim

@@ -13,12 +13,11 @@
 //   - UAV vs ground: the centre below z = -radius (a crash unless it was landing).
 // Bullet's own narrowphase and contact response are switched off: a touch is a crash, not a
 // bounce. Bullet types stay inside dynamics.cpp.
+#include <Eigen/Core>
 #include <cstdint>
 #include <memory>
 #include <span>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "skylane/planner/airspace_spec.hpp"
 #include "skylane/sim/world.hpp"
@@ -36,9 +35,9 @@ enum class ContactKind : std::uint8_t { kBuilding, kUav, kGround };
 struct Contact {
   UavId uav = 0;
   ContactKind kind = ContactKind::kBuilding;
-  std::uint32_t other = 0;      // kUav: the other UAV's id (> uav); kBuilding: building index
+  std::uint32_t other = 0;           // kUav: the other UAV's id (> uav); kBuilding: building index
   Eigen::Vector3d where_m{0, 0, 0};  // ENU point of first touch (UAV centre at impact)
-  double fraction = 1;          // of the step at which the touch happened, [0, 1]
+  double fraction = 1;               // of the step at which the touch happened, [0, 1]
 };
 
 class Dynamics {

@@ -4,18 +4,17 @@
 // prism [0, height]: bottom cap, top cap and one quad (two triangles) per ring edge. The dynamics
 // turns the result into a Bullet btBvhTriangleMeshShape, so collisions follow the real footprint
 // (a courtyard is empty air), not its convex hull and not the planning voxels.
+#include <Eigen/Core>
 #include <array>
 #include <cstdint>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "skylane/planner/airspace_spec.hpp"
 
 namespace skylane::sim {
 
 struct Triangulation {
-  std::vector<Eigen::Vector2d> vertices_m;          // outer ring then every hole, in input order
+  std::vector<Eigen::Vector2d> vertices_m;  // outer ring then every hole, in input order
   std::vector<std::array<std::uint32_t, 3>> triangles;  // counter-clockwise index triples
 };
 

@@ -18,13 +18,12 @@
 //               "min_h_m": .., "min_v_m": .., "phase_a": "cruise", "phase_b": "",
 //               "where_m": [e, n, u]}, ...]
 // }
+#include <Eigen/Core>
 #include <cstdint>
 #include <filesystem>
 #include <map>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "skylane/planner/result.hpp"
 
@@ -59,8 +58,8 @@ struct RunReport {
   double wall_s = 0;
   double real_time_factor = 0;  // sim time / wall time
 
-  std::uint64_t flights = 0;  // flights registered in the simulation
-  std::uint64_t planned = 0;  // of the intents, those the planner gave a route
+  std::uint64_t flights = 0;                       // flights registered in the simulation
+  std::uint64_t planned = 0;                       // of the intents, those the planner gave a route
   std::map<std::string, std::uint64_t> unplanned;  // planner status name -> count
   std::uint64_t landed = 0, crashed = 0, aborted = 0, still_waiting = 0;
   std::map<std::string, std::uint64_t> aborted_by_reason;
@@ -68,12 +67,12 @@ struct RunReport {
   // Filled by the traffic layer / safety monitor (the engine does not compute these).
   std::uint64_t conflicts = 0, los = 0, severe_los = 0, zone_intrusions = 0, buffer_intrusions = 0;
 
-  double planned_length_m = 0;   // sum over flights that departed
-  double flown_length_m = 0;     // sum over flights that departed
-  double mean_flight_time_s = 0; // over landed flights
-  double mean_delay_s = 0;       // over landed flights: flight time - nominal time of the route
+  double planned_length_m = 0;    // sum over flights that departed
+  double flown_length_m = 0;      // sum over flights that departed
+  double mean_flight_time_s = 0;  // over landed flights
+  double mean_delay_s = 0;        // over landed flights: flight time - nominal time of the route
   double max_delay_s = 0;
-  double avoidance_time_s = 0;   // total time spent AVOIDING
+  double avoidance_time_s = 0;  // total time spent AVOIDING
 
   std::vector<ReportEvent> events;  // collisions first (by time), then whatever callers append
 };
@@ -88,6 +87,7 @@ std::string to_json(const RunReport& report);  // pretty-printed, 2 spaces, trai
 Result<RunReport> parse_report(const std::string& json_text);
 
 // Writes atomically; returns the final path or an error naming the file and the failing step.
-Result<std::filesystem::path> write_report_atomic(const std::filesystem::path& file, const RunReport& report);
+Result<std::filesystem::path> write_report_atomic(const std::filesystem::path& file,
+                                                  const RunReport& report);
 
 }  // namespace skylane::sim

@@ -18,6 +18,7 @@
 //   install_stop_handler();
 //   RunOutcome out = sim.run(scenario.sim.duration_s, &stop_flag());
 //   RunReport report = make_report(sim, out, ...);  write_report_atomic(path, report);
+#include <Eigen/Core>
 #include <atomic>
 #include <cstdint>
 #include <memory>
@@ -25,8 +26,6 @@
 #include <span>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "skylane/planner/airspace_spec.hpp"
 #include "skylane/sim/checksum.hpp"
@@ -91,8 +90,8 @@ enum class CommandKind : std::uint8_t {
 };
 
 struct Command {
-  std::int64_t tick = 0;   // applied at the start of this tick (clamped to the next tick)
-  std::uint64_t seq = 0;   // set by Simulation::queue: the tie-breaker within a tick
+  std::int64_t tick = 0;  // applied at the start of this tick (clamped to the next tick)
+  std::uint64_t seq = 0;  // set by Simulation::queue: the tie-breaker within a tick
   UavId id = 0;
   CommandKind kind = CommandKind::kAvoid;
   Eigen::Vector3d vec{0, 0, 0};
@@ -117,12 +116,12 @@ struct TickView {
   std::int64_t tick = 0;
   double t_s = 0;  // time at the end of this tick's step
   double dt_s = 0;
-  std::span<const UavId> ids;                 // (n)
-  std::span<const Eigen::Vector3d> pos_m;     // (n x 3)
-  std::span<const Eigen::Vector3d> vel_mps;   // (n x 3)
-  std::span<const Phase> phase;               // (n)
-  std::span<const std::int32_t> echelon;      // (n)
-  std::span<const std::uint32_t> waypoint;    // (n) next waypoint index
+  std::span<const UavId> ids;                  // (n)
+  std::span<const Eigen::Vector3d> pos_m;      // (n x 3)
+  std::span<const Eigen::Vector3d> vel_mps;    // (n x 3)
+  std::span<const Phase> phase;                // (n)
+  std::span<const std::int32_t> echelon;       // (n)
+  std::span<const std::uint32_t> waypoint;     // (n) next waypoint index
   std::span<const CollisionEvent> collisions;  // this tick's collision events
 };
 
@@ -139,10 +138,10 @@ class TickHook {
 };
 
 struct RunOutcome {
-  std::int64_t ticks = 0;     // ticks stepped by this call
-  bool interrupted = false;   // stopped by the stop flag
-  bool finished = false;      // every flight reached a final phase
-  double wall_s = 0;          // wall time of the stepping (not deterministic; report only)
+  std::int64_t ticks = 0;    // ticks stepped by this call
+  bool interrupted = false;  // stopped by the stop flag
+  bool finished = false;     // every flight reached a final phase
+  double wall_s = 0;         // wall time of the stepping (not deterministic; report only)
 };
 
 class Simulation {
@@ -192,10 +191,10 @@ class Simulation {
   World world_;
   std::unique_ptr<Dynamics> dynamics_;
   Controller controller_;
-  std::vector<std::vector<Eigen::Vector3d>> routes_;  // by id
-  std::vector<FlightRecord> records_;                 // by id
-  std::vector<double> spec_speed_;                    // by id: cruise speed
-  std::vector<bool> spec_external_;                   // by id
+  std::vector<std::vector<Eigen::Vector3d>> routes_;     // by id
+  std::vector<FlightRecord> records_;                    // by id
+  std::vector<double> spec_speed_;                       // by id: cruise speed
+  std::vector<bool> spec_external_;                      // by id
   std::vector<std::pair<std::int64_t, UavId>> pending_;  // departures, sorted descending (pop back)
   bool pending_sorted_ = true;
   std::vector<Command> commands_;

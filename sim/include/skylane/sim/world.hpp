@@ -5,11 +5,10 @@
 //   - stable uint32 ids outside: id -> slot through a dense vector (never a hash map), so every
 //     iteration is in slot order and slot order is a pure function of the arrival/leave sequence.
 // Every array has the same length: size() active UAVs. Positions in the scenario's ENU frame.
+#include <Eigen/Core>
 #include <cstdint>
 #include <string_view>
 #include <vector>
-
-#include <Eigen/Core>
 
 namespace skylane::sim {
 
@@ -29,15 +28,17 @@ enum class Phase : std::uint8_t {
 
 enum class AbortReason : std::uint8_t {
   kNone,
-  kCommanded,   // an external abort command (operator, DDS, traffic layer)
-  kNoRoute,     // the route had fewer than two waypoints
-  kTimeout,     // the run ended while it was still airborne
-  kLeftArea,    // flew outside the simulated area
+  kCommanded,  // an external abort command (operator, DDS, traffic layer)
+  kNoRoute,    // the route had fewer than two waypoints
+  kTimeout,    // the run ended while it was still airborne
+  kLeftArea,   // flew outside the simulated area
 };
 
 std::string_view to_string(Phase p);
 std::string_view to_string(AbortReason r);
-inline bool is_final(Phase p) { return p == Phase::kLanded || p == Phase::kAborted || p == Phase::kCrashed; }
+inline bool is_final(Phase p) {
+  return p == Phase::kLanded || p == Phase::kAborted || p == Phase::kCrashed;
+}
 
 // Flags (bit set per UAV).
 inline constexpr std::uint8_t kFlagExternal = 1u << 0;  // state supplied from outside (telemetry),
@@ -46,7 +47,7 @@ inline constexpr std::uint8_t kFlagGpsError = 1u << 1;  // the controller sees a
 
 // Constant parameters, shared by every UAV of a run (the "model").
 struct UavParams {
-  double radius_m = 0.5;             // collision sphere
+  double radius_m = 0.5;  // collision sphere
   double mass_kg = 2.0;
   double max_speed_mps = 20.0;       // |v| limit, 3D
   double max_accel_mps2 = 4.0;       // |commanded acceleration| limit
@@ -60,32 +61,34 @@ struct UavParams {
 
 // The per-step state (the "data"). Arrays indexed by slot, each of length size().
 struct World {
-  std::vector<UavId> id;                  // (n) stable id of the UAV in this slot
-  std::vector<Eigen::Vector3d> pos_m;     // (n x 3) true ENU position
-  std::vector<Eigen::Vector3d> vel_mps;   // (n x 3) true ENU velocity
-  std::vector<Eigen::Vector3d> seen_m;    // (n x 3) position the controller sees (truth + GPS error)
-  std::vector<Eigen::Vector3d> cmd_vel_mps;   // (n x 3) AVOIDING: commanded velocity
-  std::vector<Eigen::Vector3d> accel_cmd_mps2;  // (n x 3) last commanded acceleration (observer)
+  std::vector<UavId> id;                 // (n) stable id of the UAV in this slot
+  std::vector<Eigen::Vector3d> pos_m;    // (n x 3) true ENU position
+  std::vector<Eigen::Vector3d> vel_mps;  // (n x 3) true ENU velocity
+  std::vector<Eigen::Vector3d> seen_m;   // (n x 3) position the controller sees (truth + GPS error)
+  std::vector<Eigen::Vector3d> cmd_vel_mps;       // (n x 3) AVOIDING: commanded velocity
+  std::vector<Eigen::Vector3d> accel_cmd_mps2;    // (n x 3) last commanded acceleration (observer)
   std::vector<Eigen::Vector3d> disturbance_mps2;  // (n x 3) observer's estimate (wind, drag error)
-  std::vector<Eigen::Vector3d> last_vel_mps;  // (n x 3) velocity the observer saw last tick
-  std::vector<Eigen::Vector3d> gps_error_m;   // (n x 3) current GPS error (Gauss-Markov state)
-  std::vector<Eigen::Vector3d> thrust_N;  // (n x 3) controller output for the coming step
-  std::vector<double> heading_rad;        // (n) track angle, ENU: 0 = east, counter-clockwise
-  std::vector<double> bank_rad;           // (n) coordinated-turn bank angle from the turn rate
-  std::vector<double> roll_rate_rps;      // (n) d(bank)/dt
-  std::vector<Phase> phase;               // (n) never kWaiting or final while in a slot
-  std::vector<std::uint32_t> waypoint;    // (n) index of the next waypoint (the stack top)
-  std::vector<std::int32_t> echelon;      // (n) assigned echelon index, -1 none
-  std::vector<double> departure_s;        // (n) scheduled departure
-  std::vector<double> cruise_speed_mps;   // (n) planned cruise speed
-  std::vector<double> flown_m;            // (n) path length flown so far (truth)
-  std::vector<std::uint8_t> flags;        // (n) kFlag* bits
+  std::vector<Eigen::Vector3d> last_vel_mps;      // (n x 3) velocity the observer saw last tick
+  std::vector<Eigen::Vector3d> gps_error_m;       // (n x 3) current GPS error (Gauss-Markov state)
+  std::vector<Eigen::Vector3d> thrust_N;          // (n x 3) controller output for the coming step
+  std::vector<double> heading_rad;       // (n) track angle, ENU: 0 = east, counter-clockwise
+  std::vector<double> bank_rad;          // (n) coordinated-turn bank angle from the turn rate
+  std::vector<double> roll_rate_rps;     // (n) d(bank)/dt
+  std::vector<Phase> phase;              // (n) never kWaiting or final while in a slot
+  std::vector<std::uint32_t> waypoint;   // (n) index of the next waypoint (the stack top)
+  std::vector<std::int32_t> echelon;     // (n) assigned echelon index, -1 none
+  std::vector<double> departure_s;       // (n) scheduled departure
+  std::vector<double> cruise_speed_mps;  // (n) planned cruise speed
+  std::vector<double> flown_m;           // (n) path length flown so far (truth)
+  std::vector<std::uint8_t> flags;       // (n) kFlag* bits
 
   std::vector<std::uint32_t> slot_of_id;  // (ids) dense id -> slot, kNoSlot when not active
 
   std::size_t size() const { return id.size(); }
   bool active(UavId uid) const { return uid < slot_of_id.size() && slot_of_id[uid] != kNoSlot; }
-  std::uint32_t slot(UavId uid) const { return uid < slot_of_id.size() ? slot_of_id[uid] : kNoSlot; }
+  std::uint32_t slot(UavId uid) const {
+    return uid < slot_of_id.size() ? slot_of_id[uid] : kNoSlot;
+  }
 
   // Appends a slot for `uid` (not yet active) with zeroed state; returns the slot.
   std::uint32_t add(UavId uid);
