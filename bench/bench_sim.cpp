@@ -36,7 +36,12 @@ void BM_SimStep(benchmark::State& state) {
   state.counters["rtf"] = benchmark::Counter(steps * cfg.dt_s, benchmark::Counter::kIsRate);
   state.counters["uavs"] = n;
 }
-BENCHMARK(BM_SimStep)->Arg(1000)->Arg(10000)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_SimStep)
+    ->Arg(1000)
+    ->Arg(10000)
+    ->Arg(100000)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
 }  // namespace
 

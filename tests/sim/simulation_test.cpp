@@ -83,11 +83,24 @@ TEST(Simulation, SameRunTwiceGivesTheSameChecksum) {
 }
 
 TEST(Simulation, WindIsCompensatedAndTheUavStillLands) {
+  // A 4 m/s crosswind from the south on the east leg (y = 0) and 3 m/s along it. Uncompensated
+  // it would push the UAV north at up to 4 m/s; the observer holds the track within 1 m.
+  struct CrossTrack : TickHook {
+    double max_dev = 0;
+    void on_tick(const TickView& v, Simulation&) override {
+      for (std::size_t s = 0; s < v.ids.size(); ++s)
+        if (v.phase[s] == Phase::kCruise && v.waypoint[s] == 2 && v.pos_m[s].x() > 20 &&
+            v.pos_m[s].x() < 180)
+          max_dev = std::max(max_dev, std::abs(v.pos_m[s].y()));
+    }
+  } probe;
   SimConfig cfg;
-  cfg.wind_mps = {4, 3, 0};
+  cfg.wind_mps = {3, 4, 0};
   Simulation sim(cfg, {});
   const UavId id = sim.add_flight(l_route());
+  sim.add_hook(HookStage::kMetrics, &probe);
   ASSERT_TRUE(sim.run(400).finished);
+  EXPECT_LT(probe.max_dev, 1.0);
   const FlightRecord& r = sim.records()[id];
   EXPECT_EQ(r.phase, Phase::kLanded);
   EXPECT_LT(std::hypot(r.end_pos_m.x() - 200, r.end_pos_m.y() - 150), cfg.uav.acceptance_radius_m);
