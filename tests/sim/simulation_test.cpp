@@ -149,8 +149,9 @@ TEST(Simulation, AvoidCommandOverridesTheRouteUntilReleased) {
   struct Avoider : TickHook {
     UavId id = 0;
     void on_tick(const TickView& v, Simulation& sim) override {
-      if (v.tick == 100) sim.queue({v.tick + 1, 0, id, CommandKind::kAvoid, {0, 6, 0}});
-      if (v.tick == 150) sim.queue({v.tick + 1, 0, id, CommandKind::kRelease});
+      if (v.tick == 100)
+        sim.queue(make_command(v.tick + 1, id, CommandKind::kAvoid, Eigen::Vector3d{0, 6, 0}));
+      if (v.tick == 150) sim.queue(make_command(v.tick + 1, id, CommandKind::kRelease));
     }
   } avoider;
   SimConfig cfg;
@@ -177,14 +178,14 @@ TEST(Simulation, CommandsOfOneTickApplyInSequenceOrder) {
     sim.run(20);
     const std::int64_t t = sim.tick() + 3;
     if (release_last) {
-      sim.queue({t, 0, id, CommandKind::kAvoid, {0, 5, 0}});
-      sim.queue({t, 0, id, CommandKind::kRelease});
+      sim.queue(make_command(t, id, CommandKind::kAvoid, Eigen::Vector3d{0, 5, 0}));
+      sim.queue(make_command(t, id, CommandKind::kRelease));
     } else {
-      sim.queue({t, 0, id, CommandKind::kRelease});
-      sim.queue({t, 0, id, CommandKind::kAvoid, {0, 5, 0}});
+      sim.queue(make_command(t, id, CommandKind::kRelease));
+      sim.queue(make_command(t, id, CommandKind::kAvoid, Eigen::Vector3d{0, 5, 0}));
     }
-    sim.queue({t + 1, 0, id, CommandKind::kHold});  // a later tick: not yet
-    sim.run(sim.time_s() + 0.35);                   // ticks t-3 .. t-1 and t... (t + 1 not reached)
+    sim.queue(make_command(t + 1, id, CommandKind::kHold));  // a later tick: not yet
+    sim.run(sim.time_s() + 0.35);  // ticks t-3 .. t-1 and t... (t + 1 not reached)
     EXPECT_EQ(sim.tick(), t + 1);
     return sim.phase(id);
   };

@@ -100,6 +100,19 @@ struct Command {
   std::vector<Eigen::Vector3d> route;
 };
 
+// A command without a route (all kinds but kSetRoute), for Simulation::queue.
+inline Command make_command(std::int64_t tick, UavId id, CommandKind kind,
+                            const Eigen::Vector3d& vec = Eigen::Vector3d::Zero(),
+                            const Eigen::Vector3d& vec2 = Eigen::Vector3d::Zero()) {
+  Command c;
+  c.tick = tick;
+  c.id = id;
+  c.kind = kind;
+  c.vec = vec;
+  c.vec2 = vec2;
+  return c;
+}
+
 struct CollisionEvent {
   std::int64_t tick = 0;
   double t_s = 0;
