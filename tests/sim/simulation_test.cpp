@@ -251,6 +251,37 @@ TEST(Simulation, StopFlagInterruptsAtATickBoundary) {
   EXPECT_EQ(sim.records()[0].reason, AbortReason::kTimeout);
 }
 
+TEST(Simulation, LeavingTheAreaAborts) {
+  SimConfig cfg;
+  cfg.area = planner::Area{-50, -50, 100, 100, 120};
+  Simulation sim(cfg, {});
+  const UavId id = sim.add_flight(l_route());  // the east leg runs to x = 200
+  sim.run(400);
+  EXPECT_EQ(sim.phase(id), Phase::kAborted);
+  EXPECT_EQ(sim.records()[id].reason, AbortReason::kLeftArea);
+  EXPECT_NEAR(sim.records()[id].end_pos_m.x(), 100, 1.5);  // one tick past the edge at most
+}
+
+TEST(Simulation, ExternalUavCoastsOnItsTelemetry) {
+  Simulation sim(SimConfig{}, {});
+  FlightSpec f;
+  f.external = true;
+  f.waypoints_m = {{0, 0, 0}};
+  const UavId id = sim.add_flight(f);
+  sim.step();  // departs at tick 0, stays where it is (no controller, gravity cancelled)
+  EXPECT_NEAR(sim.world().pos_m[sim.world().slot(id)].z(), 0, 1e-6);
+  sim.queue(make_command(sim.tick(), id, CommandKind::kSetState, Eigen::Vector3d(10, 20, 30),
+                         Eigen::Vector3d(2, 0, 0)));
+  for (int k = 0; k < 10; ++k) sim.step();  // 1 s at 2 m/s east
+  const Eigen::Vector3d p = sim.world().pos_m[sim.world().slot(id)];
+  EXPECT_NEAR(p.x(), 12, 1e-4);
+  EXPECT_NEAR(p.y(), 20, 1e-4);
+  EXPECT_NEAR(p.z(), 30, 1e-4);
+  sim.queue(make_command(sim.tick(), id, CommandKind::kLand));
+  sim.step();
+  EXPECT_EQ(sim.phase(id), Phase::kLanded);
+}
+
 TEST(Simulation, ShortRouteIsAbortedAndCounted) {
   Simulation sim(SimConfig{}, {});
   FlightSpec f;
