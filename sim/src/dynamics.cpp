@@ -1,0 +1,291 @@
+#include "skylane/sim/dynamics.hpp"
+
+#include <btBulletCollisionCommon.h>
+#include <btBulletDynamicsCommon.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "skylane/sim/footprint_mesh.hpp"
+
+namespace skylane::sim {
+
+namespace {
+
+// Collision groups: UAVs meet buildings and UAVs; buildings never meet buildings.
+constexpr int kGroupUav = 1 << 6;
+constexpr int kGroupBuilding = 1 << 7;
+// User index 2 says what a collision object is.
+constexpr int kTagUav = 1;
+constexpr int kTagBuilding = 2;
+
+btVector3 bt(const Eigen::Vector3d& v) {
+  return {static_cast<btScalar>(v.x()), static_cast<btScalar>(v.y()), static_cast<btScalar>(v.z())};
+}
+Eigen::Vector3d eig(const btVector3& v) { return {v.x(), v.y(), v.z()}; }
+
+// Bullet's narrowphase is not used: contacts come from the exact swept tests in step().
+void no_narrowphase(btBroadphasePair&, btCollisionDispatcher&, const btDispatcherInfo&) {}
+
+struct DiscreteTouch : btCollisionWorld::ContactResultCallback {
+  bool hit = false;
+  btVector3 where{0, 0, 0};
+  btScalar addSingleResult(btManifoldPoint& cp, const btCollisionObjectWrapper*, int, int,
+                           const btCollisionObjectWrapper*, int, int) override {
+    if (cp.getDistance() <= 0) {
+      hit = true;
+      where = cp.getPositionWorldOnA();
+    }
+    return 0;
+  }
+};
+
+// First s in [0, 1] with |d0 + s dd| <= reach (0 when already touching), or 2 when none.
+double first_touch_fraction(const Eigen::Vector3d& d0, const Eigen::Vector3d& dd, double reach) {
+  const double c = d0.squaredNorm() - reach * reach;
+  if (c <= 0) return 0;
+  const double a = dd.squaredNorm();
+  const double b = d0.dot(dd);
+  if (a <= 0 || b >= 0) return 2;  // not approaching
+  const double disc = b * b - a * c;
+  if (disc < 0) return 2;  // closest approach stays outside reach
+  const double s = (-b - std::sqrt(disc)) / a;
+  return s <= 1 ? s : 2;
+}
+
+// Bullet's world without the parts a touch-is-a-crash world never needs: no constraint solver
+// pass (there are no constraints and no contact manifolds), no islands, no sleeping. Measured:
+// these were ~15% of a 10,000-UAV step. Bullet normally applies the forces inside the solver;
+// here the velocities are integrated (v += F/m dt, semi-implicit Euler as Bullet does) before
+// the motion is predicted, so the predicted transform, and with it each body's swept broadphase
+// AABB, is exactly this step's motion from start to end.
+class FlightWorld : public btDiscreteDynamicsWorld {
+ public:
+  using btDiscreteDynamicsWorld::btDiscreteDynamicsWorld;
+
+ protected:
+  // The spheres never rotate (angular factor 0), so the motion is a pure translation; that
+  // skips Bullet's quaternion integration (measured 17% of a step when done twice).
+  void predictUnconstraintMotion(btScalar dt) override {
+    for (int i = 0; i < m_nonStaticRigidBodies.size(); ++i) {
+      btRigidBody* b = m_nonStaticRigidBodies[i];
+      b->integrateVelocities(dt);
+      btTransform& next = b->getInterpolationWorldTransform();
+      next = b->getWorldTransform();
+      next.getOrigin() += b->getLinearVelocity() * dt;
+    }
+  }
+  // The end of the step is the predicted transform (no constraints moved it).
+  void integrateTransforms(btScalar) override {
+    for (int i = 0; i < m_nonStaticRigidBodies.size(); ++i) {
+      btRigidBody* b = m_nonStaticRigidBodies[i];
+      b->setWorldTransform(b->getInterpolationWorldTransform());
+    }
+  }
+  void solveConstraints(btContactSolverInfo&) override {}
+  // Bullet's CCD is not used (the swept tests in step() replace it); this pass only predicted
+  // every body's motion once more.
+  void createPredictiveContacts(btScalar) override {}
+  void calculateSimulationIslands() override {}
+  void updateActivationState(btScalar) override {}
+};
+
+}  // namespace
+
+struct Dynamics::Impl {
+  // Declared so that the world is destroyed first: its destructor releases the broadphase
+  // proxies of the objects still in it (no O(n^2) removal one by one), then the objects go.
+  btDefaultCollisionConfiguration collision_config;
+  btCollisionDispatcher dispatcher{&collision_config};
+  btDbvtBroadphase broadphase;
+  btSequentialImpulseConstraintSolver solver;
+  btSphereShape sphere;
+
+  struct BuildingBody {
+    std::unique_ptr<btTriangleMesh> mesh;
+    std::unique_ptr<btBvhTriangleMeshShape> shape;
+    std::unique_ptr<btCollisionObject> object;
+  };
+  std::vector<BuildingBody> buildings;
+  std::vector<std::unique_ptr<btRigidBody>> bodies;  // (n) parallel to World's slots
+  std::vector<Eigen::Vector3d> start_m;              // (n) scratch: positions before the step
+  FlightWorld world{&dispatcher, &broadphase, &solver, &collision_config};
+
+  explicit Impl(double radius_m) : sphere(static_cast<btScalar>(radius_m)) {
+    dispatcher.setNearCallback(no_narrowphase);
+    // Fatter broadphase leaves along the motion: a cruising UAV's leaf is re-inserted every few
+    // steps instead of every step (the pairs stay a superset; the exact tests sort them out).
+    // Measured 10,000 / 100,000 cruising UAVs: 4 -> 10 saves 4% / 15% of a step.
+    broadphase.setVelocityPrediction(10);
+  }
+};
+
+Dynamics::Dynamics(const UavParams& params, const DynamicsConfig& config)
+    : impl_(std::make_unique<Impl>(params.radius_m)), params_(params), config_(config) {
+  impl_->world.setGravity(btVector3(0, 0, static_cast<btScalar>(-config.gravity_mps2)));
+}
+
+Dynamics::~Dynamics() = default;
+
+Eigen::Vector3d Dynamics::drag_N(double k_kg_m, const Eigen::Vector3d& vel_mps,
+                                 const Eigen::Vector3d& wind_mps) {
+  const Eigen::Vector3d air = vel_mps - wind_mps;
+  return -k_kg_m * air.norm() * air;
+}
+
+void Dynamics::add_buildings(std::span<const planner::Building> buildings) {
+  for (const auto& b : buildings) {
+    const PrismMesh prism = extrude(b.footprint, 0.0, b.height_m);
+    Impl::BuildingBody body;
+    body.mesh = std::make_unique<btTriangleMesh>(true, false);
+    for (const auto& t : prism.triangles)
+      body.mesh->addTriangle(bt(prism.vertices_m[t[0]]), bt(prism.vertices_m[t[1]]),
+                             bt(prism.vertices_m[t[2]]), false);
+    if (body.mesh->getNumTriangles() == 0) continue;
+    body.shape = std::make_unique<btBvhTriangleMeshShape>(body.mesh.get(), true, true);
+    body.object = std::make_unique<btCollisionObject>();
+    body.object->setCollisionShape(body.shape.get());
+    body.object->setCollisionFlags(btCollisionObject::CF_STATIC_OBJECT);
+    body.object->setUserIndex(static_cast<int>(&b - buildings.data()));
+    body.object->setUserIndex2(kTagBuilding);
+    impl_->world.addCollisionObject(body.object.get(), kGroupBuilding, kGroupUav);
+    impl_->buildings.push_back(std::move(body));
+  }
+}
+
+std::size_t Dynamics::building_count() const { return impl_->buildings.size(); }
+std::size_t Dynamics::body_count() const { return impl_->bodies.size(); }
+
+void Dynamics::add_body(std::uint32_t slot, UavId id, const Eigen::Vector3d& pos_m,
+                        const Eigen::Vector3d& vel_mps) {
+  const auto mass = static_cast<btScalar>(params_.mass_kg);
+  btVector3 inertia(0, 0, 0);
+  impl_->sphere.calculateLocalInertia(mass, inertia);
+  btRigidBody::btRigidBodyConstructionInfo info(mass, nullptr, &impl_->sphere, inertia);
+  info.m_startWorldTransform.setIdentity();
+  info.m_startWorldTransform.setOrigin(bt(pos_m));
+  info.m_linearDamping = 0;  // drag is applied explicitly against the wind
+  info.m_angularDamping = 0;
+  auto body = std::make_unique<btRigidBody>(info);
+  body->setLinearVelocity(bt(vel_mps));
+  body->setAngularFactor(0);
+  body->setActivationState(DISABLE_DEACTIVATION);
+  body->setFlags(0);  // no gyroscopic term: the sphere never spins (angular factor 0)
+  body->setCollisionFlags(body->getCollisionFlags() | btCollisionObject::CF_NO_CONTACT_RESPONSE);
+  body->setUserIndex(static_cast<int>(id));
+  body->setUserIndex2(kTagUav);
+  impl_->world.addRigidBody(body.get(), kGroupUav, kGroupUav | kGroupBuilding);
+  if (slot != impl_->bodies.size()) std::abort();  // slots must mirror World::add
+  impl_->bodies.push_back(std::move(body));
+}
+
+void Dynamics::remove_body(std::uint32_t slot) {
+  auto& bodies = impl_->bodies;
+  impl_->world.removeRigidBody(bodies[slot].get());
+  if (slot + 1 != bodies.size()) bodies[slot] = std::move(bodies.back());
+  bodies.pop_back();
+}
+
+void Dynamics::set_state(std::uint32_t slot, const Eigen::Vector3d& pos_m,
+                         const Eigen::Vector3d& vel_mps) {
+  btRigidBody& b = *impl_->bodies[slot];
+  btTransform t;
+  t.setIdentity();
+  t.setOrigin(bt(pos_m));
+  b.setWorldTransform(t);
+  b.setInterpolationWorldTransform(t);
+  b.setLinearVelocity(bt(vel_mps));
+  b.setInterpolationLinearVelocity(bt(vel_mps));
+}
+
+void Dynamics::step(World& w, std::vector<Contact>& contacts) {
+  auto& I = *impl_;
+  const std::size_t n = w.size();
+  I.start_m.resize(n);
+  const double dt = config_.dt_s;
+  for (std::size_t s = 0; s < n; ++s) {
+    btRigidBody& b = *I.bodies[s];
+    I.start_m[s] = w.pos_m[s];
+    if (w.flags[s] & kFlagExternal) {
+      // Coasting on its telemetry: gravity cancelled, no thrust, no drag.
+      b.applyCentralForce(
+          btVector3(0, 0, static_cast<btScalar>(params_.mass_kg * config_.gravity_mps2)));
+      continue;
+    }
+    const Eigen::Vector3d f =
+        w.thrust_N[s] + drag_N(params_.drag_coeff_kg_m, w.vel_mps[s], config_.wind_mps);
+    b.applyCentralForce(bt(f));
+  }
+  I.world.stepSimulation(static_cast<btScalar>(dt), 0, static_cast<btScalar>(dt));
+  for (std::size_t s = 0; s < n; ++s) {
+    const btRigidBody& b = *I.bodies[s];
+    w.pos_m[s] = eig(b.getWorldTransform().getOrigin());
+    w.vel_mps[s] = eig(b.getLinearVelocity());
+    w.flown_m[s] += (w.pos_m[s] - I.start_m[s]).norm();
+  }
+
+  // Exact tests over the broadphase's candidate pairs (swept AABBs of this step).
+  const std::size_t first = contacts.size();
+  const double r = params_.radius_m;
+  btOverlappingPairCache* cache = I.world.getBroadphase()->getOverlappingPairCache();
+  const int np = cache->getNumOverlappingPairs();
+  btBroadphasePair* pairs = np > 0 ? cache->getOverlappingPairArrayPtr() : nullptr;
+  for (int k = 0; k < np; ++k) {
+    auto* a = static_cast<btCollisionObject*>(pairs[k].m_pProxy0->m_clientObject);
+    auto* c = static_cast<btCollisionObject*>(pairs[k].m_pProxy1->m_clientObject);
+    if (a->getUserIndex2() != kTagUav) std::swap(a, c);
+    if (a->getUserIndex2() != kTagUav) continue;
+    const auto ida = static_cast<UavId>(a->getUserIndex());
+    const std::uint32_t sa = w.slot(ida);
+    if (c->getUserIndex2() == kTagUav) {
+      const auto idc = static_cast<UavId>(c->getUserIndex());
+      const std::uint32_t sc = w.slot(idc);
+      const Eigen::Vector3d d0 = I.start_m[sa] - I.start_m[sc];
+      const Eigen::Vector3d dd = (w.pos_m[sa] - I.start_m[sa]) - (w.pos_m[sc] - I.start_m[sc]);
+      const double f = first_touch_fraction(d0, dd, 2 * r);
+      if (f <= 1) {
+        const Eigen::Vector3d pa = I.start_m[sa] + f * (w.pos_m[sa] - I.start_m[sa]);
+        const Eigen::Vector3d pc = I.start_m[sc] + f * (w.pos_m[sc] - I.start_m[sc]);
+        contacts.push_back(
+            {std::min(ida, idc), ContactKind::kUav, std::max(ida, idc), 0.5 * (pa + pc), f});
+      }
+      continue;
+    }
+    // UAV vs building: swept sphere, then the end position (covers a touch with no motion).
+    btTransform from, to;
+    from.setIdentity();
+    to.setIdentity();
+    from.setOrigin(bt(I.start_m[sa]));
+    to.setOrigin(bt(w.pos_m[sa]));
+    bool hit = false;
+    Contact ct{ida, ContactKind::kBuilding, static_cast<std::uint32_t>(c->getUserIndex()),
+               w.pos_m[sa], 1};
+    if ((w.pos_m[sa] - I.start_m[sa]).squaredNorm() > 1e-12) {
+      btCollisionWorld::ClosestConvexResultCallback cb(from.getOrigin(), to.getOrigin());
+      btCollisionWorld::objectQuerySingle(&I.sphere, from, to, c, c->getCollisionShape(),
+                                          c->getWorldTransform(), cb, 0);
+      if (cb.hasHit()) {
+        hit = true;
+        ct.fraction = cb.m_closestHitFraction;
+        ct.where_m = I.start_m[sa] + ct.fraction * (w.pos_m[sa] - I.start_m[sa]);
+      }
+    }
+    if (!hit) {
+      DiscreteTouch touch;
+      I.world.contactPairTest(a, c, touch);
+      hit = touch.hit;
+    }
+    if (hit) contacts.push_back(ct);
+  }
+  for (std::size_t s = 0; s < n; ++s)
+    if (w.pos_m[s].z() < -r && w.phase[s] != Phase::kLanding)
+      contacts.push_back({w.id[s], ContactKind::kGround, 0, w.pos_m[s], 1});
+  std::sort(contacts.begin() + static_cast<long>(first), contacts.end(),
+            [](const Contact& x, const Contact& y) {
+              if (x.uav != y.uav) return x.uav < y.uav;
+              if (x.kind != y.kind) return x.kind < y.kind;
+              return x.other < y.other;
+            });
+}
+
+}  // namespace skylane::sim
