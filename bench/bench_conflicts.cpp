@@ -1,0 +1,83 @@
+// Conflict detection on a dense city: 16,000 UAVs over a 2 km x 2 km area in 5 echelons (30, 45,
+// 60, 75, 90 m, +-2 m of altitude noise), 90 % cruising at 8-15 m/s on random headings, 10 %
+// climbing or descending between layers. SeparationSpec defaults (32 m, 7.62 m, 20 s).
+//   ./build/bench/bench_conflicts
+#include <cmath>
+#include <vector>
+
+#include <benchmark/benchmark.h>
+
+#include "skylane/traffic/conflict_detector.hpp"
+#include "skylane/traffic/random_stream.hpp"
+
+using namespace skylane::traffic;
+
+namespace {
+
+struct City {
+  std::vector<Eigen::Vector3d> pos, vel;
+  std::vector<std::uint32_t> ids;
+  std::vector<std::uint8_t> active;
+  TrafficView view() const { return {pos, vel, ids, active}; }
+};
+
+City make_city(int n, std::uint64_t seed) {
+  RandomStream rng(seed);
+  City c;
+  for (int i = 0; i < n; ++i) {
+    const double layer = 30 + 15 * static_cast<double>(rng.below(5));
+    const bool vertical = rng.uniform() < 0.1;
+    const double hdg = rng.uniform(0, 2 * M_PI);
+    const double spd = vertical ? rng.uniform(0, 3) : rng.uniform(8, 15);
+    c.pos.emplace_back(rng.uniform(-1000, 1000), rng.uniform(-1000, 1000),
+                       vertical ? rng.uniform(0, 100) : layer + rng.uniform(-2, 2));
+    c.vel.emplace_back(spd * std::cos(hdg), spd * std::sin(hdg),
+                       vertical ? (rng.uniform() < 0.5 ? 5.0 : -3.0) : 0.0);
+    c.ids.push_back(static_cast<std::uint32_t>(i));
+    c.active.push_back(1);
+  }
+  return c;
+}
+
+void BM_Grid(benchmark::State& st) {
+  const City c = make_city(static_cast<int>(st.range(0)), 42);
+  GridOptions opt;
+  opt.time_slices = static_cast<int>(st.range(1));
+  opt.cell_h_m = static_cast<double>(st.range(2));
+  opt.cell_v_m = static_cast<double>(st.range(3));
+  GridConflictDetector det(SeparationSpec{}, opt);
+  std::size_t pairs = 0;
+  for (auto _ : st) {
+    auto out = det.detect(c.view());
+    pairs = out.size();
+    benchmark::DoNotOptimize(out.data());
+  }
+  std::size_t los = 0;
+  for (const auto& k : det.detect(c.view())) los += k.geo.los;
+  st.counters["conflicts"] = static_cast<double>(pairs);
+  st.counters["los"] = static_cast<double>(los);
+  st.counters["candidates"] = static_cast<double>(det.stats().candidates);
+  st.counters["visits"] = static_cast<double>(det.stats().visits);
+  st.counters["cells"] = static_cast<double>(det.stats().cells);
+  st.counters["entries"] = static_cast<double>(det.stats().entries);
+}
+BENCHMARK(BM_Grid)
+    ->ArgsProduct({{16000}, {4, 8, 16}, {0, 32, 48, 64}, {0, 8}})
+    ->Unit(benchmark::kMillisecond);
+
+void BM_BruteForce(benchmark::State& st) {
+  const City c = make_city(static_cast<int>(st.range(0)), 42);
+  BruteForceConflictDetector det(SeparationSpec{});
+  std::size_t pairs = 0;
+  for (auto _ : st) {
+    auto out = det.detect(c.view());
+    pairs = out.size();
+    benchmark::DoNotOptimize(out.data());
+  }
+  st.counters["conflicts"] = static_cast<double>(pairs);
+}
+BENCHMARK(BM_BruteForce)->Arg(1000)->Arg(4000)->Arg(16000)->Unit(benchmark::kMillisecond)->Iterations(2);
+
+}  // namespace
+
+BENCHMARK_MAIN();

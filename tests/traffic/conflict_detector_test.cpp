@@ -1,0 +1,215 @@
+#include "skylane/traffic/conflict_detector.hpp"
+
+#include <cmath>
+#include <limits>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "skylane/traffic/random_stream.hpp"
+
+using namespace skylane::traffic;
+using Eigen::Vector3d;
+
+namespace {
+
+struct Fleet {
+  std::vector<Vector3d> pos, vel;
+  std::vector<std::uint32_t> ids;
+  std::vector<std::uint8_t> active;
+  TrafficView view() const { return {pos, vel, ids, active}; }
+  void add(Vector3d p, Vector3d v, bool on = true) {
+    ids.push_back(static_cast<std::uint32_t>(1000 + ids.size()));
+    pos.push_back(p);
+    vel.push_back(v);
+    active.push_back(on ? 1 : 0);
+  }
+};
+
+SeparationSpec sep_default() { return SeparationSpec{}; }  // 32 m, 7.62 m, 20 s
+
+std::optional<PairGeometry> pair(Vector3d pa, Vector3d va, Vector3d pb, Vector3d vb) {
+  return evaluate_pair(pa, va, pb, vb, sep_default());
+}
+
+}  // namespace
+
+TEST(ConflictCpa, HeadOnInsideLookahead) {
+  // Closing at 20 m/s from 300 m: |300 - 20 t| < 32 for t in (13.4, 16.6); CPA at 15 s, 0 m.
+  auto g = pair({0, 0, 50}, {10, 0, 0}, {300, 0, 50}, {-10, 0, 0});
+  ASSERT_TRUE(g);
+  EXPECT_NEAR(g->t_in_s, 13.4, 1e-12);
+  EXPECT_NEAR(g->t_out_s, 16.6, 1e-12);
+  EXPECT_NEAR(g->tcpa_s, 15.0, 1e-12);
+  EXPECT_NEAR(g->dcpa_m, 0.0, 1e-12);
+  EXPECT_FALSE(g->los);
+  EXPECT_DOUBLE_EQ(g->dist_h_m, 300.0);
+}
+
+TEST(ConflictCpa, HeadOnBeyondLookahead) {
+  // Intrusion would start at (1000 - 32) / 20 = 48.4 s > 20 s.
+  EXPECT_FALSE(pair({0, 0, 50}, {10, 0, 0}, {1000, 0, 50}, {-10, 0, 0}));
+  auto far = evaluate_pair({0, 0, 50}, {10, 0, 0}, {1000, 0, 50}, {-10, 0, 0},
+                           SeparationSpec{32, 7.62, 50, 0, 5});
+  ASSERT_TRUE(far);
+  EXPECT_NEAR(far->t_in_s, 48.4, 1e-12);
+}
+
+TEST(ConflictCpa, Crossing) {
+  // A east from (-100, 0), B north from (0, -100), both 10 m/s: relative distance
+  // sqrt(2) |100 - 10 t|, below 32 for |100 - 10 t| < 16 sqrt(2).
+  auto g = pair({-100, 0, 60}, {10, 0, 0}, {0, -100, 60}, {0, 10, 0});
+  ASSERT_TRUE(g);
+  const double half = 1.6 * std::sqrt(2.0);
+  EXPECT_NEAR(g->t_in_s, 10 - half, 1e-12);
+  EXPECT_NEAR(g->t_out_s, 10 + half, 1e-12);
+  EXPECT_NEAR(g->tcpa_s, 10.0, 1e-12);
+  EXPECT_NEAR(g->dcpa_m, 0.0, 1e-9);
+  EXPECT_NEAR(g->dist_h_m, 100 * std::sqrt(2.0), 1e-12);
+}
+
+TEST(ConflictCpa, ParallelSameVelocity) {
+  const double inf = std::numeric_limits<double>::infinity();
+  auto in = pair({0, 0, 50}, {12, 3, 0}, {0, 20, 52}, {12, 3, 0});
+  ASSERT_TRUE(in);
+  EXPECT_TRUE(in->los);
+  EXPECT_EQ(in->t_in_s, -inf);
+  EXPECT_EQ(in->t_out_s, inf);
+  EXPECT_FALSE(pair({0, 0, 50}, {12, 3, 0}, {0, 50, 50}, {12, 3, 0}));
+}
+
+TEST(ConflictCpa, VerticalSeparation) {
+  // Head-on but 10 m apart vertically (> 7.62 m): no conflict; 5 m apart: conflict.
+  EXPECT_FALSE(pair({0, 0, 50}, {10, 0, 0}, {300, 0, 60}, {-10, 0, 0}));
+  EXPECT_TRUE(pair({0, 0, 50}, {10, 0, 0}, {300, 0, 55}, {-10, 0, 0}));
+  // Same column, B 30 m above descending at 2 m/s: |30 - 2 t| < 7.62 for t in (11.19, 18.81).
+  auto g = pair({0, 0, 50}, {0, 0, 0}, {5, 0, 80}, {0, 0, -2});
+  ASSERT_TRUE(g);
+  EXPECT_NEAR(g->t_in_s, (30 - 7.62) / 2, 1e-12);
+  EXPECT_NEAR(g->t_out_s, (30 + 7.62) / 2, 1e-12);
+  // Horizontal overlap (11.2 s .. 12.8 s) and vertical overlap (0 .. 1.19 s) never meet.
+  EXPECT_FALSE(pair({0, 0, 50}, {10, 0, 0}, {240, 0, 55}, {-10, 0, 2}));
+}
+
+TEST(ConflictCpa, Diverging) {
+  // In LoS now and separating: the intrusion ends at (32 - 20) / 10 = 1.2 s.
+  auto g = pair({0, 0, 50}, {0, 0, 0}, {20, 0, 50}, {10, 0, 0});
+  ASSERT_TRUE(g);
+  EXPECT_TRUE(g->los);
+  EXPECT_NEAR(g->t_out_s, 1.2, 1e-12);
+  EXPECT_NEAR(g->tcpa_s, 0.0, 0);
+  EXPECT_NEAR(g->dcpa_m, 20.0, 1e-12);
+  // Outside and separating: the intrusion lies in the past.
+  EXPECT_FALSE(pair({0, 0, 50}, {0, 0, 0}, {40, 0, 50}, {10, 0, 0}));
+}
+
+TEST(ConflictCpa, AlreadyInLos) {
+  auto g = pair({0, 0, 50}, {10, 0, 0}, {10, 0, 53}, {-10, 0, 0});
+  ASSERT_TRUE(g);
+  EXPECT_TRUE(g->los);
+  EXPECT_NEAR(g->t_in_s, (10 - 32) / 20.0, 1e-12);
+  EXPECT_NEAR(g->t_out_s, (10 + 32) / 20.0, 1e-12);
+  EXPECT_NEAR(g->tcpa_s, 0.5, 1e-12);
+  EXPECT_DOUBLE_EQ(g->dist_v_m, 3.0);
+}
+
+TEST(ConflictCpa, GrazingTheBoundaryIsNoIntrusion) {
+  // Minimum distance exactly rpz: the open interval is empty.
+  EXPECT_FALSE(pair({0, 0, 50}, {10, 0, 0}, {200, 32, 50}, {-10, 0, 0}));
+  EXPECT_TRUE(pair({0, 0, 50}, {10, 0, 0}, {200, 31.9, 50}, {-10, 0, 0}));
+}
+
+namespace {
+
+// Random traffic in echelon-like bands: some cruising (vz = 0), some climbing or descending.
+Fleet random_fleet(std::uint64_t seed, int n, double half_extent_m, double vmax_mps) {
+  RandomStream rng(seed);
+  Fleet f;
+  for (int i = 0; i < n; ++i) {
+    const double layer = 30 + 15 * static_cast<double>(rng.below(5));
+    const bool vertical = rng.uniform() < 0.1;
+    const double z = vertical ? rng.uniform(0, 120) : layer + rng.uniform(-2, 2);
+    const double hdg = rng.uniform(0, 2 * M_PI), spd = rng.uniform(0, vmax_mps);
+    const double vz = vertical ? rng.uniform(-3, 5) : 0.0;
+    f.add({rng.uniform(-half_extent_m, half_extent_m), rng.uniform(-half_extent_m, half_extent_m),
+           z},
+          {spd * std::cos(hdg), spd * std::sin(hdg), vz}, rng.uniform() < 0.95);
+  }
+  return f;
+}
+
+void expect_same(std::span<const Conflict> a, std::span<const Conflict> b) {
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t k = 0; k < a.size(); ++k) {
+    ASSERT_EQ(a[k].slot_a, b[k].slot_a) << k;
+    ASSERT_EQ(a[k].slot_b, b[k].slot_b) << k;
+    ASSERT_EQ(a[k].id_a, b[k].id_a);
+    ASSERT_EQ(a[k].id_b, b[k].id_b);
+    ASSERT_EQ(a[k].geo.t_in_s, b[k].geo.t_in_s);
+    ASSERT_EQ(a[k].geo.dcpa_m, b[k].geo.dcpa_m);
+    ASSERT_EQ(a[k].geo.los, b[k].geo.los);
+  }
+}
+
+}  // namespace
+
+TEST(GridConflictDetector, MatchesBruteForceOnRandomTraffic) {
+  struct Case {
+    std::uint64_t seed;
+    int n;
+    double half_extent_m, vmax_mps;
+  };
+  const Case cases[] = {{1, 3000, 1000, 15}, {2, 3000, 400, 20}, {3, 2000, 5000, 15},
+                        {4, 2500, 1000, 40}, {5, 1500, 150, 10}};
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.seed);
+    Fleet f = random_fleet(c.seed, c.n, c.half_extent_m, c.vmax_mps);
+    GridConflictDetector grid(sep_default());
+    BruteForceConflictDetector brute(sep_default());
+    auto g = grid.detect(f.view());
+    auto b = brute.detect(f.view());
+    EXPECT_GT(b.size(), 0u);
+    expect_same(g, b);
+    EXPECT_LT(grid.stats().candidates, static_cast<std::size_t>(c.n) * c.n / 8);
+  }
+}
+
+TEST(GridConflictDetector, MatchesBruteForceWithOtherOptions) {
+  Fleet f = random_fleet(7, 2000, 800, 15);
+  SeparationSpec sep{50, 10, 30, 0, 5};
+  BruteForceConflictDetector brute(sep);
+  auto b = brute.detect(f.view());
+  for (GridOptions opt : {GridOptions{1, 0, 0}, GridOptions{8, 0, 0}, GridOptions{3, 17, 4},
+                          GridOptions{4, 0, 0, 64}}) {
+    GridConflictDetector grid(sep, opt);
+    expect_same(grid.detect(f.view()), b);
+  }
+}
+
+TEST(GridConflictDetector, DegenerateAndInvalidSlots) {
+  Fleet f;
+  for (int i = 0; i < 50; ++i) f.add({10, 10, 50}, {5, 0, 0});  // all in one point
+  f.add({std::nan(""), 0, 50}, {0, 0, 0});                      // non-finite: skipped
+  f.add({10, 10, 50}, {0, 0, 0}, false);                         // inactive: skipped
+  GridConflictDetector grid(sep_default());
+  BruteForceConflictDetector brute(sep_default());
+  auto g = grid.detect(f.view());
+  EXPECT_EQ(g.size(), 50u * 49 / 2);
+  expect_same(g, brute.detect(f.view()));
+  EXPECT_EQ(grid.stats().active, 50u);
+  // An empty 'active' span means all slots, and fewer than two slots give nothing.
+  Fleet one;
+  one.add({0, 0, 0}, {0, 0, 0});
+  EXPECT_TRUE(grid.detect({one.pos, one.vel, one.ids, {}}).empty());
+}
+
+TEST(GridConflictDetector, ReusesItsBuffers) {
+  Fleet f = random_fleet(11, 1000, 500, 15);
+  GridConflictDetector grid(sep_default());
+  auto first = grid.detect(f.view());
+  const Conflict* p = first.data();
+  const std::size_t n = first.size();
+  auto second = grid.detect(f.view());
+  EXPECT_EQ(second.data(), p);
+  EXPECT_EQ(second.size(), n);
+}

@@ -1,0 +1,129 @@
+#pragma once
+// State-based conflict detection (BlueSky's definition): every UAV flies straight at its current
+// velocity; a pair is in conflict when the predicted intrusion of the protected zone (horizontal
+// distance < rpz AND |dz| < hpz at the same time) begins before the look-ahead ends and ends after
+// now; a loss of separation (LoS) is an intrusion now. ENU metres, z up, seconds.
+//
+// Two detectors with identical output: GridConflictDetector (a space-time grid broadphase,
+// near-linear in N) and BruteForceConflictDetector (all pairs, the test oracle and the bench
+// baseline). Both examine each unordered pair once, with slot i < j, and return the pairs sorted by
+// (slot_a, slot_b). Both run the same narrow-phase, evaluate_pair().
+#include <cstdint>
+#include <optional>
+#include <span>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "skylane/traffic/traffic_spec.hpp"
+
+namespace skylane::traffic {
+
+// The simulator's struct-of-arrays state, one dense slot per UAV. All spans have the same length.
+// A slot takes part only when active[slot] != 0 and its position and velocity are finite.
+struct TrafficView {
+  std::span<const Eigen::Vector3d> pos_m;    // (n) ENU position
+  std::span<const Eigen::Vector3d> vel_mps;  // (n) ENU velocity
+  std::span<const std::uint32_t> ids;        // (n) stable UAV ids (copied into the output)
+  std::span<const std::uint8_t> active;      // (n) 0 = skip (waiting, landed, crashed); may be
+                                             // empty, meaning every slot is active
+  std::size_t size() const { return pos_m.size(); }
+};
+
+// The predicted intrusion of one pair (b relative to a).
+struct PairGeometry {
+  double t_in_s = 0;    // start of the predicted intrusion; < 0 when already in LoS, may be -inf
+  double t_out_s = 0;   // end of the predicted intrusion; may be +inf (same velocity, inside)
+  double tcpa_s = 0;    // time of horizontal closest approach, clamped to [0, lookahead]
+  double dcpa_m = 0;    // horizontal distance at tcpa_s
+  double dist_h_m = 0;  // horizontal distance now
+  double dist_v_m = 0;  // |dz| now
+  bool los = false;     // protected zone violated now (dist_h < rpz and dist_v < hpz)
+};
+
+struct Conflict {
+  std::uint32_t slot_a = 0, slot_b = 0;  // dense slots, slot_a < slot_b
+  std::uint32_t id_a = 0, id_b = 0;      // ids[slot_a], ids[slot_b]
+  PairGeometry geo;
+};
+
+// Protected-zone intrusion interval of two straight-line motions, if it exists. rpz_m > 0,
+// hpz_m > 0. Returns std::nullopt when the zones never overlap; the interval is open (touching
+// the boundary is not an intrusion). t_in may be -inf and t_out +inf for parallel motion.
+struct IntrusionInterval {
+  double t_in_s, t_out_s;
+};
+std::optional<IntrusionInterval> intrusion_interval(const Eigen::Vector3d& rel_pos_m,
+                                                    const Eigen::Vector3d& rel_vel_mps,
+                                                    double rpz_m, double hpz_m);
+
+// The narrow phase: the pair's geometry when it is a conflict (LoS now, or an intrusion interval
+// meeting [0, lookahead]: t_in < lookahead and t_out > 0), std::nullopt otherwise.
+std::optional<PairGeometry> evaluate_pair(const Eigen::Vector3d& pos_a_m,
+                                          const Eigen::Vector3d& vel_a_mps,
+                                          const Eigen::Vector3d& pos_b_m,
+                                          const Eigen::Vector3d& vel_b_mps,
+                                          const SeparationSpec& sep);
+
+// Tuning of the grid broadphase; the output does not depend on it (only the speed does).
+struct GridOptions {
+  int time_slices = 4;     // the look-ahead is cut into this many slices, each with its own boxes
+  double cell_h_m = 0;     // horizontal cell edge; 0 = rpz + vmax * lookahead / time_slices
+  double cell_v_m = 0;     // vertical cell edge; 0 = 2 * hpz
+  std::size_t max_cells = std::size_t{1} << 22;  // the cell edge grows to keep the grid this small
+};
+
+class BruteForceConflictDetector {
+ public:
+  explicit BruteForceConflictDetector(SeparationSpec sep) : sep_(sep) {}
+  // O(n^2). The returned span stays valid until the next call.
+  std::span<const Conflict> detect(const TrafficView& traffic);
+
+ private:
+  SeparationSpec sep_;
+  std::vector<Conflict> out_;
+};
+
+// Broadphase: the look-ahead [0, T] is cut into K slices; in each slice every UAV's swept segment
+// has an axis-aligned box inflated by rpz/2 (horizontal) and hpz/2 (vertical), so two UAVs that
+// intrude at some t share a box overlap in the slice holding t. Boxes are binned into a dense
+// (slice, z, y, x) grid; pairs sharing a cell whose slice boxes overlap are candidates,
+// deduplicated per slot with a marker array, and passed to evaluate_pair(). Buffers only grow: no allocation once warmed up.
+class GridConflictDetector {
+ public:
+  explicit GridConflictDetector(SeparationSpec sep, GridOptions opt = {});
+  // The returned span stays valid until the next call.
+  std::span<const Conflict> detect(const TrafficView& traffic);
+
+  struct Stats {
+    std::size_t active = 0;          // slots taking part
+    std::size_t cells = 0;           // grid cells (all slices)
+    std::size_t entries = 0;         // (UAV, cell) entries
+    std::size_t visits = 0;          // (UAV, UAV) meetings in a cell, duplicates included
+    std::size_t candidates = 0;      // unique pairs passed to the narrow phase
+    double cell_h_m = 0, cell_v_m = 0;
+  };
+  const Stats& stats() const { return stats_; }
+
+ private:
+  SeparationSpec sep_;
+  GridOptions opt_;
+  Stats stats_;
+  std::vector<std::uint32_t> slots_;         // active slots, ascending
+  std::vector<std::uint32_t> entry_begin_;   // (m + 1) CSR over entries, per active UAV
+  std::vector<std::uint32_t> entry_cell_;    // (entries) cell index
+  std::vector<std::uint32_t> entry_pos_;     // (entries) position inside the cell's item list
+  std::vector<std::uint32_t> cell_begin_;    // (cells + 1) CSR over cell items
+  struct CellItem {
+    float lo[3], hi[3];  // the UAV's slice box (ENU m relative to the grid origin, rounded out)
+    std::uint32_t uav;   // active-UAV index, ascending inside a cell
+    std::uint32_t pad;
+  };
+  std::vector<CellItem> cell_items_;         // (entries) grouped by cell
+  std::vector<CellItem> entry_box_;          // (entries) the box of each entry (uav filled)
+  std::vector<std::uint32_t> mark_;          // (m) last UAV that visited this one, + 1
+  std::vector<Conflict> row_;                // conflicts of the current UAV, before sorting
+  std::vector<Conflict> out_;
+};
+
+}  // namespace skylane::traffic
