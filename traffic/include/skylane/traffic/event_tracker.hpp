@@ -1,0 +1,89 @@
+#pragma once
+// Conflict and loss-of-separation events per unordered pair of UAVs, built from the detector's
+// output at each detection time. One event runs from onset to clearance; a re-onset within the
+// hysteresis window (SeparationSpec::hysteresis_s) after clearance continues the same event.
+// Ordered containers only: the event list and counters are a deterministic function of the
+// sequence of update() calls.
+#include <cstdint>
+#include <limits>
+#include <map>
+#include <span>
+#include <vector>
+
+#include "skylane/traffic/conflict_detector.hpp"
+#include "skylane/traffic/traffic_spec.hpp"
+
+namespace skylane::traffic {
+
+enum class PairEventKind : std::uint8_t { kConflict, kLoS };
+
+struct PairEvent {
+  PairEventKind kind = PairEventKind::kConflict;
+  std::uint32_t id_a = 0, id_b = 0;  // id_a < id_b
+  double start_s = 0;                // first detection time the condition held
+  double end_s = 0;                  // first detection time it was clear (or the finish time)
+  double min_h_m = std::numeric_limits<double>::infinity();     // min horizontal distance seen
+  double min_v_m = std::numeric_limits<double>::infinity();     // min |dz| seen (own minimum)
+  double min_dcpa_m = std::numeric_limits<double>::infinity();  // min predicted CPA distance
+  std::uint8_t phase_a = 0, phase_b = 0;  // the UAVs' phase codes at onset (caller's encoding)
+  std::uint32_t samples = 0;              // detection times at which the condition held
+  bool severe = false;                    // LoS whose min_h_m went below rpz / 2
+  bool open_at_end = false;               // still in progress when finish() was called
+};
+
+struct EventCounters {
+  std::uint64_t conflicts = 0;   // conflict events (onsets, re-onsets within hysteresis excluded)
+  std::uint64_t los = 0;         // LoS events
+  std::uint64_t severe_los = 0;  // LoS events with horizontal distance < rpz / 2
+  std::uint64_t collisions = 0;  // record_collision() calls
+};
+
+struct CollisionRecord {
+  static constexpr std::uint32_t kNoUav = std::numeric_limits<std::uint32_t>::max();
+  double t_s = 0;
+  std::uint32_t id_a = 0;
+  std::uint32_t id_b = kNoUav;  // kNoUav: a building or the ground
+};
+
+class EventTracker {
+ public:
+  explicit EventTracker(SeparationSpec sep) : sep_(sep) {}
+
+  // One detection time, t_s non-decreasing across calls. `conflicts` is a detector's output (any
+  // order); `phase_by_slot` the phase code of each slot (empty: all 0).
+  void update(double t_s, std::span<const Conflict> conflicts,
+              std::span<const std::uint8_t> phase_by_slot = {});
+  void record_collision(double t_s, std::uint32_t id_a,
+                        std::uint32_t id_b = CollisionRecord::kNoUav);
+  // Closes every event still open or waiting out its hysteresis at t_s.
+  void finish(double t_s);
+
+  const EventCounters& counters() const { return counters_; }
+  // Events whose hysteresis has expired (or closed by finish()), in the order they were closed.
+  std::span<const PairEvent> closed_events() const { return closed_; }
+  // All events (closed and in progress) sorted by (start_s, kind, id_a, id_b).
+  std::vector<PairEvent> events() const;
+  std::span<const CollisionRecord> collisions() const { return collisions_; }
+  std::size_t open_count() const { return conflict_.size() + los_.size(); }
+
+ private:
+  struct Live {
+    PairEvent ev;
+    std::uint64_t seen = 0;  // serial of the last update that saw the condition
+    bool cleared = false;    // clear since end_s, within the hysteresis window
+  };
+  using Map = std::map<std::uint64_t, Live>;  // key (id_a << 32) | id_b
+  void expire(Map& m, double t_s);
+  void observe(Map& m, PairEventKind kind, double t_s, const Conflict& c, std::uint8_t pa,
+               std::uint8_t pb);
+  void clear_unseen(Map& m, double t_s);
+
+  SeparationSpec sep_;
+  EventCounters counters_;
+  std::uint64_t serial_ = 0;
+  Map conflict_, los_;
+  std::vector<PairEvent> closed_;
+  std::vector<CollisionRecord> collisions_;
+};
+
+}  // namespace skylane::traffic
