@@ -2,10 +2,10 @@
 // 60, 75, 90 m, +-2 m of altitude noise), 90 % cruising at 8-15 m/s on random headings, 10 %
 // climbing or descending between layers. SeparationSpec defaults (32 m, 7.62 m, 20 s).
 //   ./build/bench/bench_conflicts
+#include <benchmark/benchmark.h>
+
 #include <cmath>
 #include <vector>
-
-#include <benchmark/benchmark.h>
 
 #include "skylane/traffic/conflict_detector.hpp"
 #include "skylane/traffic/random_stream.hpp"
@@ -76,7 +76,12 @@ void BM_BruteForce(benchmark::State& st) {
   }
   st.counters["conflicts"] = static_cast<double>(pairs);
 }
-BENCHMARK(BM_BruteForce)->Arg(1000)->Arg(4000)->Arg(16000)->Unit(benchmark::kMillisecond)->Iterations(2);
+BENCHMARK(BM_BruteForce)
+    ->Arg(1000)
+    ->Arg(4000)
+    ->Arg(16000)
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(2);
 
 }  // namespace
 

@@ -1,8 +1,8 @@
 #include "skylane/traffic/avoidance.hpp"
 
-#include <cmath>
-
 #include <gtest/gtest.h>
+
+#include <cmath>
 
 using namespace skylane::traffic;
 using Eigen::Vector3d;
@@ -44,14 +44,24 @@ TEST(Avoidance, PredictApproach) {
   EXPECT_NEAR(a.tcpa_s, 20.0, 1e-12);
   EXPECT_NEAR(a.dcpa_m, 10.0, 1e-12);
   // 20 m offset: passes outside R_a.
-  EXPECT_FALSE(predict_approach(uav({0, 0, 50}, {10, 0, 0}), {{200, 20, 50}, Vector3d::Zero(), 10, 10}, p).needed);
+  EXPECT_FALSE(
+      predict_approach(uav({0, 0, 50}, {10, 0, 0}), {{200, 20, 50}, Vector3d::Zero(), 10, 10}, p)
+          .needed);
   // Vertically clear: 30 m above (H = 10 + 0.5 + 5).
-  EXPECT_FALSE(predict_approach(uav({0, 0, 50}, {10, 0, 0}), {{200, 0, 80}, Vector3d::Zero(), 10, 10}, p).needed);
+  EXPECT_FALSE(
+      predict_approach(uav({0, 0, 50}, {10, 0, 0}), {{200, 0, 80}, Vector3d::Zero(), 10, 10}, p)
+          .needed);
   // Beyond the look-ahead.
-  EXPECT_FALSE(predict_approach(uav({0, 0, 50}, {10, 0, 0}), {{400, 0, 50}, Vector3d::Zero(), 10, 10}, p).needed);
+  EXPECT_FALSE(
+      predict_approach(uav({0, 0, 50}, {10, 0, 0}), {{400, 0, 50}, Vector3d::Zero(), 10, 10}, p)
+          .needed);
   // Inside R_a but leaving: no new approach; inside and closing: needed.
-  EXPECT_FALSE(predict_approach(uav({0, 0, 50}, {-5, 0, 0}), {{10, 0, 50}, Vector3d::Zero(), 10, 10}, p).needed);
-  EXPECT_TRUE(predict_approach(uav({0, 0, 50}, {5, 0, 0}), {{14, 0, 50}, Vector3d::Zero(), 10, 10}, p).needed);
+  EXPECT_FALSE(
+      predict_approach(uav({0, 0, 50}, {-5, 0, 0}), {{10, 0, 50}, Vector3d::Zero(), 10, 10}, p)
+          .needed);
+  EXPECT_TRUE(
+      predict_approach(uav({0, 0, 50}, {5, 0, 0}), {{14, 0, 50}, Vector3d::Zero(), 10, 10}, p)
+          .needed);
   // A crossing obstacle from the left (moving south) on a collision course.
   const CircularObstacle crossing{{200, 200, 50}, {0, -10, 0}, 10, 10};
   auto c = predict_approach(uav({0, 0, 50}, {10, 0, 0}), crossing, p);
@@ -92,8 +102,8 @@ TEST(Avoidance, OmegaAndResume) {
   // Obstacle between the UAV and the waypoint: omega = 0.
   EXPECT_NEAR(omega_angle({0, 0, 50}, {100, 0, 50}, {300, 0, 50}), 0, 1e-12);
   // Beside the obstacle, past it: to_obs (-50, 30), to_wp (150, 30).
-  const double expect = std::acos((-50.0 * 150 + 30.0 * 30) /
-                                  (std::hypot(50.0, 30.0) * std::hypot(150.0, 30.0)));
+  const double expect =
+      std::acos((-50.0 * 150 + 30.0 * 30) / (std::hypot(50.0, 30.0) * std::hypot(150.0, 30.0)));
   EXPECT_NEAR(omega_angle({150, -30, 50}, {100, 0, 50}, {300, 0, 50}), expect, 1e-12);
   EXPECT_GT(expect, kPi / 2);
   AvoidanceParams p;

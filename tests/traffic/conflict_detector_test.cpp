@@ -1,10 +1,10 @@
 #include "skylane/traffic/conflict_detector.hpp"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <limits>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 #include "skylane/traffic/random_stream.hpp"
 
@@ -131,9 +131,9 @@ Fleet random_fleet(std::uint64_t seed, int n, double half_extent_m, double vmax_
     const double z = vertical ? rng.uniform(0, 120) : layer + rng.uniform(-2, 2);
     const double hdg = rng.uniform(0, 2 * M_PI), spd = rng.uniform(0, vmax_mps);
     const double vz = vertical ? rng.uniform(-3, 5) : 0.0;
-    f.add({rng.uniform(-half_extent_m, half_extent_m), rng.uniform(-half_extent_m, half_extent_m),
-           z},
-          {spd * std::cos(hdg), spd * std::sin(hdg), vz}, rng.uniform() < 0.95);
+    f.add(
+        {rng.uniform(-half_extent_m, half_extent_m), rng.uniform(-half_extent_m, half_extent_m), z},
+        {spd * std::cos(hdg), spd * std::sin(hdg), vz}, rng.uniform() < 0.95);
   }
   return f;
 }
@@ -159,8 +159,11 @@ TEST(GridConflictDetector, MatchesBruteForceOnRandomTraffic) {
     int n;
     double half_extent_m, vmax_mps;
   };
-  const Case cases[] = {{1, 3000, 1000, 15}, {2, 3000, 400, 20}, {3, 2000, 5000, 15},
-                        {4, 2500, 1000, 40}, {5, 1500, 150, 10}};
+  const Case cases[] = {{1, 3000, 1000, 15},
+                        {2, 3000, 400, 20},
+                        {3, 2000, 5000, 15},
+                        {4, 2500, 1000, 40},
+                        {5, 1500, 150, 10}};
   for (const Case& c : cases) {
     SCOPED_TRACE(c.seed);
     Fleet f = random_fleet(c.seed, c.n, c.half_extent_m, c.vmax_mps);
@@ -190,7 +193,7 @@ TEST(GridConflictDetector, DegenerateAndInvalidSlots) {
   Fleet f;
   for (int i = 0; i < 50; ++i) f.add({10, 10, 50}, {5, 0, 0});  // all in one point
   f.add({std::nan(""), 0, 50}, {0, 0, 0});                      // non-finite: skipped
-  f.add({10, 10, 50}, {0, 0, 0}, false);                         // inactive: skipped
+  f.add({10, 10, 50}, {0, 0, 0}, false);                        // inactive: skipped
   GridConflictDetector grid(sep_default());
   BruteForceConflictDetector brute(sep_default());
   auto g = grid.detect(f.view());

@@ -1,9 +1,9 @@
 #include "skylane/traffic/echelon_policy.hpp"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 using namespace skylane::traffic;
 using Eigen::Vector2d;
@@ -78,10 +78,10 @@ TEST(EchelonPolicy, PredictedConflictByHand) {
 
 TEST(EchelonPolicy, ConflictAware) {
   std::vector<EchelonInput> f{
-      flight({0, 0}, {1000, 0}, 0),        // 0: layer 0
-      flight({500, -500}, {500, 500}, 0),  // 1: crosses 0 at 50 s: layer 1
-      flight({0, 300}, {1000, 300}, 5),    // 2: parallel to 0, 300 m away: layer 0
-      flight({1000, 10}, {0, 10}, 1),      // 3: head-on with 0 and crosses 1: layer 2
+      flight({0, 0}, {1000, 0}, 0),          // 0: layer 0
+      flight({500, -500}, {500, 500}, 0),    // 1: crosses 0 at 50 s: layer 1
+      flight({0, 300}, {1000, 300}, 5),      // 2: parallel to 0, 300 m away: layer 0
+      flight({1000, 10}, {0, 10}, 1),        // 3: head-on with 0 and crosses 1: layer 2
       flight({500, -500}, {500, 500}, 300),  // 4: after everyone landed: layer 0
   };
   auto e = assign_echelons(EchelonPolicy::kConflictAware, f, 3);

@@ -1,9 +1,9 @@
 #include "skylane/traffic/event_tracker.hpp"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 #include "skylane/traffic/random_stream.hpp"
 

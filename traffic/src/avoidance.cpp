@@ -53,9 +53,9 @@ double direction_angle(const UavKinematics& uav, const Eigen::Vector3d& obstacle
   const double bearing =
       std::atan2(obstacle_center_m.y() - uav.pos_m.y(), obstacle_center_m.x() - uav.pos_m.x());
   const bool moving = std::hypot(uav.vel_mps.x(), uav.vel_mps.y()) > 1e-6;
-  const double track = moving ? std::atan2(uav.vel_mps.y(), uav.vel_mps.x())
-                              : std::atan2(next_wp_m.y() - uav.pos_m.y(),
-                                           next_wp_m.x() - uav.pos_m.x());
+  const double track =
+      moving ? std::atan2(uav.vel_mps.y(), uav.vel_mps.x())
+             : std::atan2(next_wp_m.y() - uav.pos_m.y(), next_wp_m.x() - uav.pos_m.x());
   return wrap_pi(bearing - track);
 }
 
@@ -117,11 +117,11 @@ AvoidanceDecision decide_avoidance(const UavKinematics& uav, const CircularObsta
   if (!out.approach.needed) return out;
   const TurnDirection first = forced.value_or(preferred_direction(out.d_rad, p.tie_tolerance_rad));
   const auto arc = [&](TurnDirection d) {
-    return AvoidanceArc{{obs.center_m.x(), obs.center_m.y(), uav.pos_m.z()},
-                        avoidance_radius(uav, obs, p.margin_m),
-                        std::atan2(uav.pos_m.y() - obs.center_m.y(),
-                                   uav.pos_m.x() - obs.center_m.x()),
-                        static_cast<double>(d) * p.arc_sweep_rad};
+    return AvoidanceArc{
+        {obs.center_m.x(), obs.center_m.y(), uav.pos_m.z()},
+        avoidance_radius(uav, obs, p.margin_m),
+        std::atan2(uav.pos_m.y() - obs.center_m.y(), uav.pos_m.x() - obs.center_m.x()),
+        static_cast<double>(d) * p.arc_sweep_rad};
   };
   out.action = AvoidanceAction::kCircle;
   out.direction = first;
@@ -147,12 +147,14 @@ PairDirections pair_directions(const UavKinematics& a, const Eigen::Vector3d& ne
   // pair when they have opposite signs, and cancel when they share one.
   const Eigen::Vector2d r = (b.pos_m - a.pos_m).head<2>();
   const Eigen::Vector2d n(-r.y(), r.x());
-  const Eigen::Vector3d dva = circle_velocity(a.pos_m, obs_b, avoidance_radius(a, obs_b, p.margin_m),
-                                              cruise_a_mps, out.a, p.max_speed_mps) -
-                              a.vel_mps;
-  const Eigen::Vector3d dvb = circle_velocity(b.pos_m, obs_a, avoidance_radius(b, obs_a, p.margin_m),
-                                              cruise_b_mps, out.b, p.max_speed_mps) -
-                              b.vel_mps;
+  const Eigen::Vector3d dva =
+      circle_velocity(a.pos_m, obs_b, avoidance_radius(a, obs_b, p.margin_m), cruise_a_mps, out.a,
+                      p.max_speed_mps) -
+      a.vel_mps;
+  const Eigen::Vector3d dvb =
+      circle_velocity(b.pos_m, obs_a, avoidance_radius(b, obs_a, p.margin_m), cruise_b_mps, out.b,
+                      p.max_speed_mps) -
+      b.vel_mps;
   const double ca = dva.head<2>().dot(n), cb = dvb.head<2>().dot(n);
   if (ca * cb > 0) {
     if (b.id >= a.id) {

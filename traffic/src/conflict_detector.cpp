@@ -98,8 +98,8 @@ std::span<const Conflict> BruteForceConflictDetector::detect(const TrafficView& 
     for (std::size_t j = i + 1; j < n; ++j) {
       if (!slot_active(t, j)) continue;
       if (auto g = evaluate_pair(t.pos_m[i], t.vel_mps[i], t.pos_m[j], t.vel_mps[j], sep_)) {
-        out_.push_back({static_cast<std::uint32_t>(i), static_cast<std::uint32_t>(j), t.ids[i],
-                        t.ids[j], *g});
+        out_.push_back(
+            {static_cast<std::uint32_t>(i), static_cast<std::uint32_t>(j), t.ids[i], t.ids[j], *g});
       }
     }
   }

@@ -27,8 +27,8 @@ struct Seg {
 };
 Seg seg_at(const Trajectory4d& tr, std::size_t k, double t) {
   const double dt = tr.t_s[k + 1] - tr.t_s[k];
-  const Eigen::Vector2d v = dt > 0 ? Eigen::Vector2d((tr.pos_m[k + 1] - tr.pos_m[k]) / dt)
-                                   : Eigen::Vector2d::Zero();
+  const Eigen::Vector2d v =
+      dt > 0 ? Eigen::Vector2d((tr.pos_m[k + 1] - tr.pos_m[k]) / dt) : Eigen::Vector2d::Zero();
   return {tr.pos_m[k] + v * (t - tr.t_s[k]), v};
 }
 

@@ -94,7 +94,8 @@ std::vector<PairEvent> EventTracker::events() const {
   for (const Map* m : {&conflict_, &los_})
     for (const auto& [key, live] : *m) all.push_back(live.ev);
   std::sort(all.begin(), all.end(), [](const PairEvent& x, const PairEvent& y) {
-    return std::tie(x.start_s, x.kind, x.id_a, x.id_b) < std::tie(y.start_s, y.kind, y.id_a, y.id_b);
+    return std::tie(x.start_s, x.kind, x.id_a, x.id_b) <
+           std::tie(y.start_s, y.kind, y.id_a, y.id_b);
   });
   return all;
 }

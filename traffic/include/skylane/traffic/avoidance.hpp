@@ -4,11 +4,10 @@
 // anticlockwise from the sign of D = O - phi (bearing to the obstacle minus the UAV's track
 // angle), and resumes its route once omega > 90 degrees. Horizontal manoeuvre in the ENU plane
 // (angles anticlockwise from east, radians); altitude is held.
+#include <Eigen/Core>
 #include <cstdint>
 #include <functional>
 #include <optional>
-
-#include <Eigen/Core>
 
 #include "skylane/traffic/traffic_spec.hpp"
 
@@ -17,15 +16,14 @@ namespace skylane::traffic {
 // Direction of travel around the obstacle's centre, seen from above.
 enum class TurnDirection : std::int8_t { kClockwise = -1, kAnticlockwise = 1 };
 constexpr TurnDirection opposite(TurnDirection d) {
-  return d == TurnDirection::kClockwise ? TurnDirection::kAnticlockwise
-                                        : TurnDirection::kClockwise;
+  return d == TurnDirection::kClockwise ? TurnDirection::kAnticlockwise : TurnDirection::kClockwise;
 }
 
 struct UavKinematics {
   Eigen::Vector3d pos_m{0, 0, 0};    // ENU
   Eigen::Vector3d vel_mps{0, 0, 0};  // ENU
   double radius_m = 0.5;
-  std::uint32_t id = 0;              // the pair tie-break (higher id yields)
+  std::uint32_t id = 0;  // the pair tie-break (higher id yields)
 };
 
 // An obstacle as a vertical cylinder moving at constant velocity: another UAV (radius: what must
@@ -39,11 +37,11 @@ struct CircularObstacle {
 };
 
 struct AvoidanceParams {
-  double margin_m = 5.0;         // AvoidanceSpec::margin_m
-  double lookahead_s = 20.0;     // prediction horizon
-  double tie_tolerance_rad = 1e-6;  // |D| below this is head-on: the tie-break applies
+  double margin_m = 5.0;                     // AvoidanceSpec::margin_m
+  double lookahead_s = 20.0;                 // prediction horizon
+  double tie_tolerance_rad = 1e-6;           // |D| below this is head-on: the tie-break applies
   double arc_sweep_rad = 3.141592653589793;  // arc checked ahead by the veto predicate
-  double max_speed_mps = 20.0;   // commanded speed limit (UavModel::max_speed_mps)
+  double max_speed_mps = 20.0;               // commanded speed limit (UavModel::max_speed_mps)
 };
 
 // R_a = R_obs + R_uav + margin, and the vertical half-height H = h_obs + R_uav + margin.
@@ -102,7 +100,7 @@ enum class AvoidanceAction : std::uint8_t { kNone, kCircle, kHold };
 struct AvoidanceDecision {
   AvoidanceAction action = AvoidanceAction::kNone;
   TurnDirection direction = TurnDirection::kAnticlockwise;
-  double d_rad = 0;             // the direction angle D
+  double d_rad = 0;                // the direction angle D
   bool preferred_blocked = false;  // the preferred direction was vetoed
   ApproachPrediction approach;
 };

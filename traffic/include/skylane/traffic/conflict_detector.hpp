@@ -8,12 +8,11 @@
 // near-linear in N) and BruteForceConflictDetector (all pairs, the test oracle and the bench
 // baseline). Both examine each unordered pair once, with slot i < j, and return the pairs sorted by
 // (slot_a, slot_b). Both run the same narrow-phase, evaluate_pair().
+#include <Eigen/Core>
 #include <cstdint>
 #include <optional>
 #include <span>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "skylane/traffic/traffic_spec.hpp"
 
@@ -67,9 +66,9 @@ std::optional<PairGeometry> evaluate_pair(const Eigen::Vector3d& pos_a_m,
 
 // Tuning of the grid broadphase; the output does not depend on it (only the speed does).
 struct GridOptions {
-  int time_slices = 4;     // the look-ahead is cut into this many slices, each with its own boxes
-  double cell_h_m = 0;     // horizontal cell edge; 0 = rpz + vmax * lookahead / time_slices
-  double cell_v_m = 0;     // vertical cell edge; 0 = 2 * hpz
+  int time_slices = 4;  // the look-ahead is cut into this many slices, each with its own boxes
+  double cell_h_m = 0;  // horizontal cell edge; 0 = rpz + vmax * lookahead / time_slices
+  double cell_v_m = 0;  // vertical cell edge; 0 = 2 * hpz
   std::size_t max_cells = std::size_t{1} << 22;  // the cell edge grows to keep the grid this small
 };
 
@@ -88,7 +87,8 @@ class BruteForceConflictDetector {
 // has an axis-aligned box inflated by rpz/2 (horizontal) and hpz/2 (vertical), so two UAVs that
 // intrude at some t share a box overlap in the slice holding t. Boxes are binned into a dense
 // (slice, z, y, x) grid; pairs sharing a cell whose slice boxes overlap are candidates,
-// deduplicated per slot with a marker array, and passed to evaluate_pair(). Buffers only grow: no allocation once warmed up.
+// deduplicated per slot with a marker array, and passed to evaluate_pair(). Buffers only grow: no
+// allocation once warmed up.
 class GridConflictDetector {
  public:
   explicit GridConflictDetector(SeparationSpec sep, GridOptions opt = {});
@@ -96,11 +96,11 @@ class GridConflictDetector {
   std::span<const Conflict> detect(const TrafficView& traffic);
 
   struct Stats {
-    std::size_t active = 0;          // slots taking part
-    std::size_t cells = 0;           // grid cells (all slices)
-    std::size_t entries = 0;         // (UAV, cell) entries
-    std::size_t visits = 0;          // (UAV, UAV) meetings in a cell, duplicates included
-    std::size_t candidates = 0;      // unique pairs passed to the narrow phase
+    std::size_t active = 0;      // slots taking part
+    std::size_t cells = 0;       // grid cells (all slices)
+    std::size_t entries = 0;     // (UAV, cell) entries
+    std::size_t visits = 0;      // (UAV, UAV) meetings in a cell, duplicates included
+    std::size_t candidates = 0;  // unique pairs passed to the narrow phase
     double cell_h_m = 0, cell_v_m = 0;
   };
   const Stats& stats() const { return stats_; }
@@ -109,20 +109,20 @@ class GridConflictDetector {
   SeparationSpec sep_;
   GridOptions opt_;
   Stats stats_;
-  std::vector<std::uint32_t> slots_;         // active slots, ascending
-  std::vector<std::uint32_t> entry_begin_;   // (m + 1) CSR over entries, per active UAV
-  std::vector<std::uint32_t> entry_cell_;    // (entries) cell index
-  std::vector<std::uint32_t> entry_pos_;     // (entries) position inside the cell's item list
-  std::vector<std::uint32_t> cell_begin_;    // (cells + 1) CSR over cell items
+  std::vector<std::uint32_t> slots_;        // active slots, ascending
+  std::vector<std::uint32_t> entry_begin_;  // (m + 1) CSR over entries, per active UAV
+  std::vector<std::uint32_t> entry_cell_;   // (entries) cell index
+  std::vector<std::uint32_t> entry_pos_;    // (entries) position inside the cell's item list
+  std::vector<std::uint32_t> cell_begin_;   // (cells + 1) CSR over cell items
   struct CellItem {
     float lo[3], hi[3];  // the UAV's slice box (ENU m relative to the grid origin, rounded out)
     std::uint32_t uav;   // active-UAV index, ascending inside a cell
     std::uint32_t pad;
   };
-  std::vector<CellItem> cell_items_;         // (entries) grouped by cell
-  std::vector<CellItem> entry_box_;          // (entries) the box of each entry (uav filled)
-  std::vector<std::uint32_t> mark_;          // (m) last UAV that visited this one, + 1
-  std::vector<Conflict> row_;                // conflicts of the current UAV, before sorting
+  std::vector<CellItem> cell_items_;  // (entries) grouped by cell
+  std::vector<CellItem> entry_box_;   // (entries) the box of each entry (uav filled)
+  std::vector<std::uint32_t> mark_;   // (m) last UAV that visited this one, + 1
+  std::vector<Conflict> row_;         // conflicts of the current UAV, before sorting
   std::vector<Conflict> out_;
 };
 

@@ -6,11 +6,10 @@
 //   conflict-aware  flights in departure order, each in the layer whose already-assigned 4D
 //                   trajectories give it the fewest predicted conflicts; ties to the lowest layer
 // ENU metres, seconds; track angle clockwise from north in [0, 2 pi).
+#include <Eigen/Core>
 #include <cstdint>
 #include <span>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "skylane/traffic/traffic_spec.hpp"
 
@@ -33,8 +32,8 @@ struct EchelonOptions {
 // speed along the track from the departure time (climb and descent are not modelled: every
 // flight is assumed in its layer from departure to arrival).
 struct Trajectory4d {
-  std::vector<double> t_s;             // (k) breakpoint times, increasing
-  std::vector<Eigen::Vector2d> pos_m;  // (k) positions at the breakpoints
+  std::vector<double> t_s;                 // (k) breakpoint times, increasing
+  std::vector<Eigen::Vector2d> pos_m;      // (k) positions at the breakpoints
   Eigen::Vector2d lo_m{0, 0}, hi_m{0, 0};  // bounding box
   double start_s() const { return t_s.front(); }
   double end_s() const { return t_s.back(); }

@@ -1,11 +1,10 @@
 #pragma once
 // Scenario parameters that the traffic layer consumes: the fleet to generate, the UAV model, the
 // separation standard, the echelon policy, avoidance and moving obstacles. SI units, ENU metres.
+#include <Eigen/Core>
 #include <cstdint>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "skylane/planner/airspace_spec.hpp"
 
@@ -20,11 +19,11 @@ enum class DepartureProcess : std::uint8_t { kUniform, kPoisson };
 
 struct FleetSpec {
   int count = 200;
-  std::uint64_t seed = 1;                 // fleet stream seed (derived from the scenario's seed
-                                          // unless given)
-  Region spawn_region;                    // origins drawn here
-  Region destination_region;              // destinations drawn here
-  double departure_start_s = 0;           // departure window [start, end]
+  std::uint64_t seed = 1;        // fleet stream seed (derived from the scenario's seed
+                                 // unless given)
+  Region spawn_region;           // origins drawn here
+  Region destination_region;     // destinations drawn here
+  double departure_start_s = 0;  // departure window [start, end]
   double departure_end_s = 600;
   DepartureProcess departures = DepartureProcess::kUniform;
   double cruise_speed_min_mps = 8;
@@ -45,11 +44,11 @@ struct UavModel {
 };
 
 struct SeparationSpec {
-  double rpz_m = 32.0;         // horizontal protected-zone radius
-  double hpz_m = 7.62;         // vertical half-height (25 ft)
+  double rpz_m = 32.0;  // horizontal protected-zone radius
+  double hpz_m = 7.62;  // vertical half-height (25 ft)
   double lookahead_s = 20.0;
-  double interval_s = 0.0;     // detection interval; 0 = every tick
-  double hysteresis_s = 5.0;   // re-onset within this continues the same event
+  double interval_s = 0.0;    // detection interval; 0 = every tick
+  double hysteresis_s = 5.0;  // re-onset within this continues the same event
 };
 
 enum class EchelonPolicy : std::uint8_t { kSingle, kHeading, kLength, kConflictAware };
