@@ -62,7 +62,8 @@ void BM_Grid(benchmark::State& st) {
   st.counters["entries"] = static_cast<double>(det.stats().entries);
 }
 BENCHMARK(BM_Grid)
-    ->ArgsProduct({{16000}, {4, 8, 16}, {0, 32, 48, 64}, {0, 8}})
+    ->ArgsProduct({{1000, 4000, 16000, 64000}, {4}, {0}, {8}})
+    ->ArgsProduct({{16000}, {2, 4, 8}, {0, 48, 96}, {0, 8, 16}})
     ->Unit(benchmark::kMillisecond);
 
 void BM_BruteForce(benchmark::State& st) {

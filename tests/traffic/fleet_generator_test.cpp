@@ -65,7 +65,9 @@ TEST(FleetGenerator, UniformStatistics) {
     EXPECT_EQ(f.index, i);
     EXPECT_GE(f.departure_s, 100);
     EXPECT_LE(f.departure_s, 700);
-    if (i > 0) EXPECT_GE(f.departure_s, r->flights[i - 1].departure_s);
+    if (i > 0) {
+      EXPECT_GE(f.departure_s, r->flights[i - 1].departure_s);
+    }
     EXPECT_GE((f.destination_m - f.origin_m).norm(), 500);
     EXPECT_TRUE(outside_building(f.origin_m));
     EXPECT_TRUE(outside_building(f.destination_m));

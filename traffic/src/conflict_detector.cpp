@@ -53,11 +53,12 @@ std::optional<IntrusionInterval> intrusion_interval(const Eigen::Vector3d& rel_p
   return IntrusionInterval{t_in, t_out};
 }
 
-std::optional<PairGeometry> evaluate_pair(const Eigen::Vector3d& pos_a_m,
-                                          const Eigen::Vector3d& vel_a_mps,
-                                          const Eigen::Vector3d& pos_b_m,
-                                          const Eigen::Vector3d& vel_b_mps,
-                                          const SeparationSpec& sep) {
+namespace {
+
+// The narrow phase, inlined into both detectors' loops; evaluate_pair() is its public face.
+inline bool narrow_phase(const Eigen::Vector3d& pos_a_m, const Eigen::Vector3d& vel_a_mps,
+                         const Eigen::Vector3d& pos_b_m, const Eigen::Vector3d& vel_b_mps,
+                         const SeparationSpec& sep, PairGeometry& g) {
   const Eigen::Vector3d d = pos_b_m - pos_a_m;
   const Eigen::Vector3d dv = vel_b_mps - vel_a_mps;
   const double h2 = d.x() * d.x() + d.y() * d.y();
@@ -69,14 +70,13 @@ std::optional<PairGeometry> evaluate_pair(const Eigen::Vector3d& pos_a_m,
   if (!los) {
     // Exact early rejections (most candidate pairs): level flight outside the vertical zone, or
     // outside the horizontal zone and not closing (both roots of the quadratic are <= 0).
-    if (dv.z() == 0 && !(dist_v < sep.hpz_m)) return std::nullopt;
-    if (!(h2 < sep.rpz_m * sep.rpz_m) && b >= 0) return std::nullopt;
+    if (dv.z() == 0 && !(dist_v < sep.hpz_m)) return false;
+    if (!(h2 < sep.rpz_m * sep.rpz_m) && b >= 0) return false;
     iv = intrusion_interval(d, dv, sep.rpz_m, sep.hpz_m);
-    if (!(iv && iv->t_in_s < sep.lookahead_s && iv->t_out_s > 0)) return std::nullopt;
+    if (!(iv && iv->t_in_s < sep.lookahead_s && iv->t_out_s > 0)) return false;
   } else {
     iv = intrusion_interval(d, dv, sep.rpz_m, sep.hpz_m);
   }
-  PairGeometry g;
   g.los = los;
   g.dist_h_m = std::sqrt(h2);
   g.dist_v_m = dist_v;
@@ -87,6 +87,18 @@ std::optional<PairGeometry> evaluate_pair(const Eigen::Vector3d& pos_a_m,
   g.tcpa_s = a > 0 ? std::clamp(-b / a, 0.0, sep.lookahead_s) : 0.0;
   const double cx = d.x() + dv.x() * g.tcpa_s, cy = d.y() + dv.y() * g.tcpa_s;
   g.dcpa_m = std::sqrt(cx * cx + cy * cy);
+  return true;
+}
+
+}  // namespace
+
+std::optional<PairGeometry> evaluate_pair(const Eigen::Vector3d& pos_a_m,
+                                          const Eigen::Vector3d& vel_a_mps,
+                                          const Eigen::Vector3d& pos_b_m,
+                                          const Eigen::Vector3d& vel_b_mps,
+                                          const SeparationSpec& sep) {
+  PairGeometry g;
+  if (!narrow_phase(pos_a_m, vel_a_mps, pos_b_m, vel_b_mps, sep, g)) return std::nullopt;
   return g;
 }
 
@@ -97,9 +109,10 @@ std::span<const Conflict> BruteForceConflictDetector::detect(const TrafficView& 
     if (!slot_active(t, i)) continue;
     for (std::size_t j = i + 1; j < n; ++j) {
       if (!slot_active(t, j)) continue;
-      if (auto g = evaluate_pair(t.pos_m[i], t.vel_mps[i], t.pos_m[j], t.vel_mps[j], sep_)) {
+      PairGeometry g;
+      if (narrow_phase(t.pos_m[i], t.vel_mps[i], t.pos_m[j], t.vel_mps[j], sep_, g)) {
         out_.push_back(
-            {static_cast<std::uint32_t>(i), static_cast<std::uint32_t>(j), t.ids[i], t.ids[j], *g});
+            {static_cast<std::uint32_t>(i), static_cast<std::uint32_t>(j), t.ids[i], t.ids[j], g});
       }
     }
   }
@@ -147,7 +160,7 @@ std::span<const Conflict> GridConflictDetector::detect(const TrafficView& t) {
   hi += inflate + Eigen::Vector3d::Constant(1.0);
 
   double cell_h = opt_.cell_h_m > 0 ? opt_.cell_h_m : sep_.rpz_m + vmax_h * dt_slice + 0.01;
-  double cell_v = opt_.cell_v_m > 0 ? opt_.cell_v_m : 2.0 * sep_.hpz_m;
+  double cell_v = opt_.cell_v_m > 0 ? opt_.cell_v_m : sep_.hpz_m;
   std::size_t nx = 0, ny = 0, nz = 0;
   for (;;) {
     nx = static_cast<std::size_t>((hi.x() - lo.x()) / cell_h) + 1;
@@ -229,7 +242,7 @@ std::span<const Conflict> GridConflictDetector::detect(const TrafficView& t) {
   mark_.assign(m, 0);
   std::size_t candidates = 0, visits = 0;
   for (std::size_t a = 0; a < m; ++a) {
-    row_.clear();
+    const std::size_t row_begin = out_.size();
     const std::uint32_t sa = slots_[a];
     const std::uint32_t tag = static_cast<std::uint32_t>(a) + 1;
     for (std::uint32_t e = entry_begin_[a]; e < entry_begin_[a + 1]; ++e) {
@@ -246,14 +259,15 @@ std::span<const Conflict> GridConflictDetector::detect(const TrafficView& t) {
         mark_[b] = tag;
         ++candidates;
         const std::uint32_t sb = slots_[b];
-        if (auto g = evaluate_pair(t.pos_m[sa], t.vel_mps[sa], t.pos_m[sb], t.vel_mps[sb], sep_)) {
-          row_.push_back({sa, sb, t.ids[sa], t.ids[sb], *g});
+        PairGeometry g;
+        if (narrow_phase(t.pos_m[sa], t.vel_mps[sa], t.pos_m[sb], t.vel_mps[sb], sep_, g)) {
+          out_.push_back({sa, sb, t.ids[sa], t.ids[sb], g});
         }
       }
     }
-    std::sort(row_.begin(), row_.end(),
+    // This UAV's conflicts, found cell by cell, in slot order.
+    std::sort(out_.begin() + static_cast<std::ptrdiff_t>(row_begin), out_.end(),
               [](const Conflict& x, const Conflict& y) { return x.slot_b < y.slot_b; });
-    out_.insert(out_.end(), row_.begin(), row_.end());
   }
   stats_.candidates = candidates;
   stats_.visits = visits;

@@ -32,6 +32,16 @@ Seg seg_at(const Trajectory4d& tr, std::size_t k, double t) {
   return {tr.pos_m[k] + v * (t - tr.t_s[k]), v};
 }
 
+// Flight indices sorted by key, ties by index (a total, deterministic order).
+std::vector<std::size_t> order_by(const std::vector<double>& key) {
+  std::vector<std::size_t> order(key.size());
+  std::iota(order.begin(), order.end(), 0);
+  std::sort(order.begin(), order.end(), [&](std::size_t x, std::size_t y) {
+    return key[x] != key[y] ? key[x] < key[y] : x < y;
+  });
+  return order;
+}
+
 }  // namespace
 
 double track_angle_rad(const EchelonInput& f) {
@@ -112,11 +122,7 @@ std::vector<int> assign_echelons(EchelonPolicy policy, std::span<const EchelonIn
     case EchelonPolicy::kLength: {
       std::vector<double> len(m);
       for (std::size_t f = 0; f < m; ++f) len[f] = trip_length_m(flights[f]);
-      std::vector<std::size_t> order(m);
-      std::iota(order.begin(), order.end(), 0);
-      std::sort(order.begin(), order.end(), [&](std::size_t x, std::size_t y) {
-        return len[x] != len[y] ? len[x] < len[y] : x < y;
-      });
+      const auto order = order_by(len);
       for (std::size_t r = 0; r < m; ++r)
         out[order[r]] = static_cast<int>(r * static_cast<std::size_t>(n) / m);
       break;
@@ -124,12 +130,9 @@ std::vector<int> assign_echelons(EchelonPolicy policy, std::span<const EchelonIn
     case EchelonPolicy::kConflictAware: {
       std::vector<Trajectory4d> traj(m);
       for (std::size_t f = 0; f < m; ++f) traj[f] = make_trajectory(flights[f]);
-      std::vector<std::size_t> order(m);
-      std::iota(order.begin(), order.end(), 0);
-      std::sort(order.begin(), order.end(), [&](std::size_t x, std::size_t y) {
-        return traj[x].start_s() != traj[y].start_s() ? traj[x].start_s() < traj[y].start_s()
-                                                      : x < y;
-      });
+      std::vector<double> dep(m);
+      for (std::size_t f = 0; f < m; ++f) dep[f] = traj[f].start_s();
+      const auto order = order_by(dep);
       // Per layer, the assigned flights still airborne at the current departure time (later
       // flights depart no earlier, so a flight that has landed can be dropped for good).
       std::vector<std::vector<std::size_t>> airborne(static_cast<std::size_t>(n));

@@ -68,7 +68,7 @@ std::optional<PairGeometry> evaluate_pair(const Eigen::Vector3d& pos_a_m,
 struct GridOptions {
   int time_slices = 4;  // the look-ahead is cut into this many slices, each with its own boxes
   double cell_h_m = 0;  // horizontal cell edge; 0 = rpz + vmax * lookahead / time_slices
-  double cell_v_m = 0;  // vertical cell edge; 0 = 2 * hpz
+  double cell_v_m = 0;  // vertical cell edge; 0 = hpz
   std::size_t max_cells = std::size_t{1} << 22;  // the cell edge grows to keep the grid this small
 };
 
@@ -122,7 +122,6 @@ class GridConflictDetector {
   std::vector<CellItem> cell_items_;  // (entries) grouped by cell
   std::vector<CellItem> entry_box_;   // (entries) the box of each entry (uav filled)
   std::vector<std::uint32_t> mark_;   // (m) last UAV that visited this one, + 1
-  std::vector<Conflict> row_;         // conflicts of the current UAV, before sorting
   std::vector<Conflict> out_;
 };
 
