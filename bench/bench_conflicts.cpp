@@ -1,6 +1,9 @@
 // Conflict detection on a dense city: 16,000 UAVs over a 2 km x 2 km area in 5 echelons (30, 45,
 // 60, 75, 90 m, +-2 m of altitude noise), 90 % cruising at 8-15 m/s on random headings, 10 %
 // climbing or descending between layers. SeparationSpec defaults (32 m, 7.62 m, 20 s).
+// BM_Grid/N/K/cell_h/cell_v: GridConflictDetector (0 = default cell); BM_GridFixedDensity/N: the
+// area grows with N; BM_BruteForce/N: the all-pairs oracle. Counters: conflicts and LoS pairs
+// found, unique candidate pairs, (UAV, cell) entries, cell meetings (visits).
 //   ./build/bench/bench_conflicts
 #include <benchmark/benchmark.h>
 
@@ -21,7 +24,7 @@ struct City {
   TrafficView view() const { return {pos, vel, ids, active}; }
 };
 
-City make_city(int n, std::uint64_t seed) {
+City make_city(int n, std::uint64_t seed, double half_extent_m = 1000) {
   RandomStream rng(seed);
   City c;
   for (int i = 0; i < n; ++i) {
@@ -29,7 +32,8 @@ City make_city(int n, std::uint64_t seed) {
     const bool vertical = rng.uniform() < 0.1;
     const double hdg = rng.uniform(0, 2 * M_PI);
     const double spd = vertical ? rng.uniform(0, 3) : rng.uniform(8, 15);
-    c.pos.emplace_back(rng.uniform(-1000, 1000), rng.uniform(-1000, 1000),
+    c.pos.emplace_back(rng.uniform(-half_extent_m, half_extent_m),
+                       rng.uniform(-half_extent_m, half_extent_m),
                        vertical ? rng.uniform(0, 100) : layer + rng.uniform(-2, 2));
     c.vel.emplace_back(spd * std::cos(hdg), spd * std::sin(hdg),
                        vertical ? (rng.uniform() < 0.5 ? 5.0 : -3.0) : 0.0);
@@ -62,8 +66,29 @@ void BM_Grid(benchmark::State& st) {
   st.counters["entries"] = static_cast<double>(det.stats().entries);
 }
 BENCHMARK(BM_Grid)
-    ->ArgsProduct({{1000, 4000, 16000, 64000}, {4}, {0}, {8}})
-    ->ArgsProduct({{16000}, {2, 4, 8}, {0, 48, 96}, {0, 8, 16}})
+    ->ArgsProduct({{1000, 4000, 16000, 64000}, {4}, {0}, {0}})
+    ->ArgsProduct({{16000}, {2, 8}, {0, 96}, {0, 16}})
+    ->Unit(benchmark::kMillisecond);
+
+// The same traffic density as 1,000 UAVs in the 2 km city (250 per km^2): the area grows with N.
+void BM_GridFixedDensity(benchmark::State& st) {
+  const int n = static_cast<int>(st.range(0));
+  const City c = make_city(n, 42, 1000 * std::sqrt(n / 1000.0));
+  GridConflictDetector det(SeparationSpec{});
+  std::size_t pairs = 0;
+  for (auto _ : st) {
+    auto out = det.detect(c.view());
+    pairs = out.size();
+    benchmark::DoNotOptimize(out.data());
+  }
+  st.counters["conflicts"] = static_cast<double>(pairs);
+  st.counters["candidates"] = static_cast<double>(det.stats().candidates);
+}
+BENCHMARK(BM_GridFixedDensity)
+    ->Arg(1000)
+    ->Arg(4000)
+    ->Arg(16000)
+    ->Arg(64000)
     ->Unit(benchmark::kMillisecond);
 
 void BM_BruteForce(benchmark::State& st) {

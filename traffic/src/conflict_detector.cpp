@@ -241,6 +241,8 @@ std::span<const Conflict> GridConflictDetector::detect(const TrafficView& t) {
   // Candidate pairs a < b sharing a cell with overlapping slice boxes, each evaluated once.
   mark_.assign(m, 0);
   std::size_t candidates = 0, visits = 0;
+  constexpr std::uint32_t kHitBlock = 64;
+  std::uint32_t hits[kHitBlock];
   for (std::size_t a = 0; a < m; ++a) {
     const std::size_t row_begin = out_.size();
     const std::uint32_t sa = slots_[a];
@@ -249,19 +251,30 @@ std::span<const Conflict> GridConflictDetector::detect(const TrafficView& t) {
       const std::uint32_t end = cell_begin_[entry_cell_[e] + 1];
       const CellItem& mine = entry_box_[e];
       visits += end - entry_pos_[e] - 1;
-      for (std::uint32_t q = entry_pos_[e] + 1; q < end; ++q) {
-        const CellItem& other = cell_items_[q];
-        if (other.lo[0] > mine.hi[0] || other.hi[0] < mine.lo[0] || other.lo[1] > mine.hi[1] ||
-            other.hi[1] < mine.lo[1] || other.lo[2] > mine.hi[2] || other.hi[2] < mine.lo[2])
-          continue;
-        const std::uint32_t b = other.uav;
-        if (mark_[b] == tag) continue;
-        mark_[b] = tag;
-        ++candidates;
-        const std::uint32_t sb = slots_[b];
-        PairGeometry g;
-        if (narrow_phase(t.pos_m[sa], t.vel_mps[sa], t.pos_m[sb], t.vel_mps[sb], sep_, g)) {
-          out_.push_back({sa, sb, t.ids[sa], t.ids[sb], g});
+      // Branch-free overlap test over the cell's later items, compacting the hits; the rare
+      // hits then go through the marker and the narrow phase.
+      std::uint32_t q = entry_pos_[e] + 1;
+      while (q < end) {
+        const std::uint32_t stop = std::min<std::uint32_t>(end, q + kHitBlock);
+        std::uint32_t nh = 0;
+        for (; q < stop; ++q) {
+          const CellItem& o = cell_items_[q];
+          const bool hit = (o.lo[0] <= mine.hi[0]) & (o.hi[0] >= mine.lo[0]) &
+                           (o.lo[1] <= mine.hi[1]) & (o.hi[1] >= mine.lo[1]) &
+                           (o.lo[2] <= mine.hi[2]) & (o.hi[2] >= mine.lo[2]);
+          hits[nh] = o.uav;
+          nh += hit ? 1u : 0u;
+        }
+        for (std::uint32_t h = 0; h < nh; ++h) {
+          const std::uint32_t b = hits[h];
+          if (mark_[b] == tag) continue;
+          mark_[b] = tag;
+          ++candidates;
+          const std::uint32_t sb = slots_[b];
+          PairGeometry g;
+          if (narrow_phase(t.pos_m[sa], t.vel_mps[sa], t.pos_m[sb], t.vel_mps[sb], sep_, g)) {
+            out_.push_back({sa, sb, t.ids[sa], t.ids[sb], g});
+          }
         }
       }
     }
