@@ -126,6 +126,7 @@ GridConflictDetector::GridConflictDetector(SeparationSpec sep, GridOptions opt)
 
 std::span<const Conflict> GridConflictDetector::detect(const TrafficView& t) {
   out_.clear();
+  found_.clear();
   stats_ = {};
   slots_.clear();
   const std::size_t n = t.size();
@@ -181,14 +182,34 @@ std::span<const Conflict> GridConflictDetector::detect(const TrafficView& t) {
     return static_cast<std::size_t>(std::clamp(f, 0.0, static_cast<double>(count - 1)));
   };
 
+  // Spatial order: the UAVs sorted by the cell of their current position (ties by slot), so that
+  // consecutive UAVs touch neighbouring cell lists and states (cache locality). The output is
+  // put back in slot order at the end.
+  order_key_.resize(m);
+  for (std::size_t a = 0; a < m; ++a) {
+    const Eigen::Vector3d& p = t.pos_m[slots_[a]];
+    const std::uint64_t c =
+        (bin(p.z() - lo.z(), cell_v, nz) * ny + bin(p.y() - lo.y(), cell_h, ny)) * nx +
+        bin(p.x() - lo.x(), cell_h, nx);
+    order_key_[a] = (c << 32) | slots_[a];
+  }
+  std::sort(order_key_.begin(), order_key_.end());
+  pos_.resize(m);
+  vel_.resize(m);
+  for (std::size_t a = 0; a < m; ++a) {
+    slots_[a] = static_cast<std::uint32_t>(order_key_[a] & 0xffffffffu);
+    pos_[a] = t.pos_m[slots_[a]];
+    vel_[a] = t.vel_mps[slots_[a]];
+  }
+
   // Entries: each UAV's slice boxes, binned.
   entry_begin_.assign(m + 1, 0);
   entry_cell_.clear();
   entry_box_.clear();
   for (std::size_t a = 0; a < m; ++a) {
     entry_begin_[a] = static_cast<std::uint32_t>(entry_cell_.size());
-    const Eigen::Vector3d& p = t.pos_m[slots_[a]];
-    const Eigen::Vector3d& v = t.vel_mps[slots_[a]];
+    const Eigen::Vector3d& p = pos_[a];
+    const Eigen::Vector3d& v = vel_[a];
     for (int k = 0; k < K; ++k) {
       const Eigen::Vector3d q0 = p + v * (dt_slice * k), q1 = p + v * (dt_slice * (k + 1));
       std::size_t b0[3], b1[3];
@@ -244,7 +265,6 @@ std::span<const Conflict> GridConflictDetector::detect(const TrafficView& t) {
   constexpr std::uint32_t kHitBlock = 64;
   std::uint32_t hits[kHitBlock];
   for (std::size_t a = 0; a < m; ++a) {
-    const std::size_t row_begin = out_.size();
     const std::uint32_t sa = slots_[a];
     const std::uint32_t tag = static_cast<std::uint32_t>(a) + 1;
     for (std::uint32_t e = entry_begin_[a]; e < entry_begin_[a + 1]; ++e) {
@@ -271,17 +291,35 @@ std::span<const Conflict> GridConflictDetector::detect(const TrafficView& t) {
           mark_[b] = tag;
           ++candidates;
           const std::uint32_t sb = slots_[b];
+          // Lower slot first, exactly as the all-pairs detector evaluates the pair.
+          const bool fwd = sa < sb;
+          const std::size_t lo_a = fwd ? a : b, hi_a = fwd ? b : a;
           PairGeometry g;
-          if (narrow_phase(t.pos_m[sa], t.vel_mps[sa], t.pos_m[sb], t.vel_mps[sb], sep_, g)) {
-            out_.push_back({sa, sb, t.ids[sa], t.ids[sb], g});
+          if (narrow_phase(pos_[lo_a], vel_[lo_a], pos_[hi_a], vel_[hi_a], sep_, g)) {
+            const std::uint32_t s0 = slots_[lo_a], s1 = slots_[hi_a];
+            found_.push_back({s0, s1, t.ids[s0], t.ids[s1], g});
           }
         }
       }
     }
-    // This UAV's conflicts, found cell by cell, in slot order.
-    std::sort(out_.begin() + static_cast<std::ptrdiff_t>(row_begin), out_.end(),
-              [](const Conflict& x, const Conflict& y) { return x.slot_b < y.slot_b; });
   }
+
+  // Back to slot order: a counting sort on slot_a, then each (short) bucket by slot_b.
+  bucket_.assign(n + 1, 0);
+  for (const Conflict& c : found_) ++bucket_[c.slot_a + 1];
+  for (std::size_t s = 0; s < n; ++s) bucket_[s + 1] += bucket_[s];
+  perm_.resize(found_.size());
+  for (std::uint32_t i = 0; i < found_.size(); ++i) perm_[bucket_[found_[i].slot_a]++] = i;
+  std::uint32_t start = 0;
+  for (std::size_t s = 0; s < n; ++s) {
+    const std::uint32_t end = bucket_[s];
+    std::sort(perm_.begin() + start, perm_.begin() + end, [&](std::uint32_t x, std::uint32_t y) {
+      return found_[x].slot_b < found_[y].slot_b;
+    });
+    start = end;
+  }
+  out_.resize(found_.size());
+  for (std::size_t i = 0; i < perm_.size(); ++i) out_[i] = found_[perm_[i]];
   stats_.candidates = candidates;
   stats_.visits = visits;
   return out_;

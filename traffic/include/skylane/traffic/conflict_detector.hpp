@@ -109,7 +109,12 @@ class GridConflictDetector {
   SeparationSpec sep_;
   GridOptions opt_;
   Stats stats_;
-  std::vector<std::uint32_t> slots_;        // active slots, ascending
+  std::vector<std::uint32_t> slots_;        // (m) active slots, in spatial order
+  std::vector<std::uint64_t> order_key_;    // (m) (cell << 32) | slot, sorted
+  std::vector<Eigen::Vector3d> pos_, vel_;  // (m) states in spatial order
+  std::vector<Conflict> found_;             // conflicts in discovery order
+  std::vector<std::uint32_t> bucket_;       // (n + 1) counting sort on slot_a
+  std::vector<std::uint32_t> perm_;         // (conflicts) slot order -> discovery order
   std::vector<std::uint32_t> entry_begin_;  // (m + 1) CSR over entries, per active UAV
   std::vector<std::uint32_t> entry_cell_;   // (entries) cell index
   std::vector<std::uint32_t> entry_pos_;    // (entries) position inside the cell's item list
