@@ -17,6 +17,22 @@ bool slot_active(const TrafficView& t, std::size_t s) {
   return (t.active.empty() || t.active[s] != 0) && finite_state(t.pos_m[s], t.vel_mps[s]);
 }
 
+// mask[q - begin] = 1 when the box of item q overlaps [lo, hi], for q in [begin, end).
+void overlap_mask(const std::vector<float> (&box)[6], std::uint32_t begin, std::uint32_t end,
+                  const float (&lo)[3], const float (&hi)[3], std::uint32_t* __restrict mask) {
+  const float* __restrict lx = box[0].data() + begin;
+  const float* __restrict ly = box[1].data() + begin;
+  const float* __restrict lz = box[2].data() + begin;
+  const float* __restrict hx = box[3].data() + begin;
+  const float* __restrict hy = box[4].data() + begin;
+  const float* __restrict hz = box[5].data() + begin;
+  const std::uint32_t n = end - begin;
+  for (std::uint32_t i = 0; i < n; ++i) {
+    mask[i] = static_cast<std::uint32_t>((lx[i] <= hi[0]) & (hx[i] >= lo[0]) & (ly[i] <= hi[1]) &
+                                         (hy[i] >= lo[1]) & (lz[i] <= hi[2]) & (hz[i] >= lo[2]));
+  }
+}
+
 }  // namespace
 
 std::optional<IntrusionInterval> intrusion_interval(const Eigen::Vector3d& rel_pos_m,
@@ -213,8 +229,7 @@ std::span<const Conflict> GridConflictDetector::detect(const TrafficView& t) {
     for (int k = 0; k < K; ++k) {
       const Eigen::Vector3d q0 = p + v * (dt_slice * k), q1 = p + v * (dt_slice * (k + 1));
       std::size_t b0[3], b1[3];
-      CellItem box{};
-      box.uav = static_cast<std::uint32_t>(a);
+      Box box{};
       for (int ax = 0; ax < 3; ++ax) {
         const double half = ax < 2 ? half_h : half_v;
         const double cmin = std::min(q0[ax], q1[ax]), cmax = std::max(q0[ax], q1[ax]);
@@ -246,13 +261,18 @@ std::span<const Conflict> GridConflictDetector::detect(const TrafficView& t) {
   cell_begin_.assign(n_cells + 1, 0);
   for (std::uint32_t c : entry_cell_) ++cell_begin_[c + 1];
   for (std::size_t c = 0; c < n_cells; ++c) cell_begin_[c + 1] += cell_begin_[c];
-  cell_items_.resize(n_entries);
+  for (auto& v : cell_box_) v.resize(n_entries);
+  cell_uav_.resize(n_entries);
   entry_pos_.resize(n_entries);
   // cell_begin_[c] is used as the fill cursor, then restored by shifting.
   for (std::size_t a = 0; a < m; ++a) {
     for (std::uint32_t e = entry_begin_[a]; e < entry_begin_[a + 1]; ++e) {
       const std::uint32_t q = cell_begin_[entry_cell_[e]]++;
-      cell_items_[q] = entry_box_[e];
+      for (int c = 0; c < 3; ++c) {
+        cell_box_[c][q] = entry_box_[e].lo[c];
+        cell_box_[c + 3][q] = entry_box_[e].hi[c];
+      }
+      cell_uav_[q] = static_cast<std::uint32_t>(a);
       entry_pos_[e] = q;
     }
   }
@@ -262,43 +282,33 @@ std::span<const Conflict> GridConflictDetector::detect(const TrafficView& t) {
   // Candidate pairs a < b sharing a cell with overlapping slice boxes, each evaluated once.
   mark_.assign(m, 0);
   std::size_t candidates = 0, visits = 0;
-  constexpr std::uint32_t kHitBlock = 64;
-  std::uint32_t hits[kHitBlock];
   for (std::size_t a = 0; a < m; ++a) {
     const std::uint32_t sa = slots_[a];
     const std::uint32_t tag = static_cast<std::uint32_t>(a) + 1;
     for (std::uint32_t e = entry_begin_[a]; e < entry_begin_[a + 1]; ++e) {
       const std::uint32_t end = cell_begin_[entry_cell_[e] + 1];
-      const CellItem& mine = entry_box_[e];
-      visits += end - entry_pos_[e] - 1;
-      // Branch-free overlap test over the cell's later items, compacting the hits; the rare
-      // hits then go through the marker and the narrow phase.
-      std::uint32_t q = entry_pos_[e] + 1;
-      while (q < end) {
-        const std::uint32_t stop = std::min<std::uint32_t>(end, q + kHitBlock);
-        std::uint32_t nh = 0;
-        for (; q < stop; ++q) {
-          const CellItem& o = cell_items_[q];
-          const bool hit = (o.lo[0] <= mine.hi[0]) & (o.hi[0] >= mine.lo[0]) &
-                           (o.lo[1] <= mine.hi[1]) & (o.hi[1] >= mine.lo[1]) &
-                           (o.lo[2] <= mine.hi[2]) & (o.hi[2] >= mine.lo[2]);
-          hits[nh] = o.uav;
-          nh += hit ? 1u : 0u;
-        }
-        for (std::uint32_t h = 0; h < nh; ++h) {
-          const std::uint32_t b = hits[h];
-          if (mark_[b] == tag) continue;
-          mark_[b] = tag;
-          ++candidates;
-          const std::uint32_t sb = slots_[b];
-          // Lower slot first, exactly as the all-pairs detector evaluates the pair.
-          const bool fwd = sa < sb;
-          const std::size_t lo_a = fwd ? a : b, hi_a = fwd ? b : a;
-          PairGeometry g;
-          if (narrow_phase(pos_[lo_a], vel_[lo_a], pos_[hi_a], vel_[hi_a], sep_, g)) {
-            const std::uint32_t s0 = slots_[lo_a], s1 = slots_[hi_a];
-            found_.push_back({s0, s1, t.ids[s0], t.ids[s1], g});
-          }
+      const Box& mine = entry_box_[e];
+      const std::uint32_t begin = entry_pos_[e] + 1;
+      if (begin >= end) continue;
+      visits += end - begin;
+      // Overlap flags of the cell's later items (a vectorisable loop), then the rare hits go
+      // through the marker and the narrow phase.
+      if (hit_mask_.size() < end - begin) hit_mask_.resize(end - begin);
+      overlap_mask(cell_box_, begin, end, mine.lo, mine.hi, hit_mask_.data());
+      for (std::uint32_t h = 0; h < end - begin; ++h) {
+        if (!hit_mask_[h]) continue;
+        const std::uint32_t b = cell_uav_[begin + h];
+        if (mark_[b] == tag) continue;
+        mark_[b] = tag;
+        ++candidates;
+        const std::uint32_t sb = slots_[b];
+        // Lower slot first, exactly as the all-pairs detector evaluates the pair.
+        const bool fwd = sa < sb;
+        const std::size_t lo_a = fwd ? a : b, hi_a = fwd ? b : a;
+        PairGeometry g;
+        if (narrow_phase(pos_[lo_a], vel_[lo_a], pos_[hi_a], vel_[hi_a], sep_, g)) {
+          const std::uint32_t s0 = slots_[lo_a], s1 = slots_[hi_a];
+          found_.push_back({s0, s1, t.ids[s0], t.ids[s1], g});
         }
       }
     }

@@ -119,14 +119,14 @@ class GridConflictDetector {
   std::vector<std::uint32_t> entry_cell_;   // (entries) cell index
   std::vector<std::uint32_t> entry_pos_;    // (entries) position inside the cell's item list
   std::vector<std::uint32_t> cell_begin_;   // (cells + 1) CSR over cell items
-  struct CellItem {
-    float lo[3], hi[3];  // the UAV's slice box (ENU m relative to the grid origin, rounded out)
-    std::uint32_t uav;   // active-UAV index, ascending inside a cell
-    std::uint32_t pad;
+  struct Box {
+    float lo[3], hi[3];  // a slice box (ENU m relative to the grid origin, rounded out)
   };
-  std::vector<CellItem> cell_items_;  // (entries) grouped by cell
-  std::vector<CellItem> entry_box_;   // (entries) the box of each entry (uav filled)
-  std::vector<std::uint32_t> mark_;   // (m) last UAV that visited this one, + 1
+  std::vector<Box> entry_box_;           // (entries) the box of each entry
+  std::vector<float> cell_box_[6];       // (entries) per coordinate, grouped by cell (SoA)
+  std::vector<std::uint32_t> cell_uav_;  // (entries) UAV index (spatial order), by cell
+  std::vector<std::uint32_t> hit_mask_;  // (largest cell) overlap flags of one cell scan
+  std::vector<std::uint32_t> mark_;      // (m) last UAV that visited this one, + 1
   std::vector<Conflict> out_;
 };
 
