@@ -206,6 +206,15 @@ TEST(GridConflictDetector, DegenerateAndInvalidSlots) {
   EXPECT_TRUE(grid.detect({one.pos, one.vel, one.ids, {}}).empty());
 }
 
+TEST(GridConflictDetector, NoZoneNoConflicts) {
+  Fleet f;
+  f.add({0, 0, 50}, {1, 0, 0});
+  f.add({0, 0, 50}, {-1, 0, 0});
+  SeparationSpec none{0, 7.62, 20, 0, 5};
+  EXPECT_TRUE(GridConflictDetector(none).detect(f.view()).empty());
+  EXPECT_TRUE(BruteForceConflictDetector(none).detect(f.view()).empty());
+}
+
 TEST(GridConflictDetector, ReusesItsBuffers) {
   Fleet f = random_fleet(11, 1000, 500, 15);
   GridConflictDetector grid(sep_default());

@@ -13,6 +13,9 @@ bool finite_state(const Eigen::Vector3d& p, const Eigen::Vector3d& v) {
   return p.allFinite() && v.allFinite();
 }
 
+// A protected zone with no extent admits no intrusion (and would make a grid of zero cells).
+bool valid_zone(const SeparationSpec& sep) { return sep.rpz_m > 0 && sep.hpz_m > 0; }
+
 bool slot_active(const TrafficView& t, std::size_t s) {
   return (t.active.empty() || t.active[s] != 0) && finite_state(t.pos_m[s], t.vel_mps[s]);
 }
@@ -120,6 +123,7 @@ std::optional<PairGeometry> evaluate_pair(const Eigen::Vector3d& pos_a_m,
 
 std::span<const Conflict> BruteForceConflictDetector::detect(const TrafficView& t) {
   out_.clear();
+  if (!valid_zone(sep_)) return out_;
   const std::size_t n = t.size();
   for (std::size_t i = 0; i < n; ++i) {
     if (!slot_active(t, i)) continue;
@@ -156,7 +160,7 @@ std::span<const Conflict> GridConflictDetector::detect(const TrafficView& t) {
   }
   const std::size_t m = slots_.size();
   stats_.active = m;
-  if (m < 2) return out_;
+  if (m < 2 || !valid_zone(sep_)) return out_;
 
   const int K = opt_.time_slices;
   const double T = std::max(0.0, sep_.lookahead_s);

@@ -7,7 +7,8 @@
 // Two detectors with identical output: GridConflictDetector (a space-time grid broadphase,
 // near-linear in N) and BruteForceConflictDetector (all pairs, the test oracle and the bench
 // baseline). Both examine each unordered pair once, with slot i < j, and return the pairs sorted by
-// (slot_a, slot_b). Both run the same narrow-phase, evaluate_pair().
+// (slot_a, slot_b). Both run the same narrow-phase, evaluate_pair(). With rpz <= 0 or hpz <= 0
+// (no zone) both return nothing.
 #include <Eigen/Core>
 #include <cstdint>
 #include <optional>
