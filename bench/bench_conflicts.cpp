@@ -43,6 +43,18 @@ City make_city(int n, std::uint64_t seed, double half_extent_m = 1000) {
   return c;
 }
 
+// The timed loop; returns the number of conflicts of the last call.
+template <class Detector>
+std::size_t time_detect(benchmark::State& st, Detector& det, const City& c) {
+  std::size_t pairs = 0;
+  for (auto _ : st) {
+    auto out = det.detect(c.view());
+    pairs = out.size();
+    benchmark::DoNotOptimize(out.data());
+  }
+  return pairs;
+}
+
 void BM_Grid(benchmark::State& st) {
   const City c = make_city(static_cast<int>(st.range(0)), 42);
   GridOptions opt;
@@ -50,12 +62,7 @@ void BM_Grid(benchmark::State& st) {
   opt.cell_h_m = static_cast<double>(st.range(2));
   opt.cell_v_m = static_cast<double>(st.range(3));
   GridConflictDetector det(SeparationSpec{}, opt);
-  std::size_t pairs = 0;
-  for (auto _ : st) {
-    auto out = det.detect(c.view());
-    pairs = out.size();
-    benchmark::DoNotOptimize(out.data());
-  }
+  const std::size_t pairs = time_detect(st, det, c);
   std::size_t los = 0;
   for (const auto& k : det.detect(c.view())) los += k.geo.los;
   st.counters["conflicts"] = static_cast<double>(pairs);
@@ -75,12 +82,7 @@ void BM_GridFixedDensity(benchmark::State& st) {
   const int n = static_cast<int>(st.range(0));
   const City c = make_city(n, 42, 1000 * std::sqrt(n / 1000.0));
   GridConflictDetector det(SeparationSpec{});
-  std::size_t pairs = 0;
-  for (auto _ : st) {
-    auto out = det.detect(c.view());
-    pairs = out.size();
-    benchmark::DoNotOptimize(out.data());
-  }
+  const std::size_t pairs = time_detect(st, det, c);
   st.counters["conflicts"] = static_cast<double>(pairs);
   st.counters["candidates"] = static_cast<double>(det.stats().candidates);
 }
@@ -94,12 +96,7 @@ BENCHMARK(BM_GridFixedDensity)
 void BM_BruteForce(benchmark::State& st) {
   const City c = make_city(static_cast<int>(st.range(0)), 42);
   BruteForceConflictDetector det(SeparationSpec{});
-  std::size_t pairs = 0;
-  for (auto _ : st) {
-    auto out = det.detect(c.view());
-    pairs = out.size();
-    benchmark::DoNotOptimize(out.data());
-  }
+  const std::size_t pairs = time_detect(st, det, c);
   st.counters["conflicts"] = static_cast<double>(pairs);
 }
 BENCHMARK(BM_BruteForce)
