@@ -119,7 +119,7 @@ TEST(Avoidance, DecisionWithVeto) {
   AvoidanceParams p;
   const CircularObstacle ahead{{150, 5, 50}, {0, 0, 0}, 10, 10};  // slightly left: D > 0
   const auto u = uav({0, 0, 50}, {10, 0, 0});
-  auto d = decide_avoidance(u, ahead, {400, 0, 50}, 10, p);
+  auto d = decide_avoidance(u, ahead, {400, 0, 50}, p);
   EXPECT_EQ(d.action, AvoidanceAction::kCircle);
   EXPECT_EQ(d.direction, TurnDirection::kAnticlockwise);
   EXPECT_FALSE(d.preferred_blocked);
@@ -128,17 +128,21 @@ TEST(Avoidance, DecisionWithVeto) {
     seen = a;
     return a.sweep_rad > 0;
   };
-  d = decide_avoidance(u, ahead, {400, 0, 50}, 10, p, no_acw);
+  d = decide_avoidance(u, ahead, {400, 0, 50}, p, no_acw);
   EXPECT_EQ(d.action, AvoidanceAction::kCircle);
   EXPECT_EQ(d.direction, TurnDirection::kClockwise);
   EXPECT_TRUE(d.preferred_blocked);
   EXPECT_NEAR(seen.radius_m, 15.5, 1e-12);
   EXPECT_NEAR(seen.start_angle_rad, std::atan2(-5.0, -150.0), 1e-12);
   EXPECT_NEAR(seen.sweep_rad, -kPi, 1e-12);
-  d = decide_avoidance(u, ahead, {400, 0, 50}, 10, p, [](const AvoidanceArc&) { return true; });
+  d = decide_avoidance(u, ahead, {400, 0, 50}, p, [](const AvoidanceArc&) { return true; });
   EXPECT_EQ(d.action, AvoidanceAction::kHold);
-  d = decide_avoidance(u, {{150, 60, 50}, Vector3d::Zero(), 10, 10}, {400, 0, 50}, 10, p);
+  d = decide_avoidance(u, {{150, 60, 50}, Vector3d::Zero(), 10, 10}, {400, 0, 50}, p);
   EXPECT_EQ(d.action, AvoidanceAction::kNone);
+  // The pair rule's forced direction is tried first.
+  d = decide_avoidance(u, ahead, {400, 0, 50}, p, {}, TurnDirection::kClockwise);
+  EXPECT_EQ(d.direction, TurnDirection::kClockwise);
+  EXPECT_FALSE(d.preferred_blocked);
 }
 
 TEST(Avoidance, PairHeadOnBothTurnRight) {
@@ -175,12 +179,12 @@ TEST(Avoidance, PairOvertakingHigherIdYields) {
 
 TEST(Avoidance, MovingObstacleTracks) {
   MovingObstacleSpec line;
-  line.start_m = {10, 20, 80};
-  line.velocity_mps = {2, -1, 0.5};
+  line.start_m = Vector3d(10, 20, 80);
+  line.velocity_mps = Vector3d(2, -1, 0.5);
   EXPECT_TRUE(obstacle_position(line, 4).isApprox(Vector3d(18, 16, 82)));
   EXPECT_TRUE(obstacle_velocity(line, 4).isApprox(line.velocity_mps));
   MovingObstacleSpec circle;
-  circle.start_m = {0, 0, 60};
+  circle.start_m = Vector3d(0, 0, 60);
   circle.circle_radius_m = 100;
   circle.angular_rate_rps = kPi / 20;  // a quarter turn in 10 s
   EXPECT_NEAR((obstacle_position(circle, 0) - Vector3d(100, 0, 60)).norm(), 0, 1e-12);
@@ -220,7 +224,7 @@ LoopResult fly(const MovingObstacleSpec& m, Vector3d start, Vector3d wp, double 
     if (!avoiding) {
       UavKinematics probe = u;
       probe.vel_mps = cruise;
-      auto d = decide_avoidance(probe, o, wp, speed, p);
+      auto d = decide_avoidance(probe, o, wp, p);
       if (d.action == AvoidanceAction::kCircle) {
         avoiding = true;
         r.avoided = true;
@@ -246,8 +250,9 @@ LoopResult fly(const MovingObstacleSpec& m, Vector3d start, Vector3d wp, double 
 TEST(Avoidance, ClosedLoopPassesAMovingObstacle) {
   MovingObstacleSpec heli;
   heli.radius_m = 15;
-  heli.start_m = {300, -150, 50};
-  heli.velocity_mps = {0, 5, 0};  // crosses the route from the right at the moment of passing
+  heli.start_m = Vector3d(300, -150, 50);
+  heli.velocity_mps =
+      Vector3d(0, 5, 0);  // crosses the route from the right at the moment of passing
   const LoopResult r = fly(heli, {0, 0, 50}, {600, 0, 50}, 10);
   EXPECT_TRUE(r.avoided);
   EXPECT_TRUE(r.resumed);
@@ -258,7 +263,7 @@ TEST(Avoidance, ClosedLoopPassesAMovingObstacle) {
 TEST(Avoidance, ClosedLoopStationaryHeadOnKeepsRight) {
   MovingObstacleSpec crane;
   crane.radius_m = 20;
-  crane.start_m = {300, 0, 50};
+  crane.start_m = Vector3d(300, 0, 50);
   const LoopResult r = fly(crane, {0, 0, 50}, {600, 0, 50}, 12);
   EXPECT_TRUE(r.avoided);
   EXPECT_TRUE(r.resumed);

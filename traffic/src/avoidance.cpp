@@ -67,7 +67,7 @@ TurnDirection preferred_direction(double d_rad, double tie_tolerance_rad) {
 Eigen::Vector3d circle_velocity(const Eigen::Vector3d& pos_m, const CircularObstacle& obs,
                                 double r_a_m, double speed_mps, TurnDirection dir,
                                 double max_speed_mps) {
-  const double s = static_cast<double>(dir);
+  const double s = dir == TurnDirection::kClockwise ? -1.0 : 1.0;
   Eigen::Vector2d r(pos_m.x() - obs.center_m.x(), pos_m.y() - obs.center_m.y());
   const double d = r.norm();
   const Eigen::Vector2d rh = d > 1e-9 ? Eigen::Vector2d(r / d) : Eigen::Vector2d(1, 0);
@@ -107,15 +107,12 @@ bool should_resume(const UavKinematics& uav, const CircularObstacle& obs,
   return !predict_approach(leg, obs, p).needed;
 }
 
-AvoidanceDecision decide_avoidance(const UavKinematics& uav, const CircularObstacle& obs,
-                                   const Eigen::Vector3d& next_wp_m, double cruise_speed_mps,
-                                   const AvoidanceParams& p, const ArcBlocked& blocked,
-                                   std::optional<TurnDirection> forced) {
-  AvoidanceDecision out;
-  out.approach = predict_approach(uav, obs, p);
-  out.d_rad = direction_angle(uav, obs.center_m, next_wp_m);
-  if (!out.approach.needed) return out;
-  const TurnDirection first = forced.value_or(preferred_direction(out.d_rad, p.tie_tolerance_rad));
+namespace {
+
+// Algorithm 2's decision with the first direction to try given.
+AvoidanceDecision decide_from(const UavKinematics& uav, const CircularObstacle& obs,
+                              const AvoidanceParams& p, const ArcBlocked& blocked,
+                              AvoidanceDecision out, TurnDirection first) {
   const auto arc = [&](TurnDirection d) {
     return AvoidanceArc{
         {obs.center_m.x(), obs.center_m.y(), uav.pos_m.z()},
@@ -131,6 +128,33 @@ AvoidanceDecision decide_avoidance(const UavKinematics& uav, const CircularObsta
   if (!blocked(arc(out.direction))) return out;
   out.action = AvoidanceAction::kHold;
   return out;
+}
+
+AvoidanceDecision assess(const UavKinematics& uav, const CircularObstacle& obs,
+                         const Eigen::Vector3d& next_wp_m, const AvoidanceParams& p) {
+  AvoidanceDecision out;
+  out.approach = predict_approach(uav, obs, p);
+  out.d_rad = direction_angle(uav, obs.center_m, next_wp_m);
+  return out;
+}
+
+}  // namespace
+
+AvoidanceDecision decide_avoidance(const UavKinematics& uav, const CircularObstacle& obs,
+                                   const Eigen::Vector3d& next_wp_m, const AvoidanceParams& p,
+                                   const ArcBlocked& blocked) {
+  AvoidanceDecision out = assess(uav, obs, next_wp_m, p);
+  if (!out.approach.needed) return out;
+  return decide_from(uav, obs, p, blocked, out,
+                     preferred_direction(out.d_rad, p.tie_tolerance_rad));
+}
+
+AvoidanceDecision decide_avoidance(const UavKinematics& uav, const CircularObstacle& obs,
+                                   const Eigen::Vector3d& next_wp_m, const AvoidanceParams& p,
+                                   const ArcBlocked& blocked, TurnDirection forced) {
+  AvoidanceDecision out = assess(uav, obs, next_wp_m, p);
+  if (!out.approach.needed) return out;
+  return decide_from(uav, obs, p, blocked, out, forced);
 }
 
 PairDirections pair_directions(const UavKinematics& a, const Eigen::Vector3d& next_wp_a_m,

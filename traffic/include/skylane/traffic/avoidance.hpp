@@ -7,7 +7,6 @@
 #include <Eigen/Core>
 #include <cstdint>
 #include <functional>
-#include <optional>
 
 #include "skylane/traffic/traffic_spec.hpp"
 
@@ -105,12 +104,14 @@ struct AvoidanceDecision {
   ApproachPrediction approach;
 };
 // Algorithm 2's decision for one UAV and one obstacle: none when no approach is predicted; else
-// circle in `forced` (pair rule) or the preferred direction; if that arc is blocked, the other
-// one; if both are, hold (the caller stops and replans).
+// circle in the preferred direction (from D), or in `forced` (the pair rule's choice); if that
+// arc is blocked, the other one; if both are, hold (the caller stops and replans).
 AvoidanceDecision decide_avoidance(const UavKinematics& uav, const CircularObstacle& obs,
-                                   const Eigen::Vector3d& next_wp_m, double cruise_speed_mps,
-                                   const AvoidanceParams& p, const ArcBlocked& blocked = {},
-                                   std::optional<TurnDirection> forced = std::nullopt);
+                                   const Eigen::Vector3d& next_wp_m, const AvoidanceParams& p,
+                                   const ArcBlocked& blocked = {});
+AvoidanceDecision decide_avoidance(const UavKinematics& uav, const CircularObstacle& obs,
+                                   const Eigen::Vector3d& next_wp_m, const AvoidanceParams& p,
+                                   const ArcBlocked& blocked, TurnDirection forced);
 
 // Directions for both UAVs of a conflicting pair. Each takes its preferred direction from D; if
 // the two manoeuvres would push the pair's lateral separation in opposite senses (they would turn
