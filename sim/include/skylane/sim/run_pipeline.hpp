@@ -1,0 +1,36 @@
+#pragma once
+// One whole run of a scenario, as `skylane run`, `skylane regress` and `skylane sweep` do it:
+// airspace -> fleet -> echelons -> routes (all cores) -> simulation with the traffic hooks
+// (conflict detection and events, circular avoidance, moving obstacles, safety monitor) ->
+// report. Deterministic: the same scenario and seed give a bit-identical report (but for the
+// wall-time fields) whatever the thread count.
+#include <atomic>
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <optional>
+#include <string>
+
+#include "skylane/planner/result.hpp"
+#include "skylane/sim/report.hpp"
+#include "skylane/sim/scenario.hpp"
+
+namespace skylane::sim {
+
+struct RunOptions {
+  std::optional<int> uavs;             // overrides fleet.count
+  std::optional<std::uint64_t> seed;   // overrides the scenario's seed (and derived streams)
+  std::optional<double> duration_s;    // overrides sim.duration_s
+  int threads = 0;                     // route planning threads; 0 = all cores
+  std::filesystem::path trajectories;  // CSV of UAV states every `every_ticks`; empty = none
+  int every_ticks = 10;
+  bool dds = false;                    // publish over DDS (the bridge), as configured by scenario.dds
+  bool progress = false;               // progress line on stderr
+  const std::atomic<bool>* stop = nullptr;  // checked at tick boundaries
+};
+
+// Runs the scenario to its end (duration, every flight final, or *stop). The report is returned,
+// not written: the caller writes it (write_report_atomic) where it wants.
+Result<RunReport> run_scenario(const Scenario& scenario, const RunOptions& options);
+
+}  // namespace skylane::sim
