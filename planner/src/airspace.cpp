@@ -21,7 +21,6 @@ constexpr int kTreeCells = 65536;  // cells along one axis of the whole octree
 class BuildTree : public octomap::OcTree {
  public:
   explicit BuildTree(double res_m) : octomap::OcTree(res_m) {}
-  explicit BuildTree(const octomap::OcTree& other) : octomap::OcTree(other) {}
   octomap::OcTreeNode* ensure_root() {
     if (root == nullptr) {
       root = new octomap::OcTreeNode();
@@ -39,40 +38,37 @@ struct OctreeSink {
   float occupied_log_odds;
   std::array<octomap::OcTreeNode*, 17> node{};  // node[d]: current block at depth d (or null)
   std::array<int, 17> child{};
-  std::array<bool, 17> parent_is_leaf{};
 
   explicit OctreeSink(BuildTree& t) : tree(t), occupied_log_odds(t.getClampingThresMaxLog()) {
     node[0] = t.getRoot();
   }
   void enter(int d, int c) {
     child[d] = c;
+    // One pass builds the whole tree, so a child exists only on the path made by fill().
     octomap::OcTreeNode* parent = node[d - 1];
-    // A leaf met on the way down is an occupied block of an earlier pass (zones drawn over the
-    // buildings): the whole child is blocked already, and adding a child would unmark the rest.
-    parent_is_leaf[d] = parent != nullptr && !tree.nodeHasChildren(parent);
     node[d] = parent != nullptr && tree.nodeChildExists(parent, c) ? tree.getNodeChild(parent, c)
                                                                    : nullptr;
   }
-  bool covered(int d) const { return parent_is_leaf[d]; }
-  void leave(int) {}
-  void fill(const Eigen::Vector3i&, int, int d) {
-    if (node[0] == nullptr) node[0] = tree.ensure_root();
-    for (int j = 1; j <= d; ++j) {
-      if (node[j] == nullptr) node[j] = tree.createNodeChild(node[j - 1], child[j]);
-    }
-    saturate(node[d]);
+  // Collapses a child whose eight children are all occupied leaves, at once, so the freed
+  // nodes are reused by the next blocks (a prune at the end would first need them all).
+  void leave(int d) {
+    octomap::OcTreeNode* n = node[d];
+    if (n != nullptr && tree.nodeHasChildren(n) && tree.isNodeCollapsible(n)) tree.pruneNode(n);
   }
-  // Marks the whole block occupied; an existing subtree (zones drawn over buildings) collapses.
-  void saturate(octomap::OcTreeNode* n) {
-    if (tree.nodeHasChildren(n)) {
-      for (unsigned i = 0; i < 8; ++i) {
-        octomap::OcTreeNode* c =
-            tree.nodeChildExists(n, i) ? tree.getNodeChild(n, i) : tree.createNodeChild(n, i);
-        saturate(c);
-      }
-      tree.pruneNode(n);
+  // Every node made is occupied or holds occupied leaves, so every value is the occupied one
+  // (the max of the children, as updateInnerOccupancy would set it).
+  void fill(const Eigen::Vector3i&, int, int d) {
+    if (node[0] == nullptr) {
+      node[0] = tree.ensure_root();
+      node[0]->setLogOdds(occupied_log_odds);
     }
-    n->setLogOdds(occupied_log_odds);
+    for (int j = 1; j <= d; ++j) {
+      if (node[j] == nullptr) {
+        node[j] = tree.createNodeChild(node[j - 1], child[j]);
+        node[j]->setLogOdds(occupied_log_odds);
+      }
+    }
+    node[d]->setLogOdds(occupied_log_odds);
   }
 };
 
@@ -80,7 +76,6 @@ struct GridSink {
   VoxelGrid& grid;
   Eigen::Vector3i lo;  // lattice cell of grid cell (0, 0, 0)
   void enter(int, int) {}
-  bool covered(int) const { return false; }
   void leave(int) {}
   void fill(const Eigen::Vector3i& c, int size, int) {
     const Eigen::Vector3i a = (c - lo).cwiseMax(Eigen::Vector3i::Zero());
@@ -103,8 +98,6 @@ void rasterise_into(BuildTree& tree, const std::vector<detail::Prism>& prisms,
   OctreeSink sink(tree);
   detail::Rasteriser<OctreeSink> r(job, sink);
   r.run(Eigen::Vector3i::Constant(-kKeyOffset), kTreeCells, which);
-  tree.updateInnerOccupancy();
-  tree.prune();
 }
 
 double seconds_since(std::chrono::steady_clock::time_point t0) {
@@ -204,23 +197,45 @@ const std::vector<int>* Airspace::Impl::bucket_at(const Eigen::Vector2d& en_m) c
   return &buckets[static_cast<std::size_t>(fy) * bucket_nx + static_cast<std::size_t>(fx)];
 }
 
-const std::shared_ptr<const octomap::OcTree>& Airspace::Impl::record_locked() const {
-  if (record_tree && record_revision == revision) return record_tree;
-  std::vector<int> zones;
-  for (int i = 0; i < static_cast<int>(spec.zones.size()); ++i) {
-    if (zone_enabled[static_cast<std::size_t>(i)]) zones.push_back(n_buildings + i);
-  }
+std::shared_ptr<const octomap::OcTree> Airspace::Impl::build_tree() const {
   const auto t0 = std::chrono::steady_clock::now();
-  if (zones.empty()) {
-    record_tree = building_tree;
-  } else {
-    auto tree = std::make_shared<BuildTree>(*building_tree);
-    rasterise_into(*tree, prisms, zones, area_lo, area_hi, spec.resolution_m);
-    record_tree = std::move(tree);
+  std::vector<int> which;
+  for (int i = 0; i < n_buildings; ++i) which.push_back(i);
+  for (int i = 0; i < static_cast<int>(spec.zones.size()); ++i) {
+    if (zone_enabled[static_cast<std::size_t>(i)]) which.push_back(n_buildings + i);
   }
-  zone_build_s = seconds_since(t0);
-  record_revision = revision;
-  return record_tree;
+  auto t = std::make_shared<BuildTree>(spec.resolution_m);
+  rasterise_into(*t, prisms, which, area_lo, area_hi, spec.resolution_m);
+  tree_build_s = seconds_since(t0);
+  return t;
+}
+
+const std::shared_ptr<const octomap::OcTree>& Airspace::Impl::record_locked() const {
+  if (!tree || tree_revision != revision) {
+    tree = build_tree();
+    tree_revision = revision;
+  }
+  return tree;
+}
+
+std::shared_ptr<const octomap::OcTree> Airspace::Impl::snapshot() const {
+  std::lock_guard lock(mutex);
+  return tree;
+}
+
+bool Airspace::Impl::owns_centre(const Eigen::Vector3d& c, double t_s) const {
+  if (const auto* bucket = bucket_at(c.head<2>())) {
+    for (int i : *bucket) {
+      if (detail::contains(prisms[static_cast<std::size_t>(i)], c)) return true;
+    }
+  }
+  for (int i = 0; i < static_cast<int>(spec.zones.size()); ++i) {
+    if (zone_active(i, t_s) &&
+        detail::contains(prisms[static_cast<std::size_t>(n_buildings + i)], c)) {
+      return true;
+    }
+  }
+  return false;
 }
 
 VoxelGrid Airspace::Impl::rasterise_grid(const Eigen::Vector3i& lo, const Eigen::Vector3i& hi,
@@ -290,13 +305,8 @@ Result<Airspace> Airspace::build(AirspaceSpec spec) {
     }
   }
 
-  const auto t0 = std::chrono::steady_clock::now();
-  auto tree = std::make_shared<BuildTree>(res);
-  std::vector<int> buildings(static_cast<std::size_t>(m.n_buildings));
-  for (int i = 0; i < m.n_buildings; ++i) buildings[static_cast<std::size_t>(i)] = i;
-  rasterise_into(*tree, m.prisms, buildings, m.area_lo, m.area_hi, res);
-  m.building_tree = std::move(tree);
-  m.building_build_s = seconds_since(t0);
+  m.tree = m.build_tree();
+  m.tree_revision = m.revision;
   return Airspace(std::move(impl));
 }
 
@@ -517,7 +527,7 @@ AirspaceStats Airspace::stats() const {
   }
   s.tree_nodes = tree->size();
   s.memory_bytes = tree->memoryUsage();
-  s.build_time_s = impl_->building_build_s + impl_->zone_build_s;
+  s.build_time_s = impl_->tree_build_s;
   return s;
 }
 

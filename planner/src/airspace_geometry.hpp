@@ -74,8 +74,7 @@ struct RasterJob {
 };
 
 // Sink interface (static): `void enter(int depth, int child)` before visiting a child of the
-// block at depth-1, `bool covered(int depth)` right after (true: the child is blocked already,
-// skip it), `void fill(const Eigen::Vector3i& cell_lo, int size, int depth)` for a blocked
+// block at depth-1, `void fill(const Eigen::Vector3i& cell_lo, int size, int depth)` for a blocked
 // block, `void leave(int depth)` after a child. depth 0 is the top block.
 template <class Sink>
 class Rasteriser {
@@ -132,7 +131,7 @@ class Rasteriser {
           c + half * Eigen::Vector3i(child & 1, (child >> 1) & 1, (child >> 2) & 1);
       sink_.enter(depth + 1, child);
       // scratch_[depth + 1] is the children's input; each child writes scratch_[depth + 2].
-      if (sink_.covered(depth + 1) || visit(cc, half, depth + 1)) any = true;
+      if (visit(cc, half, depth + 1)) any = true;
       sink_.leave(depth + 1);
     }
     return any;

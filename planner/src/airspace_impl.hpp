@@ -31,14 +31,12 @@ struct Airspace::Impl {
   int bucket_nx = 0, bucket_ny = 0;
   std::vector<std::vector<int>> buckets;  // (bucket_nx * bucket_ny) building indices
 
-  // Buildings only (static; FCL checks legs against it, zones are checked exactly).
-  std::shared_ptr<const octomap::OcTree> building_tree;
-  double building_build_s = 0;
-
-  mutable std::mutex mutex;                                    // guards everything below
-  mutable std::shared_ptr<const octomap::OcTree> record_tree;  // buildings + enabled zones
-  mutable std::uint64_t record_revision = ~std::uint64_t{0};
-  mutable double zone_build_s = 0;
+  mutable std::mutex mutex;  // guards everything below
+  // The map of record: buildings + the zones enabled at `tree_revision`. Never modified once
+  // built (readers hold a snapshot); replaced by a rebuild when the zones changed.
+  mutable std::shared_ptr<const octomap::OcTree> tree;
+  mutable std::uint64_t tree_revision = 0;
+  mutable double tree_build_s = 0;
   using GridKey = std::pair<int, std::vector<bool>>;  // (echelon or -1 for full, active zones)
   mutable std::map<GridKey, std::shared_ptr<const VoxelGrid>> grids;
   mutable std::uint64_t grids_revision = 0;
@@ -46,8 +44,14 @@ struct Airspace::Impl {
   bool zone_active(int zone, double t_s) const;
   // Building indices whose bucket holds the point (a superset of those that can contain it).
   const std::vector<int>* bucket_at(const Eigen::Vector2d& en_m) const;
-  // The map of record, built when missing or stale. Caller holds `mutex`.
+  // The map of record, rebuilt when stale. Caller holds `mutex`.
   const std::shared_ptr<const octomap::OcTree>& record_locked() const;
+  // The tree as it is (possibly older than the zones: FCL users filter hits by exact ownership).
+  std::shared_ptr<const octomap::OcTree> snapshot() const;
+  // Does an obstacle active at t_s own the voxel centre c (the octree's rule)?
+  bool owns_centre(const Eigen::Vector3d& c, double t_s) const;
+  // Rasterises buildings and enabled zones into a new tree; returns it, sets tree_build_s.
+  std::shared_ptr<const octomap::OcTree> build_tree() const;
   VoxelGrid rasterise_grid(const Eigen::Vector3i& lo, const Eigen::Vector3i& hi, double t_s) const;
 };
 

@@ -61,7 +61,6 @@ bool segment_meets_box(const Eigen::Vector3d& a, const Eigen::Vector3d& b,
 struct RouteValidator::Impl {
   const Airspace* airspace = nullptr;
   RouteCheckOptions options;
-  std::shared_ptr<fcl::CollisionObjectd> tree_object;  // null when there are no buildings
   double sample_step_m = 0.25;
 
   // A point of [a + s0 (b - a), a + s1 (b - a)] inside the prism, searched every sample_step_m;
@@ -139,11 +138,6 @@ RouteValidator::RouteValidator(const Airspace& airspace, RouteCheckOptions optio
   const double res = airspace.spec().resolution_m;
   if (impl_->options.fcl_step_m <= 0) impl_->options.fcl_step_m = 0.5 * res;
   impl_->sample_step_m = res / 8;
-  const auto& tree = airspace.impl().building_tree;
-  if (tree && tree->getRoot() != nullptr) {
-    auto geometry = std::make_shared<fcl::OcTreed>(tree);
-    impl_->tree_object = std::make_shared<fcl::CollisionObjectd>(geometry);
-  }
 }
 
 RouteValidator::RouteValidator(RouteValidator&&) noexcept = default;
@@ -171,6 +165,25 @@ std::optional<RouteViolation> RouteValidator::check(const std::vector<Eigen::Vec
   auto in_area = [&](const Eigen::Vector3d& p) {
     return p.x() >= area.min_e_m && p.x() <= area.max_e_m && p.y() >= area.min_n_m &&
            p.y() <= area.max_n_m && p.z() >= 0 && p.z() <= area.max_alt_m;
+  };
+  // The octree as it stands; it may hold zones inactive at t_s (or lack zones added since it
+  // was built, which the exact check covers), so an FCL hit counts only when an obstacle active
+  // at t_s owns a voxel the probe touches.
+  const std::shared_ptr<const octomap::OcTree> tree = a.snapshot();
+  std::unique_ptr<fcl::CollisionObjectd> tree_object;
+  if (m.options.fcl && tree && tree->getRoot() != nullptr) {
+    tree_object = std::make_unique<fcl::CollisionObjectd>(std::make_shared<fcl::OcTreed>(tree));
+  }
+  const double res = a.spec.resolution_m;
+  auto owned = [&](const Eigen::Vector3d& q) {
+    const double e = m.options.probe_radius_m;
+    for (int k = 0; k < 8; ++k) {
+      const Eigen::Vector3d corner =
+          q + e * Eigen::Vector3d(k & 1 ? 1 : -1, k & 2 ? 1 : -1, k & 4 ? 1 : -1);
+      const Eigen::Vector3d c = res * ((corner / res).array().floor() + 0.5).matrix();
+      if (a.owns_centre(c, t_s)) return true;
+    }
+    return false;
   };
   auto sphere = std::make_shared<fcl::Sphered>(m.options.probe_radius_m);
   fcl::CollisionObjectd probe(sphere);
@@ -213,7 +226,7 @@ std::optional<RouteViolation> RouteValidator::check(const std::vector<Eigen::Vec
         return v;
       }
     }
-    if (m.options.fcl && m.tree_object) {
+    if (tree_object) {
       const double len = (p1 - p0).norm();
       const int n = std::max(1, static_cast<int>(std::ceil(len / m.options.fcl_step_m)));
       for (int i = 0; i <= n; ++i) {
@@ -221,7 +234,7 @@ std::optional<RouteViolation> RouteValidator::check(const std::vector<Eigen::Vec
         probe.setTranslation(q);
         probe.computeAABB();
         fcl::CollisionResultd result;
-        if (fcl::collide(&probe, m.tree_object.get(), request, result) > 0) {
+        if (fcl::collide(&probe, tree_object.get(), request, result) > 0 && owned(q)) {
           v.kind = RouteViolation::Kind::kOctree;
           v.point_m = q;
           v.what = name + " meets an occupied OctoMap voxel (FCL) at " + fmt_point(q);

@@ -1,0 +1,190 @@
+// Airspace build time and memory for a procedural city (the default 2 km x 2 km and a 5 km x 5 km
+// one at 2 m), the planning grids, and the per-call costs of the queries planners and the
+// validator make. Run: build/bench/bench_airspace [--benchmark_filter=Build]
+#include <benchmark/benchmark.h>
+
+#include <cmath>
+#include <cstdint>
+#include <fstream>
+#include <optional>
+#include <random>
+#include <string>
+
+#include "skylane/planner/airspace.hpp"
+#include "skylane/planner/line_of_sight.hpp"
+#include "skylane/planner/route_validator.hpp"
+
+namespace {
+using namespace skylane::planner;
+using skylane::Result;
+
+double uniform01(std::mt19937_64& rng) { return static_cast<double>(rng() >> 11) * 0x1.0p-53; }
+
+// Resident set (bytes) of this process, now (VmRSS) or at its peak (VmHWM), from /proc.
+double rss_bytes(const std::string& which = "VmHWM:") {
+  std::ifstream f("/proc/self/status");
+  std::string key;
+  while (f >> key) {
+    if (key == which) {
+      double kb = 0;
+      f >> kb;
+      return kb * 1024;
+    }
+    f.ignore(1 << 12, '\n');
+  }
+  return 0;
+}
+
+// A city like the scenario's procedural one: 80 m blocks, 20 m streets, 2 x 2 lots per block,
+// 80 % of lots built, every third building an L (concave), heights lognormal (median 25 m)
+// clipped to [10, 100] m; a few no-fly zones, some crossing the area's edge.
+AirspaceSpec city(double size_m, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  AirspaceSpec s;
+  const double h = size_m / 2;
+  s.area = {-h, -h, h, h, 150};
+  s.resolution_m = 2;
+  for (int k = 0; k < 5; ++k) s.echelons.push_back({60 + 12.0 * k, 72 + 12.0 * k});
+  const double block = 80, street = 20, lot = block / 2, setback = 3;
+  int n = 0;
+  for (double y0 = -h + street / 2; y0 + block <= h; y0 += block + street) {
+    for (double x0 = -h + street / 2; x0 + block <= h; x0 += block + street) {
+      for (int q = 0; q < 4; ++q) {
+        if (uniform01(rng) >= 0.8) continue;
+        const double lx = x0 + (q & 1) * lot + setback, ly = y0 + (q >> 1) * lot + setback;
+        const double w = lot - 2 * setback;
+        Ring ring;
+        if (n % 3 == 0) {
+          ring = {{lx, ly},
+                  {lx + w, ly},
+                  {lx + w, ly + w / 2},
+                  {lx + w / 2, ly + w / 2},
+                  {lx + w / 2, ly + w},
+                  {lx, ly + w}};
+        } else {
+          ring = {{lx, ly}, {lx + w, ly}, {lx + w, ly + w}, {lx, ly + w}};
+        }
+        const double u1 = std::max(uniform01(rng), 1e-12), u2 = uniform01(rng);
+        const double normal = std::sqrt(-2 * std::log(u1)) * std::cos(2 * M_PI * u2);
+        const double height = std::clamp(25 * std::exp(0.6 * normal), 10.0, 100.0);
+        s.buildings.push_back({"b" + std::to_string(n++), {ring, {}}, height});
+      }
+    }
+  }
+  const int zones = size_m > 3000 ? 8 : 3;
+  for (int k = 0; k < zones; ++k) {
+    NoFlyZone z;
+    z.id = "z" + std::to_string(k);
+    z.floor_m = 0;
+    z.ceiling_m = 300;
+    const double cx = (uniform01(rng) * 2 - 1) * h, cy = (uniform01(rng) * 2 - 1) * h;
+    if (k % 2 == 0) {
+      z.shape = NoFlyZone::Shape::kCircle;
+      z.center_m = {cx, cy};
+      z.radius_m = 60 + 100 * uniform01(rng);
+    } else {
+      const double r = 80 + 80 * uniform01(rng);
+      z.polygon.outer = {
+          {cx - r, cy - r}, {cx + r, cy - r}, {cx + r, cy + r}, {cx, cy}, {cx - r, cy + r}};
+    }
+    s.zones.push_back(z);
+  }
+  NoFlyZone edge;  // across the east edge
+  edge.id = "edge";
+  edge.shape = NoFlyZone::Shape::kCircle;
+  edge.center_m = {h, 0};
+  edge.radius_m = 150;
+  edge.floor_m = 0;
+  edge.ceiling_m = 300;
+  s.zones.push_back(edge);
+  return s;
+}
+
+void BM_BuildCity(benchmark::State& state) {
+  const double size_m = static_cast<double>(state.range(0));
+  const AirspaceSpec spec = city(size_m, 1);
+  std::optional<Result<Airspace>> air;
+  for (auto _ : state) {
+    state.PauseTiming();
+    air.reset();  // freeing the previous tree is not part of a build
+    state.ResumeTiming();
+    air.emplace(Airspace::build(spec));
+    benchmark::DoNotOptimize(air->ok());
+  }
+  state.counters["rss_after_build_MiB"] = rss_bytes("VmRSS:") / (1 << 20);
+  const AirspaceStats st = (*air)->stats();
+  state.counters["buildings"] = static_cast<double>(spec.buildings.size());
+  state.counters["occupied_leaves"] = static_cast<double>(st.occupied_leaves);
+  state.counters["tree_MiB"] = static_cast<double>(st.memory_bytes) / (1 << 20);
+  state.counters["build_s"] = st.build_time_s;
+  state.counters["tree_nodes"] = static_cast<double>(st.tree_nodes);
+  state.counters["peak_rss_MiB"] = rss_bytes() / (1 << 20);
+}
+BENCHMARK(BM_BuildCity)->Arg(2000)->Arg(5000)->Unit(benchmark::kMillisecond)->Iterations(1);
+
+void BM_EchelonGrid(benchmark::State& state) {
+  const auto air = Airspace::build(city(static_cast<double>(state.range(0)), 1));
+  double t = 0;
+  for (auto _ : state) {
+    // A new time key each round would hit the cache; rasterise directly.
+    const auto g = air->grid_for_cells({-500, -500, 30}, {500, 500, 36}, t);
+    benchmark::DoNotOptimize(g.blocked.data());
+    t += 1;
+  }
+  state.counters["cells"] = 1000.0 * 1000 * 6;
+}
+BENCHMARK(BM_EchelonGrid)->Arg(2000)->Unit(benchmark::kMillisecond);
+
+struct Fixture {
+  Airspace air = std::move(*Airspace::build(city(2000, 1)));
+};
+Fixture& fixture() {
+  static Fixture f;
+  return f;
+}
+
+void BM_IsFree(benchmark::State& state) {
+  const Airspace& air = fixture().air;
+  std::mt19937_64 rng(3);
+  std::vector<Eigen::Vector3d> pts;
+  for (int i = 0; i < 4096; ++i)
+    pts.emplace_back(2000 * uniform01(rng) - 1000, 2000 * uniform01(rng) - 1000,
+                     150 * uniform01(rng));
+  std::size_t i = 0;
+  for (auto _ : state) benchmark::DoNotOptimize(air.is_free(pts[i++ & 4095], 0));
+}
+BENCHMARK(BM_IsFree);
+
+void BM_SegmentFree(benchmark::State& state) {
+  const auto g = fixture().air.grid_for_echelon(0, 0);
+  std::mt19937_64 rng(5);
+  std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> segs;
+  for (int i = 0; i < 1024; ++i) {
+    const Eigen::Vector3d a(1800 * uniform01(rng) - 900, 1800 * uniform01(rng) - 900, 65);
+    const Eigen::Vector3d d(200 * uniform01(rng) - 100, 200 * uniform01(rng) - 100, 0);
+    segs.emplace_back(a, a + d);
+  }
+  std::size_t i = 0;
+  for (auto _ : state) {
+    const auto& s = segs[i++ & 1023];
+    benchmark::DoNotOptimize(segment_free(*g, s.first, s.second));
+  }
+}
+BENCHMARK(BM_SegmentFree);
+
+// One 2 km route of four legs (climb, two cruise legs, descent) through both checks.
+void BM_ValidateRoute(benchmark::State& state) {
+  const Airspace& air = fixture().air;
+  RouteCheckOptions opt;
+  opt.exact = state.range(0) & 1;
+  opt.fcl = state.range(0) & 2;
+  const RouteValidator v(air, opt);
+  const std::vector<Eigen::Vector3d> route{
+      {-700, -700, 0}, {-700, -700, 130}, {0, -600, 130}, {700, 600, 130}, {700, 600, 0}};
+  for (auto _ : state) benchmark::DoNotOptimize(v.check(route, 0));
+}
+BENCHMARK(BM_ValidateRoute)->Arg(1)->Arg(2)->Arg(3)->Unit(benchmark::kMicrosecond);
+
+}  // namespace
+
+BENCHMARK_MAIN();
