@@ -172,16 +172,24 @@ void BM_SegmentFree(benchmark::State& state) {
 }
 BENCHMARK(BM_SegmentFree);
 
-// One 2 km route of four legs (climb, two cruise legs, descent) through both checks.
+// A 2 km route (climb in a street, cruise at 130 m, descend in a street) through the checks;
+// the first street whose route is clear, so that every leg is checked.
 void BM_ValidateRoute(benchmark::State& state) {
   const Airspace& air = fixture().air;
   RouteCheckOptions opt;
   opt.exact = state.range(0) & 1;
   opt.fcl = state.range(0) & 2;
   const RouteValidator v(air, opt);
-  const std::vector<Eigen::Vector3d> route{
-      {-700, -700, 0}, {-700, -700, 130}, {0, -600, 130}, {700, 600, 130}, {700, 600, 0}};
+  std::vector<Eigen::Vector3d> route;
+  for (double y = -900; y <= 900; y += 100) {  // street centre lines
+    route = {{-900, y, 0}, {-900, y, 130}, {100, y, 130}, {900, y, 130}, {900, y, 0}};
+    if (!RouteValidator(air).check(route, 0)) break;
+  }
   for (auto _ : state) benchmark::DoNotOptimize(v.check(route, 0));
+  state.counters["clear"] = v.check(route, 0).has_value() ? 0 : 1;  // 1: every leg was checked
+  double len = 0;
+  for (std::size_t i = 0; i + 1 < route.size(); ++i) len += (route[i + 1] - route[i]).norm();
+  state.counters["route_m"] = len;
 }
 BENCHMARK(BM_ValidateRoute)->Arg(1)->Arg(2)->Arg(3)->Unit(benchmark::kMicrosecond);
 

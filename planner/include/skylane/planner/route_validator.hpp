@@ -3,9 +3,11 @@
 // every building volume, every zone volume active at the given time, and inside the area.
 // Two independent checks, both run on every leg:
 //   1. FCL: spheres of probe_radius_m, at most fcl_step_m apart (ends included), against the
-//      building OctoMap (fcl::OcTree). The map's voxels are already inflated by the UAV radius
-//      (configuration space for the UAV's centre), so the probe is the centre, not the UAV's
-//      sphere again (that would count the radius twice).
+//      map of record (fcl::OcTree over the Airspace's OctoMap). The map's voxels are already
+//      inflated by the UAV radius (configuration space for the UAV's centre), so the probe is the
+//      centre, not the UAV's sphere again (that would count the radius twice). The map holds
+//      every enabled zone whatever its window, so a hit counts only when a voxel the probe
+//      touches has its centre in a building or in a zone active at t_s (the map's own rule).
 //   2. Exact geometry: the leg's distance to every zone (clipped to the zone's [floor, ceiling])
 //      and to every building's footprint below its roof, in closed form; over a roof (the rounded
 //      cap of the building volume) a sloped leg is sampled every min(res/8, radius/4).
