@@ -1,6 +1,6 @@
-// Airspace build time and memory for a procedural city (the default 2 km x 2 km and a 5 km x 5 km
-// one at 2 m), the planning grids, and the per-call costs of the queries planners and the
-// validator make. Run: build/bench/bench_airspace [--benchmark_filter=Build]
+// Airspace build time and memory for the default scenario's procedural city (2 km x 2 km) and the
+// same city at 5 km x 5 km, at 2 m, the planning grids, and the per-call costs of the queries
+// planners and the validator make. Run: build/bench/bench_airspace [--benchmark_filter=Build]
 #include <benchmark/benchmark.h>
 
 #include <cmath>
@@ -8,11 +8,13 @@
 #include <fstream>
 #include <optional>
 #include <random>
+#include <stdexcept>
 #include <string>
 
 #include "skylane/planner/airspace.hpp"
 #include "skylane/planner/line_of_sight.hpp"
 #include "skylane/planner/route_validator.hpp"
+#include "skylane/sim/scenario.hpp"
 
 namespace {
 using namespace skylane::planner;
@@ -35,74 +37,20 @@ double rss_bytes(const std::string& which = "VmHWM:") {
   return 0;
 }
 
-// A city like the scenario's procedural one: 80 m blocks, 20 m streets, 2 x 2 lots per block,
-// 80 % of lots built, every third building an L (concave), heights lognormal (median 25 m)
-// clipped to [10, 100] m; a few no-fly zones, some crossing the area's edge.
-AirspaceSpec city(double size_m, std::uint64_t seed) {
-  std::mt19937_64 rng(seed);
-  AirspaceSpec s;
-  const double h = size_m / 2;
-  s.area = {-h, -h, h, h, 150};
-  s.resolution_m = 2;
-  for (int k = 0; k < 5; ++k) s.echelons.push_back({60 + 12.0 * k, 72 + 12.0 * k});
-  const double block = 80, street = 20, lot = block / 2, setback = 3;
-  int n = 0;
-  for (double y0 = -h + street / 2; y0 + block <= h; y0 += block + street) {
-    for (double x0 = -h + street / 2; x0 + block <= h; x0 += block + street) {
-      for (int q = 0; q < 4; ++q) {
-        if (uniform01(rng) >= 0.8) continue;
-        const double lx = x0 + (q & 1) * lot + setback, ly = y0 + (q >> 1) * lot + setback;
-        const double w = lot - 2 * setback;
-        Ring ring;
-        if (n % 3 == 0) {
-          ring = {{lx, ly},
-                  {lx + w, ly},
-                  {lx + w, ly + w / 2},
-                  {lx + w / 2, ly + w / 2},
-                  {lx + w / 2, ly + w},
-                  {lx, ly + w}};
-        } else {
-          ring = {{lx, ly}, {lx + w, ly}, {lx + w, ly + w}, {lx, ly + w}};
-        }
-        const double u1 = std::max(uniform01(rng), 1e-12), u2 = uniform01(rng);
-        const double normal = std::sqrt(-2 * std::log(u1)) * std::cos(2 * M_PI * u2);
-        const double height = std::clamp(25 * std::exp(0.6 * normal), 10.0, 100.0);
-        s.buildings.push_back({"b" + std::to_string(n++), {ring, {}}, height});
-      }
-    }
-  }
-  const int zones = size_m > 3000 ? 8 : 3;
-  for (int k = 0; k < zones; ++k) {
-    NoFlyZone z;
-    z.id = "z" + std::to_string(k);
-    z.floor_m = 0;
-    z.ceiling_m = 300;
-    const double cx = (uniform01(rng) * 2 - 1) * h, cy = (uniform01(rng) * 2 - 1) * h;
-    if (k % 2 == 0) {
-      z.shape = NoFlyZone::Shape::kCircle;
-      z.center_m = {cx, cy};
-      z.radius_m = 60 + 100 * uniform01(rng);
-    } else {
-      const double r = 80 + 80 * uniform01(rng);
-      z.polygon.outer = {
-          {cx - r, cy - r}, {cx + r, cy - r}, {cx + r, cy + r}, {cx, cy}, {cx - r, cy + r}};
-    }
-    s.zones.push_back(z);
-  }
-  NoFlyZone edge;  // across the east edge
-  edge.id = "edge";
-  edge.shape = NoFlyZone::Shape::kCircle;
-  edge.center_m = {h, 0};
-  edge.radius_m = 150;
-  edge.floor_m = 0;
-  edge.ceiling_m = 300;
-  s.zones.push_back(edge);
-  return s;
+// The shipped default scenario (procedural 2 km x 2 km city, 3 zones, 2 m), or the same city
+// grown to size_m x size_m.
+AirspaceSpec city(double size_m) {
+  skylane::sim::Overrides o;
+  if (size_m != 2000) o.emplace_back("area.size_m", std::to_string(static_cast<int>(size_m)));
+  auto sc =
+      skylane::sim::load_scenario(std::string(SKYLANE_SOURCE_DIR) + "/scenarios/default.yaml", o);
+  if (!sc) throw std::runtime_error(sc.error());
+  return sc->airspace;
 }
 
 void BM_BuildCity(benchmark::State& state) {
   const double size_m = static_cast<double>(state.range(0));
-  const AirspaceSpec spec = city(size_m, 1);
+  const AirspaceSpec spec = city(size_m);
   std::optional<Result<Airspace>> air;
   for (auto _ : state) {
     state.PauseTiming();
@@ -123,7 +71,7 @@ void BM_BuildCity(benchmark::State& state) {
 BENCHMARK(BM_BuildCity)->Arg(2000)->Arg(5000)->Unit(benchmark::kMillisecond)->Iterations(1);
 
 void BM_EchelonGrid(benchmark::State& state) {
-  const auto air = Airspace::build(city(static_cast<double>(state.range(0)), 1));
+  const auto air = Airspace::build(city(static_cast<double>(state.range(0))));
   double t = 0;
   for (auto _ : state) {
     // A new time key each round would hit the cache; rasterise directly.
@@ -136,7 +84,7 @@ void BM_EchelonGrid(benchmark::State& state) {
 BENCHMARK(BM_EchelonGrid)->Arg(2000)->Unit(benchmark::kMillisecond);
 
 struct Fixture {
-  Airspace air = std::move(*Airspace::build(city(2000, 1)));
+  Airspace air = std::move(*Airspace::build(city(2000)));
 };
 Fixture& fixture() {
   static Fixture f;

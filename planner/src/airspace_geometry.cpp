@@ -28,7 +28,7 @@ double point_rect_distance(const Eigen::Vector2d& p, const Eigen::Vector2d& lo,
                            const Eigen::Vector2d& hi) {
   const double dx = std::max({lo.x() - p.x(), 0.0, p.x() - hi.x()});
   const double dy = std::max({lo.y() - p.y(), 0.0, p.y() - hi.y()});
-  return std::hypot(dx, dy);
+  return std::sqrt(dx * dx + dy * dy);
 }
 
 void bbox(const Ring& ring, Eigen::Vector2d& lo, Eigen::Vector2d& hi) {
@@ -150,7 +150,7 @@ double margin(const Prism& p, const Eigen::Vector3d& q) {
     return dh - p.inflate_m;
   }
   const double dv = outside(q.z(), p.floor_m, p.top_m);
-  return std::hypot(dh, dv) - p.inflate_m;
+  return std::sqrt(dh * dh + dv * dv) - p.inflate_m;
 }
 
 Overlap classify(const Prism& p, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) {
@@ -159,7 +159,7 @@ Overlap classify(const Prism& p, const Eigen::Vector3d& lo, const Eigen::Vector3
   const double gap = [&] {
     const double dx = std::max({p.lo_m.x() - hi2.x(), 0.0, lo2.x() - p.hi_m.x()});
     const double dy = std::max({p.lo_m.y() - hi2.y(), 0.0, lo2.y() - p.hi_m.y()});
-    return std::hypot(dx, dy);
+    return std::sqrt(dx * dx + dy * dy);
   }();
   const double r = p.inflate_m;
   if (gap > r) return Overlap::kOut;
@@ -185,7 +185,7 @@ bool box_touches(const Prism& p, const Eigen::Vector3d& lo, const Eigen::Vector3
   const double r = p.inflate_m;
   const double dx = std::max({p.lo_m.x() - hi2.x(), 0.0, lo2.x() - p.hi_m.x()});
   const double dy = std::max({p.lo_m.y() - hi2.y(), 0.0, lo2.y() - p.hi_m.y()});
-  if (std::hypot(dx, dy) > r) return false;
+  if (std::sqrt(dx * dx + dy * dy) > r) return false;
   if (p.is_zone) {
     if (hi.z() < p.floor_m || lo.z() > p.top_m) return false;
     return rect_hdist(p, lo2, hi2) <= r;
