@@ -202,29 +202,23 @@ std::optional<RouteViolation> RouteValidator::check(const std::vector<Eigen::Vec
         return v;
       }
     }
+    // Buildings (prisms [0, n_buildings)), then the zones active at t_s.
     Eigen::Vector3d hit;
-    for (int i = 0; m.options.exact && i < a.n_buildings; ++i) {
-      if (m.leg_hits(a.prisms[static_cast<std::size_t>(i)], p0, p1, hit)) {
-        v.kind = RouteViolation::Kind::kBuilding;
-        v.point_m = hit;
-        v.index = i;
-        v.what = name + " enters building " + std::to_string(i) + " '" +
-                 a.spec.buildings[static_cast<std::size_t>(i)].id + "' (inflated by " +
-                 std::to_string(a.spec.uav_radius_m) + " m) at " + fmt_point(hit);
-        return v;
-      }
-    }
-    for (int i = 0; m.options.exact && i < static_cast<int>(a.spec.zones.size()); ++i) {
-      if (!a.zone_active(i, t_s)) continue;
-      if (m.leg_hits(a.prisms[static_cast<std::size_t>(a.n_buildings + i)], p0, p1, hit)) {
-        v.kind = RouteViolation::Kind::kZone;
-        v.point_m = hit;
-        v.index = i;
-        v.what = name + " enters no-fly zone " + std::to_string(i) + " '" +
-                 a.spec.zones[static_cast<std::size_t>(i)].id + "' (buffer " +
-                 std::to_string(a.spec.zone_buffer_m) + " m) at " + fmt_point(hit);
-        return v;
-      }
+    const int n_prisms = m.options.exact ? static_cast<int>(a.prisms.size()) : 0;
+    for (int k = 0; k < n_prisms; ++k) {
+      const detail::Prism& pr = a.prisms[static_cast<std::size_t>(k)];
+      if (pr.is_zone && !a.zone_active(pr.index, t_s)) continue;
+      if (!m.leg_hits(pr, p0, p1, hit)) continue;
+      v.kind = pr.is_zone ? RouteViolation::Kind::kZone : RouteViolation::Kind::kBuilding;
+      v.point_m = hit;
+      v.index = pr.index;
+      const std::string& id = pr.is_zone ? a.spec.zones[static_cast<std::size_t>(pr.index)].id
+                                         : a.spec.buildings[static_cast<std::size_t>(pr.index)].id;
+      v.what = name + (pr.is_zone ? " enters no-fly zone " : " enters building ") +
+               std::to_string(pr.index) + " '" + id + "' (" +
+               (pr.is_zone ? "buffer " : "inflated by ") + std::to_string(pr.inflate_m) +
+               " m) at " + fmt_point(hit);
+      return v;
     }
     if (tree_object) {
       const double len = (p1 - p0).norm();

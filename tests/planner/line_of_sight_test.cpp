@@ -1,5 +1,5 @@
-// segment_free against an independent oracle: Liang-Barsky clipping of the segment against every
-// blocked cell's closed box (and against the grid's box for leaving it).
+// segment_free against an independent oracle: a separating-axis test of the segment against every
+// blocked cell's closed box (and the grid's box for leaving it).
 #include "skylane/planner/line_of_sight.hpp"
 
 #include <gtest/gtest.h>
@@ -13,21 +13,21 @@ double uniform(std::mt19937_64& rng, double lo, double hi) {
   return lo + (hi - lo) * (static_cast<double>(rng() >> 11) * 0x1.0p-53);
 }
 
-// Does the segment meet the closed box [lo, hi]?
+// Does the segment meet the closed box [lo, hi]? Separating axes: the box's three axes and the
+// three cross products of the segment with them; touching is meeting.
 bool meets(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eigen::Vector3d& lo,
            const Eigen::Vector3d& hi) {
-  double t0 = 0, t1 = 1;
-  for (int k = 0; k < 3; ++k) {
-    const double d = b[k] - a[k];
-    if (d == 0) {
-      if (a[k] < lo[k] || a[k] > hi[k]) return false;
-      continue;
+  const Eigen::Vector3d e = 0.5 * (hi - lo);
+  const Eigen::Vector3d m = 0.5 * (a + b) - 0.5 * (lo + hi);
+  const Eigen::Vector3d d = 0.5 * (b - a);
+  for (int i = 0; i < 3; ++i) {
+    if (std::abs(m[i]) > e[i] + std::abs(d[i])) return false;
+  }
+  for (int i = 0; i < 3; ++i) {
+    const int j = (i + 1) % 3, k = (i + 2) % 3;
+    if (std::abs(m[j] * d[k] - m[k] * d[j]) > e[j] * std::abs(d[k]) + e[k] * std::abs(d[j])) {
+      return false;
     }
-    double ta = (lo[k] - a[k]) / d, tb = (hi[k] - a[k]) / d;
-    if (ta > tb) std::swap(ta, tb);
-    t0 = std::max(t0, ta);
-    t1 = std::min(t1, tb);
-    if (t0 > t1) return false;
   }
   return true;
 }
@@ -50,7 +50,7 @@ bool oracle(const VoxelGrid& g, const Eigen::Vector3d& a, const Eigen::Vector3d&
   return true;
 }
 
-TEST(LineOfSight, MatchesBoxClippingOnRandomGrids) {
+TEST(LineOfSight, MatchesSeparatingAxesOnRandomGrids) {
   std::mt19937_64 rng(42);
   int agree_free = 0;
   for (int trial = 0; trial < 40; ++trial) {
