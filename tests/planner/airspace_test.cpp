@@ -349,6 +349,52 @@ TEST(Airspace, OctreeFollowsTheVoxelCentreRule) {
   EXPECT_GT(st.memory_bytes, 0u);
 }
 
+// clearance_m against brute force over every obstacle (polygon distances from polygon.hpp), and
+// is_free <=> clearance > 0 inside the area; the full grid's free columns are free columns.
+TEST(Airspace, ClearanceIsTheNearestSurfaceAndColumnsAgreeWithTheFullGrid) {
+  std::mt19937_64 rng(99);
+  AirspaceSpec s = base_spec();
+  s.area = {-200, -200, 200, 200, 100};
+  for (int k = 0; k < 60; ++k) {
+    const Eigen::Vector2d c(uniform(rng, -190, 190), uniform(rng, -190, 190));
+    s.buildings.push_back(
+        {"b" + std::to_string(k), {star(rng, c, 2, 9, 5), {}}, uniform(rng, 5, 90)});
+  }
+  NoFlyZone z;
+  z.polygon = {star(rng, {-50, 80}, 10, 30, 6), {}};
+  z.floor_m = 30;
+  z.ceiling_m = 70;
+  s.zones.push_back(z);
+  const Airspace air = make(s);
+  for (int i = 0; i < 3000; ++i) {
+    const Eigen::Vector3d p(uniform(rng, -199, 199), uniform(rng, -199, 199), uniform(rng, 0, 99));
+    double want = std::numeric_limits<double>::infinity();
+    for (const auto& b : s.buildings) {
+      const double dh = distance_to_polygon(b.footprint, p.head<2>());
+      want = std::min(want, std::hypot(dh, std::max(0.0, p.z() - b.height_m)) - s.uav_radius_m);
+    }
+    if (p.z() >= z.floor_m && p.z() <= z.ceiling_m) {
+      want = std::min(want, distance_to_polygon(z.polygon, p.head<2>()) - s.zone_buffer_m);
+    }
+    ASSERT_NEAR(air.clearance_m(p, 0), want, 1e-9) << p.transpose();
+    ASSERT_EQ(air.is_free(p, 0), want > 0) << p.transpose();
+  }
+  const auto g = air.full_grid(0);
+  int free_columns = 0;
+  for (int y = 0; y < g->ny; y += 3) {
+    for (int x = 0; x < g->nx; x += 3) {
+      bool all_free = true;
+      for (int k = 0; k < g->nz && all_free; ++k) all_free = !g->is_blocked(x, y, k);
+      if (!all_free) continue;
+      ++free_columns;
+      const Eigen::Vector3d c = g->center(x, y, 0);
+      ASSERT_TRUE(air.column_free(c.head<2>(), c.z(), g->center(x, y, g->nz - 1).z(), 0))
+          << x << " " << y;
+    }
+  }
+  EXPECT_GT(free_columns, 100);
+}
+
 TEST(Airspace, BtRoundTripKeepsEveryOccupiedLeaf) {
   std::mt19937_64 rng(11);
   AirspaceSpec s = base_spec();
