@@ -14,6 +14,10 @@
 // in the volume of an enabled zone (whatever its time window: the file shows all restrictions).
 // Grid rule (planning, conservative): see grid_for_echelon().
 //
+// Threads: every const member may be called from many threads at once (grids and the tree are
+// built under a lock and handed out as immutable snapshots). The zone mutators must not run
+// concurrently with queries: apply them between ticks, as the simulator applies commands.
+//
 // OctoMap and FCL stay inside the implementation (pimpl); this header needs only Eigen.
 #include <Eigen/Core>
 #include <cstddef>
