@@ -102,8 +102,12 @@ double signed_hdist(const Prism& p, const Eigen::Vector2d& q) {
 double rect_hdist(const Prism& p, const Eigen::Vector2d& lo, const Eigen::Vector2d& hi) {
   if (p.circle) return std::max(0.0, point_rect_distance(p.center_m, lo, hi) - p.radius_m);
   const Eigen::Vector2d mid = 0.5 * (lo + hi);
-  if (point_in_polygon(p.poly, mid)) return 0.0;          // the rectangle's centre is in the area
-  if (in_rect(p.poly.outer.front(), lo, hi)) return 0.0;  // the polygon lies in the rectangle
+  if (point_in_polygon(p.poly, mid)) return 0.0;  // the rectangle's centre is in the area
+  // A ring lying wholly in the rectangle: its vertices are boundary points of the area.
+  if (in_rect(p.poly.outer.front(), lo, hi)) return 0.0;
+  for (const auto& h : p.poly.holes) {
+    if (in_rect(h.front(), lo, hi)) return 0.0;
+  }
   const std::array<Eigen::Vector2d, 4> r{lo, Eigen::Vector2d(hi.x(), lo.y()), hi,
                                          Eigen::Vector2d(lo.x(), hi.y())};
   // No containment either way: the distance is between the boundaries (0 when they cross).

@@ -138,6 +138,16 @@ TEST(Airspace, ConcaveFootprintsAndHoles) {
   EXPECT_TRUE(air.octree_occupied({11, 11, 5}));
 }
 
+// A hole smaller than a cell, around the cell's centre: the cell still holds building.
+TEST(Airspace, CellAroundATinyHoleIsBlocked) {
+  AirspaceSpec s = base_spec();
+  s.buildings.push_back({"pierced", {rect(0, 0, 30, 30), {rect(12.6, 12.6, 13.4, 13.4)}}, 20});
+  const Airspace air = make(s);
+  EXPECT_FALSE(air.is_free({13, 13, 10}, 0));  // 0.4 m from the hole's walls
+  const VoxelGrid g = air.grid_for_cells({0, 0, 0}, {15, 15, 10}, 0);
+  EXPECT_TRUE(g.is_blocked(6, 6, 5));  // the cell [12, 14]^2 around the hole
+}
+
 TEST(Airspace, ZonesCrossingTheAreaEdge) {
   AirspaceSpec s = base_spec();
   NoFlyZone c;
