@@ -1,0 +1,144 @@
+#pragma once
+// The one adapter between skylane and Cyclone DDS: owns the domain, participant, topics, writers
+// and readers; converts the core messages (messages.hpp) to and from the idlc-generated types.
+// Only dds_bridge.cpp includes dds/dds.h and the generated header.
+//
+// The same class serves both sides: the server (writes state, routes, events, zones, status and
+// replies; reads commands and telemetry) and a client such as `skylane echo` / `skylane send`
+// (reads whatever it asks for; writes commands or telemetry). DdsOptions::server() and
+// DdsOptions::client() give the two usual sets of endpoints.
+//
+// Network, safe by default: unless `interface` is given or CYCLONEDDS_URI is set, the domain is
+// created with an explicit configuration that binds to the loopback interface only, multicast
+// off, unicast discovery to 127.0.0.1 (see dds_config_xml()).
+//
+// Threading: one thread uses a bridge at a time (Cyclone itself is thread-safe; the bridge's
+// scratch buffers and error counters are not).
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "skylane/planner/result.hpp"
+#include "skylane/sim/messages.hpp"
+
+namespace skylane::sim {
+
+enum class Topic : std::uint32_t {
+  kUavState,
+  kRoute,
+  kEvent,
+  kZone,
+  kStatus,
+  kCommand,
+  kCommandReply,
+  kTelemetry,
+};
+inline constexpr std::uint32_t kTopicCount = 8;
+
+// "skylane/uav_state", ... (the fixed public names).
+const char* topic_name(Topic t);
+// Accepts the full name or its short form ("uav_state", "route", ...).
+std::optional<Topic> topic_from_name(const std::string& name);
+
+// A set of topics, as a bit mask.
+class TopicSet {
+ public:
+  TopicSet() = default;
+  TopicSet(std::initializer_list<Topic> topics) {
+    for (Topic t : topics) add(t);
+  }
+  TopicSet& add(Topic t) {
+    bits_ |= 1u << static_cast<std::uint32_t>(t);
+    return *this;
+  }
+  bool has(Topic t) const { return (bits_ >> static_cast<std::uint32_t>(t)) & 1u; }
+
+ private:
+  std::uint32_t bits_ = 0;
+};
+
+// History depths (the QoS table of docs/dds.md). Writers and readers of a topic use the same.
+struct DdsHistory {
+  int event_depth = 1000;   // per event instance; deep enough for a slow reader
+  int command_depth = 256;  // commands and replies (keyless: one queue)
+  int telemetry_depth = 8;  // per external UAV
+};
+
+struct DdsOptions {
+  int domain = 0;         // DDS domain id, [0, 230] (Cyclone's port mapping limit)
+  std::string interface;  // empty: loopback only; else a network interface name or address
+  TopicSet writers;       // topics this process publishes
+  TopicSet readers;       // topics this process subscribes to
+  DdsHistory history;
+  // Highest DDSI participant index for unicast discovery on loopback; each process on the host
+  // in the same domain takes one (so this many + 1 processes at most).
+  int max_participant_index = 40;
+
+  static DdsOptions server(int domain);  // writes outputs + replies, reads commands + telemetry
+  static DdsOptions client(int domain);  // writes commands + telemetry, reads replies
+};
+
+// The XML configuration the bridge gives dds_create_domain for `options` (empty string when the
+// user's CYCLONEDDS_URI is to be used instead). Exposed for the docs and tests.
+std::string dds_config_xml(const DdsOptions& options);
+
+class DdsBridge {
+ public:
+  // Creates every entity the options ask for. Errors name the DDS call, the topic and Cyclone's
+  // return code ("dds_create_writer(skylane/route): Bad parameter").
+  static Result<std::unique_ptr<DdsBridge>> open(const DdsOptions& options);
+  ~DdsBridge();
+  DdsBridge(const DdsBridge&) = delete;
+  DdsBridge& operator=(const DdsBridge&) = delete;
+
+  // --- publishing: false on a DDS error (counted; last_error() says what). Never throws.
+  // The state batch is written and then flushed as a whole (one tick's worth).
+  bool publish_states(std::span<const StateMsg> states);
+  bool publish(const StateMsg& state);
+  bool publish(const RouteMsg& route);
+  bool remove_route(std::uint32_t uav_id);  // disposes the instance (flight gone from the run)
+  bool publish(const EventMsg& event);
+  bool publish(const ZoneMsg& zone);
+  bool remove_zone(const std::string& zone_id);  // disposes: late joiners no longer see it
+  bool publish(const StatusMsg& status);
+  bool send(const CommandMsg& command);
+  bool reply(const ReplyMsg& reply);
+  bool publish(const TelemetryMsg& telemetry);
+
+  // --- taking: every sample received since the last call, oldest first (empty on error).
+  std::vector<CommandMsg> poll_commands();
+  std::vector<TelemetryMsg> poll_telemetry();
+  std::vector<StateMsg> take_states();
+  std::vector<RouteMsg> take_routes();
+  std::vector<EventMsg> take_events();
+  std::vector<ZoneMsg> take_zones();  // disposed zones come back with removed = true
+  std::vector<StatusMsg> take_status();
+  std::vector<ReplyMsg> take_replies();
+  std::vector<CommandMsg> take_commands() { return poll_commands(); }
+  std::vector<TelemetryMsg> take_telemetry() { return poll_telemetry(); }
+
+  // Blocks until one of this bridge's readers has data, or timeout_s passes. True when data.
+  bool wait_for_data(double timeout_s);
+  // Blocks until the writer of `t` is matched with at least n readers (or the reader with n
+  // writers, when this bridge only reads `t`), or timeout_s passes. True when matched.
+  bool wait_for_match(Topic t, int n, double timeout_s);
+  int matched(Topic t) const;  // current matched count (readers for a writer, else writers)
+
+  std::uint64_t error_count() const { return errors_; }
+  const std::string& last_error() const { return last_error_; }
+  int domain() const;
+
+  struct Impl;
+
+ private:
+  explicit DdsBridge(std::unique_ptr<Impl> impl);
+  bool fail(const char* call, Topic t, int rc);
+  std::unique_ptr<Impl> impl_;
+  std::uint64_t errors_ = 0;
+  std::string last_error_;
+};
+
+}  // namespace skylane::sim
