@@ -649,8 +649,12 @@ bool DdsBridge::remove_route(std::uint32_t uav_id) {
   skylane_Route s{};
   s.uav_id = uav_id;
   s.planner = borrow(std::string());
-  const dds_return_t rc = dds_dispose(wr, &s);
-  return rc < 0 ? fail("dds_dispose", Topic::kRoute, rc) : true;
+  // Dispose tells current readers; unregistering lets the writer forget the instance, so late
+  // joiners do not receive it at all.
+  dds_return_t rc = dds_dispose(wr, &s);
+  if (rc < 0) return fail("dds_dispose", Topic::kRoute, rc);
+  rc = dds_unregister_instance(wr, &s);
+  return rc < 0 ? fail("dds_unregister_instance", Topic::kRoute, rc) : true;
 }
 
 bool DdsBridge::publish(const EventMsg& m) {
@@ -672,8 +676,10 @@ bool DdsBridge::remove_zone(const std::string& zone_id) {
   ZoneMsg key;
   key.zone_id = zone_id;
   const skylane_Zone s = to_dds(key, impl_->vertex_scratch);
-  const dds_return_t rc = dds_dispose(wr, &s);
-  return rc < 0 ? fail("dds_dispose", Topic::kZone, rc) : true;
+  dds_return_t rc = dds_dispose(wr, &s);
+  if (rc < 0) return fail("dds_dispose", Topic::kZone, rc);
+  rc = dds_unregister_instance(wr, &s);
+  return rc < 0 ? fail("dds_unregister_instance", Topic::kZone, rc) : true;
 }
 
 bool DdsBridge::publish(const StatusMsg& m) {
