@@ -474,7 +474,12 @@ std::string dds_config_xml(const DdsOptions& o) {
     xml += "<NetworkInterface " + attr + "=\"" + xml_escape(o.interface) +
            "\"/></Interfaces></General>";
   }
-  xml += "</Domain></CycloneDDS>";
+  // Write batching packs a tick's samples into few packets; every publish ends with a flush.
+  // The writer's unacknowledged-data high-water mark is raised from Cyclone's 500 kB so one
+  // tick of 10,000 states (~1 MB) goes out without waiting for acknowledgements mid-tick.
+  xml +=
+      "<Internal><WriteBatch>true</WriteBatch><Watermarks><WhcHigh>8MB</WhcHigh>"
+      "<WhcHighInit>8MB</WhcHighInit></Watermarks></Internal></Domain></CycloneDDS>";
   return xml;
 }
 
@@ -611,6 +616,13 @@ dds_entity_t writer_of(const DdsBridge::Impl& impl, Topic t) { return impl.write
   if (wr <= 0)                                  \
   return fail("write (no writer for this topic in DdsOptions)", t, DDS_RETCODE_PRECONDITION_NOT_MET)
 
+bool DdsBridge::write_flush(int writer, const void* sample, Topic t) {
+  dds_return_t rc = dds_write(writer, sample);
+  if (rc < 0) return fail("dds_write", t, rc);
+  dds_write_flush(writer);  // void in Cyclone 0.10
+  return true;
+}
+
 bool DdsBridge::publish_states(std::span<const StateMsg> states) {
   SKYLANE_REQUIRE_WRITER(Topic::kUavState);
   bool ok = true;
@@ -619,6 +631,7 @@ bool DdsBridge::publish_states(std::span<const StateMsg> states) {
     const dds_return_t rc = dds_write(wr, &s);
     if (rc < 0) ok = fail("dds_write", Topic::kUavState, rc);
   }
+  dds_write_flush(wr);
   return ok;
 }
 
@@ -640,8 +653,7 @@ bool DdsBridge::publish(const RouteMsg& m) {
   s.waypoints._length = s.waypoints._maximum = static_cast<std::uint32_t>(w.size());
   s.waypoints._buffer = w.data();
   s.waypoints._release = false;
-  const dds_return_t rc = dds_write(wr, &s);
-  return rc < 0 ? fail("dds_write", Topic::kRoute, rc) : true;
+  return write_flush(wr, &s, Topic::kRoute);
 }
 
 bool DdsBridge::remove_route(std::uint32_t uav_id) {
@@ -654,21 +666,21 @@ bool DdsBridge::remove_route(std::uint32_t uav_id) {
   dds_return_t rc = dds_dispose(wr, &s);
   if (rc < 0) return fail("dds_dispose", Topic::kRoute, rc);
   rc = dds_unregister_instance(wr, &s);
-  return rc < 0 ? fail("dds_unregister_instance", Topic::kRoute, rc) : true;
+  if (rc < 0) return fail("dds_unregister_instance", Topic::kRoute, rc);
+  dds_write_flush(wr);
+  return true;
 }
 
 bool DdsBridge::publish(const EventMsg& m) {
   SKYLANE_REQUIRE_WRITER(Topic::kEvent);
   const skylane_Event s = to_dds(m);
-  const dds_return_t rc = dds_write(wr, &s);
-  return rc < 0 ? fail("dds_write", Topic::kEvent, rc) : true;
+  return write_flush(wr, &s, Topic::kEvent);
 }
 
 bool DdsBridge::publish(const ZoneMsg& m) {
   SKYLANE_REQUIRE_WRITER(Topic::kZone);
   const skylane_Zone s = to_dds(m, impl_->vertex_scratch);
-  const dds_return_t rc = dds_write(wr, &s);
-  return rc < 0 ? fail("dds_write", Topic::kZone, rc) : true;
+  return write_flush(wr, &s, Topic::kZone);
 }
 
 bool DdsBridge::remove_zone(const std::string& zone_id) {
@@ -679,35 +691,33 @@ bool DdsBridge::remove_zone(const std::string& zone_id) {
   dds_return_t rc = dds_dispose(wr, &s);
   if (rc < 0) return fail("dds_dispose", Topic::kZone, rc);
   rc = dds_unregister_instance(wr, &s);
-  return rc < 0 ? fail("dds_unregister_instance", Topic::kZone, rc) : true;
+  if (rc < 0) return fail("dds_unregister_instance", Topic::kZone, rc);
+  dds_write_flush(wr);
+  return true;
 }
 
 bool DdsBridge::publish(const StatusMsg& m) {
   SKYLANE_REQUIRE_WRITER(Topic::kStatus);
   const skylane_Status s = to_dds(m);
-  const dds_return_t rc = dds_write(wr, &s);
-  return rc < 0 ? fail("dds_write", Topic::kStatus, rc) : true;
+  return write_flush(wr, &s, Topic::kStatus);
 }
 
 bool DdsBridge::send(const CommandMsg& m) {
   SKYLANE_REQUIRE_WRITER(Topic::kCommand);
   const skylane_Command s = to_dds(m, impl_->vertex_scratch);
-  const dds_return_t rc = dds_write(wr, &s);
-  return rc < 0 ? fail("dds_write", Topic::kCommand, rc) : true;
+  return write_flush(wr, &s, Topic::kCommand);
 }
 
 bool DdsBridge::reply(const ReplyMsg& m) {
   SKYLANE_REQUIRE_WRITER(Topic::kCommandReply);
   const skylane_CommandReply s = to_dds(m);
-  const dds_return_t rc = dds_write(wr, &s);
-  return rc < 0 ? fail("dds_write", Topic::kCommandReply, rc) : true;
+  return write_flush(wr, &s, Topic::kCommandReply);
 }
 
 bool DdsBridge::publish(const TelemetryMsg& m) {
   SKYLANE_REQUIRE_WRITER(Topic::kTelemetry);
   const skylane_Telemetry s = to_dds(m);
-  const dds_return_t rc = dds_write(wr, &s);
-  return rc < 0 ? fail("dds_write", Topic::kTelemetry, rc) : true;
+  return write_flush(wr, &s, Topic::kTelemetry);
 }
 
 #undef SKYLANE_REQUIRE_WRITER

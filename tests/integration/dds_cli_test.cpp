@@ -172,6 +172,41 @@ TEST_F(DdsCli, LateJoiningEchoGetsTheCurrentRouteZoneAndStatus) {
   EXPECT_EQ(js[0].at("zones"), 1);
 }
 
+// A subscriber SIGKILLed mid-stream stays matched until its lease expires; publishing must keep
+// succeeding (no blocking timeouts) and a fresh subscriber must still get current states.
+TEST_F(DdsCli, KilledSubscriberDoesNotStallPublishing) {
+  std::vector<StateMsg> states(2000);
+  for (std::uint32_t i = 0; i < states.size(); ++i) states[i].uav_id = i;
+  auto tick = [&](std::uint64_t t) {
+    for (auto& s : states) s.tick = t;
+    return server_->publish_states(states);
+  };
+  {
+    ChildProcess victim({"echo", "uav_state", "--timeout", "30", "--domain", dom()});
+    ASSERT_TRUE(server_->wait_for_match(Topic::kUavState, 1, kWait));
+    ASSERT_TRUE(tick(1)) << server_->last_error();
+    victim.drain(200);
+    EXPECT_FALSE(victim.lines().empty()) << "the victim received nothing before being killed";
+    victim.terminate(SIGKILL);
+    ASSERT_EQ(victim.wait(kWait), 128 + SIGKILL);
+  }
+  EXPECT_EQ(server_->matched(Topic::kUavState), 1);  // the dead reader is still matched
+  for (std::uint64_t t = 2; t <= 30; ++t)
+    ASSERT_TRUE(tick(t)) << "tick " << t << ": " << server_->last_error();
+  EXPECT_EQ(server_->error_count(), 0u);
+
+  ChildProcess fresh({"echo", "uav_state", "--count", "1", "--timeout", "20", "--domain", dom()});
+  ASSERT_TRUE(server_->wait_for_match(Topic::kUavState, 2, kWait));
+  for (std::uint64_t t = 31; t <= 300 && !fresh.finished(); ++t) {
+    ASSERT_TRUE(tick(t)) << server_->last_error();
+    fresh.drain(50);
+  }
+  ASSERT_EQ(fresh.wait(kWait), 0);
+  const auto lines = parse_lines(fresh);
+  ASSERT_EQ(lines.size(), 1u);
+  EXPECT_GE(lines[0].at("tick").get<std::uint64_t>(), 31u);
+}
+
 TEST_F(DdsCli, EchoExitsNonZeroOnTimeoutAndTwoOnUnknownTopic) {
   ChildProcess quiet({"echo", "event", "--count", "1", "--timeout", "0.5", "--domain", dom()});
   EXPECT_EQ(quiet.wait(kWait), 1);
