@@ -194,6 +194,7 @@ std::function<int()> setup(CLI::App& app) {
   zadd->add_option("--polygon", args->polygon, "vertices \"LAT,LON;LAT,LON;...\" (degrees)");
   zadd->add_option("--circle", args->circle, "\"LAT,LON,RADIUS_M\"");
   args->cmd.zone.ceiling_m = 10000;
+  args->cmd.zone.buffer_m = 20;  // the scenario's default zone buffer
   zadd->add_option("--floor", args->cmd.zone.floor_m, "floor above ground (m)")
       ->capture_default_str();
   zadd->add_option("--ceiling", args->cmd.zone.ceiling_m, "ceiling above ground (m)")
@@ -218,6 +219,8 @@ std::function<int()> setup(CLI::App& app) {
   rate->add_option("factor", args->cmd.rate, "sim seconds per wall second, > 0")->required();
   rate->callback(kind(CommandKind::kSetRate));
 
+  // `skylane send pause --domain 5` as well as `skylane send --domain 5 pause`.
+  for (auto* sub : send->get_subcommands([](CLI::App*) { return true; })) sub->fallthrough();
   return [args] { return run(*args); };
 }
 
