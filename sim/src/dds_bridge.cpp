@@ -623,6 +623,17 @@ bool DdsBridge::write_flush(int writer, const void* sample, Topic t) {
   return true;
 }
 
+bool DdsBridge::dispose_flush(int writer, const void* key_sample, Topic t) {
+  // Dispose tells current readers; unregistering lets the writer forget the instance, so late
+  // joiners do not receive it at all.
+  dds_return_t rc = dds_dispose(writer, key_sample);
+  if (rc < 0) return fail("dds_dispose", t, rc);
+  rc = dds_unregister_instance(writer, key_sample);
+  if (rc < 0) return fail("dds_unregister_instance", t, rc);
+  dds_write_flush(writer);
+  return true;
+}
+
 bool DdsBridge::publish_states(std::span<const StateMsg> states) {
   SKYLANE_REQUIRE_WRITER(Topic::kUavState);
   bool ok = true;
@@ -661,14 +672,7 @@ bool DdsBridge::remove_route(std::uint32_t uav_id) {
   skylane_Route s{};
   s.uav_id = uav_id;
   s.planner = borrow(std::string());
-  // Dispose tells current readers; unregistering lets the writer forget the instance, so late
-  // joiners do not receive it at all.
-  dds_return_t rc = dds_dispose(wr, &s);
-  if (rc < 0) return fail("dds_dispose", Topic::kRoute, rc);
-  rc = dds_unregister_instance(wr, &s);
-  if (rc < 0) return fail("dds_unregister_instance", Topic::kRoute, rc);
-  dds_write_flush(wr);
-  return true;
+  return dispose_flush(wr, &s, Topic::kRoute);
 }
 
 bool DdsBridge::publish(const EventMsg& m) {
@@ -688,12 +692,7 @@ bool DdsBridge::remove_zone(const std::string& zone_id) {
   ZoneMsg key;
   key.zone_id = zone_id;
   const skylane_Zone s = to_dds(key, impl_->vertex_scratch);
-  dds_return_t rc = dds_dispose(wr, &s);
-  if (rc < 0) return fail("dds_dispose", Topic::kZone, rc);
-  rc = dds_unregister_instance(wr, &s);
-  if (rc < 0) return fail("dds_unregister_instance", Topic::kZone, rc);
-  dds_write_flush(wr);
-  return true;
+  return dispose_flush(wr, &s, Topic::kZone);
 }
 
 bool DdsBridge::publish(const StatusMsg& m) {

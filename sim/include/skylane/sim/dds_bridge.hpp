@@ -136,7 +136,8 @@ class DdsBridge {
  private:
   explicit DdsBridge(std::unique_ptr<Impl> impl);
   bool fail(const char* call, Topic t, int rc);
-  bool write_flush(int writer, const void* sample, Topic t);  // dds_write + dds_write_flush
+  bool write_flush(int writer, const void* sample, Topic t);        // dds_write + dds_write_flush
+  bool dispose_flush(int writer, const void* key_sample, Topic t);  // dispose + unregister
   std::unique_ptr<Impl> impl_;
   std::uint64_t errors_ = 0;
   std::string last_error_;
