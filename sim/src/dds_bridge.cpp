@@ -119,8 +119,11 @@ dds_qos_t* qos_for(Topic t, const DdsHistory& h) {
       break;
     case Topic::kCommand:
     case Topic::kCommandReply:
+      // Every command gets exactly one reply: no command may be overwritten in the server's
+      // reader while it waits for the tick boundary, nor a reply in a sender's reader while it
+      // sends more (keep-all; a flood slows its writer down instead of losing samples).
       dds_qset_durability(q, DDS_DURABILITY_VOLATILE);
-      dds_qset_history(q, DDS_HISTORY_KEEP_LAST, h.command_depth);
+      dds_qset_history(q, DDS_HISTORY_KEEP_ALL, 0);
       break;
     case Topic::kTelemetry:
       dds_qset_durability(q, DDS_DURABILITY_VOLATILE);

@@ -5,9 +5,12 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdlib>
+#include <limits>
 
 #include "dds_test_util.hpp"
+#include "skylane/sim/command_validation.hpp"
 
 namespace skylane::sim {
 namespace {
@@ -354,6 +357,70 @@ TEST(DdsBridge, StateBatchOfThousandsArrivesComplete) {
     seen[s.uav_id] = true;
   }
   EXPECT_EQ(std::count(seen.begin(), seen.end(), true), static_cast<long>(batch.size()));
+}
+
+// A burst of malformed commands over DDS, larger than any history depth: every one reaches the
+// server (keep-all), every one is rejected by the validator, every one gets its reply.
+TEST(DdsBridge, FloodOfMalformedCommandsIsAllReceivedRejectedAndAnswered) {
+  const int domain = test::private_dds_domain();
+  auto server = open_or_die(DdsOptions::server(domain));
+  auto client = open_or_die(DdsOptions::client(domain));
+  ASSERT_TRUE(server && client);
+  ASSERT_TRUE(client->wait_for_match(Topic::kCommand, 1, kWait));
+  ASSERT_TRUE(server->wait_for_match(Topic::kCommandReply, 1, kWait));
+  constexpr int kCount = 2000;
+  for (int i = 0; i < kCount; ++i) {
+    CommandMsg c;
+    c.request_id = static_cast<std::uint64_t>(i);
+    c.client = "flood";
+    switch (i % 4) {
+      case 0:
+        c.kind = CommandKind::kSpawn;
+        c.origin_lat_deg = 91;
+        break;
+      case 1:
+        c.kind = CommandKind::kSetRate;
+        c.rate = std::numeric_limits<double>::quiet_NaN();
+        break;
+      case 2:
+        c.kind = CommandKind::kZoneAdd;
+        c.zone.zone_id = "big";
+        c.zone.vertices.resize(1001 + static_cast<std::size_t>(i));
+        break;
+      default:
+        c.kind = CommandKind::kStep;
+        c.step_ticks = 0;
+        break;
+    }
+    ASSERT_TRUE(client->send(c)) << client->last_error();
+  }
+  // Cyclone refuses to serialise an enum value outside the IDL's range: the error is reported,
+  // nothing is sent (another vendor's writer might send one; the validator rejects it then).
+  CommandMsg unknown;
+  unknown.kind = static_cast<CommandKind>(100);
+  EXPECT_FALSE(client->send(unknown));
+  EXPECT_NE(client->last_error().find("dds_write(skylane/command)"), std::string::npos);
+  std::vector<bool> answered(kCount);
+  int rejected = 0, replies = 0;
+  for (int round = 0; round < 200 && replies < kCount; ++round) {
+    server->wait_for_data(0.05);
+    for (const auto& c : server->poll_commands()) {
+      const auto p = command_problem(c);
+      ReplyMsg r{c.request_id, c.client, !p.has_value(), p.value_or(""), 0, 0};
+      if (p) ++rejected;
+      ASSERT_TRUE(server->reply(r)) << server->last_error();
+    }
+    for (const auto& r : client->take_replies()) {
+      ASSERT_LT(r.request_id, static_cast<std::uint64_t>(kCount));
+      EXPECT_FALSE(r.accepted);
+      EXPECT_FALSE(r.reason.empty());
+      EXPECT_FALSE(answered[r.request_id]) << "two replies to " << r.request_id;
+      answered[r.request_id] = true;
+      ++replies;
+    }
+  }
+  EXPECT_EQ(rejected, kCount);
+  EXPECT_EQ(replies, kCount);
 }
 
 }  // namespace

@@ -60,10 +60,10 @@ class TopicSet {
   std::uint32_t bits_ = 0;
 };
 
-// History depths (the QoS table of docs/dds.md). Writers and readers of a topic use the same.
+// History depths (the QoS table of docs/dds.md). Writers and readers of a topic use the same;
+// commands and replies are keep-all.
 struct DdsHistory {
   int event_depth = 1000;   // per event instance; deep enough for a slow reader
-  int command_depth = 256;  // commands and replies (keyless: one queue)
   int telemetry_depth = 8;  // per external UAV
 };
 
