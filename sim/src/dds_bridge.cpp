@@ -5,6 +5,7 @@
 #include <arpa/inet.h>
 #include <dds/dds.h>
 
+#include <algorithm>
 #include <array>
 #include <chrono>
 #include <cstdlib>
@@ -824,6 +825,17 @@ bool DdsBridge::wait_for_data(double timeout_s) {
     return false;
   }
   return n > 0;
+}
+
+bool DdsBridge::wait_for_acks(Topic t, double timeout_s) {
+  const dds_entity_t wr = impl_->writers[idx(t)];
+  if (wr <= 0)
+    return fail("dds_wait_for_acks (no writer for this topic)", t,
+                DDS_RETCODE_PRECONDITION_NOT_MET);
+  const dds_return_t rc =
+      dds_wait_for_acks(wr, static_cast<dds_duration_t>(std::max(0.0, timeout_s) * 1e9));
+  if (rc == DDS_RETCODE_TIMEOUT) return false;
+  return rc < 0 ? fail("dds_wait_for_acks", t, rc) : true;
 }
 
 int DdsBridge::matched(Topic t) const {

@@ -3,7 +3,9 @@
 // Private domain per test process, loopback only (the bridge's default; CYCLONEDDS_URI unset).
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <cstdlib>
+#include <fstream>
 #include <nlohmann/json.hpp>
 #include <set>
 
@@ -301,6 +303,42 @@ TEST_F(DdsCli, SendRejectsBadArgumentsLocallyWithExitTwo) {
   EXPECT_EQ(bowtie.wait(kWait), 2);
   ChildProcess step({"send", "--domain", dom(), "step", "0"});
   EXPECT_EQ(step.wait(kWait), 2);
+}
+
+TEST_F(DdsCli, ReplayTelemetrySendsEveryRecordedFixInOrder) {
+  const std::string file = ::testing::TempDir() + "skylane_track_" + dom() + ".csv";
+  {
+    std::ofstream out(file);
+    out.precision(17);
+    out << "time_s,lat_deg,lon_deg,alt_m,azimuth_deg,ground_speed_mps,vertical_speed_mps,roll_rate_"
+           "dps\n";
+    for (int i = 0; i < 50; ++i) {
+      out << 0.1 * i << "," << 48.85 + 1e-5 * i << ",2.35," << 30 + 0.5 * i << ",45,10,0.5,-2\n";
+    }
+  }
+  ChildProcess replay(
+      {"replay-telemetry", file, "--uav-id", "5", "--speedup", "5", "--domain", dom()});
+  // 20 ms between fixes: well inside the reader's keep-last 8 per UAV while this test polls.
+  std::vector<TelemetryMsg> got;
+  const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(kWait);
+  while (std::chrono::steady_clock::now() < end && got.size() < 50) {
+    server_->wait_for_data(0.05);
+    for (const auto& t : server_->poll_telemetry()) got.push_back(t);
+  }
+  EXPECT_EQ(replay.wait(kWait), 0);
+  ASSERT_EQ(got.size(), 50u);
+  for (int i = 0; i < 50; ++i) {
+    EXPECT_EQ(got[i].uav_id, 5u);
+    EXPECT_NEAR(got[i].time_s, 0.1 * i, 1e-12);
+    EXPECT_NEAR(got[i].lat_deg, 48.85 + 1e-5 * i, 1e-12);
+    EXPECT_EQ(got[i].lon_deg, 2.35);
+    EXPECT_EQ(got[i].alt_m, 30 + 0.5 * i);
+    EXPECT_EQ(got[i].azimuth_deg, 45.0f);
+    EXPECT_EQ(got[i].ground_speed_mps, 10.0f);
+    EXPECT_EQ(got[i].vertical_speed_mps, 0.5f);
+    EXPECT_EQ(got[i].roll_rate_dps, -2.0f);
+  }
+  std::remove(file.c_str());
 }
 
 TEST(DdsCliNoServer, SendExitsTwoWhenNoServerAnswers) {

@@ -125,6 +125,9 @@ class DdsBridge {
   // Blocks until the writer of `t` is matched with at least n readers (or the reader with n
   // writers, when this bridge only reads `t`), or timeout_s passes. True when matched.
   bool wait_for_match(Topic t, int n, double timeout_s);
+  // Blocks until every matched reliable reader acknowledged what the writer of `t` sent (e.g.
+  // before a short-lived tool exits), or timeout_s passes. True when all were acknowledged.
+  bool wait_for_acks(Topic t, double timeout_s);
   int matched(Topic t) const;  // current matched count (readers for a writer, else writers)
 
   std::uint64_t error_count() const { return errors_; }
