@@ -77,11 +77,7 @@ int run(const EchoArgs& a) {
                  "telemetry, with or without the skylane/ prefix)\n";
     return cli::kExitBadInput;
   }
-  sim::DdsOptions opts;
-  opts.domain = a.dds.domain;
-  opts.interface = a.dds.interface;
-  opts.readers.add(*topic);
-  auto bridge = sim::DdsBridge::open(opts);
+  auto bridge = sim::DdsBridge::open(a.dds.bridge_options({}, {*topic}));
   if (!bridge) {
     std::cerr << "skylane echo: " << bridge.error() << "\n";
     return cli::kExitBadInput;

@@ -30,11 +30,7 @@ int run(const ReplayArgs& a) {
     std::cerr << "skylane replay-telemetry: " << track.error() << "\n";
     return cli::kExitBadInput;
   }
-  sim::DdsOptions opts;
-  opts.domain = a.dds.domain;
-  opts.interface = a.dds.interface;
-  opts.writers.add(sim::Topic::kTelemetry);
-  auto bridge = sim::DdsBridge::open(opts);
+  auto bridge = sim::DdsBridge::open(a.dds.bridge_options({sim::Topic::kTelemetry}, {}));
   if (!bridge) {
     std::cerr << "skylane replay-telemetry: " << bridge.error() << "\n";
     return cli::kExitBadInput;

@@ -120,9 +120,8 @@ int run(SendArgs& a) {
       return cli::kExitBadInput;
     }
   }
-  auto opts = sim::DdsOptions::client(a.dds.domain);
-  opts.interface = a.dds.interface;
-  auto bridge = sim::DdsBridge::open(opts);
+  const auto client = sim::DdsOptions::client(a.dds.domain);
+  auto bridge = sim::DdsBridge::open(a.dds.bridge_options(client.writers, client.readers));
   if (!bridge) {
     std::cerr << "skylane send: " << bridge.error() << "\n";
     return cli::kExitBadInput;

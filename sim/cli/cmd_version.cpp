@@ -1,7 +1,6 @@
 // `skylane version`: the build string recorded in reports.
-#include <iostream>
-
 #include <CLI/CLI.hpp>
+#include <iostream>
 
 #include "command.hpp"
 #include "skylane/sim/build_info.hpp"

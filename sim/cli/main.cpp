@@ -1,13 +1,13 @@
 // skylane: headless multi-UAV traffic simulation server. Subcommands register themselves
 // (command.hpp); this file only parses the global options and dispatches.
+#include <spdlog/sinks/stdout_color_sinks.h>
+#include <spdlog/spdlog.h>
+
+#include <CLI/CLI.hpp>
 #include <algorithm>
 #include <cstdio>
 #include <iostream>
 #include <map>
-
-#include <CLI/CLI.hpp>
-#include <spdlog/sinks/stdout_color_sinks.h>
-#include <spdlog/spdlog.h>
 
 #include "command.hpp"
 
@@ -20,9 +20,10 @@ std::vector<Command>& registry() {
 
 int main(int argc, char** argv) {
   using namespace skylane::cli;
-  CLI::App app{"skylane: headless multi-UAV traffic simulation server (A* over OctoMap, Bullet "
-               "dynamics, conflict detection, circular avoidance, Cyclone DDS)",
-               "skylane"};
+  CLI::App app{
+      "skylane: headless multi-UAV traffic simulation server (A* over OctoMap, Bullet "
+      "dynamics, conflict detection, circular avoidance, Cyclone DDS)",
+      "skylane"};
   app.set_version_flag("--version", std::string("skylane ") + SKYLANE_VERSION);
   std::string log_level = "info";
   app.add_option("--log-level", log_level, "log level: trace, debug, info, warn, error, off")

@@ -492,6 +492,8 @@ struct DdsBridge::Impl {
   int domain_id = 0;
   bool own_domain = false;  // registered in domain_registry()
   dds_entity_t participant = 0;
+  dds_entity_t publisher = 0;
+  dds_entity_t subscriber = 0;
   std::array<dds_entity_t, kTopicCount> topics{};
   std::array<dds_entity_t, kTopicCount> writers{};
   std::array<dds_entity_t, kTopicCount> readers{};
@@ -561,6 +563,20 @@ Result<std::unique_ptr<DdsBridge>> DdsBridge::open(const DdsOptions& o) {
     return Error{"dds_create_participant(domain " + std::to_string(o.domain) +
                  "): " + dds_strretcode(impl->participant)};
   }
+  // One publisher and one subscriber, in the options' partition ("" = the default partition).
+  {
+    dds_qos_t* pq = dds_create_qos();
+    dds_qset_partition1(pq, o.partition.c_str());
+    impl->publisher = dds_create_publisher(impl->participant, pq, nullptr);
+    impl->subscriber = dds_create_subscriber(impl->participant, pq, nullptr);
+    dds_delete_qos(pq);
+    if (impl->publisher < 0) {
+      return Error{std::string("dds_create_publisher: ") + dds_strretcode(impl->publisher)};
+    }
+    if (impl->subscriber < 0) {
+      return Error{std::string("dds_create_subscriber: ") + dds_strretcode(impl->subscriber)};
+    }
+  }
   impl->waitset = dds_create_waitset(impl->participant);
   if (impl->waitset < 0) {
     return Error{std::string("dds_create_waitset: ") + dds_strretcode(impl->waitset)};
@@ -578,7 +594,7 @@ Result<std::unique_ptr<DdsBridge>> DdsBridge::open(const DdsOptions& o) {
       return Error{rc_text("dds_create_topic", t, rc)};
     }
     if (o.writers.has(t)) {
-      impl->writers[i] = dds_create_writer(impl->participant, impl->topics[i], qos, nullptr);
+      impl->writers[i] = dds_create_writer(impl->publisher, impl->topics[i], qos, nullptr);
       if (impl->writers[i] < 0) {
         const int rc = impl->writers[i];
         dds_delete_qos(qos);
@@ -586,7 +602,7 @@ Result<std::unique_ptr<DdsBridge>> DdsBridge::open(const DdsOptions& o) {
       }
     }
     if (o.readers.has(t)) {
-      impl->readers[i] = dds_create_reader(impl->participant, impl->topics[i], qos, nullptr);
+      impl->readers[i] = dds_create_reader(impl->subscriber, impl->topics[i], qos, nullptr);
       if (impl->readers[i] < 0) {
         const int rc = impl->readers[i];
         dds_delete_qos(qos);

@@ -27,11 +27,14 @@ class DdsCli : public ::testing::Test {
   void SetUp() override {
     unsetenv("CYCLONEDDS_URI");  // the loopback-only default, whatever the caller's shell says
     domain_ = test::private_dds_domain();
-    auto b = DdsBridge::open(DdsOptions::server(domain_));
+    auto opts = DdsOptions::server(domain_);
+    opts.partition = part();
+    auto b = DdsBridge::open(opts);
     ASSERT_TRUE(b.ok()) << b.error();
     server_ = std::move(*b);
   }
   std::string dom() const { return std::to_string(domain_); }
+  static std::string part() { return test::private_dds_partition(); }
 
   int domain_ = 0;
   std::unique_ptr<DdsBridge> server_;
@@ -44,7 +47,8 @@ std::vector<json> parse_lines(const ChildProcess& c) {
 }
 
 TEST_F(DdsCli, EchoPrintsEveryFieldOfTheStatesPublished) {
-  ChildProcess echo({"echo", "uav_state", "--count", "3", "--timeout", "20", "--domain", dom()});
+  ChildProcess echo({"echo", "uav_state", "--count", "3", "--timeout", "20", "--domain", dom(),
+                     "--dds-partition", part()});
   ASSERT_TRUE(echo.started());
   ASSERT_TRUE(server_->wait_for_match(Topic::kUavState, 1, kWait)) << "echo never subscribed";
   std::vector<StateMsg> states;
@@ -130,10 +134,12 @@ TEST_F(DdsCli, LateJoiningEchoGetsTheCurrentRouteZoneAndStatus) {
   ASSERT_TRUE(server_->publish(st));
 
   // Started after everything was published.
-  ChildProcess routes({"echo", "route", "--count", "1", "--timeout", "20", "--domain", dom()});
-  ChildProcess zones({"echo", "zone", "--count", "1", "--timeout", "20", "--domain", dom()});
-  ChildProcess status(
-      {"echo", "skylane/status", "--count", "1", "--timeout", "20", "--domain", dom()});
+  ChildProcess routes({"echo", "route", "--count", "1", "--timeout", "20", "--domain", dom(),
+                       "--dds-partition", part()});
+  ChildProcess zones({"echo", "zone", "--count", "1", "--timeout", "20", "--domain", dom(),
+                      "--dds-partition", part()});
+  ChildProcess status({"echo", "skylane/status", "--count", "1", "--timeout", "20", "--domain",
+                       dom(), "--dds-partition", part()});
   ASSERT_EQ(routes.wait(kWait), 0);
   ASSERT_EQ(zones.wait(kWait), 0);
   ASSERT_EQ(status.wait(kWait), 0);
@@ -184,7 +190,8 @@ TEST_F(DdsCli, KilledSubscriberDoesNotStallPublishing) {
     return server_->publish_states(states);
   };
   {
-    ChildProcess victim({"echo", "uav_state", "--timeout", "30", "--domain", dom()});
+    ChildProcess victim(
+        {"echo", "uav_state", "--timeout", "30", "--domain", dom(), "--dds-partition", part()});
     ASSERT_TRUE(server_->wait_for_match(Topic::kUavState, 1, kWait));
     ASSERT_TRUE(tick(1)) << server_->last_error();
     victim.drain(200);
@@ -197,7 +204,8 @@ TEST_F(DdsCli, KilledSubscriberDoesNotStallPublishing) {
     ASSERT_TRUE(tick(t)) << "tick " << t << ": " << server_->last_error();
   EXPECT_EQ(server_->error_count(), 0u);
 
-  ChildProcess fresh({"echo", "uav_state", "--count", "1", "--timeout", "20", "--domain", dom()});
+  ChildProcess fresh({"echo", "uav_state", "--count", "1", "--timeout", "20", "--domain", dom(),
+                      "--dds-partition", part()});
   ASSERT_TRUE(server_->wait_for_match(Topic::kUavState, 2, kWait));
   for (std::uint64_t t = 31; t <= 300 && !fresh.finished(); ++t) {
     ASSERT_TRUE(tick(t)) << server_->last_error();
@@ -210,9 +218,10 @@ TEST_F(DdsCli, KilledSubscriberDoesNotStallPublishing) {
 }
 
 TEST_F(DdsCli, EchoExitsNonZeroOnTimeoutAndTwoOnUnknownTopic) {
-  ChildProcess quiet({"echo", "event", "--count", "1", "--timeout", "0.5", "--domain", dom()});
+  ChildProcess quiet({"echo", "event", "--count", "1", "--timeout", "0.5", "--domain", dom(),
+                      "--dds-partition", part()});
   EXPECT_EQ(quiet.wait(kWait), 1);
-  ChildProcess bad({"echo", "no_such_topic", "--domain", dom()});
+  ChildProcess bad({"echo", "no_such_topic", "--domain", dom(), "--dds-partition", part()});
   EXPECT_EQ(bad.wait(kWait), 2);
 }
 
@@ -242,9 +251,11 @@ int serve_until_exit(DdsBridge& server, ChildProcess& child, std::vector<Command
 }
 
 TEST_F(DdsCli, SendPrintsTheReplyAndExitsZeroWhenAccepted) {
-  ChildProcess send({"send", "--domain", dom(), "--timeout", "10", "--client", "it", "spawn",
-                     "--from", "48.85,2.35", "--to", "48.86,2.36", "--speed", "12", "--echelon",
-                     "1", "--departure", "30"});
+  ChildProcess send({"send",      "--domain",   dom(),         "--dds-partition",
+                     part(),      "--timeout",  "10",          "--client",
+                     "it",        "spawn",      "--from",      "48.85,2.35",
+                     "--to",      "48.86,2.36", "--speed",     "12",
+                     "--echelon", "1",          "--departure", "30"});
   std::vector<CommandMsg> seen;
   const int rc = serve_until_exit(*server_, send, seen, [](const CommandMsg&, ReplyMsg& r) {
     r.accepted = true;
@@ -270,7 +281,8 @@ TEST_F(DdsCli, SendPrintsTheReplyAndExitsZeroWhenAccepted) {
 }
 
 TEST_F(DdsCli, SendExitsOneWithTheServersReasonWhenRejected) {
-  ChildProcess cancel({"send", "--domain", dom(), "--timeout", "10", "cancel", "999"});
+  ChildProcess cancel(
+      {"send", "--domain", dom(), "--dds-partition", part(), "--timeout", "10", "cancel", "999"});
   std::vector<CommandMsg> seen;
   int rc = serve_until_exit(*server_, cancel, seen, [](const CommandMsg& c, ReplyMsg& r) {
     r.accepted = false;
@@ -283,8 +295,8 @@ TEST_F(DdsCli, SendExitsOneWithTheServersReasonWhenRejected) {
   EXPECT_EQ(lines[0].at("reason"), "cancel: unknown uav_id 999");
 
   // --no-check lets a malformed command reach the server, whose validator rejects it.
-  ChildProcess rate(
-      {"send", "--domain", dom(), "--timeout", "10", "--no-check", "rate", "--", "-2"});
+  ChildProcess rate({"send", "--domain", dom(), "--dds-partition", part(), "--timeout", "10",
+                     "--no-check", "rate", "--", "-2"});
   rc = serve_until_exit(*server_, rate, seen,
                         [](const CommandMsg&, ReplyMsg& r) { r.accepted = true; });
   EXPECT_EQ(rc, 1) << rate.output();
@@ -294,14 +306,16 @@ TEST_F(DdsCli, SendExitsOneWithTheServersReasonWhenRejected) {
 }
 
 TEST_F(DdsCli, SendRejectsBadArgumentsLocallyWithExitTwo) {
-  ChildProcess lat({"send", "--domain", dom(), "spawn", "--from", "91,0", "--to", "1,1"});
+  ChildProcess lat({"send", "--domain", dom(), "--dds-partition", part(), "spawn", "--from", "91,0",
+                    "--to", "1,1"});
   EXPECT_EQ(lat.wait(kWait), 2);
-  ChildProcess junk({"send", "--domain", dom(), "spawn", "--from", "abc", "--to", "1,1"});
+  ChildProcess junk({"send", "--domain", dom(), "--dds-partition", part(), "spawn", "--from", "abc",
+                     "--to", "1,1"});
   EXPECT_EQ(junk.wait(kWait), 2);
-  ChildProcess bowtie({"send", "--domain", dom(), "zone-add", "z", "--polygon",
-                       "48.850,2.350;48.852,2.353;48.852,2.350;48.850,2.353"});
+  ChildProcess bowtie({"send", "--domain", dom(), "--dds-partition", part(), "zone-add", "z",
+                       "--polygon", "48.850,2.350;48.852,2.353;48.852,2.350;48.850,2.353"});
   EXPECT_EQ(bowtie.wait(kWait), 2);
-  ChildProcess step({"send", "--domain", dom(), "step", "0"});
+  ChildProcess step({"send", "--domain", dom(), "--dds-partition", part(), "step", "0"});
   EXPECT_EQ(step.wait(kWait), 2);
 }
 
@@ -316,8 +330,8 @@ TEST_F(DdsCli, ReplayTelemetrySendsEveryRecordedFixInOrder) {
       out << 0.1 * i << "," << 48.85 + 1e-5 * i << ",2.35," << 30 + 0.5 * i << ",45,10,0.5,-2\n";
     }
   }
-  ChildProcess replay(
-      {"replay-telemetry", file, "--uav-id", "5", "--speedup", "5", "--domain", dom()});
+  ChildProcess replay({"replay-telemetry", file, "--uav-id", "5", "--speedup", "5", "--domain",
+                       dom(), "--dds-partition", part()});
   // 20 ms between fixes: well inside the reader's keep-last 8 per UAV while this test polls.
   std::vector<TelemetryMsg> got;
   const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(kWait);

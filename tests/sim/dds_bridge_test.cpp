@@ -26,7 +26,9 @@ DdsOptions viewer(int domain) {
   return o;
 }
 
-std::unique_ptr<DdsBridge> open_or_die(const DdsOptions& o) {
+// Every bridge of these tests lives in this process's private partition.
+std::unique_ptr<DdsBridge> open_or_die(DdsOptions o) {
+  o.partition = test::private_dds_partition();
   auto b = DdsBridge::open(o);
   EXPECT_TRUE(b.ok()) << b.error();
   return b.ok() ? std::move(*b) : nullptr;
@@ -357,6 +359,25 @@ TEST(DdsBridge, StateBatchOfThousandsArrivesComplete) {
     seen[s.uav_id] = true;
   }
   EXPECT_EQ(std::count(seen.begin(), seen.end(), true), static_cast<long>(batch.size()));
+}
+
+TEST(DdsBridge, PartitionsKeepParticipantsOfOneDomainApart) {
+  const int domain = test::private_dds_domain();
+  auto server = open_or_die(DdsOptions::server(domain));  // the private partition
+  auto other = DdsOptions::client(domain);
+  other.readers.add(Topic::kStatus);
+  other.partition = test::private_dds_partition() + "-other";
+  auto b = DdsBridge::open(other);
+  ASSERT_TRUE(b.ok()) << b.error();
+  auto same = open_or_die(viewer(domain));
+  ASSERT_TRUE(server && same);
+  StatusMsg st;
+  st.tick = 9;
+  ASSERT_TRUE(server->publish(st));
+  EXPECT_EQ(collect(*same, 1, [&] { return same->take_status(); }).size(), 1u);
+  (*b)->wait_for_data(0.3);
+  EXPECT_TRUE((*b)->take_status().empty());
+  EXPECT_EQ((*b)->matched(Topic::kStatus), 0);
 }
 
 // A burst of malformed commands over DDS, larger than any history depth: every one reaches the

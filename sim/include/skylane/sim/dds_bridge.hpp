@@ -70,8 +70,11 @@ struct DdsHistory {
 struct DdsOptions {
   int domain = 0;         // DDS domain id, [0, 230] (Cyclone's port mapping limit)
   std::string interface;  // empty: loopback only; else a network interface name or address
-  TopicSet writers;       // topics this process publishes
-  TopicSet readers;       // topics this process subscribes to
+  // DDS partition of every reader and writer; empty: the default partition. Lets several
+  // servers share a domain (and keeps concurrently running tests apart).
+  std::string partition;
+  TopicSet writers;  // topics this process publishes
+  TopicSet readers;  // topics this process subscribes to
   DdsHistory history;
   // Highest DDSI participant index for unicast discovery on loopback; each process on the host
   // in the same domain takes one (so this many + 1 processes at most).
