@@ -1,0 +1,49 @@
+#pragma once
+// Any-angle post-processing of a grid path, all checks by conservative voxel line of sight
+// (grid_line_of_sight.hpp) on the same inflated grid, so clearance is kept by construction.
+//   line_path     greedy line-of-sight pruning of the cell-centre polyline, then corner
+//                 tightening passes (each corner v between a and c is replaced by the points
+//                 v + t (a - v), v + t (c - v) for the largest t whose chord is free), then a
+//                 last pruning pass: a locally taut path around the blocked voxels.
+//   round_corners every corner of a polyline replaced by a circular arc tangent to both legs,
+//                 of radius spec.turn_radius_m (or the largest that fits half of each leg),
+//                 halved until every sampled chord is free and within the pitch limit; below
+//                 spec.min_radius_m the corner stays sharp.
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "skylane/planner/voxel_grid.hpp"
+
+namespace skylane::planner {
+
+struct SmoothingSpec {
+  double turn_radius_m = 0;    // arc radius flown at cruise speed; 0 = no rounding
+  double sample_step_m = 2.0;  // max arc length between consecutive arc waypoints, > 0
+  double min_radius_m = 0.25;  // below this a corner is kept sharp (clearance forbids an arc)
+};
+
+// Turn radius (m) of a coordinated turn at speed_mps and bank angle bank_rad: v^2 / (g tan bank).
+double turn_radius_m(double speed_mps, double bank_rad);
+
+// |pitch| (rad) of the segment a -> b: atan2(|dz|, horizontal length); 0 for a point.
+double segment_pitch_rad(const Eigen::Vector3d& a, const Eigen::Vector3d& b);
+
+// Length (m) of a polyline.
+double polyline_length_m(const std::vector<Eigen::Vector3d>& pts);
+
+// pts: a polyline whose every segment is free and within max_pitch_rad (a grid path's cell
+// centres). Returns a polyline with the same endpoints, every segment free and within the
+// pitch limit, never longer than pts.
+std::vector<Eigen::Vector3d> line_path(const VoxelGrid& grid, const std::vector<Eigen::Vector3d>& pts,
+                                       double max_pitch_rad);
+
+// pts: as returned by line_path. Returns the rounded, sampled polyline (same endpoints, every
+// chord free and within the pitch limit, never longer than pts). min_radius_used_m, when given,
+// receives the smallest arc radius used (+inf when no corner was rounded).
+std::vector<Eigen::Vector3d> round_corners(const VoxelGrid& grid,
+                                           const std::vector<Eigen::Vector3d>& pts,
+                                           const SmoothingSpec& spec, double max_pitch_rad,
+                                           double* min_radius_used_m = nullptr);
+
+}  // namespace skylane::planner

@@ -1,0 +1,100 @@
+#pragma once
+// The search layer on a VoxelGrid, OMPL-shaped: a problem (grid, start and goal cells, moves,
+// cost model, heuristic, limits), planners that solve it, a status for outcomes that are not
+// errors, and a registry by name.
+//
+// Moves: 26-connected (8-connected when the band is one voxel thick); a move is allowed only if
+// every voxel of its bounding box is free (no corner cutting); its cost is its metric length,
+// res_m * {1, sqrt2, sqrt3}. Moves steeper than max_pitch_rad are not generated.
+//
+// Planners (see docs/planners.md for the proofs and the measured figures):
+//   astar          optimal on the grid (consistent heuristic).
+//   improved       Pohl's dynamic weighting, f = g + (1 + e * w(x)) * h, w = 1 - d/N (d <= N),
+//                  else 0; with re-opening: cost <= (1 + e) * optimal (admissible h).
+//   weighted       f = g + (1 + e) * h; with re-opening: cost <= (1 + e) * optimal.
+//   bidirectional  bidirectional A*; optimal (stops when either frontier's min f >= best meet).
+//   lining         astar's path pruned by line of sight, then its corners tightened: an
+//                  any-angle path whose every segment is line-of-sight free.
+//   lining-smoothed lining with its corners rounded into arcs of the turn radius (tighter only
+//                  where clearance forbids it), sampled into waypoints, every chord LoS-checked.
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "skylane/planner/grid_lining.hpp"
+#include "skylane/planner/voxel_grid.hpp"
+
+namespace skylane::planner {
+
+struct Cell {
+  int x = 0, y = 0, z = 0;
+  friend bool operator==(const Cell&, const Cell&) = default;
+};
+
+enum class SearchStatus : std::uint8_t {
+  kFound,
+  kUnreachable,   // the open list ran empty: no path exists under the move rules
+  kStartBlocked,  // start cell blocked or outside the grid
+  kGoalBlocked,   // goal cell blocked or outside the grid
+  kLimit,         // max_expansions reached before the goal
+};
+const char* to_string(SearchStatus s);
+
+enum class Connectivity : std::uint8_t { k26 = 26, k8 = 8 };
+
+// A lower bound on the remaining metric cost (m) from `from` to `goal`. Must be admissible for
+// the bounds above and consistent for astar / bidirectional optimality (the octile default is).
+using Heuristic = std::function<double(const Cell& from, const Cell& goal)>;
+
+// Octile distance (m) under the move costs above: the exact free-space cost, consistent.
+double octile_distance(const Cell& a, const Cell& b, double res_m);
+
+struct SearchProblem {
+  const VoxelGrid* grid = nullptr;
+  Cell start, goal;
+  Connectivity connectivity = Connectivity::k26;
+  Heuristic heuristic;                  // empty: octile_distance (inlined, fastest)
+  std::uint64_t max_expansions = 0;     // 0: the number of cells (every cell at most once for astar)
+  double epsilon = 0.5;                 // improved / weighted: cost <= (1 + epsilon) * optimal, >= 0
+  double anticipated_depth = 0;         // improved's N (moves); 0: Chebyshev cell distance
+  double max_pitch_rad = 1.5707963267948966;  // |pitch| limit of every move and segment
+  SmoothingSpec smoothing;              // lining-smoothed only
+};
+
+struct SearchResult {
+  SearchStatus status = SearchStatus::kUnreachable;
+  std::vector<Cell> cells;                    // grid path start..goal (the search's own path)
+  std::vector<Eigen::Vector3d> waypoints_m;   // (n) ENU: cell centres, or the any-angle points
+  double length_m = 0;       // length of waypoints_m (for grid planners: the path cost)
+  double grid_length_m = 0;  // cost of `cells` under the move costs
+  std::uint64_t expansions = 0;
+  double time_s = 0;         // wall time of solve()
+};
+
+// A planner keeps its scratch memory (dense per-cell arrays with generation stamps) between
+// calls: repeated searches on the same grid neither reallocate nor clear it. Not thread-safe:
+// one instance per thread.
+class GridPlanner {
+ public:
+  virtual ~GridPlanner() = default;
+  virtual std::string_view name() const = 0;
+  virtual SearchResult solve(const SearchProblem& problem) = 0;
+};
+
+// The registry: "astar", "improved", "weighted", "bidirectional", "lining", "lining-smoothed".
+std::unique_ptr<GridPlanner> make_planner(std::string_view name);  // nullptr when unknown
+const std::vector<std::string>& planner_names();
+
+// The metric cost of a cell path (m) under the move costs; +inf if a step is not a unit move.
+double path_cost_m(const std::vector<Cell>& cells, double res_m);
+
+// Is the move from a to the neighbour a + (dx, dy, dz) allowed (target and every voxel of its
+// bounding box free)? |dx|, |dy|, |dz| <= 1.
+bool move_allowed(const VoxelGrid& grid, const Cell& a, int dx, int dy, int dz);
+
+}  // namespace skylane::planner

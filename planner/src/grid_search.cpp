@@ -1,0 +1,462 @@
+// The A* family on a dense VoxelGrid. One engine: dense per-cell nodes with generation stamps
+// (a new search bumps the stamp instead of clearing memory), a binary heap with lazy deletion
+// and deterministic ties (lower f, then higher g, then lower cell index), moves pre-expanded
+// into index deltas and 27-bit "must be free" masks so the no-corner-cutting rule costs one AND.
+#include "skylane/planner/grid_search.hpp"
+
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <limits>
+
+#include "skylane/planner/grid_lining.hpp"
+
+namespace skylane::planner {
+namespace {
+
+constexpr double kSqrt2 = 1.4142135623730951;
+constexpr double kSqrt3 = 1.7320508075688772;
+constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr std::uint8_t kNoDir = 255;
+
+constexpr int nb_bit(int dx, int dy, int dz) { return (dz + 1) * 9 + (dy + 1) * 3 + (dx + 1); }
+
+double unit_move_cost(int dx, int dy, int dz) {
+  const int k = (dx != 0) + (dy != 0) + (dz != 0);
+  return k == 1 ? 1.0 : k == 2 ? kSqrt2 : kSqrt3;
+}
+
+struct Move {
+  int dx, dy, dz;
+  std::ptrdiff_t didx;  // index delta on the grid
+  double cost_m;
+  std::uint32_t need;   // bits of the 3x3x3 neighbourhood that must be free (bounding box)
+};
+
+struct Node {
+  double g;            // cost from the search's root (m)
+  std::uint32_t stamp;  // == Space::gen when this node belongs to the current search
+  std::uint8_t dir;     // index of the move that reached it (kNoDir at the root)
+  std::uint8_t closed;
+};
+
+struct Entry {
+  double f, g;
+  std::uint32_t idx;
+};
+
+// Heap order: the best entry on top; ties broken by deeper g, then lower index (deterministic).
+struct Worse {
+  bool operator()(const Entry& a, const Entry& b) const {
+    if (a.f != b.f) return a.f > b.f;
+    if (a.g != b.g) return a.g < b.g;
+    return a.idx > b.idx;
+  }
+};
+
+// Scratch memory of one search direction, kept across searches.
+struct Space {
+  std::vector<Node> nodes;           // (cells)
+  std::vector<std::uint32_t> depth;  // (cells) moves from the root; improved only
+  std::vector<Entry> heap;
+  std::uint32_t gen = 0;
+
+  void begin(std::size_t n, bool want_depth) {
+    if (nodes.size() < n) {
+      nodes.assign(n, Node{0, 0, kNoDir, 0});
+      gen = 0;
+    }
+    if (want_depth && depth.size() < n) depth.assign(n, 0);
+    if (++gen == 0) {  // the stamp wrapped: clear once every 2^32 searches
+      for (auto& nd : nodes) nd.stamp = 0;
+      gen = 1;
+    }
+    heap.clear();
+  }
+  bool seen(std::uint32_t i) const { return nodes[i].stamp == gen; }
+  void push(const Entry& e) {
+    heap.push_back(e);
+    std::push_heap(heap.begin(), heap.end(), Worse{});
+  }
+  Entry pop() {
+    std::pop_heap(heap.begin(), heap.end(), Worse{});
+    Entry e = heap.back();
+    heap.pop_back();
+    return e;
+  }
+  // Drops stale entries from the top; false when the heap is empty.
+  bool clean_top() {
+    while (!heap.empty()) {
+      const Entry& e = heap.front();
+      const Node& nd = nodes[e.idx];
+      if (e.g > nd.g || nd.closed) {
+        pop();
+        continue;
+      }
+      return true;
+    }
+    return false;
+  }
+};
+
+struct Octile {
+  int gx, gy, gz;
+  double res;
+  double operator()(int x, int y, int z) const {
+    int a = std::abs(x - gx), b = std::abs(y - gy), c = std::abs(z - gz);
+    if (a < b) std::swap(a, b);
+    if (b < c) std::swap(b, c);
+    if (a < b) std::swap(a, b);
+    return res * (c * kSqrt3 + (b - c) * kSqrt2 + (a - b));
+  }
+};
+
+struct UserHeuristic {
+  const Heuristic* h;
+  Cell target;
+  double operator()(int x, int y, int z) const { return (*h)(Cell{x, y, z}, target); }
+};
+
+enum class Weighting : std::uint8_t { kNone, kConstant, kDynamic };
+
+// Everything a search needs about the grid and the moves, fixed for one solve().
+struct Context {
+  const VoxelGrid* grid;
+  std::vector<Move> moves;
+  std::vector<std::pair<std::uint32_t, std::ptrdiff_t>> probes;  // (bit, index delta)
+  bool flat;  // 8-connected: only the z = 0 layer of the neighbourhood matters
+  std::size_t n;
+
+  Cell cell_of(std::uint32_t i) const {
+    const std::size_t nx = grid->nx, nxy = nx * grid->ny;
+    return Cell{static_cast<int>(i % nx), static_cast<int>((i / nx) % grid->ny),
+                static_cast<int>(i / nxy)};
+  }
+  std::uint32_t index_of(const Cell& c) const {
+    return static_cast<std::uint32_t>(grid->index(c.x, c.y, c.z));
+  }
+  // Bit b set when the neighbour with that bit is free.
+  std::uint32_t free_mask(std::uint32_t i, const Cell& c) const {
+    const VoxelGrid& g = *grid;
+    std::uint32_t m = 0;
+    const bool interior = c.x > 0 && c.y > 0 && c.x < g.nx - 1 && c.y < g.ny - 1 &&
+                          (flat || (c.z > 0 && c.z < g.nz - 1));
+    if (interior) {
+      const std::uint8_t* b = g.blocked.data() + i;
+      for (const auto& [bit, d] : probes) m |= static_cast<std::uint32_t>(b[d] == 0) << bit;
+    } else {
+      for (const auto& [bit, d] : probes) {
+        const int dz = static_cast<int>(bit) / 9 - 1, dy = static_cast<int>(bit) / 3 % 3 - 1,
+                  dx = static_cast<int>(bit) % 3 - 1;
+        m |= static_cast<std::uint32_t>(!g.is_blocked(c.x + dx, c.y + dy, c.z + dz)) << bit;
+      }
+    }
+    return m;
+  }
+};
+
+Context make_context(const SearchProblem& p) {
+  Context c;
+  c.grid = p.grid;
+  c.flat = p.connectivity == Connectivity::k8;
+  c.n = p.grid->size();
+  const std::ptrdiff_t sx = 1, sy = p.grid->nx, sz = static_cast<std::ptrdiff_t>(p.grid->nx) * p.grid->ny;
+  for (int dz = -1; dz <= 1; ++dz)
+    for (int dy = -1; dy <= 1; ++dy)
+      for (int dx = -1; dx <= 1; ++dx) {
+        if ((dx | dy | dz) == 0 || (c.flat && dz != 0)) continue;
+        c.probes.emplace_back(nb_bit(dx, dy, dz), dx * sx + dy * sy + dz * sz);
+        const double pitch = std::atan2(std::abs(dz), std::hypot(dx, dy));
+        if (dz != 0 && pitch > p.max_pitch_rad + 1e-12) continue;
+        std::uint32_t need = 0;
+        for (int az : {0, dz})
+          for (int ay : {0, dy})
+            for (int ax : {0, dx})
+              if ((ax | ay | az) != 0) need |= 1u << nb_bit(ax, ay, az);
+        c.moves.push_back(Move{dx, dy, dz, dx * sx + dy * sy + dz * sz,
+                               p.grid->res_m * unit_move_cost(dx, dy, dz), need});
+      }
+  return c;
+}
+
+struct SearchOptions {
+  Weighting weighting = Weighting::kNone;
+  double epsilon = 0;
+  double inv_depth = 0;  // 1 / N
+  bool reopen = false;
+  std::uint64_t limit = 0;
+};
+
+// One-directional best-first search from `root` to `target` in space s.
+template <class H>
+SearchStatus search_one(const Context& c, Space& s, std::uint32_t root, std::uint32_t target,
+                        const H& h, const SearchOptions& o, std::uint64_t& expansions) {
+  const bool dyn = o.weighting == Weighting::kDynamic;
+  s.begin(c.n, dyn);
+  const double w_const = o.weighting == Weighting::kConstant ? 1 + o.epsilon : 1.0;
+  auto weight = [&](std::uint32_t depth) {
+    if (!dyn) return w_const;
+    const double w = 1.0 - depth * o.inv_depth;
+    return 1.0 + o.epsilon * (w > 0 ? w : 0.0);
+  };
+  {
+    const Cell rc = c.cell_of(root);
+    s.nodes[root] = Node{0, s.gen, kNoDir, 0};
+    if (dyn) s.depth[root] = 0;
+    s.push(Entry{weight(0) * h(rc.x, rc.y, rc.z), 0, root});
+  }
+  while (!s.heap.empty()) {
+    const Entry e = s.pop();
+    Node& u = s.nodes[e.idx];
+    if (e.g > u.g || u.closed) continue;
+    if (e.idx == target) return SearchStatus::kFound;
+    if (expansions >= o.limit) return SearchStatus::kLimit;
+    u.closed = 1;
+    ++expansions;
+    const Cell uc = c.cell_of(e.idx);
+    const std::uint32_t mask = c.free_mask(e.idx, uc);
+    const std::uint32_t du = dyn ? s.depth[e.idx] + 1 : 0;
+    for (std::size_t mi = 0; mi < c.moves.size(); ++mi) {
+      const Move& m = c.moves[mi];
+      if ((m.need & ~mask) != 0) continue;
+      const auto v = static_cast<std::uint32_t>(e.idx + m.didx);
+      const double ng = e.g + m.cost_m;
+      Node& nv = s.nodes[v];
+      if (nv.stamp == s.gen) {
+        if (ng >= nv.g) continue;
+        if (nv.closed) {
+          if (!o.reopen) continue;
+          nv.closed = 0;
+        }
+      } else {
+        nv.stamp = s.gen;
+        nv.closed = 0;
+      }
+      nv.g = ng;
+      nv.dir = static_cast<std::uint8_t>(mi);
+      if (dyn) s.depth[v] = du;
+      s.push(Entry{ng + weight(du) * h(uc.x + m.dx, uc.y + m.dy, uc.z + m.dz), ng, v});
+    }
+  }
+  return SearchStatus::kUnreachable;
+}
+
+// Appends the chain of cells from node i back to the root of s (i first).
+void chain_to_root(const Context& c, const Space& s, std::uint32_t i, std::vector<Cell>& out) {
+  for (;;) {
+    out.push_back(c.cell_of(i));
+    const std::uint8_t d = s.nodes[i].dir;
+    if (d == kNoDir) return;
+    i = static_cast<std::uint32_t>(i - c.moves[d].didx);
+  }
+}
+
+// Bidirectional A*: forward from start with h(x, goal), backward from goal with h(x, start);
+// expands the side with the smaller open list; mu = best meeting cost seen on any relaxation.
+// Stops when either side's min f >= mu: with a consistent h every cheaper path would keep a
+// node of f < mu open on both sides.
+template <class HF, class HB>
+SearchStatus search_bidir(const Context& c, Space& sf, Space& sb, std::uint32_t start,
+                          std::uint32_t goal, const HF& hf, const HB& hb, std::uint64_t limit,
+                          std::uint64_t& expansions, std::uint32_t& meet, double& mu) {
+  sf.begin(c.n, false);
+  sb.begin(c.n, false);
+  const Cell s0 = c.cell_of(start), g0 = c.cell_of(goal);
+  sf.nodes[start] = Node{0, sf.gen, kNoDir, 0};
+  sb.nodes[goal] = Node{0, sb.gen, kNoDir, 0};
+  sf.push(Entry{hf(s0.x, s0.y, s0.z), 0, start});
+  sb.push(Entry{hb(g0.x, g0.y, g0.z), 0, goal});
+  mu = kInf;
+  auto expand = [&](Space& s, Space& other, auto& h) {
+    const Entry e = s.pop();
+    Node& u = s.nodes[e.idx];
+    u.closed = 1;
+    ++expansions;
+    const Cell uc = c.cell_of(e.idx);
+    const std::uint32_t mask = c.free_mask(e.idx, uc);
+    for (std::size_t mi = 0; mi < c.moves.size(); ++mi) {
+      const Move& m = c.moves[mi];
+      if ((m.need & ~mask) != 0) continue;
+      const auto v = static_cast<std::uint32_t>(e.idx + m.didx);
+      const double ng = e.g + m.cost_m;
+      Node& nv = s.nodes[v];
+      if (nv.stamp == s.gen) {
+        if (ng >= nv.g || nv.closed) continue;
+      } else {
+        nv.stamp = s.gen;
+        nv.closed = 0;
+      }
+      nv.g = ng;
+      nv.dir = static_cast<std::uint8_t>(mi);
+      if (other.seen(v)) {
+        const double cand = ng + other.nodes[v].g;
+        if (cand < mu) {
+          mu = cand;
+          meet = v;
+        }
+      }
+      s.push(Entry{ng + h(uc.x + m.dx, uc.y + m.dy, uc.z + m.dz), ng, v});
+    }
+  };
+  for (;;) {
+    const bool f_open = sf.clean_top(), b_open = sb.clean_top();
+    if (!f_open || !b_open) break;
+    if (sf.heap.front().f >= mu || sb.heap.front().f >= mu) break;
+    if (expansions >= limit) return SearchStatus::kLimit;
+    if (sf.heap.size() <= sb.heap.size()) {
+      expand(sf, sb, hf);
+    } else {
+      expand(sb, sf, hb);
+    }
+  }
+  return mu < kInf ? SearchStatus::kFound : SearchStatus::kUnreachable;
+}
+
+enum class Kind : std::uint8_t { kAstar, kImproved, kWeighted, kBidirectional, kLining, kSmoothed };
+
+class SearchPlanner final : public GridPlanner {
+ public:
+  SearchPlanner(std::string name, Kind kind) : name_(std::move(name)), kind_(kind) {}
+  std::string_view name() const override { return name_; }
+
+  SearchResult solve(const SearchProblem& p) override {
+    const auto t0 = std::chrono::steady_clock::now();
+    SearchResult r = solve_inner(p);
+    r.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return r;
+  }
+
+ private:
+  SearchResult solve_inner(const SearchProblem& p) {
+    SearchResult r;
+    static const VoxelGrid kEmpty;
+    const VoxelGrid& grid = p.grid ? *p.grid : kEmpty;
+    if (grid.is_blocked(p.start.x, p.start.y, p.start.z)) {
+      r.status = SearchStatus::kStartBlocked;
+      return r;
+    }
+    if (grid.is_blocked(p.goal.x, p.goal.y, p.goal.z)) {
+      r.status = SearchStatus::kGoalBlocked;
+      return r;
+    }
+    if (p.start == p.goal) {
+      r.status = SearchStatus::kFound;
+      r.cells = {p.start};
+      r.waypoints_m = {grid.center(p.start.x, p.start.y, p.start.z)};
+      return r;
+    }
+    const Context c = make_context(p);
+    const std::uint32_t si = c.index_of(p.start), gi = c.index_of(p.goal);
+    const std::uint64_t limit = p.max_expansions ? p.max_expansions : 8 * c.n + 64;
+    const Octile oct_goal{p.goal.x, p.goal.y, p.goal.z, grid.res_m};
+    const Octile oct_start{p.start.x, p.start.y, p.start.z, grid.res_m};
+
+    if (kind_ == Kind::kBidirectional) {
+      std::uint32_t meet = 0;
+      double mu = kInf;
+      r.status = p.heuristic
+                     ? search_bidir(c, fwd_, bwd_, si, gi, UserHeuristic{&p.heuristic, p.goal},
+                                    UserHeuristic{&p.heuristic, p.start}, limit, r.expansions,
+                                    meet, mu)
+                     : search_bidir(c, fwd_, bwd_, si, gi, oct_goal, oct_start, limit,
+                                    r.expansions, meet, mu);
+      if (r.status != SearchStatus::kFound) return r;
+      chain_to_root(c, fwd_, meet, r.cells);
+      std::reverse(r.cells.begin(), r.cells.end());
+      std::vector<Cell> back;
+      chain_to_root(c, bwd_, meet, back);
+      r.cells.insert(r.cells.end(), back.begin() + 1, back.end());
+    } else {
+      SearchOptions o;
+      o.limit = limit;
+      if (kind_ == Kind::kImproved || kind_ == Kind::kWeighted) {
+        o.weighting = kind_ == Kind::kImproved ? Weighting::kDynamic : Weighting::kConstant;
+        o.epsilon = std::max(0.0, p.epsilon);
+        o.reopen = true;  // the (1 + e) bound below needs re-opening (Pohl 1973)
+        const double n_moves =
+            p.anticipated_depth > 0
+                ? p.anticipated_depth
+                : std::max({std::abs(p.goal.x - p.start.x), std::abs(p.goal.y - p.start.y),
+                            std::abs(p.goal.z - p.start.z)});
+        o.inv_depth = 1.0 / std::max(1.0, n_moves);
+      }
+      r.status = p.heuristic ? search_one(c, fwd_, si, gi, UserHeuristic{&p.heuristic, p.goal},
+                                          o, r.expansions)
+                             : search_one(c, fwd_, si, gi, oct_goal, o, r.expansions);
+      if (r.status != SearchStatus::kFound) return r;
+      chain_to_root(c, fwd_, gi, r.cells);
+      std::reverse(r.cells.begin(), r.cells.end());
+    }
+    r.grid_length_m = path_cost_m(r.cells, grid.res_m);
+    r.waypoints_m.reserve(r.cells.size());
+    for (const Cell& cl : r.cells) r.waypoints_m.push_back(grid.center(cl.x, cl.y, cl.z));
+    if (kind_ == Kind::kLining || kind_ == Kind::kSmoothed) {
+      r.waypoints_m = line_path(grid, r.waypoints_m, p.max_pitch_rad);
+      if (kind_ == Kind::kSmoothed)
+        r.waypoints_m = round_corners(grid, r.waypoints_m, p.smoothing, p.max_pitch_rad);
+      r.length_m = polyline_length_m(r.waypoints_m);
+    } else {
+      r.length_m = r.grid_length_m;
+    }
+    return r;
+  }
+
+  std::string name_;
+  Kind kind_;
+  Space fwd_, bwd_;
+};
+
+}  // namespace
+
+const char* to_string(SearchStatus s) {
+  switch (s) {
+    case SearchStatus::kFound: return "found";
+    case SearchStatus::kUnreachable: return "unreachable";
+    case SearchStatus::kStartBlocked: return "start_blocked";
+    case SearchStatus::kGoalBlocked: return "goal_blocked";
+    case SearchStatus::kLimit: return "limit";
+  }
+  return "unknown";
+}
+
+double octile_distance(const Cell& a, const Cell& b, double res_m) {
+  return Octile{b.x, b.y, b.z, res_m}(a.x, a.y, a.z);
+}
+
+double path_cost_m(const std::vector<Cell>& cells, double res_m) {
+  double sum = 0;
+  for (std::size_t i = 1; i < cells.size(); ++i) {
+    const int dx = cells[i].x - cells[i - 1].x, dy = cells[i].y - cells[i - 1].y,
+              dz = cells[i].z - cells[i - 1].z;
+    if (std::abs(dx) > 1 || std::abs(dy) > 1 || std::abs(dz) > 1 || (dx | dy | dz) == 0)
+      return kInf;
+    sum += res_m * unit_move_cost(dx, dy, dz);
+  }
+  return sum;
+}
+
+bool move_allowed(const VoxelGrid& grid, const Cell& a, int dx, int dy, int dz) {
+  for (int az : {0, dz})
+    for (int ay : {0, dy})
+      for (int ax : {0, dx})
+        if (grid.is_blocked(a.x + ax, a.y + ay, a.z + az)) return false;
+  return true;
+}
+
+const std::vector<std::string>& planner_names() {
+  static const std::vector<std::string> names{"astar",         "improved", "weighted",
+                                              "bidirectional", "lining",   "lining-smoothed"};
+  return names;
+}
+
+std::unique_ptr<GridPlanner> make_planner(std::string_view name) {
+  static const std::array<Kind, 6> kinds{Kind::kAstar,         Kind::kImproved, Kind::kWeighted,
+                                         Kind::kBidirectional, Kind::kLining,   Kind::kSmoothed};
+  const auto& names = planner_names();
+  for (std::size_t i = 0; i < names.size(); ++i)
+    if (names[i] == name) return std::make_unique<SearchPlanner>(names[i], kinds[i]);
+  return nullptr;
+}
+
+}  // namespace skylane::planner
