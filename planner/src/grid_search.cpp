@@ -35,8 +35,9 @@ struct Move {
 };
 
 struct Node {
-  double g;            // cost from the search's root (m)
+  double g;             // cost from the search's root (m)
   std::uint32_t stamp;  // == Space::gen when this node belongs to the current search
+  std::uint32_t pos;    // index in the heap while open
   std::uint8_t dir;     // index of the move that reached it (kNoDir at the root)
   std::uint8_t closed;
 };
@@ -46,16 +47,16 @@ struct Entry {
   std::uint32_t idx;
 };
 
-// Heap order: the best entry on top; ties broken by deeper g, then lower index (deterministic).
-struct Worse {
-  bool operator()(const Entry& a, const Entry& b) const {
-    if (a.f != b.f) return a.f > b.f;
-    if (a.g != b.g) return a.g < b.g;
-    return a.idx > b.idx;
-  }
-};
+// Heap order: lower f first; ties broken by deeper g, then lower index (deterministic).
+inline bool before(const Entry& a, const Entry& b) {
+  if (a.f != b.f) return a.f < b.f;
+  if (a.g != b.g) return a.g > b.g;
+  return a.idx < b.idx;
+}
 
-// Scratch memory of one search direction, kept across searches.
+// Scratch memory of one search direction, kept across searches: the dense nodes and an
+// indexed 4-ary heap of the open nodes (decrease-key in place, so the heap holds each open node
+// once and no stale entries).
 struct Space {
   std::vector<Node> nodes;           // (cells)
   std::vector<std::uint32_t> depth;  // (cells) moves from the root; improved only
@@ -64,7 +65,7 @@ struct Space {
 
   void begin(std::size_t n, bool want_depth) {
     if (nodes.size() < n) {
-      nodes.assign(n, Node{0, 0, kNoDir, 0});
+      nodes.assign(n, Node{0, 0, 0, kNoDir, 0});
       gen = 0;
     }
     if (want_depth && depth.size() < n) depth.assign(n, 0);
@@ -75,28 +76,52 @@ struct Space {
     heap.clear();
   }
   bool seen(std::uint32_t i) const { return nodes[i].stamp == gen; }
-  void push(const Entry& e) {
-    heap.push_back(e);
-    std::push_heap(heap.begin(), heap.end(), Worse{});
+  bool empty() const { return heap.empty(); }
+  const Entry& top() const { return heap.front(); }
+
+  void place(std::size_t i, const Entry& e) {
+    heap[i] = e;
+    nodes[e.idx].pos = static_cast<std::uint32_t>(i);
+  }
+  void sift_up(std::size_t i, Entry e) {
+    while (i > 0) {
+      const std::size_t parent = (i - 1) / 4;
+      if (!before(e, heap[parent])) break;
+      place(i, heap[parent]);
+      i = parent;
+    }
+    place(i, e);
+  }
+  // Inserts a node that is not in the heap, or lowers the key of one that is (open == true).
+  void push_or_decrease(const Entry& e, bool open) {
+    if (open) {
+      sift_up(nodes[e.idx].pos, e);
+    } else {
+      heap.emplace_back();
+      sift_up(heap.size() - 1, e);
+    }
   }
   Entry pop() {
-    std::pop_heap(heap.begin(), heap.end(), Worse{});
-    Entry e = heap.back();
+    const Entry top_e = heap.front();
+    const Entry last = heap.back();
     heap.pop_back();
-    return e;
-  }
-  // Drops stale entries from the top; false when the heap is empty.
-  bool clean_top() {
-    while (!heap.empty()) {
-      const Entry& e = heap.front();
-      const Node& nd = nodes[e.idx];
-      if (e.g > nd.g || nd.closed) {
-        pop();
-        continue;
+    const std::size_t n = heap.size();
+    if (n > 0) {
+      std::size_t i = 0;
+      for (;;) {
+        const std::size_t c0 = 4 * i + 1;
+        if (c0 >= n) break;
+        std::size_t best = c0;
+        const std::size_t c_end = std::min(c0 + 4, n);
+        for (std::size_t c = c0 + 1; c < c_end; ++c)
+          if (before(heap[c], heap[best])) best = c;
+        if (!before(heap[best], last)) break;
+        place(i, heap[best]);
+        i = best;
       }
-      return true;
+      place(i, last);
     }
-    return false;
+    return top_e;
   }
 };
 
@@ -202,15 +227,14 @@ SearchStatus search_one(const Context& c, Space& s, std::uint32_t root, std::uin
   };
   {
     const Cell rc = c.cell_of(root);
-    s.nodes[root] = Node{0, s.gen, kNoDir, 0};
+    s.nodes[root] = Node{0, s.gen, 0, kNoDir, 0};
     if (dyn) s.depth[root] = 0;
-    s.push(Entry{weight(0) * h(rc.x, rc.y, rc.z), 0, root});
+    s.push_or_decrease(Entry{weight(0) * h(rc.x, rc.y, rc.z), 0, root}, false);
   }
-  while (!s.heap.empty()) {
+  while (!s.empty()) {
+    if (s.top().idx == target) return SearchStatus::kFound;
     const Entry e = s.pop();
     Node& u = s.nodes[e.idx];
-    if (e.g > u.g || u.closed) continue;
-    if (e.idx == target) return SearchStatus::kFound;
     if (expansions >= o.limit) return SearchStatus::kLimit;
     u.closed = 1;
     ++expansions;
@@ -223,11 +247,14 @@ SearchStatus search_one(const Context& c, Space& s, std::uint32_t root, std::uin
       const auto v = static_cast<std::uint32_t>(e.idx + m.didx);
       const double ng = e.g + m.cost_m;
       Node& nv = s.nodes[v];
+      bool open = false;
       if (nv.stamp == s.gen) {
         if (ng >= nv.g) continue;
         if (nv.closed) {
           if (!o.reopen) continue;
           nv.closed = 0;
+        } else {
+          open = true;
         }
       } else {
         nv.stamp = s.gen;
@@ -236,7 +263,8 @@ SearchStatus search_one(const Context& c, Space& s, std::uint32_t root, std::uin
       nv.g = ng;
       nv.dir = static_cast<std::uint8_t>(mi);
       if (dyn) s.depth[v] = du;
-      s.push(Entry{ng + weight(du) * h(uc.x + m.dx, uc.y + m.dy, uc.z + m.dz), ng, v});
+      s.push_or_decrease(Entry{ng + weight(du) * h(uc.x + m.dx, uc.y + m.dy, uc.z + m.dz), ng, v},
+                         open);
     }
   }
   return SearchStatus::kUnreachable;
@@ -263,10 +291,10 @@ SearchStatus search_bidir(const Context& c, Space& sf, Space& sb, std::uint32_t 
   sf.begin(c.n, false);
   sb.begin(c.n, false);
   const Cell s0 = c.cell_of(start), g0 = c.cell_of(goal);
-  sf.nodes[start] = Node{0, sf.gen, kNoDir, 0};
-  sb.nodes[goal] = Node{0, sb.gen, kNoDir, 0};
-  sf.push(Entry{hf(s0.x, s0.y, s0.z), 0, start});
-  sb.push(Entry{hb(g0.x, g0.y, g0.z), 0, goal});
+  sf.nodes[start] = Node{0, sf.gen, 0, kNoDir, 0};
+  sb.nodes[goal] = Node{0, sb.gen, 0, kNoDir, 0};
+  sf.push_or_decrease(Entry{hf(s0.x, s0.y, s0.z), 0, start}, false);
+  sb.push_or_decrease(Entry{hb(g0.x, g0.y, g0.z), 0, goal}, false);
   mu = kInf;
   auto expand = [&](Space& s, Space& other, auto& h) {
     const Entry e = s.pop();
@@ -281,8 +309,10 @@ SearchStatus search_bidir(const Context& c, Space& sf, Space& sb, std::uint32_t 
       const auto v = static_cast<std::uint32_t>(e.idx + m.didx);
       const double ng = e.g + m.cost_m;
       Node& nv = s.nodes[v];
+      bool open = false;
       if (nv.stamp == s.gen) {
         if (ng >= nv.g || nv.closed) continue;
+        open = true;
       } else {
         nv.stamp = s.gen;
         nv.closed = 0;
@@ -296,13 +326,12 @@ SearchStatus search_bidir(const Context& c, Space& sf, Space& sb, std::uint32_t 
           meet = v;
         }
       }
-      s.push(Entry{ng + h(uc.x + m.dx, uc.y + m.dy, uc.z + m.dz), ng, v});
+      s.push_or_decrease(Entry{ng + h(uc.x + m.dx, uc.y + m.dy, uc.z + m.dz), ng, v}, open);
     }
   };
   for (;;) {
-    const bool f_open = sf.clean_top(), b_open = sb.clean_top();
-    if (!f_open || !b_open) break;
-    if (sf.heap.front().f >= mu || sb.heap.front().f >= mu) break;
+    if (sf.empty() || sb.empty()) break;
+    if (sf.top().f >= mu || sb.top().f >= mu) break;
     if (expansions >= limit) return SearchStatus::kLimit;
     if (sf.heap.size() <= sb.heap.size()) {
       expand(sf, sb, hf);
@@ -373,7 +402,7 @@ class SearchPlanner final : public GridPlanner {
       if (kind_ == Kind::kImproved || kind_ == Kind::kWeighted) {
         o.weighting = kind_ == Kind::kImproved ? Weighting::kDynamic : Weighting::kConstant;
         o.epsilon = std::max(0.0, p.epsilon);
-        o.reopen = true;  // the (1 + e) bound below needs re-opening (Pohl 1973)
+        o.reopen = p.reopen;
         const double n_moves =
             p.anticipated_depth > 0
                 ? p.anticipated_depth

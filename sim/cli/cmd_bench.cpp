@@ -25,6 +25,7 @@ struct MovingAiArgs {
   std::string map, scen, planner = "astar";
   std::size_t limit = 0;  // 0 = every problem
   double epsilon = 0.5;
+  bool no_reopen = false;
 };
 
 double percentile(std::vector<double> v, double q) {
@@ -78,6 +79,7 @@ int run_movingai(const MovingAiArgs& a) {
     sp.start = pr.start;
     sp.goal = pr.goal;
     sp.epsilon = a.epsilon;
+    sp.reopen = !a.no_reopen;
     const planner::SearchResult r = p->solve(sp);
     const bool found = r.status == planner::SearchStatus::kFound;
     const double ratio = pr.optimal_length > 0 ? r.length_m / pr.optimal_length : 1.0;
@@ -120,6 +122,7 @@ std::function<int()> setup(CLI::App& app) {
   mai->add_option("--limit", args->limit, "first N problems only (0 = all)")->capture_default_str();
   mai->add_option("--epsilon", args->epsilon, "bound parameter of improved / weighted")
       ->capture_default_str();
+  mai->add_flag("--no-reopen", args->no_reopen, "improved / weighted: never re-open closed nodes");
   return [bench, mai, args]() -> int {
     if (bench->got_subcommand(mai)) return run_movingai(*args);
     return kExitBadInput;

@@ -61,6 +61,10 @@ struct SearchProblem {
   Heuristic heuristic;                  // empty: octile_distance (inlined, fastest)
   std::uint64_t max_expansions = 0;     // 0: the number of cells (every cell at most once for astar)
   double epsilon = 0.5;                 // improved / weighted: cost <= (1 + epsilon) * optimal, >= 0
+  // improved / weighted: re-open closed nodes whose cost drops. With re-opening both bounds hold
+  // for any admissible h (Pohl 1973); without, weighted's bound still holds for a consistent h
+  // (Likhachev et al. 2003) and improved's is measured, not proven. Off is several times faster.
+  bool reopen = true;
   double anticipated_depth = 0;         // improved's N (moves); 0: Chebyshev cell distance
   double max_pitch_rad = 1.5707963267948966;  // |pitch| limit of every move and segment
   SmoothingSpec smoothing;              // lining-smoothed only
