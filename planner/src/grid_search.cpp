@@ -10,6 +10,7 @@
 #include <cmath>
 #include <limits>
 
+#include "skylane/planner/grid_line_of_sight.hpp"
 #include "skylane/planner/grid_lining.hpp"
 
 namespace skylane::planner {
@@ -38,6 +39,7 @@ struct Node {
   double g;             // cost from the search's root (m)
   std::uint32_t stamp;  // == Space::gen when this node belongs to the current search
   std::uint32_t pos;    // index in the heap while open
+  std::uint32_t parent; // lazy Theta*: the any-angle parent cell
   std::uint8_t dir;     // index of the move that reached it (kNoDir at the root)
   std::uint8_t closed;
 };
@@ -65,7 +67,7 @@ struct Space {
 
   void begin(std::size_t n, bool want_depth) {
     if (nodes.size() < n) {
-      nodes.assign(n, Node{0, 0, 0, kNoDir, 0});
+      nodes.assign(n, Node{0, 0, 0, 0, kNoDir, 0});
       gen = 0;
     }
     if (want_depth && depth.size() < n) depth.assign(n, 0);
@@ -227,7 +229,7 @@ SearchStatus search_one(const Context& c, Space& s, std::uint32_t root, std::uin
   };
   {
     const Cell rc = c.cell_of(root);
-    s.nodes[root] = Node{0, s.gen, 0, kNoDir, 0};
+    s.nodes[root] = Node{0, s.gen, 0, root, kNoDir, 0};
     if (dyn) s.depth[root] = 0;
     s.push_or_decrease(Entry{weight(0) * h(rc.x, rc.y, rc.z), 0, root}, false);
   }
@@ -270,6 +272,82 @@ SearchStatus search_one(const Context& c, Space& s, std::uint32_t root, std::uin
   return SearchStatus::kUnreachable;
 }
 
+// Lazy Theta* (Nash, Koenig and Tovey, AAAI 2010): a node generated from u takes u's parent as
+// its own, assuming line of sight; when a node is expanded the assumption is checked once, and
+// on failure its parent becomes the best closed grid neighbour. Costs are Euclidean between cell
+// centres, the heuristic is the Euclidean distance (consistent for any-angle paths). Homotopy
+// choices are thus made on near-Euclidean lengths, not on octile ones (which differ by up to
+// 8 %): that is what keeps lining within metres of the true shortest path.
+SearchStatus search_theta(const Context& c, Space& s, std::uint32_t root, std::uint32_t target,
+                          double max_pitch_rad, std::uint64_t limit, std::uint64_t& expansions) {
+  const VoxelGrid& grid = *c.grid;
+  s.begin(c.n, false);
+  const Cell tc = c.cell_of(target);
+  auto centre = [&](std::uint32_t i) {
+    const Cell q = c.cell_of(i);
+    return grid.center(q.x, q.y, q.z);
+  };
+  auto h = [&](const Cell& q) {
+    return grid.res_m * std::sqrt(static_cast<double>((q.x - tc.x) * (q.x - tc.x) +
+                                                      (q.y - tc.y) * (q.y - tc.y) +
+                                                      (q.z - tc.z) * (q.z - tc.z)));
+  };
+  auto visible = [&](std::uint32_t a, std::uint32_t b) {
+    const Eigen::Vector3d pa = centre(a), pb = centre(b);
+    return segment_pitch_rad(pa, pb) <= max_pitch_rad + 1e-12 && segment_free_in_grid(grid, pa, pb);
+  };
+  s.nodes[root] = Node{0, s.gen, 0, root, kNoDir, 0};
+  s.push_or_decrease(Entry{h(c.cell_of(root)), 0, root}, false);
+  while (!s.empty()) {
+    const Entry e = s.pop();
+    Node& u = s.nodes[e.idx];
+    const Cell uc = c.cell_of(e.idx);
+    const std::uint32_t mask = c.free_mask(e.idx, uc);
+    if (u.parent != e.idx && !visible(u.parent, e.idx)) {
+      double best = kInf;
+      for (std::size_t mi = 0; mi < c.moves.size(); ++mi) {
+        const Move& m = c.moves[mi];
+        if ((m.need & ~mask) != 0) continue;
+        const auto w = static_cast<std::uint32_t>(e.idx + m.didx);
+        const Node& nw = s.nodes[w];
+        if (nw.stamp != s.gen || !nw.closed) continue;
+        if (nw.g + m.cost_m < best) {
+          best = nw.g + m.cost_m;
+          u.parent = w;
+        }
+      }
+      u.g = best;
+    }
+    if (e.idx == target) return SearchStatus::kFound;
+    if (expansions >= limit) return SearchStatus::kLimit;
+    u.closed = 1;
+    ++expansions;
+    const std::uint32_t pu = u.parent;
+    const Eigen::Vector3d pp = centre(pu);
+    const double gp = s.nodes[pu].g;
+    for (std::size_t mi = 0; mi < c.moves.size(); ++mi) {
+      const Move& m = c.moves[mi];
+      if ((m.need & ~mask) != 0) continue;
+      const auto v = static_cast<std::uint32_t>(e.idx + m.didx);
+      Node& nv = s.nodes[v];
+      const Cell vc{uc.x + m.dx, uc.y + m.dy, uc.z + m.dz};
+      const double ng = gp + (grid.center(vc.x, vc.y, vc.z) - pp).norm();
+      bool open = false;
+      if (nv.stamp == s.gen) {
+        if (nv.closed || ng >= nv.g) continue;
+        open = true;
+      } else {
+        nv.stamp = s.gen;
+        nv.closed = 0;
+      }
+      nv.g = ng;
+      nv.parent = pu;
+      s.push_or_decrease(Entry{ng + h(vc), ng, v}, open);
+    }
+  }
+  return SearchStatus::kUnreachable;
+}
+
 // Appends the chain of cells from node i back to the root of s (i first).
 void chain_to_root(const Context& c, const Space& s, std::uint32_t i, std::vector<Cell>& out) {
   for (;;) {
@@ -291,8 +369,8 @@ SearchStatus search_bidir(const Context& c, Space& sf, Space& sb, std::uint32_t 
   sf.begin(c.n, false);
   sb.begin(c.n, false);
   const Cell s0 = c.cell_of(start), g0 = c.cell_of(goal);
-  sf.nodes[start] = Node{0, sf.gen, 0, kNoDir, 0};
-  sb.nodes[goal] = Node{0, sb.gen, 0, kNoDir, 0};
+  sf.nodes[start] = Node{0, sf.gen, 0, start, kNoDir, 0};
+  sb.nodes[goal] = Node{0, sb.gen, 0, goal, kNoDir, 0};
   sf.push_or_decrease(Entry{hf(s0.x, s0.y, s0.z), 0, start}, false);
   sb.push_or_decrease(Entry{hb(g0.x, g0.y, g0.z), 0, goal}, false);
   mu = kInf;
@@ -396,6 +474,14 @@ class SearchPlanner final : public GridPlanner {
       std::vector<Cell> back;
       chain_to_root(c, bwd_, meet, back);
       r.cells.insert(r.cells.end(), back.begin() + 1, back.end());
+    } else if (kind_ == Kind::kLining || kind_ == Kind::kSmoothed) {
+      r.status = search_theta(c, fwd_, si, gi, p.max_pitch_rad, limit, r.expansions);
+      if (r.status != SearchStatus::kFound) return r;
+      for (std::uint32_t i = gi;; i = fwd_.nodes[i].parent) {
+        r.cells.push_back(c.cell_of(i));
+        if (i == si) break;
+      }
+      std::reverse(r.cells.begin(), r.cells.end());
     } else {
       SearchOptions o;
       o.limit = limit;
@@ -417,9 +503,11 @@ class SearchPlanner final : public GridPlanner {
       chain_to_root(c, fwd_, gi, r.cells);
       std::reverse(r.cells.begin(), r.cells.end());
     }
-    r.grid_length_m = path_cost_m(r.cells, grid.res_m);
     r.waypoints_m.reserve(r.cells.size());
     for (const Cell& cl : r.cells) r.waypoints_m.push_back(grid.center(cl.x, cl.y, cl.z));
+    r.grid_length_m = kind_ == Kind::kLining || kind_ == Kind::kSmoothed
+                          ? polyline_length_m(r.waypoints_m)
+                          : path_cost_m(r.cells, grid.res_m);
     if (kind_ == Kind::kLining || kind_ == Kind::kSmoothed) {
       r.waypoints_m = line_path(grid, r.waypoints_m, p.max_pitch_rad);
       if (kind_ == Kind::kSmoothed)

@@ -13,8 +13,9 @@
 //                  else 0; with re-opening: cost <= (1 + e) * optimal (admissible h).
 //   weighted       f = g + (1 + e) * h; with re-opening: cost <= (1 + e) * optimal.
 //   bidirectional  bidirectional A*; optimal (stops when either frontier's min f >= best meet).
-//   lining         astar's path pruned by line of sight, then its corners tightened: an
-//                  any-angle path whose every segment is line-of-sight free.
+//   lining         lazy Theta* (any-angle A* on the same moves, parents kept by line of sight,
+//                  Euclidean costs), then pruned and its corners tightened by line of sight:
+//                  an any-angle path whose every segment is line-of-sight free.
 //   lining-smoothed lining with its corners rounded into arcs of the turn radius (tighter only
 //                  where clearance forbids it), sampled into waypoints, every chord LoS-checked.
 #include <cstdint>
@@ -72,10 +73,11 @@ struct SearchProblem {
 
 struct SearchResult {
   SearchStatus status = SearchStatus::kUnreachable;
-  std::vector<Cell> cells;                    // grid path start..goal (the search's own path)
+  std::vector<Cell> cells;  // the search's own path start..goal: unit moves, or (lining) the
+                            // lazy Theta* vertices before tightening
   std::vector<Eigen::Vector3d> waypoints_m;   // (n) ENU: cell centres, or the any-angle points
   double length_m = 0;       // length of waypoints_m (for grid planners: the path cost)
-  double grid_length_m = 0;  // cost of `cells` under the move costs
+  double grid_length_m = 0;  // cost of `cells` (lining: their polyline length)
   std::uint64_t expansions = 0;
   double time_s = 0;         // wall time of solve()
 };
