@@ -61,13 +61,29 @@ bool segment_free_in_grid(const VoxelGrid& grid, const Eigen::Vector3d& a_m,
                         std::abs(static_cast<int>(std::floor(q[1])) - c[1]) +
                         std::abs(static_cast<int>(std::floor(q[2])) - c[2]) + 4;
   double t0 = 0;
+  int entry_axis = -1;  // the axis crossed to enter this voxel (-1: the first voxel)
   for (int s = 0; s <= max_steps; ++s) {
     const double t1 = std::min({t_max[0], t_max[1], t_max[2], 1.0});
     if (grid.is_blocked(c[0], c[1], c[2])) return false;
-    // Per axis: the parameter intervals where the segment is near the low / high face.
+    const int exit_axis = t1 >= 1.0 ? -1
+                          : t_max[0] <= t_max[1] ? (t_max[0] <= t_max[2] ? 0 : 2)
+                                                 : (t_max[1] <= t_max[2] ? 1 : 2);
+    // Fast test: is the segment, over [t0, t1], within tol of a face other than the one it
+    // entered by or leaves by (those neighbours are the previous / next voxel, checked anyway)?
+    bool extra = false;
+    for (int k = 0; k < 3 && !extra; ++k) {
+      const double x0 = p[k] + t0 * d[k], x1 = p[k] + t1 * d[k];
+      const double lo = std::min(x0, x1), hi = std::max(x0, x1);
+      const bool near_lo = lo - c[k] <= tol, near_hi = c[k] + 1 - hi <= tol;
+      const bool entered_lo = entry_axis == k && step[k] > 0, entered_hi = entry_axis == k && step[k] < 0;
+      const bool leaves_lo = exit_axis == k && step[k] < 0, leaves_hi = exit_axis == k && step[k] > 0;
+      extra = (near_lo && !entered_lo && !leaves_lo) || (near_hi && !entered_hi && !leaves_hi);
+    }
+    // Exact test, only near edges, corners or faces grazed: the parameter intervals where the
+    // segment is near each face, and every neighbour whose faces it is near simultaneously.
     std::array<std::array<Interval, 3>, 3> near{};  // [axis][offset + 1]; [1] = whole interval
     bool any = false;
-    for (int k = 0; k < 3; ++k) {
+    for (int k = 0; k < 3 && extra; ++k) {
       near[k][0] = near_plane(p[k], d[k], c[k], tol, t0, t1);
       near[k][1] = {t0, t1};
       near[k][2] = near_plane(p[k], d[k], c[k] + 1, tol, t0, t1);
@@ -88,7 +104,8 @@ bool segment_free_in_grid(const VoxelGrid& grid, const Eigen::Vector3d& a_m,
       }
     }
     if (t1 >= 1.0) return true;
-    const int k = t_max[0] <= t_max[1] ? (t_max[0] <= t_max[2] ? 0 : 2) : (t_max[1] <= t_max[2] ? 1 : 2);
+    const int k = exit_axis;
+    entry_axis = k;
     c[k] += step[k];
     t0 = t_max[k];
     t_max[k] += t_delta[k];

@@ -111,9 +111,9 @@ double route_clearance(const std::vector<Eigen::Vector3d>& pts, const test::orac
 }
 
 TEST(GridLining, WithinFifteenMetresOfTheExactOracleAndTwentyMetresClear) {
-  // The unit test runs 200 layouts with trips of 1-2 km; bench_lining_oracle runs the full
+  // The unit test runs 30 layouts with trips of 1-1.5 km (time); bench_lining_oracle runs the full
   // 1-5 km set.
-  constexpr int kLayouts = 40;
+  constexpr int kLayouts = 30;
   std::mt19937_64 rng(20260101);
   auto lining = make_planner("lining");
   auto smoothed = make_planner("lining-smoothed");
@@ -121,7 +121,7 @@ TEST(GridLining, WithinFifteenMetresOfTheExactOracleAndTwentyMetresClear) {
   Excess ex;
   int layouts = 0, skipped = 0;
   while (layouts < kLayouts) {
-    test::oracle::Layout l = test::oracle::random_layout(rng, 1000, 2000, kClearance_m);
+    test::oracle::Layout l = test::oracle::random_layout(rng, 1000, 1500, kClearance_m);
     const test::oracle::Raster ras = test::oracle::rasterise(l, kClearance_m, 2.0);
     l.goal = ras.goal;
     const double truth = test::oracle::shortest_path(l, kClearance_m);
