@@ -2,12 +2,12 @@
 // 2 m grid, 20 m clearance): the excess length of lining, lining-smoothed and astar over the
 // exact shortest path (tests/planner/plane_oracle.hpp), its distribution, and the times.
 // Run: ./build/bench/bench_lining_oracle [--benchmark_filter=...]   (about 15-30 min on 2 cores)
+#include <benchmark/benchmark.h>
+
 #include <algorithm>
 #include <cstdio>
 #include <random>
 #include <vector>
-
-#include <benchmark/benchmark.h>
 
 #include "../tests/planner/plane_oracle.hpp"
 #include "skylane/planner/grid_search.hpp"
@@ -19,7 +19,9 @@ using namespace skylane;
 void print_distribution(const char* name, std::vector<double> v, const char* unit) {
   if (v.empty()) return;
   std::sort(v.begin(), v.end());
-  auto q = [&](double f) { return v[static_cast<std::size_t>(f * static_cast<double>(v.size() - 1))]; };
+  auto q = [&](double f) {
+    return v[static_cast<std::size_t>(f * static_cast<double>(v.size() - 1))];
+  };
   std::printf("| %s | %zu | %.2f | %.2f | %.2f | %.2f | %.2f | %s\n", name, v.size(), v.front(),
               q(0.5), q(0.95), q(0.99), v.back(), unit);
 }
@@ -57,12 +59,15 @@ void BM_LiningOracle(benchmark::State& state) {
       double d = 1e300;
       for (const auto& z : l.zones)
         for (std::size_t i = 1; i < sm.size(); ++i)
-          d = std::min(d, test::oracle::segment_polygon_distance(sm[i - 1].head<2>(), sm[i].head<2>(), z));
+          d = std::min(
+              d, test::oracle::segment_polygon_distance(sm[i - 1].head<2>(), sm[i].head<2>(), z));
       clear.push_back(d);
       over += ex_lin.back() > 15 || ex_sm.back() > 15;
       ++done;
     }
-    std::printf("| planner | layouts | min | median | p95 | p99 | max | unit\n|---|---|---|---|---|---|---|---|\n");
+    std::printf(
+        "| planner | layouts | min | median | p95 | p99 | max | "
+        "unit\n|---|---|---|---|---|---|---|---|\n");
     print_distribution("lining excess", ex_lin, "m");
     print_distribution("lining-smoothed excess", ex_sm, "m");
     print_distribution("astar excess", ex_a, "m");

@@ -65,7 +65,7 @@ bool segment_free_in_grid(const VoxelGrid& grid, const Eigen::Vector3d& a_m,
   for (int s = 0; s <= max_steps; ++s) {
     const double t1 = std::min({t_max[0], t_max[1], t_max[2], 1.0});
     if (grid.is_blocked(c[0], c[1], c[2])) return false;
-    const int exit_axis = t1 >= 1.0 ? -1
+    const int exit_axis = t1 >= 1.0              ? -1
                           : t_max[0] <= t_max[1] ? (t_max[0] <= t_max[2] ? 0 : 2)
                                                  : (t_max[1] <= t_max[2] ? 1 : 2);
     // Fast test: is the segment, over [t0, t1], within tol of a face other than the one it
@@ -75,8 +75,10 @@ bool segment_free_in_grid(const VoxelGrid& grid, const Eigen::Vector3d& a_m,
       const double x0 = p[k] + t0 * d[k], x1 = p[k] + t1 * d[k];
       const double lo = std::min(x0, x1), hi = std::max(x0, x1);
       const bool near_lo = lo - c[k] <= tol, near_hi = c[k] + 1 - hi <= tol;
-      const bool entered_lo = entry_axis == k && step[k] > 0, entered_hi = entry_axis == k && step[k] < 0;
-      const bool leaves_lo = exit_axis == k && step[k] < 0, leaves_hi = exit_axis == k && step[k] > 0;
+      const bool entered_lo = entry_axis == k && step[k] > 0,
+                 entered_hi = entry_axis == k && step[k] < 0;
+      const bool leaves_lo = exit_axis == k && step[k] < 0,
+                 leaves_hi = exit_axis == k && step[k] > 0;
       extra = (near_lo && !entered_lo && !leaves_lo) || (near_hi && !entered_hi && !leaves_hi);
     }
     // Exact test, only near edges, corners or faces grazed: the parameter intervals where the

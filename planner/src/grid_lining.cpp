@@ -45,7 +45,10 @@ std::vector<Eigen::Vector3d> prune(const Visible& vis, const std::vector<Eigen::
     if (bad == n) bad = good + 1 < n ? n - 1 : n;
     while (bad != n && bad > good + 1) {
       const std::size_t mid = good + (bad - good) / 2;
-      if (vis(pts[a], pts[mid])) good = mid; else bad = mid;
+      if (vis(pts[a], pts[mid]))
+        good = mid;
+      else
+        bad = mid;
     }
     out.push_back(pts[good]);
     a = good;
@@ -57,8 +60,10 @@ std::vector<Eigen::Vector3d> prune(const Visible& vis, const std::vector<Eigen::
 void drop_redundant(const Visible& vis, std::vector<Eigen::Vector3d>& pts) {
   std::size_t i = 1;
   while (i + 1 < pts.size()) {
-    if (vis(pts[i - 1], pts[i + 1])) pts.erase(pts.begin() + static_cast<std::ptrdiff_t>(i));
-    else ++i;
+    if (vis(pts[i - 1], pts[i + 1]))
+      pts.erase(pts.begin() + static_cast<std::ptrdiff_t>(i));
+    else
+      ++i;
   }
 }
 
@@ -80,7 +85,8 @@ double polyline_length_m(const std::vector<Eigen::Vector3d>& pts) {
   return s;
 }
 
-std::vector<Eigen::Vector3d> line_path(const VoxelGrid& grid, const std::vector<Eigen::Vector3d>& pts,
+std::vector<Eigen::Vector3d> line_path(const VoxelGrid& grid,
+                                       const std::vector<Eigen::Vector3d>& pts,
                                        double max_pitch_rad) {
   if (pts.size() < 3) return pts;
   const Visible vis{grid, max_pitch_rad};
@@ -102,7 +108,10 @@ std::vector<Eigen::Vector3d> line_path(const VoxelGrid& grid, const std::vector<
       }
       for (int it = 0; it < 30 && (hi - lo) * ((a - v).norm() + (c - v).norm()) > 1e-4; ++it) {
         const double t = 0.5 * (lo + hi);
-        if (vis(v + t * (a - v), v + t * (c - v))) lo = t; else hi = t;
+        if (vis(v + t * (a - v), v + t * (c - v)))
+          lo = t;
+        else
+          hi = t;
       }
       const Eigen::Vector3d p1 = v + lo * (a - v), p2 = v + lo * (c - v);
       const double gain = (p1 - v).norm() + (p2 - v).norm() - (p2 - p1).norm();
@@ -165,9 +174,10 @@ std::vector<Eigen::Vector3d> round_corners(const VoxelGrid& grid,
       bool ok = vis(out.back(), t1);
       for (int j = 1; j <= k && ok; ++j) {
         const double th = phi * j / k;
-        const Eigen::Vector3d pt = j == k ? Eigen::Vector3d(v + tl * u2)
-                                          : Eigen::Vector3d(centre - radius * std::cos(th) * n +
-                                                            radius * std::sin(th) * u1);
+        const Eigen::Vector3d pt =
+            j == k
+                ? Eigen::Vector3d(v + tl * u2)
+                : Eigen::Vector3d(centre - radius * std::cos(th) * n + radius * std::sin(th) * u1);
         ok = vis(arc.back(), pt);
         arc.push_back(pt);
       }

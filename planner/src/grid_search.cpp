@@ -32,15 +32,15 @@ struct Move {
   int dx, dy, dz;
   std::ptrdiff_t didx;  // index delta on the grid
   double cost_m;
-  std::uint32_t need;   // bits of the 3x3x3 neighbourhood that must be free (bounding box)
+  std::uint32_t need;  // bits of the 3x3x3 neighbourhood that must be free (bounding box)
 };
 
 struct Node {
-  double g;             // cost from the search's root (m)
-  std::uint32_t stamp;  // == Space::gen when this node belongs to the current search
-  std::uint32_t pos;    // index in the heap while open
-  std::uint32_t parent; // lazy Theta*: the any-angle parent cell
-  std::uint8_t dir;     // index of the move that reached it (kNoDir at the root)
+  double g;              // cost from the search's root (m)
+  std::uint32_t stamp;   // == Space::gen when this node belongs to the current search
+  std::uint32_t pos;     // index in the heap while open
+  std::uint32_t parent;  // lazy Theta*: the any-angle parent cell
+  std::uint8_t dir;      // index of the move that reached it (kNoDir at the root)
   std::uint8_t closed;
 };
 
@@ -78,6 +78,26 @@ struct Space {
     heap.clear();
   }
   bool seen(std::uint32_t i) const { return nodes[i].stamp == gen; }
+  // Offers cost ng to node v; false when it does not improve v (or v is closed and may not be
+  // re-opened). On true, v's g is set and `open` tells whether v is already in the heap.
+  bool offer(std::uint32_t v, double ng, bool reopen, bool& open) {
+    Node& nv = nodes[v];
+    open = false;
+    if (nv.stamp == gen) {
+      if (ng >= nv.g) return false;
+      if (nv.closed) {
+        if (!reopen) return false;
+        nv.closed = 0;
+      } else {
+        open = true;
+      }
+    } else {
+      nv.stamp = gen;
+      nv.closed = 0;
+    }
+    nv.g = ng;
+    return true;
+  }
   bool empty() const { return heap.empty(); }
   const Entry& top() const { return heap.front(); }
 
@@ -188,7 +208,8 @@ Context make_context(const SearchProblem& p) {
   c.grid = p.grid;
   c.flat = p.connectivity == Connectivity::k8;
   c.n = p.grid->size();
-  const std::ptrdiff_t sx = 1, sy = p.grid->nx, sz = static_cast<std::ptrdiff_t>(p.grid->nx) * p.grid->ny;
+  const std::ptrdiff_t sx = 1, sy = p.grid->nx,
+                       sz = static_cast<std::ptrdiff_t>(p.grid->nx) * p.grid->ny;
   for (int dz = -1; dz <= 1; ++dz)
     for (int dy = -1; dy <= 1; ++dy)
       for (int dx = -1; dx <= 1; ++dx) {
@@ -248,21 +269,9 @@ SearchStatus search_one(const Context& c, Space& s, std::uint32_t root, std::uin
       if ((m.need & ~mask) != 0) continue;
       const auto v = static_cast<std::uint32_t>(e.idx + m.didx);
       const double ng = e.g + m.cost_m;
-      Node& nv = s.nodes[v];
       bool open = false;
-      if (nv.stamp == s.gen) {
-        if (ng >= nv.g) continue;
-        if (nv.closed) {
-          if (!o.reopen) continue;
-          nv.closed = 0;
-        } else {
-          open = true;
-        }
-      } else {
-        nv.stamp = s.gen;
-        nv.closed = 0;
-      }
-      nv.g = ng;
+      if (!s.offer(v, ng, o.reopen, open)) continue;
+      Node& nv = s.nodes[v];
       nv.dir = static_cast<std::uint8_t>(mi);
       if (dyn) s.depth[v] = du;
       s.push_or_decrease(Entry{ng + weight(du) * h(uc.x + m.dx, uc.y + m.dy, uc.z + m.dz), ng, v},
@@ -288,9 +297,9 @@ SearchStatus search_theta(const Context& c, Space& s, std::uint32_t root, std::u
     return grid.center(q.x, q.y, q.z);
   };
   auto h = [&](const Cell& q) {
-    return grid.res_m * std::sqrt(static_cast<double>((q.x - tc.x) * (q.x - tc.x) +
-                                                      (q.y - tc.y) * (q.y - tc.y) +
-                                                      (q.z - tc.z) * (q.z - tc.z)));
+    return grid.res_m *
+           std::sqrt(static_cast<double>((q.x - tc.x) * (q.x - tc.x) + (q.y - tc.y) * (q.y - tc.y) +
+                                         (q.z - tc.z) * (q.z - tc.z)));
   };
   auto visible = [&](std::uint32_t a, std::uint32_t b) {
     const Eigen::Vector3d pa = centre(a), pb = centre(b);
@@ -329,19 +338,11 @@ SearchStatus search_theta(const Context& c, Space& s, std::uint32_t root, std::u
       const Move& m = c.moves[mi];
       if ((m.need & ~mask) != 0) continue;
       const auto v = static_cast<std::uint32_t>(e.idx + m.didx);
-      Node& nv = s.nodes[v];
       const Cell vc{uc.x + m.dx, uc.y + m.dy, uc.z + m.dz};
       const double ng = gp + (grid.center(vc.x, vc.y, vc.z) - pp).norm();
       bool open = false;
-      if (nv.stamp == s.gen) {
-        if (nv.closed || ng >= nv.g) continue;
-        open = true;
-      } else {
-        nv.stamp = s.gen;
-        nv.closed = 0;
-      }
-      nv.g = ng;
-      nv.parent = pu;
+      if (!s.offer(v, ng, false, open)) continue;
+      s.nodes[v].parent = pu;
       s.push_or_decrease(Entry{ng + h(vc), ng, v}, open);
     }
   }
@@ -386,17 +387,9 @@ SearchStatus search_bidir(const Context& c, Space& sf, Space& sb, std::uint32_t 
       if ((m.need & ~mask) != 0) continue;
       const auto v = static_cast<std::uint32_t>(e.idx + m.didx);
       const double ng = e.g + m.cost_m;
-      Node& nv = s.nodes[v];
       bool open = false;
-      if (nv.stamp == s.gen) {
-        if (ng >= nv.g || nv.closed) continue;
-        open = true;
-      } else {
-        nv.stamp = s.gen;
-        nv.closed = 0;
-      }
-      nv.g = ng;
-      nv.dir = static_cast<std::uint8_t>(mi);
+      if (!s.offer(v, ng, false, open)) continue;
+      s.nodes[v].dir = static_cast<std::uint8_t>(mi);
       if (other.seen(v)) {
         const double cand = ng + other.nodes[v].g;
         if (cand < mu) {
@@ -462,12 +455,12 @@ class SearchPlanner final : public GridPlanner {
     if (kind_ == Kind::kBidirectional) {
       std::uint32_t meet = 0;
       double mu = kInf;
-      r.status = p.heuristic
-                     ? search_bidir(c, fwd_, bwd_, si, gi, UserHeuristic{&p.heuristic, p.goal},
-                                    UserHeuristic{&p.heuristic, p.start}, limit, r.expansions,
-                                    meet, mu)
-                     : search_bidir(c, fwd_, bwd_, si, gi, oct_goal, oct_start, limit,
-                                    r.expansions, meet, mu);
+      r.status =
+          p.heuristic
+              ? search_bidir(c, fwd_, bwd_, si, gi, UserHeuristic{&p.heuristic, p.goal},
+                             UserHeuristic{&p.heuristic, p.start}, limit, r.expansions, meet, mu)
+              : search_bidir(c, fwd_, bwd_, si, gi, oct_goal, oct_start, limit, r.expansions, meet,
+                             mu);
       if (r.status != SearchStatus::kFound) return r;
       chain_to_root(c, fwd_, meet, r.cells);
       std::reverse(r.cells.begin(), r.cells.end());
@@ -496,8 +489,8 @@ class SearchPlanner final : public GridPlanner {
                             std::abs(p.goal.z - p.start.z)});
         o.inv_depth = 1.0 / std::max(1.0, n_moves);
       }
-      r.status = p.heuristic ? search_one(c, fwd_, si, gi, UserHeuristic{&p.heuristic, p.goal},
-                                          o, r.expansions)
+      r.status = p.heuristic ? search_one(c, fwd_, si, gi, UserHeuristic{&p.heuristic, p.goal}, o,
+                                          r.expansions)
                              : search_one(c, fwd_, si, gi, oct_goal, o, r.expansions);
       if (r.status != SearchStatus::kFound) return r;
       chain_to_root(c, fwd_, gi, r.cells);
@@ -528,11 +521,16 @@ class SearchPlanner final : public GridPlanner {
 
 const char* to_string(SearchStatus s) {
   switch (s) {
-    case SearchStatus::kFound: return "found";
-    case SearchStatus::kUnreachable: return "unreachable";
-    case SearchStatus::kStartBlocked: return "start_blocked";
-    case SearchStatus::kGoalBlocked: return "goal_blocked";
-    case SearchStatus::kLimit: return "limit";
+    case SearchStatus::kFound:
+      return "found";
+    case SearchStatus::kUnreachable:
+      return "unreachable";
+    case SearchStatus::kStartBlocked:
+      return "start_blocked";
+    case SearchStatus::kGoalBlocked:
+      return "goal_blocked";
+    case SearchStatus::kLimit:
+      return "limit";
   }
   return "unknown";
 }

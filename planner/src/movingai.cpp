@@ -42,8 +42,9 @@ Result<VoxelGrid> read_movingai_map(const std::string& path) {
     if (!(in >> x >> y >> z) || !at_end(in))
       return fail(path, ln, "expected 'x y z' (three integers), got '" + line + "'");
     if (x < 0 || y < 0 || z < 0 || x >= nx || y >= ny || z >= nz)
-      return fail(path, ln, "voxel (" + std::to_string(x) + ", " + std::to_string(y) + ", " +
-                                std::to_string(z) + ") outside the map");
+      return fail(path, ln,
+                  "voxel (" + std::to_string(x) + ", " + std::to_string(y) + ", " +
+                      std::to_string(z) + ") outside the map");
     g.set_blocked(static_cast<int>(x), static_cast<int>(y), static_cast<int>(z));
   }
   return g;

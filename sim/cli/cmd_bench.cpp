@@ -1,5 +1,6 @@
 // `skylane bench <suite> ...`: benchmark suites. Each suite is a sub-subcommand of `bench` with
 // its own options and runner; `movingai` runs a planner on the MovingAI 3D voxel benchmark.
+#include <CLI/CLI.hpp>
 #include <algorithm>
 #include <cstdint>
 #include <cstdio>
@@ -7,8 +8,6 @@
 #include <memory>
 #include <string>
 #include <vector>
-
-#include <CLI/CLI.hpp>
 
 #include "command.hpp"
 #include "skylane/planner/grid_search.hpp"
@@ -85,8 +84,7 @@ int run_movingai(const MovingAiArgs& a) {
     const double ratio = pr.optimal_length > 0 ? r.length_m / pr.optimal_length : 1.0;
     const double us = r.time_s * 1e6;
     std::printf("%zu,%.8f,%d,%.8f,%.8f,%llu,%.1f\n", i, pr.optimal_length, found ? 1 : 0,
-                r.length_m, found ? ratio : 0.0, static_cast<unsigned long long>(r.expansions),
-                us);
+                r.length_m, found ? ratio : 0.0, static_cast<unsigned long long>(r.expansions), us);
     times_us.push_back(us);
     total_exp += r.expansions;
     if (found) {

@@ -3,10 +3,10 @@
 // with the sampling step as the margin of the comparison).
 #include "skylane/planner/grid_line_of_sight.hpp"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <random>
-
-#include <gtest/gtest.h>
 
 namespace skylane::planner {
 namespace {
@@ -23,7 +23,8 @@ double sampled_clearance(const VoxelGrid& g, const Eigen::Vector3d& a, const Eig
   const int n = 1500;
   for (int i = 0; i <= n; ++i) {
     const Eigen::Vector3d p = a + (b - a) * (static_cast<double>(i) / n);
-    for (int k = 0; k < 3; ++k) best = std::min({best, p[k], (k == 0 ? g.nx : k == 1 ? g.ny : g.nz) - p[k]});
+    for (int k = 0; k < 3; ++k)
+      best = std::min({best, p[k], (k == 0 ? g.nx : k == 1 ? g.ny : g.nz) - p[k]});
     for (int z = 0; z < g.nz; ++z)
       for (int y = 0; y < g.ny; ++y)
         for (int x = 0; x < g.nx; ++x)
@@ -41,10 +42,11 @@ TEST(GridLineOfSight, HandCases) {
   // Grazing the blocked voxel's face y = 0 exactly: touching counts as blocked.
   EXPECT_FALSE(segment_free_in_grid(g, Eigen::Vector3d(-9, 0, 3), Eigen::Vector3d(9, 0, 3)));
   // Passing 1 mm beside it: free.
-  EXPECT_TRUE(segment_free_in_grid(g, Eigen::Vector3d(-9, -0.001, 3), Eigen::Vector3d(9, -0.001, 3)));
+  EXPECT_TRUE(
+      segment_free_in_grid(g, Eigen::Vector3d(-9, -0.001, 3), Eigen::Vector3d(9, -0.001, 3)));
   // Through its corner edge (0, 0) diagonally: blocked.
-  EXPECT_FALSE(segment_free_in_grid(g, Eigen::Vector3d(-3, -3, 3), Eigen::Vector3d(-1e-12, -1e-12, 3) +
-                                                                       Eigen::Vector3d(0, 0, 0)));
+  EXPECT_FALSE(segment_free_in_grid(g, Eigen::Vector3d(-3, -3, 3),
+                                    Eigen::Vector3d(-1e-12, -1e-12, 3) + Eigen::Vector3d(0, 0, 0)));
   EXPECT_FALSE(segment_free_in_grid(g, Eigen::Vector3d(-3, 3, 3), Eigen::Vector3d(3, -3, 3)));
   // Endpoints outside the grid, or on its boundary: blocked.
   EXPECT_FALSE(segment_free_in_grid(g, Eigen::Vector3d(-11, -9, 3), Eigen::Vector3d(9, -9, 3)));
@@ -56,7 +58,9 @@ TEST(GridLineOfSight, HandCases) {
 
 TEST(GridLineOfSight, AgreesWithBruteForceOnRandomSegments) {
   std::mt19937_64 rng(77);
-  auto u = [&](double lo, double hi) { return lo + (hi - lo) * static_cast<double>(rng() >> 11) * 0x1p-53; };
+  auto u = [&](double lo, double hi) {
+    return lo + (hi - lo) * static_cast<double>(rng() >> 11) * 0x1p-53;
+  };
   VoxelGrid g(8, 7, 5, 1.0);
   for (auto& b : g.blocked) b = rng() % 100 < 12;
   int free = 0, blocked = 0;

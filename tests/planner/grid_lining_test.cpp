@@ -3,13 +3,13 @@
 // keeps >= 20 m from every zone and is at most 15 m longer than the shortest such route.
 #include "skylane/planner/grid_lining.hpp"
 
+#include <gtest/gtest.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <random>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 #include "plane_oracle.hpp"
 #include "skylane/planner/grid_line_of_sight.hpp"
@@ -60,7 +60,8 @@ TEST(GridLining, RoundedCornersUseTheTurnRadiusWhereThereIsRoom) {
   // An L-shaped corridor corner in open space: the arc has the full radius, is tangent to both
   // legs, and shortens the path by 2R tan(phi/2) - R phi (phi = 90 deg).
   VoxelGrid g(200, 200, 1, 1.0);
-  const std::vector<Eigen::Vector3d> pts{{10.5, 10.5, 0.5}, {100.5, 10.5, 0.5}, {100.5, 150.5, 0.5}};
+  const std::vector<Eigen::Vector3d> pts{
+      {10.5, 10.5, 0.5}, {100.5, 10.5, 0.5}, {100.5, 150.5, 0.5}};
   SmoothingSpec spec;
   spec.turn_radius_m = 30;
   spec.sample_step_m = 1;
@@ -104,7 +105,9 @@ double route_clearance(const std::vector<Eigen::Vector3d>& pts, const test::orac
     Polygon poly{z, {}};
     for (std::size_t i = 0; i < pts.size(); ++i) {
       d = std::min(d, distance_to_polygon(poly, pts[i].head<2>()));
-      if (i > 0) d = std::min(d, test::oracle::segment_polygon_distance(pts[i - 1].head<2>(), pts[i].head<2>(), z));
+      if (i > 0)
+        d = std::min(
+            d, test::oracle::segment_polygon_distance(pts[i - 1].head<2>(), pts[i].head<2>(), z));
     }
   }
   return d;
@@ -147,7 +150,8 @@ TEST(GridLining, WithinFifteenMetresOfTheExactOracleAndTwentyMetresClear) {
       const double excess = r.length_m - truth;
       EXPECT_LE(excess, 15.0) << p->name() << " layout " << layouts << " zones " << l.zones.size();
       EXPECT_GE(excess, -0.3) << p->name() << " layout " << layouts;  // the oracle's error bound
-      EXPECT_GE(route_clearance(r.waypoints_m, l), kClearance_m) << p->name() << " layout " << layouts;
+      EXPECT_GE(route_clearance(r.waypoints_m, l), kClearance_m)
+          << p->name() << " layout " << layouts;
       (p == lining.get() ? ex.lining : ex.smoothed).push_back(excess);
     }
   }

@@ -2,6 +2,8 @@
 // neighbours, every voxel of the move's bounding box free, metric costs).
 #include "skylane/planner/grid_search.hpp"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <cstdint>
 #include <functional>
@@ -9,8 +11,6 @@
 #include <queue>
 #include <random>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 namespace skylane::planner {
 namespace {
@@ -79,8 +79,8 @@ void expect_valid_cells(const VoxelGrid& g, const SearchResult& r, const SearchP
 
 TEST(GridSearch, OctileIsTheFreeSpaceCost) {
   // (3, 2, 1): one sqrt3 move, one sqrt2 move, one unit move.
-  EXPECT_NEAR(octile_distance({0, 0, 0}, {3, 2, 1}, 2.0), 2.0 * (std::sqrt(3.0) + std::sqrt(2.0) + 1),
-              1e-12);
+  EXPECT_NEAR(octile_distance({0, 0, 0}, {3, 2, 1}, 2.0),
+              2.0 * (std::sqrt(3.0) + std::sqrt(2.0) + 1), 1e-12);
   VoxelGrid g(10, 10, 10, 2.0);
   auto p = make_planner("astar");
   SearchProblem sp;

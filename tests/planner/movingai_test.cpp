@@ -3,12 +3,12 @@
 // 50th; the readers reject malformed files naming file:line.
 #include "skylane/planner/movingai.hpp"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
-
-#include <gtest/gtest.h>
 
 #include "test_data.hpp"
 
@@ -87,7 +87,8 @@ TEST(MovingAi, MalformedFilesNameFileLineAndRule) {
   ASSERT_FALSE(e4.ok());
   EXPECT_NE(e4.error().find("d.3dscen:1:"), std::string::npos);
   EXPECT_FALSE(read_movingai_map("/nonexistent/x.3dmap").ok());
-  auto ok = read_movingai_scenario(write_temp("e.3dscen", "version 1\nm.3dmap\n1 2 3 4 5 6 7.5 1.2\n"));
+  auto ok =
+      read_movingai_scenario(write_temp("e.3dscen", "version 1\nm.3dmap\n1 2 3 4 5 6 7.5 1.2\n"));
   ASSERT_TRUE(ok.ok()) << ok.error();
   ASSERT_EQ(ok->problems.size(), 1u);
   EXPECT_EQ(ok->problems[0].goal, (Cell{4, 5, 6}));

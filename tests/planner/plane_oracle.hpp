@@ -17,6 +17,7 @@
 // total turning angle (<= 2 pi per zone wrapped: <= 0.19 m for 10 zones); sampling the tangent
 // points lengthens it by at most r dtheta^2 / 4 = 6.1 mm per tangency. So
 // |oracle - exact| < 0.3 m on every layout here, far under the 15 m tolerance being tested.
+#include <Eigen/Core>
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -24,8 +25,6 @@
 #include <queue>
 #include <random>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "skylane/planner/airspace_spec.hpp"
 #include "skylane/planner/voxel_grid.hpp"
@@ -96,7 +95,8 @@ inline double uniform(std::mt19937_64& rng, double lo, double hi) {
 // 1-10 zones, convex (vertices on a circle) or concave (star-shaped, radii 35-100 %), 3-12
 // vertices, radius 40-300 m, placed along a trip of trip_min_m..trip_max_m; start and goal keep
 // >= r + 10 m from every zone.
-inline Layout random_layout(std::mt19937_64& rng, double trip_min_m, double trip_max_m, double r_m) {
+inline Layout random_layout(std::mt19937_64& rng, double trip_min_m, double trip_max_m,
+                            double r_m) {
   Layout l;
   const double len = uniform(rng, trip_min_m, trip_max_m), dir = uniform(rng, 0, 2 * M_PI);
   l.start = V2(0, 0);
@@ -105,7 +105,8 @@ inline Layout random_layout(std::mt19937_64& rng, double trip_min_m, double trip
   const int zones = 1 + static_cast<int>(rng() % 10);
   while (static_cast<int>(l.zones.size()) < zones) {
     const double radius = uniform(rng, 40, std::min(300.0, 0.25 * len));
-    const V2 c = l.start + uniform(rng, 0.15, 0.85) * len * u + uniform(rng, -0.6, 0.6) * radius * n;
+    const V2 c =
+        l.start + uniform(rng, 0.15, 0.85) * len * u + uniform(rng, -0.6, 0.6) * radius * n;
     const int m = 3 + static_cast<int>(rng() % 10);
     const bool convex = rng() % 2 == 0;
     std::vector<double> ang(m);
@@ -139,7 +140,8 @@ inline double shortest_path(const Layout& l, double r_m, double dtheta_rad = 2.0
     const std::size_t m = ring.size();
     for (std::size_t i = 0; i < m; ++i) {
       const V2& v = ring[i];
-      const V2 d0 = (v - ring[(i + m - 1) % m]).normalized(), d1 = (ring[(i + 1) % m] - v).normalized();
+      const V2 d0 = (v - ring[(i + m - 1) % m]).normalized(),
+               d1 = (ring[(i + 1) % m] - v).normalized();
       const double turn = std::atan2(cross(d0, d1), d0.dot(d1));  // > 0: convex (CCW ring)
       if (turn <= 0) continue;
       const double a0 = std::atan2(-d0.x(), d0.y());  // outward normal of the incoming edge
@@ -227,10 +229,14 @@ inline Raster rasterise(const Layout& l, double r_m, double res_m) {
   for (const Ring& z : l.zones) {
     V2 zlo = z[0], zhi = z[0];
     for (const V2& p : z) zlo = zlo.cwiseMin(p), zhi = zhi.cwiseMax(p);
-    const int x0 = std::max(0, static_cast<int>(std::floor((zlo.x() - r_m - origin.x()) / res_m)) - 1);
-    const int x1 = std::min(nx - 1, static_cast<int>(std::floor((zhi.x() + r_m - origin.x()) / res_m)) + 1);
-    const int y0 = std::max(0, static_cast<int>(std::floor((zlo.y() - r_m - origin.y()) / res_m)) - 1);
-    const int y1 = std::min(ny - 1, static_cast<int>(std::floor((zhi.y() + r_m - origin.y()) / res_m)) + 1);
+    const int x0 =
+        std::max(0, static_cast<int>(std::floor((zlo.x() - r_m - origin.x()) / res_m)) - 1);
+    const int x1 =
+        std::min(nx - 1, static_cast<int>(std::floor((zhi.x() + r_m - origin.x()) / res_m)) + 1);
+    const int y0 =
+        std::max(0, static_cast<int>(std::floor((zlo.y() - r_m - origin.y()) / res_m)) - 1);
+    const int y1 =
+        std::min(ny - 1, static_cast<int>(std::floor((zhi.y() + r_m - origin.y()) / res_m)) + 1);
     for (int y = y0; y <= y1; ++y)
       for (int x = x0; x <= x1; ++x) {
         if (out.grid.is_blocked(x, y, 0)) continue;
@@ -242,11 +248,13 @@ inline Raster rasterise(const Layout& l, double r_m, double res_m) {
           const V2 sq[4] = {c0, c0 + V2(res_m, 0), c0 + V2(res_m, res_m), c0 + V2(0, res_m)};
           double ds = std::numeric_limits<double>::infinity();
           for (const V2& p : z)
-            if (p.x() >= c0.x() && p.x() <= c0.x() + res_m && p.y() >= c0.y() && p.y() <= c0.y() + res_m)
+            if (p.x() >= c0.x() && p.x() <= c0.x() + res_m && p.y() >= c0.y() &&
+                p.y() <= c0.y() + res_m)
               ds = 0;
           for (int e = 0; e < 4 && ds >= r_m; ++e)
             for (std::size_t i = 0; i < z.size(); ++i)
-              ds = std::min(ds, segment_segment_distance(sq[e], sq[(e + 1) % 4], z[i], z[(i + 1) % z.size()]));
+              ds = std::min(ds, segment_segment_distance(sq[e], sq[(e + 1) % 4], z[i],
+                                                         z[(i + 1) % z.size()]));
           blocked = ds < r_m;
         }
         if (blocked) out.grid.set_blocked(x, y, 0);

@@ -1,11 +1,11 @@
 // The conformance suite every registered planner passes: it reaches the goal, every segment of
 // its route is line-of-sight free on the inflated grid (clearance kept), the pitch limit holds,
 // unreachable / blocked / outside are reported as statuses, and the expansion limit stops it.
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <random>
 #include <string>
-
-#include <gtest/gtest.h>
 
 #include "skylane/planner/grid_line_of_sight.hpp"
 #include "skylane/planner/grid_search.hpp"
@@ -15,7 +15,10 @@ namespace {
 
 class Conformance : public ::testing::TestWithParam<std::string> {
  protected:
-  void SetUp() override { planner_ = make_planner(GetParam()); ASSERT_NE(planner_, nullptr); }
+  void SetUp() override {
+    planner_ = make_planner(GetParam());
+    ASSERT_NE(planner_, nullptr);
+  }
 
   SearchResult solve(SearchProblem sp) {
     sp.smoothing.turn_radius_m = 12;  // only lining-smoothed reads it
@@ -55,34 +58,31 @@ VoxelGrid walled_grid() {
       if (!(y >= 10 && y <= 12 && z >= 3 && z <= 5)) g.set_blocked(20, y, z);
   std::mt19937_64 rng(42);
   for (int i = 0; i < 300; ++i)
-    g.set_blocked(static_cast<int>(rng() % 40), static_cast<int>(rng() % 30), static_cast<int>(rng() % 10));
+    g.set_blocked(static_cast<int>(rng() % 40), static_cast<int>(rng() % 30),
+                  static_cast<int>(rng() % 10));
   for (const Cell c : {Cell{3, 5, 2}, Cell{35, 25, 6}}) g.set_blocked(c.x, c.y, c.z, false);
   return g;
 }
 
-TEST_P(Conformance, ReachesTheGoalThroughTheWindowKeepingClearance) {
+// Through the window, without and with a 45-degree pitch limit (on cubic voxels (1, 0, 1) is
+// then the steepest move left).
+TEST_P(Conformance, ReachesTheGoalKeepingClearanceAndPitch) {
   const VoxelGrid g = walled_grid();
-  SearchProblem sp;
-  sp.grid = &g;
-  sp.start = {3, 5, 2};
-  sp.goal = {35, 25, 6};
-  expect_route(g, sp, solve(sp));
-}
-
-TEST_P(Conformance, HonoursThePitchLimit) {
-  const VoxelGrid g = walled_grid();
-  SearchProblem sp;
-  sp.grid = &g;
-  sp.start = {3, 5, 2};
-  sp.goal = {35, 25, 6};
-  sp.max_pitch_rad = 45.0 * M_PI / 180;  // cubic voxels: (1, 0, 1) is the steepest move left
-  expect_route(g, sp, solve(sp));
+  for (double pitch_deg : {90.0, 45.0}) {
+    SearchProblem sp;
+    sp.grid = &g;
+    sp.start = {3, 5, 2};
+    sp.goal = {35, 25, 6};
+    sp.max_pitch_rad = pitch_deg * M_PI / 180;
+    expect_route(g, sp, solve(sp));
+  }
 }
 
 TEST_P(Conformance, FlatBandEightConnected) {
   VoxelGrid g(60, 50, 1, 2.0);
   std::mt19937_64 rng(9);
-  for (int i = 0; i < 600; ++i) g.set_blocked(static_cast<int>(rng() % 60), static_cast<int>(rng() % 50), 0);
+  for (int i = 0; i < 600; ++i)
+    g.set_blocked(static_cast<int>(rng() % 60), static_cast<int>(rng() % 50), 0);
   g.set_blocked(1, 1, 0, false);
   g.set_blocked(57, 46, 0, false);
   SearchProblem sp;

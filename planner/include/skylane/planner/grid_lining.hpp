@@ -9,9 +9,8 @@
 //                 of radius spec.turn_radius_m (or the largest that fits half of each leg),
 //                 halved until every sampled chord is free and within the pitch limit; below
 //                 spec.min_radius_m the corner stays sharp.
-#include <vector>
-
 #include <Eigen/Core>
+#include <vector>
 
 #include "skylane/planner/voxel_grid.hpp"
 
@@ -35,7 +34,8 @@ double polyline_length_m(const std::vector<Eigen::Vector3d>& pts);
 // pts: a polyline whose every segment is free and within max_pitch_rad (a grid path's cell
 // centres). Returns a polyline with the same endpoints, every segment free and within the
 // pitch limit, never longer than pts.
-std::vector<Eigen::Vector3d> line_path(const VoxelGrid& grid, const std::vector<Eigen::Vector3d>& pts,
+std::vector<Eigen::Vector3d> line_path(const VoxelGrid& grid,
+                                       const std::vector<Eigen::Vector3d>& pts,
                                        double max_pitch_rad);
 
 // pts: as returned by line_path. Returns the rounded, sampled polyline (same endpoints, every

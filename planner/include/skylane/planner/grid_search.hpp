@@ -18,14 +18,13 @@
 //                  an any-angle path whose every segment is line-of-sight free.
 //   lining-smoothed lining with its corners rounded into arcs of the turn radius (tighter only
 //                  where clearance forbids it), sampled into waypoints, every chord LoS-checked.
+#include <Eigen/Core>
 #include <cstdint>
 #include <functional>
 #include <memory>
 #include <string>
 #include <string_view>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "skylane/planner/grid_lining.hpp"
 #include "skylane/planner/voxel_grid.hpp"
@@ -59,27 +58,27 @@ struct SearchProblem {
   const VoxelGrid* grid = nullptr;
   Cell start, goal;
   Connectivity connectivity = Connectivity::k26;
-  Heuristic heuristic;                  // empty: octile_distance (inlined, fastest)
-  std::uint64_t max_expansions = 0;     // 0: the number of cells (every cell at most once for astar)
-  double epsilon = 0.5;                 // improved / weighted: cost <= (1 + epsilon) * optimal, >= 0
+  Heuristic heuristic;               // empty: octile_distance (inlined, fastest)
+  std::uint64_t max_expansions = 0;  // 0: the number of cells (every cell at most once for astar)
+  double epsilon = 0.5;              // improved / weighted: cost <= (1 + epsilon) * optimal, >= 0
   // improved / weighted: re-open closed nodes whose cost drops. With re-opening both bounds hold
   // for any admissible h (Pohl 1973); without, weighted's bound still holds for a consistent h
   // (Likhachev et al. 2003) and improved's is measured, not proven. Off is several times faster.
   bool reopen = true;
-  double anticipated_depth = 0;         // improved's N (moves); 0: Chebyshev cell distance
+  double anticipated_depth = 0;               // improved's N (moves); 0: Chebyshev cell distance
   double max_pitch_rad = 1.5707963267948966;  // |pitch| limit of every move and segment
-  SmoothingSpec smoothing;              // lining-smoothed only
+  SmoothingSpec smoothing;                    // lining-smoothed only
 };
 
 struct SearchResult {
   SearchStatus status = SearchStatus::kUnreachable;
   std::vector<Cell> cells;  // the search's own path start..goal: unit moves, or (lining) the
                             // lazy Theta* vertices before tightening
-  std::vector<Eigen::Vector3d> waypoints_m;   // (n) ENU: cell centres, or the any-angle points
+  std::vector<Eigen::Vector3d> waypoints_m;  // (n) ENU: cell centres, or the any-angle points
   double length_m = 0;       // length of waypoints_m (for grid planners: the path cost)
   double grid_length_m = 0;  // cost of `cells` (lining: their polyline length)
   std::uint64_t expansions = 0;
-  double time_s = 0;         // wall time of solve()
+  double time_s = 0;  // wall time of solve()
 };
 
 // A planner keeps its scratch memory (dense per-cell arrays with generation stamps) between

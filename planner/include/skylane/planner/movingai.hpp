@@ -10,8 +10,8 @@
 #include <vector>
 
 #include "skylane/planner/grid_search.hpp"
-#include "skylane/planner/voxel_grid.hpp"
 #include "skylane/planner/result.hpp"
+#include "skylane/planner/voxel_grid.hpp"
 
 namespace skylane::planner {
 
