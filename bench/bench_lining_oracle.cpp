@@ -1,7 +1,8 @@
 // The full oracle set: 200 random zone layouts (1-10 zones, convex and concave, trips 1-5 km,
 // 2 m grid, 20 m clearance): the excess length of lining, lining-smoothed and astar over the
 // exact shortest path (tests/planner/plane_oracle.hpp), its distribution, and the times.
-// Run: ./build/bench/bench_lining_oracle [--benchmark_filter=...]   (about 15-30 min on 2 cores)
+// Run: ./build/bench/bench_lining_oracle --benchmark_filter='BM_LiningOracle/200/0/1'
+// or the two halves in parallel: filters 'BM_LiningOracle/200/0/2' and 'BM_LiningOracle/200/1/2'.
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
@@ -26,20 +27,29 @@ void print_distribution(const char* name, std::vector<double> v, const char* uni
               q(0.5), q(0.95), q(0.99), v.back(), unit);
 }
 
+// Args: layouts, shard, shards. Layout i (the i-th feasible one of the seeded sequence) is run
+// by shard i % shards, so two shards in two processes split the set; every layout prints one
+// CSV row as it completes (layout,zones,trip_m,oracle_m,lining_excess_m,smoothed_excess_m,
+// astar_excess_m,clearance_m,lining_ms,astar_ms).
 void BM_LiningOracle(benchmark::State& state) {
   const int layouts = static_cast<int>(state.range(0));
+  const int shard = static_cast<int>(state.range(1)), shards = static_cast<int>(state.range(2));
   for (auto _ : state) {
     std::mt19937_64 rng(5150);
     auto lining = planner::make_planner("lining");
     auto astar = planner::make_planner("astar");
     std::vector<double> ex_lin, ex_sm, ex_a, t_lin, t_a, clear;
-    int done = 0, over = 0;
+    int done = 0, over = 0, index = -1;
     while (done < layouts) {
       test::oracle::Layout l = test::oracle::random_layout(rng, 1000, 5000, 20.0);
       const test::oracle::Raster ras = test::oracle::rasterise(l, 20.0, 2.0);
       l.goal = ras.goal;
       const double truth = test::oracle::shortest_path(l, 20.0);
       if (!std::isfinite(truth)) continue;
+      if (++index % shards != shard) {
+        ++done;
+        continue;
+      }
       planner::SearchProblem sp;
       sp.grid = &ras.grid;
       sp.connectivity = planner::Connectivity::k8;
@@ -63,6 +73,10 @@ void BM_LiningOracle(benchmark::State& state) {
               d, test::oracle::segment_polygon_distance(sm[i - 1].head<2>(), sm[i].head<2>(), z));
       clear.push_back(d);
       over += ex_lin.back() > 15 || ex_sm.back() > 15;
+      std::printf("%d,%zu,%.1f,%.3f,%.3f,%.3f,%.3f,%.3f,%.1f,%.1f\n", index, l.zones.size(),
+                  l.goal.norm(), truth, ex_lin.back(), ex_sm.back(), ex_a.back(), d, t_lin.back(),
+                  t_a.back());
+      std::fflush(stdout);
       ++done;
     }
     std::printf(
@@ -79,7 +93,12 @@ void BM_LiningOracle(benchmark::State& state) {
     state.counters["over_15m"] = over;
   }
 }
-BENCHMARK(BM_LiningOracle)->Arg(200)->Iterations(1)->Unit(benchmark::kSecond);
+BENCHMARK(BM_LiningOracle)
+    ->Args({200, 0, 1})
+    ->Args({200, 0, 2})
+    ->Args({200, 1, 2})
+    ->Iterations(1)
+    ->Unit(benchmark::kSecond);
 
 }  // namespace
 
