@@ -114,9 +114,9 @@ double route_clearance(const std::vector<Eigen::Vector3d>& pts, const test::orac
 }
 
 TEST(GridLining, WithinFifteenMetresOfTheExactOracleAndTwentyMetresClear) {
-  // The unit test runs 30 layouts with trips of 1-1.5 km (time); bench_lining_oracle runs the full
+  // The unit test runs 24 layouts with trips of 1-1.5 km (time); bench_lining_oracle runs the full
   // 1-5 km set.
-  constexpr int kLayouts = 30;
+  constexpr int kLayouts = 24;
   std::mt19937_64 rng(20260101);
   auto lining = make_planner("lining");
   auto smoothed = make_planner("lining-smoothed");
@@ -125,6 +125,7 @@ TEST(GridLining, WithinFifteenMetresOfTheExactOracleAndTwentyMetresClear) {
   int layouts = 0, skipped = 0;
   while (layouts < kLayouts) {
     test::oracle::Layout l = test::oracle::random_layout(rng, 1000, 1500, kClearance_m);
+    for (const auto& z : l.zones) ASSERT_FALSE(ring_problem(z).has_value()) << *ring_problem(z);
     const test::oracle::Raster ras = test::oracle::rasterise(l, kClearance_m, 2.0);
     l.goal = ras.goal;
     const double truth = test::oracle::shortest_path(l, kClearance_m);

@@ -93,7 +93,8 @@ inline double uniform(std::mt19937_64& rng, double lo, double hi) {
 }
 
 // 1-10 zones, convex (vertices on a circle) or concave (star-shaped, radii 35-100 %), 3-12
-// vertices, radius 40-300 m, placed along a trip of trip_min_m..trip_max_m; start and goal keep
+// vertices (simple: star-shaped around their centre), radius 40-300 m, placed along a trip of
+// trip_min_m..trip_max_m; start and goal keep
 // >= r + 10 m from every zone.
 inline Layout random_layout(std::mt19937_64& rng, double trip_min_m, double trip_max_m,
                             double r_m) {
@@ -112,6 +113,11 @@ inline Layout random_layout(std::mt19937_64& rng, double trip_min_m, double trip
     std::vector<double> ang(m);
     for (auto& a : ang) a = uniform(rng, 0, 2 * M_PI);
     std::sort(ang.begin(), ang.end());
+    // Every angular gap < pi keeps c in the kernel: each edge then lies in its own wedge around
+    // c and the ring is simple (a gap > pi lets the closing edge cross the others).
+    double max_gap = 2 * M_PI - (ang.back() - ang.front());
+    for (int i = 1; i < m; ++i) max_gap = std::max(max_gap, ang[i] - ang[i - 1]);
+    if (max_gap >= 0.95 * M_PI) continue;
     Ring ring;
     for (int i = 0; i < m; ++i) {
       const double rr = convex ? radius : radius * uniform(rng, 0.35, 1.0);
@@ -122,7 +128,6 @@ inline Layout random_layout(std::mt19937_64& rng, double trip_min_m, double trip
     if (area < 100.0 || point_polygon_distance(l.start, ring) < r_m + 10 ||
         point_polygon_distance(l.goal, ring) < r_m + 10)
       continue;
-    // Angular gaps > pi make a non-simple-looking sliver; fine, but keep triangles fat.
     l.zones.push_back(ring);
   }
   return l;
