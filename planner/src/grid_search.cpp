@@ -504,7 +504,8 @@ class SearchPlanner final : public GridPlanner {
     if (kind_ == Kind::kLining || kind_ == Kind::kSmoothed) {
       r.waypoints_m = line_path(grid, r.waypoints_m, p.max_pitch_rad);
       if (kind_ == Kind::kSmoothed)
-        r.waypoints_m = round_corners(grid, r.waypoints_m, p.smoothing, p.max_pitch_rad);
+        r.waypoints_m =
+            round_corners(grid, r.waypoints_m, p.smoothing, p.max_pitch_rad, &r.min_arc_radius_m);
       r.length_m = polyline_length_m(r.waypoints_m);
     } else {
       r.length_m = r.grid_length_m;

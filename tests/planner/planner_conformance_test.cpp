@@ -43,6 +43,7 @@ class Conformance : public ::testing::TestWithParam<std::string> {
       len += (b - a).norm();
     }
     EXPECT_NEAR(len, r.length_m, 1e-6);
+    if (GetParam() != "lining-smoothed") EXPECT_TRUE(std::isinf(r.min_arc_radius_m));
     EXPECT_GT(r.expansions, 0u);
     EXPECT_GE(r.time_s, 0);
   }

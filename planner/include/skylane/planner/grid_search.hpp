@@ -21,6 +21,7 @@
 #include <Eigen/Core>
 #include <cstdint>
 #include <functional>
+#include <limits>
 #include <memory>
 #include <string>
 #include <string_view>
@@ -77,6 +78,9 @@ struct SearchResult {
   std::vector<Eigen::Vector3d> waypoints_m;  // (n) ENU: cell centres, or the any-angle points
   double length_m = 0;       // length of waypoints_m (for grid planners: the path cost)
   double grid_length_m = 0;  // cost of `cells` (lining: their polyline length)
+  // lining-smoothed: the smallest arc radius used (m); below the spec's turn radius the UAV must
+  // slow down at that corner. +inf when no corner was rounded (and for every other planner).
+  double min_arc_radius_m = std::numeric_limits<double>::infinity();
   std::uint64_t expansions = 0;
   double time_s = 0;  // wall time of solve()
 };
