@@ -236,6 +236,29 @@ struct SearchOptions {
   std::uint64_t limit = 0;
 };
 
+// Pops the best open node, closes it, and offers each allowed neighbour its cost through it;
+// on_improved(popped, v, ng, open, move) runs for every neighbour whose g dropped (after its
+// move was recorded) and must push it.
+template <class F>
+void expand_top(const Context& c, Space& s, bool reopen, std::uint64_t& expansions,
+                F&& on_improved) {
+  const Entry e = s.pop();
+  s.nodes[e.idx].closed = 1;
+  ++expansions;
+  const Cell uc = c.cell_of(e.idx);
+  const std::uint32_t mask = c.free_mask(e.idx, uc);
+  for (std::size_t mi = 0; mi < c.moves.size(); ++mi) {
+    const Move& m = c.moves[mi];
+    if ((m.need & ~mask) != 0) continue;
+    const auto v = static_cast<std::uint32_t>(e.idx + m.didx);
+    const double ng = e.g + m.cost_m;
+    bool open = false;
+    if (!s.offer(v, ng, reopen, open)) continue;
+    s.nodes[v].dir = static_cast<std::uint8_t>(mi);
+    on_improved(e, uc, v, ng, open, m);
+  }
+}
+
 // One-directional best-first search from `root` to `target` in space s.
 template <class H>
 SearchStatus search_one(const Context& c, Space& s, std::uint32_t root, std::uint32_t target,
@@ -256,27 +279,15 @@ SearchStatus search_one(const Context& c, Space& s, std::uint32_t root, std::uin
   }
   while (!s.empty()) {
     if (s.top().idx == target) return SearchStatus::kFound;
-    const Entry e = s.pop();
-    Node& u = s.nodes[e.idx];
     if (expansions >= o.limit) return SearchStatus::kLimit;
-    u.closed = 1;
-    ++expansions;
-    const Cell uc = c.cell_of(e.idx);
-    const std::uint32_t mask = c.free_mask(e.idx, uc);
-    const std::uint32_t du = dyn ? s.depth[e.idx] + 1 : 0;
-    for (std::size_t mi = 0; mi < c.moves.size(); ++mi) {
-      const Move& m = c.moves[mi];
-      if ((m.need & ~mask) != 0) continue;
-      const auto v = static_cast<std::uint32_t>(e.idx + m.didx);
-      const double ng = e.g + m.cost_m;
-      bool open = false;
-      if (!s.offer(v, ng, o.reopen, open)) continue;
-      Node& nv = s.nodes[v];
-      nv.dir = static_cast<std::uint8_t>(mi);
-      if (dyn) s.depth[v] = du;
-      s.push_or_decrease(Entry{ng + weight(du) * h(uc.x + m.dx, uc.y + m.dy, uc.z + m.dz), ng, v},
-                         open);
-    }
+    const std::uint32_t du = dyn ? s.depth[s.top().idx] + 1 : 0;
+    expand_top(
+        c, s, o.reopen, expansions,
+        [&](const Entry&, const Cell& uc, std::uint32_t v, double ng, bool open, const Move& m) {
+          if (dyn) s.depth[v] = du;
+          s.push_or_decrease(
+              Entry{ng + weight(du) * h(uc.x + m.dx, uc.y + m.dy, uc.z + m.dz), ng, v}, open);
+        });
   }
   return SearchStatus::kUnreachable;
 }
@@ -376,29 +387,18 @@ SearchStatus search_bidir(const Context& c, Space& sf, Space& sb, std::uint32_t 
   sb.push_or_decrease(Entry{hb(g0.x, g0.y, g0.z), 0, goal}, false);
   mu = kInf;
   auto expand = [&](Space& s, Space& other, auto& h) {
-    const Entry e = s.pop();
-    Node& u = s.nodes[e.idx];
-    u.closed = 1;
-    ++expansions;
-    const Cell uc = c.cell_of(e.idx);
-    const std::uint32_t mask = c.free_mask(e.idx, uc);
-    for (std::size_t mi = 0; mi < c.moves.size(); ++mi) {
-      const Move& m = c.moves[mi];
-      if ((m.need & ~mask) != 0) continue;
-      const auto v = static_cast<std::uint32_t>(e.idx + m.didx);
-      const double ng = e.g + m.cost_m;
-      bool open = false;
-      if (!s.offer(v, ng, false, open)) continue;
-      s.nodes[v].dir = static_cast<std::uint8_t>(mi);
-      if (other.seen(v)) {
-        const double cand = ng + other.nodes[v].g;
-        if (cand < mu) {
-          mu = cand;
-          meet = v;
-        }
-      }
-      s.push_or_decrease(Entry{ng + h(uc.x + m.dx, uc.y + m.dy, uc.z + m.dz), ng, v}, open);
-    }
+    expand_top(
+        c, s, false, expansions,
+        [&](const Entry&, const Cell& uc, std::uint32_t v, double ng, bool open, const Move& m) {
+          if (other.seen(v)) {
+            const double cand = ng + other.nodes[v].g;
+            if (cand < mu) {
+              mu = cand;
+              meet = v;
+            }
+          }
+          s.push_or_decrease(Entry{ng + h(uc.x + m.dx, uc.y + m.dy, uc.z + m.dz), ng, v}, open);
+        });
   };
   for (;;) {
     if (sf.empty() || sb.empty()) break;
