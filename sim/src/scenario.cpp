@@ -36,8 +36,8 @@ namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kDegToRad = 0.017453292519943295;
-constexpr std::size_t kMaxRingVertices = 100000;  // ring_problem is O(n^2)
-constexpr double kMaxVoxels = 4e9;                // area x height / resolution^3
+constexpr std::size_t kMaxRingVertices = kMaxZoneVertices;  // ring_problem is O(n^2)
+constexpr double kMaxVoxels = 4e9;                          // area x height / resolution^3
 
 // ---------------------------------------------------------------------------------------------
 // Error collection: every message "file:line:column: field: what".
@@ -1636,6 +1636,40 @@ Result<Scenario> load_root(YAML::Node root, const std::filesystem::path& file,
 }
 
 }  // namespace
+
+std::optional<std::string> zone_problem(const planner::NoFlyZone& z, const planner::Area& area) {
+  auto finite = [](double v) { return std::isfinite(v); };
+  auto ring_issue = [&](const planner::Ring& r, const char* what) -> std::optional<std::string> {
+    if (r.size() > kMaxZoneVertices) {
+      return std::string(what) + ": too many vertices (" + std::to_string(r.size()) + ", at most " +
+             std::to_string(kMaxZoneVertices) + ")";
+    }
+    for (const auto& p : r) {
+      if (!finite(p.x()) || !finite(p.y())) return std::string(what) + ": non-finite vertex";
+    }
+    if (auto why = planner::ring_problem(r)) return std::string(what) + ": " + *why;
+    return std::nullopt;
+  };
+  if (z.shape == planner::NoFlyZone::Shape::kPolygon) {
+    if (auto why = ring_issue(z.polygon.outer, "outer ring")) return why;
+    for (const auto& h : z.polygon.holes) {
+      if (auto why = ring_issue(h, "hole")) return why;
+    }
+  } else {
+    if (!finite(z.center_m.x()) || !finite(z.center_m.y())) return "non-finite circle centre";
+    if (!(finite(z.radius_m) && z.radius_m > 0)) return "radius must be > 0";
+  }
+  if (!(finite(z.floor_m) && z.floor_m >= 0)) return "floor must be >= 0";
+  if (!(z.ceiling_m > z.floor_m) || std::isnan(z.ceiling_m)) {
+    return "floor (" + fmt(z.floor_m) + " m) must be below the ceiling (" + fmt(z.ceiling_m) +
+           " m)";
+  }
+  if (z.active && !(z.active->start_s >= 0 && z.active->end_s > z.active->start_s)) {
+    return "time window must have 0 <= start < end";
+  }
+  if (!zone_overlaps_area(z, area)) return "zone lies entirely outside the area";
+  return std::nullopt;
+}
 
 Result<Scenario> load_scenario_text(const std::string& yaml, const std::filesystem::path& file,
                                     const Overrides& overrides) {

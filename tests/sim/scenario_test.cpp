@@ -513,3 +513,41 @@ TEST(ScenarioSeeds, DerivedPerStreamAndExplicitWins) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST(ZoneProblem, SameRulesOutsideTheFile) {
+  using skylane::planner::NoFlyZone;
+  using skylane::sim::zone_problem;
+  const skylane::planner::Area area{-1000, -1000, 1000, 1000, 150};
+  NoFlyZone z;
+  z.polygon.outer = {{0, 0}, {100, 0}, {100, 100}, {0, 100}};
+  z.ceiling_m = 120;
+  EXPECT_FALSE(zone_problem(z, area));
+  auto bow = z;
+  bow.polygon.outer = {{0, 0}, {100, 100}, {100, 0}, {0, 100}};
+  EXPECT_TRUE(zone_problem(bow, area));
+  auto nan = z;
+  nan.polygon.outer[1].x() = std::nan("");
+  EXPECT_EQ(zone_problem(nan, area).value_or(""), "outer ring: non-finite vertex");
+  auto huge = z;
+  huge.polygon.outer.assign(1'000'000, {0, 0});
+  EXPECT_NE(zone_problem(huge, area).value_or("").find("too many vertices"), std::string::npos);
+  auto upside = z;
+  upside.floor_m = 130;
+  EXPECT_TRUE(zone_problem(upside, area));
+  auto far = z;
+  for (auto& p : far.polygon.outer) p.x() += 5000;
+  EXPECT_EQ(zone_problem(far, area).value_or(""), "zone lies entirely outside the area");
+  NoFlyZone c;
+  c.shape = NoFlyZone::Shape::kCircle;
+  c.radius_m = 0;
+  EXPECT_EQ(zone_problem(c, area).value_or(""), "radius must be > 0");
+  c.radius_m = 50;
+  c.active = skylane::planner::TimeWindow{100, 50};
+  EXPECT_TRUE(zone_problem(c, area));
+  c.active = skylane::planner::TimeWindow{100, 500};
+  EXPECT_FALSE(zone_problem(c, area));
+}
+
+}  // namespace

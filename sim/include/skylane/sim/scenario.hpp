@@ -4,6 +4,7 @@
 #include <Eigen/Core>
 #include <cstdint>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <utility>
@@ -74,6 +75,13 @@ std::uint64_t derive_seed(std::uint64_t scenario_seed, std::string_view stream);
 
 // Reads, validates and fully resolves a scenario file (GeoJSON imports read, procedural city
 // generated). Errors read "file:line:column: field.path: what is wrong".
+// Why a no-fly zone built outside a scenario file (a DDS zone-add command, say) is unusable, or
+// nullopt: non-finite values, more than kMaxZoneVertices vertices, a ring that is not simple
+// (planner::ring_problem, outer and holes), radius <= 0, floor < 0 or not below the ceiling, an
+// empty or inverted time window, or a zone wholly outside `area`. The same rules as the loader's.
+inline constexpr std::size_t kMaxZoneVertices = 100000;
+std::optional<std::string> zone_problem(const planner::NoFlyZone& zone, const planner::Area& area);
+
 // At most kMaxErrors are listed (then "... and N more"), one per line in the message.
 inline constexpr int kMaxErrors = 50;
 Result<Scenario> load_scenario(const std::filesystem::path& file, const Overrides& overrides = {});
