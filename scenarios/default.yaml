@@ -85,7 +85,7 @@ fleet:                   # the random flights
   departures: uniform    # uniform | poisson (exponential gaps with the same mean rate)
   cruise_speed_mps: [8, 15]     # cruise speed drawn from [min, max] (m/s), max <= uav.max_speed_mps
   min_trip_m: 500        # minimum straight-line origin-destination distance (m)
-  planner: lining-smoothed      # planner name (see `skylane plan --help`)
+  planner: lining-smoothed      # astar | improved | bidirectional | lining | lining-smoothed | weighted
 
 uav:                     # the UAV model, shared by all flights
   radius_m: 0.5          # body radius (m): buildings are inflated by it

@@ -37,7 +37,11 @@ namespace {
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kDegToRad = 0.017453292519943295;
 constexpr std::size_t kMaxRingVertices = kMaxZoneVertices;  // ring_problem is O(n^2)
-constexpr double kMaxVoxels = 4e9;                          // area x height / resolution^3
+// The planner names of planner/ (the planner issue's contract, the paper's Table III and
+// baselines).
+constexpr std::string_view kPlannerNames[] = {"astar",  "improved",        "bidirectional",
+                                              "lining", "lining-smoothed", "weighted"};
+constexpr double kMaxVoxels = 4e9;  // area x height / resolution^3
 
 // ---------------------------------------------------------------------------------------------
 // Error collection: every message "file:line:column: field: what".
@@ -1355,7 +1359,18 @@ void Loader::read_fleet(const Map& top) {
     }
   }
   m.number("min_trip_m", f.min_trip_m, kNonNegative);
-  m.string("planner", f.planner);
+  if (m.has("planner")) {
+    std::string name;
+    m.string("planner", name);
+    if (std::find(std::begin(kPlannerNames), std::end(kPlannerNames), name) !=
+        std::end(kPlannerNames)) {
+      f.planner = name;
+    } else if (!name.empty()) {
+      std::string list;
+      for (auto n : kPlannerNames) list += (list.empty() ? "" : ", ") + std::string(n);
+      m.error("planner", "unknown planner '" + name + "' (one of " + list + ")");
+    }
+  }
   // Cross-field rules on the values that parsed (the others keep their defaults).
   if (f.cruise_speed_max_mps > s_.uav.max_speed_mps) {
     m.error("cruise_speed_mps", "max cruise speed " + fmt(f.cruise_speed_max_mps) +

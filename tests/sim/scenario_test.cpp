@@ -421,6 +421,10 @@ TEST(ScenarioErrors, EnumsAndShapes) {
                 "  - {center_m: [0, 0], radius_m: 5, polygon_m: [[0, 0], [1, 0], [0, 1]]}\n");
   EXPECT_HAS(e, "t.yaml:3:17: echelon_policy: must be single, heading, length or conflict-aware");
   EXPECT_HAS(e, "t.yaml:4:19: avoidance.mode: must be none or circular, got 'swerve'");
+  const auto e2 = errors_of(kBase + "fleet: {planner: a-star}\n");
+  EXPECT_HAS(e2,
+             "t.yaml:3:18: fleet.planner: unknown planner 'a-star' (one of astar, improved, "
+             "bidirectional, lining, lining-smoothed, weighted)");
   EXPECT_HAS(e, "t.yaml:6:5: zones[0]: needs a shape");
   EXPECT_HAS(e, "t.yaml:7:5: zones[1]: give only one shape");
 }
