@@ -47,8 +47,8 @@ struct Scenario {
   planner::AirspaceSpec airspace;
   bool procedural = false;
   ProceduralCity city;                    // when procedural
-  std::filesystem::path city_file;        // when from GeoJSON (absolute)
-  double default_building_height_m = 10;  // GeoJSON features with neither height nor levels
+  std::filesystem::path city_file;        // when from GeoJSON or OSM (resolved path)
+  double default_building_height_m = 10;  // imported footprints with neither height nor levels
   double level_height_m = 3;              // metres per `building:levels`
   traffic::FleetSpec fleet;
   traffic::UavModel uav;
@@ -73,8 +73,6 @@ using Overrides = std::vector<std::pair<std::string, std::string>>;
 // splitmix64 of the seed mixed with a 64-bit FNV-1a hash of the name. Stable across builds.
 std::uint64_t derive_seed(std::uint64_t scenario_seed, std::string_view stream);
 
-// Reads, validates and fully resolves a scenario file (GeoJSON imports read, procedural city
-// generated). Errors read "file:line:column: field.path: what is wrong".
 // Why a no-fly zone built outside a scenario file (a DDS zone-add command, say) is unusable, or
 // nullopt: non-finite values, more than kMaxZoneVertices vertices, a ring that is not simple
 // (planner::ring_problem, outer and holes), radius <= 0, floor < 0 or not below the ceiling, an
@@ -84,6 +82,10 @@ std::optional<std::string> zone_problem(const planner::NoFlyZone& zone, const pl
 
 // At most kMaxErrors are listed (then "... and N more"), one per line in the message.
 inline constexpr int kMaxErrors = 50;
+
+// Reads, validates and fully resolves a scenario file (GeoJSON / OSM / ED-269 imports read,
+// procedural city generated). Errors read "file:line:column: field.path: what is wrong", in
+// file order; a file that cannot be opened gives "file: cannot open ...".
 Result<Scenario> load_scenario(const std::filesystem::path& file, const Overrides& overrides = {});
 
 // Same from YAML text; `file` names it in messages and its folder resolves relative paths.
