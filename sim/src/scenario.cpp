@@ -1220,7 +1220,12 @@ void Loader::read_ed269_zones(const Map& entry, const std::filesystem::path& fil
         z.polygon = std::move(*poly);
       } else if (type == "Circle") {
         const YAML::Node cn = child(hp, "center");
-        auto r = as_number(c, child(hp, "radius"), join(hf, "radius"), kPositive);
+        const YAML::Node rn = child(hp, "radius");
+        if (!rn.IsDefined()) {
+          c.error(hp, join(hf, "radius"), "required key is missing");
+          continue;
+        }
+        auto r = as_number(c, rn, join(hf, "radius"), kPositive);
         if (!cn.IsSequence() || cn.size() != 2) {
           c.error(hp, join(hf, "center"), "expected [lon, lat]");
           continue;
