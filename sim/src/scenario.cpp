@@ -311,7 +311,7 @@ class Map {
     }
     std::set<std::string> seen;
     for (auto it = node_.begin(); it != node_.end(); ++it) {
-      const YAML::Node& k = it->first;
+      const YAML::Node k = it->first;  // a copy: it-> yields a temporary
       if (!k.IsScalar()) {
         c_.error(k, path_.empty() ? "(top level)" : path_, "keys must be plain names");
         continue;
