@@ -18,6 +18,8 @@ enum class PlanStatus : std::uint8_t {
   kUnreachable,      // no path inside the echelon
   kBadEchelon,       // echelon index out of range
   kSearchLimit,      // the expansion limit was reached
+  kInvalid,          // the finished route failed the clearance check (a planner bug)
+  kUnknownPlanner,   // no planner of that name
 };
 
 struct Route {
@@ -32,6 +34,7 @@ struct Route {
   std::uint64_t expansions = 0;  // search nodes expanded (0 when the straight leg was clear)
   double plan_time_s = 0;        // wall time spent planning (not part of any deterministic output)
   bool straight = false;         // the straight cruise leg was clear (no search)
+  std::string detail;            // why, when status != kOk
 };
 
 }  // namespace skylane::planner

@@ -1,0 +1,259 @@
+#include "skylane/planner/route_planner.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <map>
+
+#include "skylane/planner/geodesy.hpp"
+#include "skylane/planner/grid_search.hpp"
+#include "skylane/planner/line_of_sight.hpp"
+#include "skylane/planner/route_validator.hpp"
+
+namespace skylane::planner {
+namespace {
+
+constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
+
+// The grid's (x, y) columns as geodetic coordinates: every echelon grid of one airspace shares
+// the same horizontal lattice, so one table serves them all.
+struct ColumnTable {
+  int nx = 0, ny = 0;
+  double res_m = 0;
+  Eigen::Vector3d origin_m{0, 0, 0};
+  std::vector<geo::LatLon> lat_lon;  // (ny x nx), x fastest
+
+  bool matches(const VoxelGrid& g) const {
+    return g.nx == nx && g.ny == ny && g.res_m == res_m && g.origin_m.x() == origin_m.x() &&
+           g.origin_m.y() == origin_m.y();
+  }
+};
+
+Cell cell_of(const VoxelGrid& g, const Eigen::Vector3d& p) {
+  const Eigen::Vector3d q = (p - g.origin_m) / g.res_m;
+  return {static_cast<int>(std::floor(q.x())), static_cast<int>(std::floor(q.y())),
+          static_cast<int>(std::floor(q.z()))};
+}
+
+}  // namespace
+
+const char* to_string(PlanStatus s) {
+  switch (s) {
+    case PlanStatus::kOk: return "ok";
+    case PlanStatus::kStartBlocked: return "start-blocked";
+    case PlanStatus::kGoalBlocked: return "goal-blocked";
+    case PlanStatus::kOutsideMap: return "outside-map";
+    case PlanStatus::kUnreachable: return "unreachable";
+    case PlanStatus::kBadEchelon: return "bad-echelon";
+    case PlanStatus::kSearchLimit: return "search-limit";
+    case PlanStatus::kInvalid: return "invalid";
+    case PlanStatus::kUnknownPlanner: return "unknown-planner";
+  }
+  return "?";
+}
+
+struct RoutePlanner::Impl {
+  const Airspace* airspace;
+  RoutePlannerOptions opt;
+  LocalFrame frame;
+  RouteValidator validator;
+  std::map<std::string, std::unique_ptr<GridPlanner>, std::less<>> planners;
+  ColumnTable columns;
+
+  Impl(const Airspace& a, RoutePlannerOptions o)
+      : airspace(&a), opt(o), frame(a.spec().origin), validator(a) {}
+
+  GridPlanner* planner(std::string_view name) {
+    auto it = planners.find(name);
+    if (it != planners.end()) return it->second.get();
+    auto p = make_planner(name);
+    if (!p) return nullptr;
+    return planners.emplace(std::string(name), std::move(p)).first->second.get();
+  }
+
+  const ColumnTable& columns_for(const VoxelGrid& g) {
+    if (columns.matches(g)) return columns;
+    columns.nx = g.nx;
+    columns.ny = g.ny;
+    columns.res_m = g.res_m;
+    columns.origin_m = g.origin_m;
+    columns.lat_lon.resize(static_cast<std::size_t>(g.nx) * g.ny);
+    for (int y = 0; y < g.ny; ++y) {
+      for (int x = 0; x < g.nx; ++x) {
+        const Eigen::Vector3d c = g.center(x, y, 0);
+        const Geodetic geo = frame.to_geodetic({c.x(), c.y(), 0.0});
+        columns.lat_lon[static_cast<std::size_t>(y) * g.nx + x] = {geo.lat_deg, geo.lon_deg};
+      }
+    }
+    return columns;
+  }
+};
+
+RoutePlanner::RoutePlanner(const Airspace& airspace, RoutePlannerOptions options)
+    : impl_(std::make_unique<Impl>(airspace, options)) {}
+RoutePlanner::RoutePlanner(RoutePlanner&&) noexcept = default;
+RoutePlanner::~RoutePlanner() = default;
+
+const LocalFrame& RoutePlanner::frame() const { return impl_->frame; }
+
+Route RoutePlanner::plan(const RouteRequest& req) {
+  const auto t0 = std::chrono::steady_clock::now();
+  Impl& im = *impl_;
+  const AirspaceSpec& spec = im.airspace->spec();
+  Route route;
+  route.planner = req.planner;
+  route.echelon = req.echelon;
+  auto finish = [&](PlanStatus s, std::string detail) {
+    route.status = s;
+    route.detail = std::move(detail);
+    route.plan_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return route;
+  };
+
+  GridPlanner* planner = im.planner(req.planner);
+  if (planner == nullptr) return finish(PlanStatus::kUnknownPlanner, "unknown planner '" + req.planner + "'");
+  if (req.echelon < 0 || req.echelon >= static_cast<int>(spec.echelons.size())) {
+    return finish(PlanStatus::kBadEchelon, "echelon " + std::to_string(req.echelon) +
+                                               " does not exist (the scenario has " +
+                                               std::to_string(spec.echelons.size()) + ")");
+  }
+  const Area& area = spec.area;
+  auto inside = [&](const Eigen::Vector2d& p) {
+    return p.x() >= area.min_e_m && p.x() <= area.max_e_m && p.y() >= area.min_n_m &&
+           p.y() <= area.max_n_m;
+  };
+  if (!inside(req.origin_m)) return finish(PlanStatus::kOutsideMap, "the origin is outside the area");
+  if (!inside(req.destination_m)) {
+    return finish(PlanStatus::kOutsideMap, "the destination is outside the area");
+  }
+
+  const auto grid_hold = im.airspace->grid_for_echelon(req.echelon, req.t_s);
+  const VoxelGrid& grid = *grid_hold;
+  // Cruise in the grid layer nearest the middle of the band.
+  const Echelon& band = spec.echelons[static_cast<std::size_t>(req.echelon)];
+  const double mid_m = 0.5 * (band.floor_m + band.ceiling_m);
+  const int kz = std::clamp(static_cast<int>(std::floor((mid_m - grid.origin_m.z()) / grid.res_m)), 0,
+                            grid.nz - 1);
+  const double cruise_z = grid.center(0, 0, kz).z();
+  const Eigen::Vector3d o_ground(req.origin_m.x(), req.origin_m.y(), 0.0);
+  const Eigen::Vector3d d_ground(req.destination_m.x(), req.destination_m.y(), 0.0);
+  const Eigen::Vector3d o_c(o_ground.x(), o_ground.y(), cruise_z);
+  const Eigen::Vector3d d_c(d_ground.x(), d_ground.y(), cruise_z);
+  const Cell start = cell_of(grid, o_c);
+  const Cell goal = cell_of(grid, d_c);
+
+  if (!im.airspace->column_free(req.origin_m, 0.0, cruise_z, req.t_s) ||
+      grid.is_blocked(start.x, start.y, start.z)) {
+    return finish(PlanStatus::kStartBlocked,
+                  "the climb column at the origin is blocked (building, zone or its buffer)");
+  }
+  if (!im.airspace->column_free(req.destination_m, 0.0, cruise_z, req.t_s) ||
+      grid.is_blocked(goal.x, goal.y, goal.z)) {
+    return finish(PlanStatus::kGoalBlocked,
+                  "the descent column at the destination is blocked (building, zone or its buffer)");
+  }
+
+  std::vector<Eigen::Vector3d> cruise;
+  if (im.opt.straight_first && segment_free(grid, o_c, d_c)) {
+    cruise = {o_c, d_c};
+    route.straight = true;
+  } else {
+    SearchProblem prob;
+    prob.grid = &grid;
+    prob.start = start;
+    prob.goal = goal;
+    prob.connectivity = grid.nz == 1 ? Connectivity::k8 : Connectivity::k26;
+    prob.max_expansions = im.opt.max_expansions;
+    prob.epsilon = im.opt.epsilon;
+    prob.max_pitch_rad = im.opt.max_pitch_rad;
+    prob.smoothing.turn_radius_m = turn_radius_m(req.cruise_speed_mps, im.opt.bank_rad);
+    if (im.opt.heuristic == HeuristicKind::kHaversine) {
+      // The admissible Haversine bound of the ground track, combined with the height change.
+      // x 0.999999: the ENU move cost is a chord in the tangent plane and the bound a geodesic on
+      // the ellipsoid; over the few km of a city the two differ by < 1e-7 relative (s^2 / 24R^2),
+      // so the scaled bound stays a lower bound of every move's cost (admissible and consistent).
+      const ColumnTable& cols = im.columns_for(grid);
+      const double res = grid.res_m;
+      const int nx = grid.nx;
+      prob.heuristic = [&cols, res, nx](const Cell& a, const Cell& b) {
+        const auto& pa = cols.lat_lon[static_cast<std::size_t>(a.y) * nx + a.x];
+        const auto& pb = cols.lat_lon[static_cast<std::size_t>(b.y) * nx + b.x];
+        const double h = 0.999999 * geo::geodesic_lower_bound_m(pa.lat_deg, pa.lon_deg,
+                                                                 pb.lat_deg, pb.lon_deg);
+        const double dz = (a.z - b.z) * res;
+        return std::sqrt(h * h + dz * dz);
+      };
+    }
+    SearchResult res = planner->solve(prob);
+    route.expansions = res.expansions;
+    switch (res.status) {
+      case SearchStatus::kFound: break;
+      case SearchStatus::kUnreachable:
+        return finish(PlanStatus::kUnreachable, "no path inside the echelon's band");
+      case SearchStatus::kLimit:
+        return finish(PlanStatus::kSearchLimit, "the expansion limit was reached");
+      case SearchStatus::kStartBlocked: return finish(PlanStatus::kStartBlocked, "start cell blocked");
+      case SearchStatus::kGoalBlocked: return finish(PlanStatus::kGoalBlocked, "goal cell blocked");
+    }
+    // The exact origin and destination at cruise height lie in the start and goal cells, and a
+    // segment from any point of a cell to a neighbour's centre stays inside the move's free
+    // bounding box: joining them to the path keeps the clearance.
+    const auto& w = res.waypoints_m;
+    cruise.reserve(w.size() + 2);
+    cruise.push_back(o_c);
+    for (std::size_t i = 0; i < w.size(); ++i) {
+      const bool first = i == 0, last = i + 1 == w.size();
+      if (first && w.size() > 1 && segment_free(grid, o_c, w[1])) continue;
+      if (last && cruise.size() > 0 && segment_free(grid, cruise.back(), d_c)) continue;
+      cruise.push_back(w[i]);
+    }
+    cruise.push_back(d_c);
+  }
+
+  route.waypoints_m.reserve(cruise.size() + 2);
+  route.waypoints_m.push_back(o_ground);
+  for (const auto& p : cruise) {
+    if (route.waypoints_m.back() != p) route.waypoints_m.push_back(p);
+  }
+  route.waypoints_m.push_back(d_ground);
+  measure_route(im.frame, route);
+
+  if (im.opt.validate) {
+    if (auto v = im.validator.check(route.waypoints_m, req.t_s)) {
+      return finish(PlanStatus::kInvalid, "route failed the clearance check: " + v->what);
+    }
+  }
+  return finish(PlanStatus::kOk, {});
+}
+
+void measure_route(const LocalFrame& frame, Route& route) {
+  const auto& w = route.waypoints_m;
+  route.length_m = 0;
+  route.length_enu_m = 0;
+  route.max_pitch_deg = 0;
+  route.min_pitch_deg = 0;
+  std::vector<Geodetic> g(w.size());
+  for (std::size_t i = 0; i < w.size(); ++i) g[i] = frame.to_geodetic(w[i]);
+  bool any_cruise = false;
+  for (std::size_t i = 0; i + 1 < w.size(); ++i) {
+    const auto inv = geo::geodesic_inverse(g[i].lat_deg, g[i].lon_deg, g[i + 1].lat_deg,
+                                           g[i + 1].lon_deg);
+    const double dh = g[i + 1].alt_m - g[i].alt_m;
+    route.length_m += std::hypot(inv.s12_m, dh);
+    route.length_enu_m += (w[i + 1] - w[i]).norm();
+    // Cruise legs: between the top of the climb (waypoint 1) and the top of the descent (n-2).
+    if (i >= 1 && i + 2 < w.size()) {
+      const Eigen::Vector3d d = w[i + 1] - w[i];
+      const double pitch = std::atan2(d.z(), std::hypot(d.x(), d.y())) * kRadToDeg;
+      if (!any_cruise) {
+        route.max_pitch_deg = route.min_pitch_deg = pitch;
+        any_cruise = true;
+      } else {
+        route.max_pitch_deg = std::max(route.max_pitch_deg, pitch);
+        route.min_pitch_deg = std::min(route.min_pitch_deg, pitch);
+      }
+    }
+  }
+}
+
+}  // namespace skylane::planner
