@@ -39,15 +39,24 @@ Cell cell_of(const VoxelGrid& g, const Eigen::Vector3d& p) {
 
 const char* to_string(PlanStatus s) {
   switch (s) {
-    case PlanStatus::kOk: return "ok";
-    case PlanStatus::kStartBlocked: return "start-blocked";
-    case PlanStatus::kGoalBlocked: return "goal-blocked";
-    case PlanStatus::kOutsideMap: return "outside-map";
-    case PlanStatus::kUnreachable: return "unreachable";
-    case PlanStatus::kBadEchelon: return "bad-echelon";
-    case PlanStatus::kSearchLimit: return "search-limit";
-    case PlanStatus::kInvalid: return "invalid";
-    case PlanStatus::kUnknownPlanner: return "unknown-planner";
+    case PlanStatus::kOk:
+      return "ok";
+    case PlanStatus::kStartBlocked:
+      return "start-blocked";
+    case PlanStatus::kGoalBlocked:
+      return "goal-blocked";
+    case PlanStatus::kOutsideMap:
+      return "outside-map";
+    case PlanStatus::kUnreachable:
+      return "unreachable";
+    case PlanStatus::kBadEchelon:
+      return "bad-echelon";
+    case PlanStatus::kSearchLimit:
+      return "search-limit";
+    case PlanStatus::kInvalid:
+      return "invalid";
+    case PlanStatus::kUnknownPlanner:
+      return "unknown-planner";
   }
   return "?";
 }
@@ -106,12 +115,14 @@ Route RoutePlanner::plan(const RouteRequest& req) {
   auto finish = [&](PlanStatus s, std::string detail) {
     route.status = s;
     route.detail = std::move(detail);
-    route.plan_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    route.plan_time_s =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     return route;
   };
 
   GridPlanner* planner = im.planner(req.planner);
-  if (planner == nullptr) return finish(PlanStatus::kUnknownPlanner, "unknown planner '" + req.planner + "'");
+  if (planner == nullptr)
+    return finish(PlanStatus::kUnknownPlanner, "unknown planner '" + req.planner + "'");
   if (req.echelon < 0 || req.echelon >= static_cast<int>(spec.echelons.size())) {
     return finish(PlanStatus::kBadEchelon, "echelon " + std::to_string(req.echelon) +
                                                " does not exist (the scenario has " +
@@ -122,7 +133,8 @@ Route RoutePlanner::plan(const RouteRequest& req) {
     return p.x() >= area.min_e_m && p.x() <= area.max_e_m && p.y() >= area.min_n_m &&
            p.y() <= area.max_n_m;
   };
-  if (!inside(req.origin_m)) return finish(PlanStatus::kOutsideMap, "the origin is outside the area");
+  if (!inside(req.origin_m))
+    return finish(PlanStatus::kOutsideMap, "the origin is outside the area");
   if (!inside(req.destination_m)) {
     return finish(PlanStatus::kOutsideMap, "the destination is outside the area");
   }
@@ -132,8 +144,8 @@ Route RoutePlanner::plan(const RouteRequest& req) {
   // Cruise in the grid layer nearest the middle of the band.
   const Echelon& band = spec.echelons[static_cast<std::size_t>(req.echelon)];
   const double mid_m = 0.5 * (band.floor_m + band.ceiling_m);
-  const int kz = std::clamp(static_cast<int>(std::floor((mid_m - grid.origin_m.z()) / grid.res_m)), 0,
-                            grid.nz - 1);
+  const int kz = std::clamp(static_cast<int>(std::floor((mid_m - grid.origin_m.z()) / grid.res_m)),
+                            0, grid.nz - 1);
   const double cruise_z = grid.center(0, 0, kz).z();
   const Eigen::Vector3d o_ground(req.origin_m.x(), req.origin_m.y(), 0.0);
   const Eigen::Vector3d d_ground(req.destination_m.x(), req.destination_m.y(), 0.0);
@@ -149,8 +161,9 @@ Route RoutePlanner::plan(const RouteRequest& req) {
   }
   if (!im.airspace->column_free(req.destination_m, 0.0, cruise_z, req.t_s) ||
       grid.is_blocked(goal.x, goal.y, goal.z)) {
-    return finish(PlanStatus::kGoalBlocked,
-                  "the descent column at the destination is blocked (building, zone or its buffer)");
+    return finish(
+        PlanStatus::kGoalBlocked,
+        "the descent column at the destination is blocked (building, zone or its buffer)");
   }
 
   std::vector<Eigen::Vector3d> cruise;
@@ -178,8 +191,8 @@ Route RoutePlanner::plan(const RouteRequest& req) {
       prob.heuristic = [&cols, res, nx](const Cell& a, const Cell& b) {
         const auto& pa = cols.lat_lon[static_cast<std::size_t>(a.y) * nx + a.x];
         const auto& pb = cols.lat_lon[static_cast<std::size_t>(b.y) * nx + b.x];
-        const double h = 0.999999 * geo::geodesic_lower_bound_m(pa.lat_deg, pa.lon_deg,
-                                                                 pb.lat_deg, pb.lon_deg);
+        const double h =
+            0.999999 * geo::geodesic_lower_bound_m(pa.lat_deg, pa.lon_deg, pb.lat_deg, pb.lon_deg);
         const double dz = (a.z - b.z) * res;
         return std::sqrt(h * h + dz * dz);
       };
@@ -187,13 +200,16 @@ Route RoutePlanner::plan(const RouteRequest& req) {
     SearchResult res = planner->solve(prob);
     route.expansions = res.expansions;
     switch (res.status) {
-      case SearchStatus::kFound: break;
+      case SearchStatus::kFound:
+        break;
       case SearchStatus::kUnreachable:
         return finish(PlanStatus::kUnreachable, "no path inside the echelon's band");
       case SearchStatus::kLimit:
         return finish(PlanStatus::kSearchLimit, "the expansion limit was reached");
-      case SearchStatus::kStartBlocked: return finish(PlanStatus::kStartBlocked, "start cell blocked");
-      case SearchStatus::kGoalBlocked: return finish(PlanStatus::kGoalBlocked, "goal cell blocked");
+      case SearchStatus::kStartBlocked:
+        return finish(PlanStatus::kStartBlocked, "start cell blocked");
+      case SearchStatus::kGoalBlocked:
+        return finish(PlanStatus::kGoalBlocked, "goal cell blocked");
     }
     // The exact origin and destination at cruise height lie in the start and goal cells, and a
     // segment from any point of a cell to a neighbour's centre stays inside the move's free
@@ -236,8 +252,8 @@ void measure_route(const LocalFrame& frame, Route& route) {
   for (std::size_t i = 0; i < w.size(); ++i) g[i] = frame.to_geodetic(w[i]);
   bool any_cruise = false;
   for (std::size_t i = 0; i + 1 < w.size(); ++i) {
-    const auto inv = geo::geodesic_inverse(g[i].lat_deg, g[i].lon_deg, g[i + 1].lat_deg,
-                                           g[i + 1].lon_deg);
+    const auto inv =
+        geo::geodesic_inverse(g[i].lat_deg, g[i].lon_deg, g[i + 1].lat_deg, g[i + 1].lon_deg);
     const double dh = g[i + 1].alt_m - g[i].alt_m;
     route.length_m += std::hypot(inv.s12_m, dh);
     route.length_enu_m += (w[i + 1] - w[i]).norm();

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "command.hpp"
+#include "plan_common.hpp"
 #include "skylane/planner/grid_search.hpp"
 #include "skylane/planner/movingai.hpp"
 
@@ -121,8 +122,17 @@ std::function<int()> setup(CLI::App& app) {
   mai->add_option("--epsilon", args->epsilon, "bound parameter of improved / weighted")
       ->capture_default_str();
   mai->add_flag("--no-reopen", args->no_reopen, "improved / weighted: never re-open closed nodes");
-  return [bench, mai, args]() -> int {
+  auto pargs = std::make_shared<skylane::cli::BenchPlannersArgs>();
+  auto* pl = bench->add_subcommand(
+      "planners", "every planner on the same random trips of a scenario's city (Table III)");
+  pl->add_option("scenario", pargs->scenario, "scenario YAML file")->required();
+  pl->add_option("--trips", pargs->trips, "number of trips")->capture_default_str();
+  pl->add_option("--seed", pargs->seed, "trip seed")->capture_default_str();
+  pl->add_option("--min-trip", pargs->min_trip_m, "minimum trip length (m)")->capture_default_str();
+  pl->add_option("--max-trip", pargs->max_trip_m, "maximum trip length (m)")->capture_default_str();
+  return [bench, mai, pl, args, pargs]() -> int {
     if (bench->got_subcommand(mai)) return run_movingai(*args);
+    if (bench->got_subcommand(pl)) return skylane::cli::run_bench_planners(*pargs);
     return kExitBadInput;
   };
 }

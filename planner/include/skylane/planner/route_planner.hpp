@@ -6,13 +6,12 @@
 // pre-inflated grid with the admissible Haversine heuristic, and the reported length is the sum
 // of the legs' Vincenty inverse lengths on WGS84. Every finished route is checked by FCL and
 // exact geometry (route_validator.hpp); a route that fails is reported as kInvalid (a bug).
+#include <Eigen/Core>
 #include <cstdint>
 #include <memory>
 #include <string>
 #include <string_view>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "skylane/planner/airspace.hpp"
 #include "skylane/planner/local_frame.hpp"
@@ -27,10 +26,10 @@ enum class HeuristicKind : std::uint8_t {
 
 struct RoutePlannerOptions {
   double max_pitch_rad = 0.5235987755982988;  // 30 degrees: cruise legs never steeper
-  double epsilon = 0.5;           // improved / weighted: cost <= (1 + epsilon) * optimal
+  double epsilon = 0.5;              // improved / weighted: cost <= (1 + epsilon) * optimal
   std::uint64_t max_expansions = 0;  // 0: no limit beyond the grid size
   bool straight_first = true;
-  bool validate = true;           // FCL + exact check of every finished route
+  bool validate = true;  // FCL + exact check of every finished route
   HeuristicKind heuristic = HeuristicKind::kHaversine;
   double bank_rad = 0.4363323129985824;  // 25 degrees: lining-smoothed turn radius v^2/(g tan)
 };
@@ -40,8 +39,8 @@ struct RouteRequest {
   Eigen::Vector2d destination_m{0, 0};  // ENU, on the ground
   int echelon = 0;
   std::string planner = "lining-smoothed";
-  double t_s = 0;                 // zones active at this time are avoided
-  double cruise_speed_mps = 10;   // lining-smoothed: sets the turn radius
+  double t_s = 0;                // zones active at this time are avoided
+  double cruise_speed_mps = 10;  // lining-smoothed: sets the turn radius
 };
 
 const char* to_string(PlanStatus s);
