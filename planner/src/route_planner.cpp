@@ -178,6 +178,7 @@ Route RoutePlanner::plan(const RouteRequest& req) {
     prob.connectivity = grid.nz == 1 ? Connectivity::k8 : Connectivity::k26;
     prob.max_expansions = im.opt.max_expansions;
     prob.epsilon = im.opt.epsilon;
+    prob.reopen = im.opt.reopen;
     prob.max_pitch_rad = im.opt.max_pitch_rad;
     prob.smoothing.turn_radius_m = turn_radius_m(req.cruise_speed_mps, im.opt.bank_rad);
     if (im.opt.heuristic == HeuristicKind::kHaversine) {

@@ -27,6 +27,7 @@ enum class HeuristicKind : std::uint8_t {
 struct RoutePlannerOptions {
   double max_pitch_rad = 0.5235987755982988;  // 30 degrees: cruise legs never steeper
   double epsilon = 0.5;              // improved / weighted: cost <= (1 + epsilon) * optimal
+  bool reopen = true;                // improved / weighted: re-open closed nodes (keeps the bound)
   std::uint64_t max_expansions = 0;  // 0: no limit beyond the grid size
   bool straight_first = true;
   bool validate = true;  // FCL + exact check of every finished route
