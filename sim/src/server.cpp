@@ -1,0 +1,590 @@
+// `skylane serve` (server.hpp). The engine side: this file includes simulation.hpp and talks to
+// DDS only through wire::Link (dds_wire.hpp).
+#include "skylane/sim/server.hpp"
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <fstream>
+#include <map>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <numbers>
+#include <optional>
+#include <sstream>
+#include <thread>
+
+#include "dds_wire.hpp"
+#include "skylane/planner/airspace.hpp"
+#include "skylane/planner/local_frame.hpp"
+#include "skylane/planner/route.hpp"
+#include "skylane/sim/build_info.hpp"
+#include "skylane/sim/dds_publisher.hpp"
+#include "skylane/sim/report.hpp"
+#include "skylane/sim/simulation.hpp"
+#if __has_include("skylane/planner/route_planner.hpp")
+#include "skylane/planner/route_planner.hpp"
+#define SKYLANE_SERVE_HAS_ROUTE_PLANNER 1
+#endif
+
+namespace skylane::sim {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+using wire::Request;
+using wire::RequestKind;
+
+double seconds_since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+// Distance from p to the polyline (m); +inf for fewer than two points.
+double polyline_distance(const std::vector<Eigen::Vector3d>& w, const Eigen::Vector3d& p) {
+  double best = std::numeric_limits<double>::infinity();
+  for (std::size_t i = 1; i < w.size(); ++i) {
+    const Eigen::Vector3d d = w[i] - w[i - 1];
+    const double len2 = d.squaredNorm();
+    const double u = len2 > 0 ? std::clamp((p - w[i - 1]).dot(d) / len2, 0.0, 1.0) : 0.0;
+    best = std::min(best, (w[i - 1] + u * d - p).norm());
+  }
+  return best;
+}
+
+// Route planning for the server: the grid planners' RoutePlanner when present.
+class ServerPlanner {
+ public:
+  explicit ServerPlanner(const planner::Airspace& air) : air_(air) {
+#ifdef SKYLANE_SERVE_HAS_ROUTE_PLANNER
+    rp_ = std::make_unique<planner::RoutePlanner>(air);
+#endif
+  }
+  planner::Route plan(const Eigen::Vector2d& from_m, const Eigen::Vector2d& to_m, int echelon,
+                      double t_s, double speed_mps) {
+#ifdef SKYLANE_SERVE_HAS_ROUTE_PLANNER
+    planner::RouteRequest req;
+    req.origin_m = from_m;
+    req.destination_m = to_m;
+    req.echelon = echelon;
+    req.t_s = t_s;
+    req.cruise_speed_mps = speed_mps;
+    return rp_->plan(req);
+#else
+    // Without the grid planners: the straight climb / cruise / descent, accepted only when every
+    // point of it is free (sampled at a quarter of the grid resolution).
+    (void)speed_mps;
+    planner::Route r;
+    r.echelon = echelon;
+    r.planner = "straight";
+    const auto& e = air_.spec().echelons[static_cast<std::size_t>(echelon)];
+    const double z = 0.5 * (e.floor_m + e.ceiling_m);
+    r.waypoints_m = {{from_m.x(), from_m.y(), 0},
+                     {from_m.x(), from_m.y(), z},
+                     {to_m.x(), to_m.y(), z},
+                     {to_m.x(), to_m.y(), 0}};
+    const double step = std::max(0.1, air_.spec().resolution_m / 4);
+    for (std::size_t i = 1; i < r.waypoints_m.size(); ++i) {
+      const Eigen::Vector3d a = r.waypoints_m[i - 1], b = r.waypoints_m[i];
+      const int n = std::max(1, static_cast<int>(std::ceil((b - a).norm() / step)));
+      for (int k = 0; k <= n; ++k) {
+        Eigen::Vector3d p = a + (b - a) * (static_cast<double>(k) / n);
+        p.z() = std::max(p.z(), 0.25);  // the ground itself is not an obstacle
+        if (!air_.is_free(p, t_s)) {
+          r.status = i == 1   ? planner::PlanStatus::kStartBlocked
+                     : i == 3 ? planner::PlanStatus::kGoalBlocked
+                              : planner::PlanStatus::kUnreachable;
+          r.waypoints_m.clear();
+          return r;
+        }
+      }
+      r.length_m += (b - a).norm();
+    }
+    r.length_enu_m = r.length_m;
+    r.straight = true;
+    r.status = planner::PlanStatus::kOk;
+    return r;
+#endif
+  }
+
+ private:
+  const planner::Airspace& air_;
+#ifdef SKYLANE_SERVE_HAS_ROUTE_PLANNER
+  std::unique_ptr<planner::RoutePlanner> rp_;
+#endif
+};
+
+const char* status_name(planner::PlanStatus s) {
+  switch (s) {
+    case planner::PlanStatus::kOk:
+      return "ok";
+    case planner::PlanStatus::kStartBlocked:
+      return "start-blocked";
+    case planner::PlanStatus::kGoalBlocked:
+      return "goal-blocked";
+    case planner::PlanStatus::kOutsideMap:
+      return "outside-map";
+    case planner::PlanStatus::kUnreachable:
+      return "unreachable";
+    case planner::PlanStatus::kBadEchelon:
+      return "bad-echelon";
+    case planner::PlanStatus::kSearchLimit:
+      return "search-limit";
+    default:
+      return "failed";
+  }
+}
+
+struct FlightInfo {
+  Eigen::Vector2d destination_m{0, 0};
+  double speed_mps = 10;
+  int echelon = 0;
+  bool external = false;
+  bool server_route = false;  // external with a route planned by the server
+  double last_replan_s = -1e300;
+  // External UAVs: telemetry bookkeeping.
+  Clock::time_point last_fix{};
+  bool has_fix = false;
+  bool lost = false;
+};
+
+class Server {
+ public:
+  Server(const Scenario& sc, const ServeOptions& opt, planner::Airspace air,
+         std::unique_ptr<DdsPublisher> pub)
+      : sc_(sc),
+        opt_(opt),
+        air_(std::move(air)),
+        frame_(sc.airspace.origin),
+        sim_(make_sim_config(sc), sc.airspace.buildings),
+        pub_(std::move(pub)),
+        planner_(air_) {
+    sim_.add_hook(HookStage::kMetrics, pub_.get());
+    pub_->publish_zones(air_.spec());
+    rate_ = opt.realtime ? opt.rate : 0.0;
+  }
+
+  ServeSummary run();
+  Simulation& sim() { return sim_; }
+  double wall_s() const { return seconds_since(start_); }
+
+ private:
+  std::string check_and_apply(const Request& r, CommandLogEntry& log);
+  std::string spawn(const Request& r, CommandLogEntry& log);
+  std::string zone_add(const Request& r, CommandLogEntry& log);
+  std::string zone_remove(const Request& r, CommandLogEntry& log);
+  void replan_for_zone(const std::string& zone_id);
+  bool replan_from(UavId id, const Eigen::Vector3d& pos_m, bool allow_escape);
+  void handle_telemetry();
+  void update_status_extras();
+  void pace();
+
+  const Scenario& sc_;
+  ServeOptions opt_;
+  planner::Airspace air_;
+  planner::LocalFrame frame_;
+  Simulation sim_;
+  std::unique_ptr<DdsPublisher> pub_;
+  ServerPlanner planner_;
+  std::vector<FlightInfo> flights_;               // by id
+  std::map<std::uint32_t, UavId> telemetry_ids_;  // telemetry uav_id -> flight id
+  ServeSummary summary_;
+  bool paused_ = false;
+  std::uint64_t step_budget_ = 0;  // ticks to step while paused
+  bool shutdown_ = false;
+  double rate_ = 1.0;  // 0: as fast as possible
+  Clock::time_point start_ = Clock::now();
+  Clock::time_point pace_wall0_ = Clock::now();
+  double pace_sim0_ = 0;
+  std::vector<Request> requests_;
+  std::vector<wire::Telemetry> telemetry_;
+};
+
+std::string Server::spawn(const Request& r, CommandLogEntry& log) {
+  const auto& area = air_.spec().area;
+  auto inside = [&](const Eigen::Vector2d& p) {
+    return p.x() >= area.min_e_m && p.x() <= area.max_e_m && p.y() >= area.min_n_m &&
+           p.y() <= area.max_n_m;
+  };
+  if (!inside(r.origin_m)) return "spawn: origin is outside the scenario's area";
+  if (!inside(r.destination_m)) return "spawn: destination is outside the scenario's area";
+  const auto next = static_cast<UavId>(sim_.flight_count());
+  if (r.uav_id != 0 && r.uav_id != next)
+    return "spawn: uav_id " + std::to_string(r.uav_id) +
+           " cannot be given (ids are assigned in order; the next one is " + std::to_string(next) +
+           ", or 0 to let the server pick)";
+  const int n_ech = static_cast<int>(air_.spec().echelons.size());
+  if (n_ech == 0) return "spawn: the scenario has no echelons";
+  if (r.echelon >= n_ech)
+    return "spawn: echelon " + std::to_string(r.echelon) + " does not exist (the scenario has " +
+           std::to_string(n_ech) + ")";
+  const int echelon = r.echelon >= 0 ? r.echelon : static_cast<int>(next % n_ech);
+  const double speed =
+      r.speed_mps > 0 ? std::min(r.speed_mps, sim_.config().uav.max_speed_mps)
+                      : 0.5 * (sc_.fleet.cruise_speed_min_mps + sc_.fleet.cruise_speed_max_mps);
+  const double departure = std::max(r.departure_s, sim_.time_s());
+  planner::Route route = planner_.plan(r.origin_m, r.destination_m, echelon, departure, speed);
+  if (route.status != planner::PlanStatus::kOk)
+    return std::string("spawn: no route (") + status_name(route.status) + ")";
+  FlightSpec f;
+  f.waypoints_m = route.waypoints_m;
+  f.departure_s = departure;
+  f.cruise_speed_mps = speed;
+  f.echelon = echelon;
+  f.planned_length_m = route.length_m;
+  f.external = r.external;
+  const UavId id = sim_.add_flight(f);
+  FlightInfo info;
+  info.destination_m = r.destination_m;
+  info.speed_mps = speed;
+  info.echelon = echelon;
+  info.external = r.external;
+  info.server_route = r.external;
+  flights_.resize(id + 1);
+  flights_[id] = info;
+  if (r.external) telemetry_ids_[id] = id;
+  pub_->note_route(id, route.planner, route.length_m);
+  pub_->publish_routes(sim_);
+  log.uav_id = id;
+  std::ostringstream d;
+  d << "origin_m [" << r.origin_m.x() << ", " << r.origin_m.y() << "] destination_m ["
+    << r.destination_m.x() << ", " << r.destination_m.y() << "] departure_s " << departure
+    << " echelon " << echelon << " speed_mps " << speed << (r.external ? " external" : "");
+  log.detail = d.str();
+  return {};
+}
+
+int zone_index(const planner::Airspace& air, const std::string& id) {
+  const auto& z = air.spec().zones;
+  for (std::size_t i = 0; i < z.size(); ++i)
+    if (z[i].id == id) return static_cast<int>(i);
+  return -1;
+}
+
+std::string Server::zone_add(const Request& r, CommandLogEntry& log) {
+  if (r.zone.id.empty()) return "zone-add: zone_id is empty";
+  if (zone_index(air_, r.zone.id) >= 0)
+    return "zone-add: zone id '" + r.zone.id + "' is already in use";
+  auto added = air_.try_add_zone(r.zone);
+  if (!added.ok()) return "zone-add: " + added.error();
+  pub_->zone_added(r.zone, air_.spec().zone_buffer_m);
+  pub_->set_zones_in_force(static_cast<std::uint32_t>(air_.spec().zones.size()));
+  log.detail = "zone " + r.zone.id + " (buffer " + std::to_string(air_.spec().zone_buffer_m) +
+               " m, the scenario's)";
+  replan_for_zone(r.zone.id);
+  return {};
+}
+
+std::string Server::zone_remove(const Request& r, CommandLogEntry& log) {
+  const int i = zone_index(air_, r.zone_id);
+  if (i < 0) return "zone-remove: no zone with id '" + r.zone_id + "'";
+  air_.remove_zone(i);
+  pub_->zone_removed(r.zone_id);
+  pub_->set_zones_in_force(static_cast<std::uint32_t>(air_.spec().zones.size()));
+  log.detail = "zone " + r.zone_id;
+  return {};
+}
+
+// Replans flight `id` from pos_m to its destination. When the position is blocked (inside the
+// zone or its buffer) and allow_escape, it first leaves by the shortest horizontal way out.
+bool Server::replan_from(UavId id, const Eigen::Vector3d& pos_m, bool allow_escape) {
+  FlightInfo& f = flights_[id];
+  const double t = sim_.time_s();
+  std::vector<Eigen::Vector3d> prefix{pos_m};
+  Eigen::Vector2d from = pos_m.head<2>();
+  planner::Route route = planner_.plan(from, f.destination_m, f.echelon, t, f.speed_mps);
+  if (route.status == planner::PlanStatus::kStartBlocked && allow_escape) {
+    // Rings of growing radius, 64 bearings each: the nearest free point from which a route exists.
+    const double step = air_.spec().resolution_m;
+    bool found = false;
+    for (double r = step; r <= 2000 && !found; r += step) {
+      for (int k = 0; k < 64 && !found; ++k) {
+        const double a = 2 * std::numbers::pi * k / 64;
+        const Eigen::Vector3d q = pos_m + Eigen::Vector3d(r * std::cos(a), r * std::sin(a), 0);
+        if (!air_.is_free(q, t)) continue;
+        planner::Route rr = planner_.plan(q.head<2>(), f.destination_m, f.echelon, t, f.speed_mps);
+        if (rr.status != planner::PlanStatus::kOk) continue;
+        prefix.push_back(q);
+        route = std::move(rr);
+        found = true;
+      }
+    }
+  }
+  if (route.status != planner::PlanStatus::kOk || route.waypoints_m.size() < 2) return false;
+  Command c;
+  c.tick = sim_.tick();
+  c.id = id;
+  c.kind = CommandKind::kSetRoute;
+  c.route = prefix;
+  // The route's first waypoint is the ground under its origin: flown from the air, it is dropped.
+  c.route.insert(c.route.end(), route.waypoints_m.begin() + 1, route.waypoints_m.end());
+  double len = 0;
+  for (std::size_t i = 1; i < c.route.size(); ++i) len += (c.route[i] - c.route[i - 1]).norm();
+  sim_.queue(std::move(c));
+  pub_->note_route(id, route.planner, len);
+  f.last_replan_s = t;
+  ++summary_.replans;
+  return true;
+}
+
+void Server::replan_for_zone(const std::string& zone_id) {
+  const double t = sim_.time_s();
+  const World& w = sim_.world();
+  auto hits_zone = [&](const Eigen::Vector3d& p) {
+    const planner::Occupant o = air_.occupant(p, t);
+    return o.kind == planner::Occupant::Kind::kZone && o.id == zone_id;
+  };
+  for (std::size_t s = 0; s < w.size(); ++s) {
+    const UavId id = w.id[s];
+    if (id >= flights_.size() || flights_[id].external) continue;
+    const auto& route = sim_.route(id);
+    // The remaining route: from here through the waypoints not reached yet.
+    std::vector<Eigen::Vector3d> rest{w.pos_m[s]};
+    for (std::size_t i = w.waypoint[s]; i < route.size(); ++i) rest.push_back(route[i]);
+    bool crosses = hits_zone(w.pos_m[s]);
+    const double step = std::max(0.25, air_.spec().resolution_m / 4);
+    for (std::size_t i = 1; i < rest.size() && !crosses; ++i) {
+      const int n = std::max(1, static_cast<int>(std::ceil((rest[i] - rest[i - 1]).norm() / step)));
+      for (int k = 0; k <= n && !crosses; ++k)
+        crosses = hits_zone(rest[i - 1] + (rest[i] - rest[i - 1]) * (static_cast<double>(k) / n));
+    }
+    if (crosses && !replan_from(id, w.pos_m[s], true)) {
+      // No way round: hold where it is (outside) rather than fly into the zone.
+      sim_.queue(make_command(sim_.tick(), id, CommandKind::kHold));
+    }
+  }
+}
+
+std::string Server::check_and_apply(const Request& r, CommandLogEntry& log) {
+  switch (r.kind) {
+    case RequestKind::kSpawn:
+      return spawn(r, log);
+    case RequestKind::kCancel: {
+      log.uav_id = r.uav_id;
+      if (r.uav_id >= sim_.flight_count())
+        return "cancel: unknown uav_id " + std::to_string(r.uav_id);
+      const Phase p = sim_.phase(r.uav_id);
+      if (is_final(p))
+        return "cancel: uav " + std::to_string(r.uav_id) + " already " + std::string(to_string(p));
+      if (p == Phase::kWaiting)
+        return "cancel: uav " + std::to_string(r.uav_id) + " has not departed yet";
+      sim_.queue(make_command(sim_.tick(), r.uav_id, CommandKind::kAbort));
+      return {};
+    }
+    case RequestKind::kZoneAdd:
+      return zone_add(r, log);
+    case RequestKind::kZoneRemove:
+      return zone_remove(r, log);
+    case RequestKind::kPause:
+      if (paused_) return "pause: already paused";
+      paused_ = true;
+      step_budget_ = 0;
+      return {};
+    case RequestKind::kResume:
+      if (!paused_) return "resume: not paused";
+      paused_ = false;
+      pace_wall0_ = Clock::now();
+      pace_sim0_ = sim_.time_s();
+      return {};
+    case RequestKind::kStep:
+      if (!paused_) return "step: the server is not paused";
+      step_budget_ += r.step_ticks;
+      log.detail = std::to_string(r.step_ticks) + " ticks";
+      return {};
+    case RequestKind::kSetRate:
+      rate_ = r.rate;
+      pace_wall0_ = Clock::now();
+      pace_sim0_ = sim_.time_s();
+      log.detail = "rate " + std::to_string(r.rate);
+      return {};
+    case RequestKind::kShutdown:
+      shutdown_ = true;
+      return {};
+  }
+  return "unknown command kind";
+}
+
+void Server::handle_telemetry() {
+  pub_->link().poll_telemetry(telemetry_);
+  const double t = sim_.time_s();
+  for (const wire::Telemetry& x : telemetry_) {
+    UavId id;
+    auto it = telemetry_ids_.find(x.uav_id);
+    if (it == telemetry_ids_.end()) {
+      // A drone the server has not heard of: an external UAV, here from now on.
+      FlightSpec f;
+      f.waypoints_m = {x.pos_m, x.pos_m};
+      f.departure_s = t;
+      f.external = true;
+      id = sim_.add_flight(f);
+      flights_.resize(id + 1);
+      flights_[id].external = true;
+      telemetry_ids_[x.uav_id] = id;
+    } else {
+      id = it->second;
+    }
+    if (id >= flights_.size() || is_final(sim_.phase(id))) continue;
+    FlightInfo& f = flights_[id];
+    f.last_fix = Clock::now();
+    f.has_fix = true;
+    if (f.lost) {
+      f.lost = false;
+      pub_->set_lost(id, false);
+    }
+    sim_.queue(make_command(sim_.tick(), id, CommandKind::kSetState, x.pos_m, x.vel_mps));
+    if (f.server_route && sim_.phase(id) != Phase::kWaiting &&
+        t - f.last_replan_s >= opt_.replan_interval_s &&
+        polyline_distance(sim_.route(id), x.pos_m) > opt_.deviation_m)
+      replan_from(id, x.pos_m, true);
+  }
+  // LOST: no fix for longer than the timeout (wall clock: telemetry is a real-world stream).
+  for (UavId id = 0; id < flights_.size(); ++id) {
+    FlightInfo& f = flights_[id];
+    if (!f.external || !f.has_fix || f.lost) continue;
+    if (std::chrono::duration<double>(Clock::now() - f.last_fix).count() <=
+        opt_.telemetry_timeout_s)
+      continue;
+    f.lost = true;
+    ++summary_.lost;
+    pub_->set_lost(id, true);
+    const World& w = sim_.world();
+    const std::uint32_t s = w.slot(id);
+    const Eigen::Vector3d where = s != kNoSlot ? w.pos_m[s] : Eigen::Vector3d::Zero();
+    // Kept as an obstacle where it was last seen: hovering there (zero velocity).
+    if (s != kNoSlot)
+      sim_.queue(
+          make_command(sim_.tick(), id, CommandKind::kSetState, where, Eigen::Vector3d::Zero()));
+    pub_->publish_event(PublishedEvent::kLost, id, 0xFFFFFFFFu, "", t, t, false, where);
+  }
+}
+
+void Server::update_status_extras() {
+  StatusExtras e;
+  e.target_rate = rate_;
+  e.paused = paused_;
+  e.lost = summary_.lost;
+  e.replans = summary_.replans;
+  e.commands_accepted = summary_.accepted;
+  e.commands_rejected = summary_.rejected;
+  pub_->set_status_extras(e);
+  const double wall = seconds_since(start_);
+  pub_->set_measured_rate(wall, wall > 0 ? sim_.time_s() / wall : 0);
+}
+
+void Server::pace() {
+  if (rate_ <= 0) return;
+  const double due_s = (sim_.time_s() - pace_sim0_) / rate_;
+  const double ahead_s = due_s - seconds_since(pace_wall0_);
+  if (ahead_s > 0)
+    std::this_thread::sleep_for(std::chrono::duration<double>(std::min(ahead_s, 0.5)));
+}
+
+ServeSummary Server::run() {
+  start_ = pace_wall0_ = Clock::now();
+  while (!shutdown_ && !(opt_.stop && opt_.stop->load())) {
+    const std::int64_t tick = sim_.tick();
+    std::uint32_t malformed = 0;
+    pub_->link().poll_requests(requests_, &malformed, static_cast<std::uint64_t>(tick));
+    summary_.rejected += malformed;
+    for (const Request& r : requests_) {
+      CommandLogEntry log;
+      log.tick = tick;
+      log.request_id = r.request_id;
+      log.client = r.client;
+      log.kind = wire::request_kind_name(r.kind);
+      const std::string problem = check_and_apply(r, log);
+      log.accepted = problem.empty();
+      log.reason = log.accepted ? "accepted" : problem;
+      pub_->link().reply(r, log.accepted, log.reason, log.uav_id, static_cast<std::uint64_t>(tick));
+      (log.accepted ? summary_.accepted : summary_.rejected) += 1;
+      if (log.accepted) summary_.commands.push_back(std::move(log));
+    }
+    handle_telemetry();
+    update_status_extras();
+    if (shutdown_) break;
+    if (!paused_ || step_budget_ > 0) {
+      if (paused_) --step_budget_;
+      sim_.step();
+      ++summary_.ticks;
+      pace();
+    } else {
+      pub_->publish_status(sim_, seconds_since(start_), 0);
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+  }
+  update_status_extras();
+  pub_->publish_status(sim_, seconds_since(start_), 0);
+  summary_.shutdown = shutdown_;
+  summary_.interrupted = !shutdown_;
+  return summary_;
+}
+
+Result<std::filesystem::path> write_text_atomic(const std::filesystem::path& file,
+                                                const std::string& text) {
+  const std::filesystem::path tmp = file.string() + ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    if (!out) return Error{file.string() + ": cannot open " + tmp.string() + " for writing"};
+    out << text;
+    out.flush();
+    if (!out) return Error{file.string() + ": writing " + tmp.string() + " failed"};
+  }
+  std::error_code ec;
+  std::filesystem::rename(tmp, file, ec);
+  if (ec)
+    return Error{file.string() + ": rename from " + tmp.string() + " failed: " + ec.message()};
+  return file;
+}
+
+}  // namespace
+
+Result<ServeSummary> serve(const Scenario& scenario, const ServeOptions& options) {
+  auto air = planner::Airspace::build(scenario.airspace);
+  if (!air.ok()) return Error{"airspace: " + air.error()};
+  wire::LinkOptions lo;
+  lo.domain = options.domain;
+  lo.interface = options.interface;
+  lo.partition = options.partition;
+  lo.server_endpoints = true;
+  auto link = wire::Link::open(lo, scenario.airspace.origin);
+  if (!link.ok()) return Error{"dds: " + link.error()};
+  DdsPublisherOptions po;
+  po.state_every_ticks = options.state_every_ticks;
+  po.status_every_ticks = options.state_every_ticks;
+  auto pub = std::make_unique<DdsPublisher>(std::move(*link), po);
+  auto server = std::make_unique<Server>(scenario, options, std::move(*air), std::move(pub));
+  ServeSummary summary = server->run();
+  // The report: what the engine knows, plus the command log and the server's figures.
+  Simulation& sim = server->sim();
+  sim.finish();
+  RunOutcome outcome;
+  outcome.ticks = summary.ticks;
+  outcome.interrupted = summary.interrupted;
+  outcome.finished = sim.all_final();
+  outcome.wall_s = server->wall_s();
+  const RunReport report = make_report(sim, outcome, scenario.name, scenario.seed);
+  nlohmann::ordered_json j = nlohmann::ordered_json::parse(to_json(report));
+  nlohmann::ordered_json cmds = nlohmann::ordered_json::array();
+  for (const CommandLogEntry& c : summary.commands)
+    cmds.push_back({{"tick", c.tick},
+                    {"request_id", c.request_id},
+                    {"client", c.client},
+                    {"kind", c.kind},
+                    {"uav_id", c.uav_id},
+                    {"detail", c.detail}});
+  j["commands"] = std::move(cmds);
+  j["serve"] = {{"shutdown", summary.shutdown},
+                {"commands_accepted", summary.accepted},
+                {"commands_rejected", summary.rejected},
+                {"replans", summary.replans},
+                {"lost", summary.lost}};
+  const std::filesystem::path file =
+      options.report.empty() ? scenario.outputs.report : options.report;
+  auto written = write_text_atomic(file, j.dump(2) + "\n");
+  if (!written.ok()) return Error{written.error()};
+  summary.report = *written;
+  return summary;
+}
+
+}  // namespace skylane::sim
