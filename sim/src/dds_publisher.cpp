@@ -231,12 +231,28 @@ void DdsPublisher::on_tick(const TickView& view, Simulation& sim) {
     link_->publish_event(static_cast<std::uint64_t>(view.tick), e);
   }
   if (tracker_) publish_tracker_events(view.tick);
+  const World& w = sim.world();
+  auto& out = scratch_->states;
+  out.clear();
+  // UAVs that left the air this tick: their final phase, once, where they ended.
+  for (UavId id : prev_ids_) {
+    if (w.active(id)) continue;
+    const FlightRecord& r = sim.records()[id];
+    wire::State m;
+    m.id = id;
+    m.pos_m = r.end_pos_m;
+    m.echelon = echelon_code(r.echelon);
+    m.phase = static_cast<std::uint8_t>(r.phase);
+    m.waypoint_count = static_cast<std::uint32_t>(sim.route(id).size());
+    m.waypoint_index = m.phase == static_cast<std::uint8_t>(Phase::kLanded) ? m.waypoint_count : 0;
+    out.push_back(m);
+  }
+  prev_ids_.assign(view.ids.begin(), view.ids.end());
   if (view.tick % options_.state_every_ticks == 0) {
-    auto& out = scratch_->states;
-    const World& w = sim.world();
-    out.resize(view.ids.size());
+    const std::size_t base = out.size();
+    out.resize(base + view.ids.size());
     for (std::size_t s = 0; s < view.ids.size(); ++s) {
-      wire::State& m = out[s];
+      wire::State& m = out[base + s];
       const UavId id = view.ids[s];
       m.id = id;
       m.pos_m = view.pos_m[s];
@@ -249,8 +265,8 @@ void DdsPublisher::on_tick(const TickView& view, Simulation& sim) {
       m.waypoint_index = view.waypoint[s];
       m.waypoint_count = static_cast<std::uint32_t>(sim.route(id).size());
     }
-    link_->publish_states(static_cast<std::uint64_t>(view.tick), view.t_s, out);
   }
+  if (!out.empty()) link_->publish_states(static_cast<std::uint64_t>(view.tick), view.t_s, out);
   if (view.tick % options_.status_every_ticks == 0) publish_status(sim, wall_s_, rtf_);
 }
 

@@ -72,43 +72,73 @@ class ServerPlanner {
     req.cruise_speed_mps = speed_mps;
     return rp_->plan(req);
 #else
-    // Without the grid planners: the straight climb / cruise / descent, accepted only when every
-    // point of it is free (sampled at a quarter of the grid resolution).
+    // Without the grid planners: the climb / cruise / descent with at most one corner in the
+    // cruise: straight when clear, else the shortest clear detour through one via point, taken
+    // from candidates on both sides of the leg (offsets up to the area's size).
     (void)speed_mps;
     planner::Route r;
     r.echelon = echelon;
-    r.planner = "straight";
+    r.planner = "detour";
     const auto& e = air_.spec().echelons[static_cast<std::size_t>(echelon)];
     const double z = 0.5 * (e.floor_m + e.ceiling_m);
-    r.waypoints_m = {{from_m.x(), from_m.y(), 0},
-                     {from_m.x(), from_m.y(), z},
-                     {to_m.x(), to_m.y(), z},
-                     {to_m.x(), to_m.y(), 0}};
-    const double step = std::max(0.1, air_.spec().resolution_m / 4);
-    for (std::size_t i = 1; i < r.waypoints_m.size(); ++i) {
-      const Eigen::Vector3d a = r.waypoints_m[i - 1], b = r.waypoints_m[i];
-      const int n = std::max(1, static_cast<int>(std::ceil((b - a).norm() / step)));
-      for (int k = 0; k <= n; ++k) {
-        Eigen::Vector3d p = a + (b - a) * (static_cast<double>(k) / n);
-        p.z() = std::max(p.z(), 0.25);  // the ground itself is not an obstacle
-        if (!air_.is_free(p, t_s)) {
-          r.status = i == 1   ? planner::PlanStatus::kStartBlocked
-                     : i == 3 ? planner::PlanStatus::kGoalBlocked
-                              : planner::PlanStatus::kUnreachable;
-          r.waypoints_m.clear();
-          return r;
+    const Eigen::Vector3d o0{from_m.x(), from_m.y(), 0.25}, o1{from_m.x(), from_m.y(), z};
+    const Eigen::Vector3d d1{to_m.x(), to_m.y(), z}, d0{to_m.x(), to_m.y(), 0.25};
+    if (!leg_free(o0, o1, t_s)) return fail(r, planner::PlanStatus::kStartBlocked);
+    if (!leg_free(d1, d0, t_s)) return fail(r, planner::PlanStatus::kGoalBlocked);
+    std::vector<Eigen::Vector3d> cruise{o1, d1};
+    if (!leg_free(o1, d1, t_s)) {
+      const Eigen::Vector3d mid = 0.5 * (o1 + d1);
+      Eigen::Vector3d along = d1 - o1;
+      along.z() = 0;
+      const double len = along.norm();
+      const Eigen::Vector3d dir = len > 0 ? Eigen::Vector3d(along / len) : Eigen::Vector3d::UnitX();
+      const Eigen::Vector3d side{-dir.y(), dir.x(), 0};
+      const auto& a = air_.spec().area;
+      const double reach = std::max(a.max_e_m - a.min_e_m, a.max_n_m - a.min_n_m);
+      const double step = std::max(2.0, air_.spec().resolution_m);
+      double best = std::numeric_limits<double>::infinity();
+      for (double off = step; off <= reach; off += step) {
+        if (2 * off + len > best) break;  // no farther candidate can be shorter
+        for (double along_f : {0.0, -0.25, 0.25, -0.4, 0.4}) {
+          for (double sgn : {1.0, -1.0}) {
+            const Eigen::Vector3d v = mid + sgn * off * side + along_f * len * dir;
+            const double total = (v - o1).norm() + (d1 - v).norm();
+            if (total >= best || !air_.is_free(v, t_s)) continue;
+            if (!leg_free(o1, v, t_s) || !leg_free(v, d1, t_s)) continue;
+            best = total;
+            cruise = {o1, v, d1};
+          }
         }
       }
-      r.length_m += (b - a).norm();
+      if (!std::isfinite(best)) return fail(r, planner::PlanStatus::kUnreachable);
+    } else {
+      r.straight = true;
     }
+    r.waypoints_m.push_back({from_m.x(), from_m.y(), 0});
+    r.waypoints_m.insert(r.waypoints_m.end(), cruise.begin(), cruise.end());
+    r.waypoints_m.push_back({to_m.x(), to_m.y(), 0});
+    for (std::size_t i = 1; i < r.waypoints_m.size(); ++i)
+      r.length_m += (r.waypoints_m[i] - r.waypoints_m[i - 1]).norm();
     r.length_enu_m = r.length_m;
-    r.straight = true;
     r.status = planner::PlanStatus::kOk;
     return r;
 #endif
   }
 
  private:
+  // Every point of the segment free (sampled at a quarter of the grid resolution).
+  bool leg_free(const Eigen::Vector3d& a, const Eigen::Vector3d& b, double t_s) const {
+    const double step = std::max(0.1, air_.spec().resolution_m / 4);
+    const int n = std::max(1, static_cast<int>(std::ceil((b - a).norm() / step)));
+    for (int k = 0; k <= n; ++k)
+      if (!air_.is_free(a + (b - a) * (static_cast<double>(k) / n), t_s)) return false;
+    return true;
+  }
+  static planner::Route fail(planner::Route& r, planner::PlanStatus s) {
+    r.status = s;
+    r.waypoints_m.clear();
+    return r;
+  }
   const planner::Airspace& air_;
 #ifdef SKYLANE_SERVE_HAS_ROUTE_PLANNER
   std::unique_ptr<planner::RoutePlanner> rp_;
@@ -473,7 +503,12 @@ void Server::update_status_extras() {
 }
 
 void Server::pace() {
-  if (rate_ <= 0) return;
+  if (rate_ <= 0) {
+    // As fast as possible, but an empty sky is not worth a busy core: idle ticks take 1 ms.
+    if (sim_.airborne() == 0 && sim_.all_final())
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    return;
+  }
   const double due_s = (sim_.time_s() - pace_sim0_) / rate_;
   const double ahead_s = due_s - seconds_since(pace_wall0_);
   if (ahead_s > 0)

@@ -1,6 +1,7 @@
 #pragma once
 // Publishes a running simulation over DDS: a TickHook of stage kMetrics.
-//   - skylane/uav_state: every airborne UAV every `state_every_ticks` ticks (one batch, one flush);
+//   - skylane/uav_state: every airborne UAV every `state_every_ticks` ticks (one batch, one flush),
+//     and one last sample of a UAV at the tick it leaves the air (LANDED, ABORTED, CRASHED);
 //   - skylane/route: a flight's route when it is first seen and on every replacement (kSetRoute;
 //     detected by the route buffer changing, so any hook's replan is published), revision + 1;
 //   - skylane/event: collisions as they happen; conflicts and LoS from an EventTracker (watch())
@@ -108,6 +109,7 @@ class DdsPublisher : public TickHook {
   const traffic::EventTracker* tracker_ = nullptr;
   std::vector<RouteSeen> routes_;   // by id
   std::vector<std::uint8_t> lost_;  // by id
+  std::vector<UavId> prev_ids_;     // airborne at the last tick: a final state when they leave
   std::uint64_t routes_published_ = 0;
   std::uint64_t next_event_id_ = 1;
   // Tracker bookkeeping: closed events already published, and ids of the open ones by
