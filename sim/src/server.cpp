@@ -175,6 +175,8 @@ struct FlightInfo {
   double last_replan_s = -1e300;
   // External UAVs: telemetry bookkeeping.
   Clock::time_point last_fix{};
+  Eigen::Vector3d fix_pos_m{0, 0, 0};  // last fix, ENU
+  Eigen::Vector3d fix_vel_mps{0, 0, 0};
   bool has_fix = false;
   bool lost = false;
 };
@@ -192,6 +194,7 @@ class Server {
         planner_(air_) {
     sim_.add_hook(HookStage::kMetrics, pub_.get());
     pub_->publish_zones(air_.spec());
+    pub_->set_zones_in_force(static_cast<std::uint32_t>(air_.spec().zones.size()));
     rate_ = opt.realtime ? opt.rate : 0.0;
   }
 
@@ -458,11 +461,12 @@ void Server::handle_telemetry() {
     FlightInfo& f = flights_[id];
     f.last_fix = Clock::now();
     f.has_fix = true;
+    f.fix_pos_m = x.pos_m;
+    f.fix_vel_mps = x.vel_mps;
     if (f.lost) {
       f.lost = false;
       pub_->set_lost(id, false);
     }
-    sim_.queue(make_command(sim_.tick(), id, CommandKind::kSetState, x.pos_m, x.vel_mps));
     if (f.server_route && sim_.phase(id) != Phase::kWaiting &&
         t - f.last_replan_s >= opt_.replan_interval_s &&
         polyline_distance(sim_.route(id), x.pos_m) > opt_.deviation_m)
@@ -478,14 +482,22 @@ void Server::handle_telemetry() {
     f.lost = true;
     ++summary_.lost;
     pub_->set_lost(id, true);
-    const World& w = sim_.world();
-    const std::uint32_t s = w.slot(id);
-    const Eigen::Vector3d where = s != kNoSlot ? w.pos_m[s] : Eigen::Vector3d::Zero();
-    // Kept as an obstacle where it was last seen: hovering there (zero velocity).
-    if (s != kNoSlot)
-      sim_.queue(
-          make_command(sim_.tick(), id, CommandKind::kSetState, where, Eigen::Vector3d::Zero()));
+    const Eigen::Vector3d where = f.fix_pos_m;
+    // Kept as an obstacle where it was last seen (below: zero velocity, every tick).
     pub_->publish_event(PublishedEvent::kLost, id, 0xFFFFFFFFu, "", t, t, false, where);
+  }
+  // Every tick, each external UAV is put where its last fix says it is now: the fix moved on by
+  // its velocity for the wall time since (the drone flies in real time whatever the sim's pace),
+  // at most the telemetry timeout; a LOST one stays at its last position, still.
+  const auto now = Clock::now();
+  for (UavId id = 0; id < flights_.size(); ++id) {
+    const FlightInfo& f = flights_[id];
+    if (!f.external || !f.has_fix || !sim_.world().active(id)) continue;
+    const double age_s =
+        std::min(std::chrono::duration<double>(now - f.last_fix).count(), opt_.telemetry_timeout_s);
+    const Eigen::Vector3d vel = f.lost ? Eigen::Vector3d::Zero() : f.fix_vel_mps;
+    const Eigen::Vector3d pos = f.lost ? f.fix_pos_m : Eigen::Vector3d(f.fix_pos_m + age_s * vel);
+    sim_.queue(make_command(sim_.tick(), id, CommandKind::kSetState, pos, vel));
   }
 }
 

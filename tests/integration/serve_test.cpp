@@ -79,9 +79,10 @@ class Serve : public ::testing::Test {
   void start(const std::string& yaml, std::vector<std::string> extra) {
     const auto file = dir_ / "scenario.yaml";
     std::ofstream(file) << yaml;
-    std::vector<std::string> args{"serve", file.string(), "--domain", std::to_string(domain_),
-                                  "--dds-partition", test::private_dds_partition(), "--report",
-                                  report().string()};
+    std::vector<std::string> args{"serve",           file.string(),
+                                  "--domain",        std::to_string(domain_),
+                                  "--dds-partition", test::private_dds_partition(),
+                                  "--report",        report().string()};
     args.insert(args.end(), extra.begin(), extra.end());
     server_ = std::make_unique<ChildProcess>(args);
     ASSERT_TRUE(server_->started());
@@ -146,7 +147,9 @@ class Serve : public ::testing::Test {
     c.external = external;
     return c;
   }
-  Eigen::Vector3d enu(const StateMsg& s) const { return frame_->to_enu(s.lat_deg, s.lon_deg, s.alt_m); }
+  Eigen::Vector3d enu(const StateMsg& s) const {
+    return frame_->to_enu(s.lat_deg, s.lon_deg, s.alt_m);
+  }
   std::vector<Eigen::Vector3d> enu(const RouteMsg& r) const {
     std::vector<Eigen::Vector3d> w;
     for (const auto& p : r.waypoints) w.push_back(frame_->to_enu(p.lat_deg, p.lon_deg, p.alt_m));
@@ -228,7 +231,8 @@ TEST_F(Serve, LateJoinerGetsCurrentRoutesZonesAndStatus) {
   zones_.clear();
   status_.clear();
   ASSERT_TRUE(wait_until([&] { return !routes_.empty() && !zones_.empty() && !status_.empty(); }))
-      << routes_.size() << " routes, " << zones_.size() << " zones, " << status_.size() << " status";
+      << routes_.size() << " routes, " << zones_.size() << " zones, " << status_.size()
+      << " status";
   EXPECT_EQ(routes_.front().uav_id, r.uav_id);
   EXPECT_EQ(zones_.front().zone_id, "pad");
   EXPECT_EQ(zones_.front().shape, ZoneShape::kCircle);
@@ -296,26 +300,57 @@ TEST_F(Serve, MalformedCommandsAreAllRejectedAndChangeNothing) {
   for (int i = 0; i < n; ++i) {
     CommandMsg c = spawn({0, 0}, {100, 100});
     switch (rng() % 10) {
-      case 0: c.kind = static_cast<CommandKind>(kCommandKindCount + rng() % 1000); break;
-      case 1: c.origin_lat_deg = 91 + u(0, 100); break;
-      case 2: c.dest_lon_deg = nan; break;
-      case 3: c.speed_mps = -u(0.1, 50); break;
+      case 0:  // more vertices than a zone may have
+        c.kind = CommandKind::kZoneAdd;
+        c.zone.zone_id = "huge";
+        for (int k = 0; k < 1001 + static_cast<int>(rng() % 100); ++k)
+          c.zone.vertices.push_back(
+              {52.0 + 1e-3 * std::cos(k * 1e-3), 4.3 + 1e-3 * std::sin(k * 1e-3)});
+        c.zone.ceiling_m = 50;
+        break;
+      case 1:
+        c.origin_lat_deg = 91 + u(0, 100);
+        break;
+      case 2:
+        c.dest_lon_deg = nan;
+        break;
+      case 3:
+        c.speed_mps = -u(0.1, 50);
+        break;
       case 4:  // a bow tie
         c.kind = CommandKind::kZoneAdd;
         c.zone.zone_id = "bow";
         c.zone.vertices = {{52.01, 4.35}, {52.02, 4.36}, {52.01, 4.36}, {52.02, 4.35}};
         c.zone.ceiling_m = 50;
         break;
-      case 5: c.kind = CommandKind::kSetRate; c.rate = rng() % 2 ? -u(0, 10) : nan; break;
-      case 6: c.kind = CommandKind::kCancel; c.uav_id = 1 + static_cast<std::uint32_t>(rng() % 1000); break;
-      case 7: c.kind = CommandKind::kZoneRemove; c.zone_id = "no-such-zone"; break;
-      case 8: c.kind = CommandKind::kResume; break;       // not paused
-      case 9: c.kind = CommandKind::kStep; c.step_ticks = 5; break;  // not paused
+      case 5:
+        c.kind = CommandKind::kSetRate;
+        c.rate = rng() % 2 ? -u(0, 10) : nan;
+        break;
+      case 6:
+        c.kind = CommandKind::kCancel;
+        c.uav_id = 1 + static_cast<std::uint32_t>(rng() % 1000);
+        break;
+      case 7:
+        c.kind = CommandKind::kZoneRemove;
+        c.zone_id = "no-such-zone";
+        break;
+      case 8:
+        c.kind = CommandKind::kResume;
+        break;  // not paused
+      case 9:
+        c.kind = CommandKind::kStep;
+        c.step_ticks = 5;
+        break;  // not paused
     }
     c.request_id = next_request_++;
     c.client = "fuzz";
     ids.insert(c.request_id);
-    ASSERT_TRUE(client_->send(c));
+    ASSERT_TRUE(command_problem(c).has_value() || c.kind == CommandKind::kCancel ||
+                c.kind == CommandKind::kZoneRemove || c.kind == CommandKind::kResume ||
+                c.kind == CommandKind::kStep)
+        << "the generator made a well-formed command";
+    ASSERT_TRUE(client_->send(c)) << client_->last_error();
   }
   ASSERT_TRUE(wait_until([&] { return replies_.size() >= ids.size(); }, 40.0))
       << replies_.size() << " replies of " << n;
@@ -363,7 +398,9 @@ TEST_F(Serve, ReplayedTelemetryIsAnExternalUavAndADeviationReplans) {
       if (rt.uav_id == r.uav_id && rt.revision >= 1) return true;
     return false;
   };
-  ASSERT_TRUE(wait_until(revised)) << "no new route revision after the deviation";
+  ASSERT_TRUE(wait_until(revised))
+      << "no new route revision after the deviation; routes " << routes_.size() << ", states "
+      << states_.size() << ", " << (states_.empty() ? "" : phase_name(states_.back().phase));
   bool external_seen = false;
   for (const auto& s : states_)
     if (s.uav_id == r.uav_id && s.phase == Phase::kExternal) {
