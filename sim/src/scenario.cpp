@@ -36,8 +36,12 @@ namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kDegToRad = 0.017453292519943295;
-constexpr std::size_t kMaxRingVertices = 100000;  // ring_problem is O(n^2)
-constexpr double kMaxVoxels = 4e9;                // area x height / resolution^3
+constexpr std::size_t kMaxRingVertices = kMaxZoneVertices;  // ring_problem is O(n^2)
+// The planner names of planner/ (the planner issue's contract, the paper's Table III and
+// baselines).
+constexpr std::string_view kPlannerNames[] = {"astar",  "improved",        "bidirectional",
+                                              "lining", "lining-smoothed", "weighted"};
+constexpr double kMaxVoxels = 4e9;  // area x height / resolution^3
 
 // ---------------------------------------------------------------------------------------------
 // Error collection: every message "file:line:column: field: what".
@@ -307,7 +311,7 @@ class Map {
     }
     std::set<std::string> seen;
     for (auto it = node_.begin(); it != node_.end(); ++it) {
-      const YAML::Node& k = it->first;
+      const YAML::Node k = it->first;  // a copy: it-> yields a temporary
       if (!k.IsScalar()) {
         c_.error(k, path_.empty() ? "(top level)" : path_, "keys must be plain names");
         continue;
@@ -1216,7 +1220,12 @@ void Loader::read_ed269_zones(const Map& entry, const std::filesystem::path& fil
         z.polygon = std::move(*poly);
       } else if (type == "Circle") {
         const YAML::Node cn = child(hp, "center");
-        auto r = as_number(c, child(hp, "radius"), join(hf, "radius"), kPositive);
+        const YAML::Node rn = child(hp, "radius");
+        if (!rn.IsDefined()) {
+          c.error(hp, join(hf, "radius"), "required key is missing");
+          continue;
+        }
+        auto r = as_number(c, rn, join(hf, "radius"), kPositive);
         if (!cn.IsSequence() || cn.size() != 2) {
           c.error(hp, join(hf, "center"), "expected [lon, lat]");
           continue;
@@ -1355,7 +1364,18 @@ void Loader::read_fleet(const Map& top) {
     }
   }
   m.number("min_trip_m", f.min_trip_m, kNonNegative);
-  m.string("planner", f.planner);
+  if (m.has("planner")) {
+    std::string name;
+    m.string("planner", name);
+    if (std::find(std::begin(kPlannerNames), std::end(kPlannerNames), name) !=
+        std::end(kPlannerNames)) {
+      f.planner = name;
+    } else if (!name.empty()) {
+      std::string list;
+      for (auto n : kPlannerNames) list += (list.empty() ? "" : ", ") + std::string(n);
+      m.error("planner", "unknown planner '" + name + "' (one of " + list + ")");
+    }
+  }
   // Cross-field rules on the values that parsed (the others keep their defaults).
   if (f.cruise_speed_max_mps > s_.uav.max_speed_mps) {
     m.error("cruise_speed_mps", "max cruise speed " + fmt(f.cruise_speed_max_mps) +
@@ -1636,6 +1656,40 @@ Result<Scenario> load_root(YAML::Node root, const std::filesystem::path& file,
 }
 
 }  // namespace
+
+std::optional<std::string> zone_problem(const planner::NoFlyZone& z, const planner::Area& area) {
+  auto finite = [](double v) { return std::isfinite(v); };
+  auto ring_issue = [&](const planner::Ring& r, const char* what) -> std::optional<std::string> {
+    if (r.size() > kMaxZoneVertices) {
+      return std::string(what) + ": too many vertices (" + std::to_string(r.size()) + ", at most " +
+             std::to_string(kMaxZoneVertices) + ")";
+    }
+    for (const auto& p : r) {
+      if (!finite(p.x()) || !finite(p.y())) return std::string(what) + ": non-finite vertex";
+    }
+    if (auto why = planner::ring_problem(r)) return std::string(what) + ": " + *why;
+    return std::nullopt;
+  };
+  if (z.shape == planner::NoFlyZone::Shape::kPolygon) {
+    if (auto why = ring_issue(z.polygon.outer, "outer ring")) return why;
+    for (const auto& h : z.polygon.holes) {
+      if (auto why = ring_issue(h, "hole")) return why;
+    }
+  } else {
+    if (!finite(z.center_m.x()) || !finite(z.center_m.y())) return "non-finite circle centre";
+    if (!(finite(z.radius_m) && z.radius_m > 0)) return "radius must be > 0";
+  }
+  if (!(finite(z.floor_m) && z.floor_m >= 0)) return "floor must be >= 0";
+  if (!(z.ceiling_m > z.floor_m) || std::isnan(z.ceiling_m)) {
+    return "floor (" + fmt(z.floor_m) + " m) must be below the ceiling (" + fmt(z.ceiling_m) +
+           " m)";
+  }
+  if (z.active && !(z.active->start_s >= 0 && z.active->end_s > z.active->start_s)) {
+    return "time window must have 0 <= start < end";
+  }
+  if (!zone_overlaps_area(z, area)) return "zone lies entirely outside the area";
+  return std::nullopt;
+}
 
 Result<Scenario> load_scenario_text(const std::string& yaml, const std::filesystem::path& file,
                                     const Overrides& overrides) {

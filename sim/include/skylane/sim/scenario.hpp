@@ -4,6 +4,7 @@
 #include <Eigen/Core>
 #include <cstdint>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <utility>
@@ -46,8 +47,8 @@ struct Scenario {
   planner::AirspaceSpec airspace;
   bool procedural = false;
   ProceduralCity city;                    // when procedural
-  std::filesystem::path city_file;        // when from GeoJSON (absolute)
-  double default_building_height_m = 10;  // GeoJSON features with neither height nor levels
+  std::filesystem::path city_file;        // when from GeoJSON or OSM (resolved path)
+  double default_building_height_m = 10;  // imported footprints with neither height nor levels
   double level_height_m = 3;              // metres per `building:levels`
   traffic::FleetSpec fleet;
   traffic::UavModel uav;
@@ -72,10 +73,19 @@ using Overrides = std::vector<std::pair<std::string, std::string>>;
 // splitmix64 of the seed mixed with a 64-bit FNV-1a hash of the name. Stable across builds.
 std::uint64_t derive_seed(std::uint64_t scenario_seed, std::string_view stream);
 
-// Reads, validates and fully resolves a scenario file (GeoJSON imports read, procedural city
-// generated). Errors read "file:line:column: field.path: what is wrong".
+// Why a no-fly zone built outside a scenario file (a DDS zone-add command, say) is unusable, or
+// nullopt: non-finite values, more than kMaxZoneVertices vertices, a ring that is not simple
+// (planner::ring_problem, outer and holes), radius <= 0, floor < 0 or not below the ceiling, an
+// empty or inverted time window, or a zone wholly outside `area`. The same rules as the loader's.
+inline constexpr std::size_t kMaxZoneVertices = 100000;
+std::optional<std::string> zone_problem(const planner::NoFlyZone& zone, const planner::Area& area);
+
 // At most kMaxErrors are listed (then "... and N more"), one per line in the message.
 inline constexpr int kMaxErrors = 50;
+
+// Reads, validates and fully resolves a scenario file (GeoJSON / OSM / ED-269 imports read,
+// procedural city generated). Errors read "file:line:column: field.path: what is wrong", in
+// file order; a file that cannot be opened gives "file: cannot open ...".
 Result<Scenario> load_scenario(const std::filesystem::path& file, const Overrides& overrides = {});
 
 // Same from YAML text; `file` names it in messages and its folder resolves relative paths.
