@@ -20,14 +20,11 @@
 #include "skylane/planner/airspace.hpp"
 #include "skylane/planner/local_frame.hpp"
 #include "skylane/planner/route.hpp"
+#include "skylane/planner/route_planner.hpp"
 #include "skylane/sim/build_info.hpp"
 #include "skylane/sim/dds_publisher.hpp"
 #include "skylane/sim/report.hpp"
 #include "skylane/sim/simulation.hpp"
-#if __has_include("skylane/planner/route_planner.hpp")
-#include "skylane/planner/route_planner.hpp"
-#define SKYLANE_SERVE_HAS_ROUTE_PLANNER 1
-#endif
 
 namespace skylane::sim {
 
@@ -53,118 +50,27 @@ double polyline_distance(const std::vector<Eigen::Vector3d>& w, const Eigen::Vec
   return best;
 }
 
-// Route planning for the server: the grid planners' RoutePlanner when present.
+// Route planning for the server: the scenario's grid planner behind RoutePlanner.
 class ServerPlanner {
  public:
-  explicit ServerPlanner(const planner::Airspace& air) : air_(air) {
-#ifdef SKYLANE_SERVE_HAS_ROUTE_PLANNER
-    rp_ = std::make_unique<planner::RoutePlanner>(air);
-#endif
-  }
+  ServerPlanner(const planner::Airspace& air, std::string planner_name)
+      : rp_(air), name_(std::move(planner_name)) {}
   planner::Route plan(const Eigen::Vector2d& from_m, const Eigen::Vector2d& to_m, int echelon,
                       double t_s, double speed_mps) {
-#ifdef SKYLANE_SERVE_HAS_ROUTE_PLANNER
     planner::RouteRequest req;
     req.origin_m = from_m;
     req.destination_m = to_m;
     req.echelon = echelon;
     req.t_s = t_s;
     req.cruise_speed_mps = speed_mps;
-    return rp_->plan(req);
-#else
-    // Without the grid planners: the climb / cruise / descent with at most one corner in the
-    // cruise: straight when clear, else the shortest clear detour through one via point, taken
-    // from candidates on both sides of the leg (offsets up to the area's size).
-    (void)speed_mps;
-    planner::Route r;
-    r.echelon = echelon;
-    r.planner = "detour";
-    const auto& e = air_.spec().echelons[static_cast<std::size_t>(echelon)];
-    const double z = 0.5 * (e.floor_m + e.ceiling_m);
-    const Eigen::Vector3d o0{from_m.x(), from_m.y(), 0.25}, o1{from_m.x(), from_m.y(), z};
-    const Eigen::Vector3d d1{to_m.x(), to_m.y(), z}, d0{to_m.x(), to_m.y(), 0.25};
-    if (!leg_free(o0, o1, t_s)) return fail(r, planner::PlanStatus::kStartBlocked);
-    if (!leg_free(d1, d0, t_s)) return fail(r, planner::PlanStatus::kGoalBlocked);
-    std::vector<Eigen::Vector3d> cruise{o1, d1};
-    if (!leg_free(o1, d1, t_s)) {
-      const Eigen::Vector3d mid = 0.5 * (o1 + d1);
-      Eigen::Vector3d along = d1 - o1;
-      along.z() = 0;
-      const double len = along.norm();
-      const Eigen::Vector3d dir = len > 0 ? Eigen::Vector3d(along / len) : Eigen::Vector3d::UnitX();
-      const Eigen::Vector3d side{-dir.y(), dir.x(), 0};
-      const auto& a = air_.spec().area;
-      const double reach = std::max(a.max_e_m - a.min_e_m, a.max_n_m - a.min_n_m);
-      const double step = std::max(2.0, air_.spec().resolution_m);
-      double best = std::numeric_limits<double>::infinity();
-      for (double off = step; off <= reach; off += step) {
-        if (2 * off + len > best) break;  // no farther candidate can be shorter
-        for (double along_f : {0.0, -0.25, 0.25, -0.4, 0.4}) {
-          for (double sgn : {1.0, -1.0}) {
-            const Eigen::Vector3d v = mid + sgn * off * side + along_f * len * dir;
-            const double total = (v - o1).norm() + (d1 - v).norm();
-            if (total >= best || !air_.is_free(v, t_s)) continue;
-            if (!leg_free(o1, v, t_s) || !leg_free(v, d1, t_s)) continue;
-            best = total;
-            cruise = {o1, v, d1};
-          }
-        }
-      }
-      if (!std::isfinite(best)) return fail(r, planner::PlanStatus::kUnreachable);
-    } else {
-      r.straight = true;
-    }
-    r.waypoints_m.push_back({from_m.x(), from_m.y(), 0});
-    r.waypoints_m.insert(r.waypoints_m.end(), cruise.begin(), cruise.end());
-    r.waypoints_m.push_back({to_m.x(), to_m.y(), 0});
-    for (std::size_t i = 1; i < r.waypoints_m.size(); ++i)
-      r.length_m += (r.waypoints_m[i] - r.waypoints_m[i - 1]).norm();
-    r.length_enu_m = r.length_m;
-    r.status = planner::PlanStatus::kOk;
-    return r;
-#endif
+    if (!name_.empty()) req.planner = name_;
+    return rp_.plan(req);
   }
 
  private:
-  // Every point of the segment free (sampled at a quarter of the grid resolution).
-  bool leg_free(const Eigen::Vector3d& a, const Eigen::Vector3d& b, double t_s) const {
-    const double step = std::max(0.1, air_.spec().resolution_m / 4);
-    const int n = std::max(1, static_cast<int>(std::ceil((b - a).norm() / step)));
-    for (int k = 0; k <= n; ++k)
-      if (!air_.is_free(a + (b - a) * (static_cast<double>(k) / n), t_s)) return false;
-    return true;
-  }
-  static planner::Route fail(planner::Route& r, planner::PlanStatus s) {
-    r.status = s;
-    r.waypoints_m.clear();
-    return r;
-  }
-  const planner::Airspace& air_;
-#ifdef SKYLANE_SERVE_HAS_ROUTE_PLANNER
-  std::unique_ptr<planner::RoutePlanner> rp_;
-#endif
+  planner::RoutePlanner rp_;
+  std::string name_;
 };
-
-const char* status_name(planner::PlanStatus s) {
-  switch (s) {
-    case planner::PlanStatus::kOk:
-      return "ok";
-    case planner::PlanStatus::kStartBlocked:
-      return "start-blocked";
-    case planner::PlanStatus::kGoalBlocked:
-      return "goal-blocked";
-    case planner::PlanStatus::kOutsideMap:
-      return "outside-map";
-    case planner::PlanStatus::kUnreachable:
-      return "unreachable";
-    case planner::PlanStatus::kBadEchelon:
-      return "bad-echelon";
-    case planner::PlanStatus::kSearchLimit:
-      return "search-limit";
-    default:
-      return "failed";
-  }
-}
 
 struct FlightInfo {
   Eigen::Vector2d destination_m{0, 0};
@@ -191,7 +97,7 @@ class Server {
         frame_(sc.airspace.origin),
         sim_(make_sim_config(sc), sc.airspace.buildings),
         pub_(std::move(pub)),
-        planner_(air_) {
+        planner_(air_, sc.fleet.planner) {
     sim_.add_hook(HookStage::kMetrics, pub_.get());
     pub_->publish_zones(air_.spec());
     pub_->set_zones_in_force(static_cast<std::uint32_t>(air_.spec().zones.size()));
@@ -259,7 +165,8 @@ std::string Server::spawn(const Request& r, CommandLogEntry& log) {
   const double departure = std::max(r.departure_s, sim_.time_s());
   planner::Route route = planner_.plan(r.origin_m, r.destination_m, echelon, departure, speed);
   if (route.status != planner::PlanStatus::kOk)
-    return std::string("spawn: no route (") + status_name(route.status) + ")";
+    return std::string("spawn: no route (") + planner::to_string(route.status) +
+           (route.detail.empty() ? "" : ": " + route.detail) + ")";
   FlightSpec f;
   f.waypoints_m = route.waypoints_m;
   f.departure_s = departure;
