@@ -1,0 +1,153 @@
+// DdsPublisher as a hook of a real Simulation in this process, read by `skylane echo` children
+// (real Cyclone participants, private domain and partition, loopback). This file cannot include
+// the bridge itself: messages.hpp and simulation.hpp both define sim::Phase.
+#include "skylane/sim/dds_publisher.hpp"
+
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdlib>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <numbers>
+#include <thread>
+
+#include "dds_test_util.hpp"
+#include "integration/child_process.hpp"
+#include "skylane/sim/scenario.hpp"
+
+namespace skylane::sim {
+namespace {
+
+using nlohmann::json;
+
+constexpr const char* kScenario = R"(name: publisher-test
+origin: {lat_deg: 52.0116, lon_deg: 4.3571, ground_height_m: 45}
+area: {size_m: [600, 600], max_alt_m: 80}
+zone_buffer_m: 10
+echelons:
+  - [30, 40]
+zones:
+  - id: pad
+    center_m: [150, 150]
+    radius_m: 30
+    floor_m: 0
+    ceiling_m: 80
+fleet:
+  count: 0
+)";
+
+std::vector<json> lines_of(const test::ChildProcess& c) {
+  std::vector<json> v;
+  for (const auto& l : c.lines()) v.push_back(json::parse(l));
+  return v;
+}
+
+class Publisher : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    unsetenv("CYCLONEDDS_URI");
+    dom_ = std::to_string(test::private_dds_domain());
+    auto sc = load_scenario_text(kScenario, "publisher.yaml", {{"dds.domain", dom_}});
+    ASSERT_TRUE(sc.ok()) << sc.error();
+    sc_ = std::move(*sc);
+    frame_ = std::make_unique<planner::LocalFrame>(sc_.airspace.origin);
+    auto pub = make_dds_publisher(sc_, *frame_, 5, test::private_dds_partition());
+    ASSERT_TRUE(pub.ok()) << pub.error();
+    pub_ = std::move(*pub);
+  }
+  test::ChildProcess echo(const std::string& topic, int count) {
+    return test::ChildProcess({"echo", topic, "--count", std::to_string(count), "--timeout", "20",
+                               "--domain", dom_, "--dds-partition", test::private_dds_partition()});
+  }
+
+  std::string dom_;
+  Scenario sc_;
+  std::unique_ptr<planner::LocalFrame> frame_;
+  std::unique_ptr<DdsPublisher> pub_;
+};
+
+FlightSpec straight_flight() {
+  FlightSpec f;
+  f.waypoints_m = {{-100, 0, 0}, {-100, 0, 35}, {100, 0, 35}, {100, 0, 0}};
+  f.cruise_speed_mps = 10;
+  f.echelon = 0;
+  return f;
+}
+
+TEST_F(Publisher, StatesEveryNTicksMatchTheWorldInDegrees) {
+  Simulation sim(make_sim_config(sc_), {});
+  sim.add_hook(HookStage::kMetrics, pub_.get());
+  sim.add_flight(straight_flight());
+  auto states = echo("uav_state", 5);
+  std::map<std::int64_t, std::pair<Eigen::Vector3d, Eigen::Vector3d>> truth;  // tick -> pos, vel
+  const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(15);
+  while (!states.finished() && std::chrono::steady_clock::now() < end) {
+    sim.step();
+    const World& w = sim.world();
+    if (w.size() == 1) truth[sim.tick() - 1] = {w.pos_m[0], w.vel_mps[0]};
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    states.drain();
+  }
+  ASSERT_EQ(states.wait(5), 0) << states.output();
+  const auto js = lines_of(states);
+  ASSERT_EQ(js.size(), 5u);
+  for (const auto& j : js) {
+    const std::int64_t tick = j.at("tick");
+    EXPECT_EQ(tick % 5, 0) << "states go out every 5 ticks";
+    ASSERT_TRUE(truth.count(tick)) << tick;
+    const auto& [pos, vel] = truth.at(tick);
+    const Eigen::Vector3d got = frame_->to_enu(j.at("lat_deg"), j.at("lon_deg"), j.at("alt_m"));
+    EXPECT_LT((got - pos).norm(), 1e-6);
+    EXPECT_NEAR(j.at("ground_speed_mps").get<double>(), vel.head<2>().norm(), 1e-5);
+    EXPECT_NEAR(j.at("vertical_speed_mps").get<double>(), vel.z(), 1e-5);
+    if (vel.head<2>().norm() > 0.5) {
+      double course = std::atan2(vel.x(), vel.y()) * 180 / std::numbers::pi;
+      if (course < 0) course += 360;
+      EXPECT_NEAR(j.at("heading_deg").get<double>(), course, 1e-3);
+    }
+    EXPECT_EQ(j.at("waypoint_count"), 4);
+    EXPECT_EQ(j.at("echelon"), 0);
+  }
+}
+
+TEST_F(Publisher, ReplacedRouteIsANewRevisionAndZonesAreInForce) {
+  Simulation sim(make_sim_config(sc_), {});
+  sim.add_hook(HookStage::kMetrics, pub_.get());
+  const UavId id = sim.add_flight(straight_flight());
+  pub_->note_route(id, "lining-smoothed", 270.0);
+  for (int i = 0; i < 50; ++i) sim.step();
+  EXPECT_EQ(pub_->route_revision(id), 0u);
+  Command c;
+  c.tick = sim.tick();
+  c.id = id;
+  c.kind = CommandKind::kSetRoute;
+  c.route = {sim.world().pos_m[0], {0, 50, 35}, {100, 0, 35}, {100, 0, 0}};
+  sim.queue(c);
+  sim.step();
+  sim.step();
+  EXPECT_EQ(pub_->route_revision(id), 1u);
+  EXPECT_EQ(pub_->routes_published(), 2u);
+  // Late joiners (transient-local): the current revision and the scenario's zone.
+  auto routes = echo("route", 1);
+  auto zones = echo("zone", 1);
+  ASSERT_EQ(routes.wait(15), 0) << routes.output();
+  ASSERT_EQ(zones.wait(15), 0) << zones.output();
+  const auto jr = lines_of(routes);
+  ASSERT_EQ(jr.size(), 1u);
+  EXPECT_EQ(jr[0].at("revision"), 1);
+  EXPECT_EQ(jr[0].at("planner"), "replan");
+  ASSERT_EQ(jr[0].at("waypoints").size(), 4u);
+  const auto& w1 = jr[0]["waypoints"][1];
+  const Eigen::Vector3d p1 = frame_->to_enu(w1.at("lat_deg"), w1.at("lon_deg"), w1.at("alt_m"));
+  EXPECT_LT((p1 - Eigen::Vector3d(0, 50, 35)).norm(), 1e-6);
+  const auto jz = lines_of(zones);
+  ASSERT_EQ(jz.size(), 1u);
+  EXPECT_EQ(jz[0].at("zone_id"), "pad");
+  EXPECT_EQ(jz[0].at("radius_m"), 30);
+  EXPECT_EQ(jz[0].at("buffer_m"), 10);
+}
+
+}  // namespace
+}  // namespace skylane::sim
