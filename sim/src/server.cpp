@@ -25,6 +25,8 @@
 #include "skylane/sim/dds_publisher.hpp"
 #include "skylane/sim/report.hpp"
 #include "skylane/sim/simulation.hpp"
+#include "skylane/traffic/conflict_detector.hpp"
+#include "skylane/traffic/event_tracker.hpp"
 
 namespace skylane::sim {
 
@@ -72,6 +74,23 @@ class ServerPlanner {
   std::string name_;
 };
 
+// Conflict and LoS detection over every UAV in the air, external ones included (kTraffic stage):
+// the events the publisher reports and the status counts.
+class ConflictHook : public TickHook {
+ public:
+  explicit ConflictHook(const traffic::SeparationSpec& sep) : detector_(sep), tracker_(sep) {}
+  void on_tick(const TickView& v, Simulation&) override {
+    traffic::TrafficView t{v.pos_m, v.vel_mps, v.ids, {}};
+    tracker_.update(v.t_s, detector_.detect(t));
+  }
+  const traffic::EventTracker& tracker() const { return tracker_; }
+  traffic::EventTracker& tracker() { return tracker_; }
+
+ private:
+  traffic::GridConflictDetector detector_;
+  traffic::EventTracker tracker_;
+};
+
 struct FlightInfo {
   Eigen::Vector2d destination_m{0, 0};
   double speed_mps = 10;
@@ -97,8 +116,11 @@ class Server {
         frame_(sc.airspace.origin),
         sim_(make_sim_config(sc), sc.airspace.buildings),
         pub_(std::move(pub)),
-        planner_(air_, sc.fleet.planner) {
+        planner_(air_, sc.fleet.planner),
+        conflicts_(sc.separation) {
+    sim_.add_hook(HookStage::kTraffic, &conflicts_);
     sim_.add_hook(HookStage::kMetrics, pub_.get());
+    pub_->watch(&conflicts_.tracker());
     pub_->publish_zones(air_.spec());
     pub_->set_zones_in_force(static_cast<std::uint32_t>(air_.spec().zones.size()));
     rate_ = opt.realtime ? opt.rate : 0.0;
@@ -106,6 +128,7 @@ class Server {
 
   ServeSummary run();
   Simulation& sim() { return sim_; }
+  traffic::EventTracker& tracker() { return conflicts_.tracker(); }
   double wall_s() const { return seconds_since(start_); }
 
  private:
@@ -126,6 +149,7 @@ class Server {
   Simulation sim_;
   std::unique_ptr<DdsPublisher> pub_;
   ServerPlanner planner_;
+  ConflictHook conflicts_;
   std::vector<FlightInfo> flights_;               // by id
   std::map<std::uint32_t, UavId> telemetry_ids_;  // telemetry uav_id -> flight id
   ServeSummary summary_;
@@ -517,7 +541,11 @@ Result<ServeSummary> serve(const Scenario& scenario, const ServeOptions& options
   outcome.interrupted = summary.interrupted;
   outcome.finished = sim.all_final();
   outcome.wall_s = server->wall_s();
-  const RunReport report = make_report(sim, outcome, scenario.name, scenario.seed);
+  RunReport report = make_report(sim, outcome, scenario.name, scenario.seed);
+  server->tracker().finish(sim.time_s());
+  report.conflicts = server->tracker().counters().conflicts;
+  report.los = server->tracker().counters().los;
+  report.severe_los = server->tracker().counters().severe_los;
   nlohmann::ordered_json j = nlohmann::ordered_json::parse(to_json(report));
   nlohmann::ordered_json cmds = nlohmann::ordered_json::array();
   for (const CommandLogEntry& c : summary.commands)

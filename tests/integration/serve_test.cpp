@@ -219,6 +219,20 @@ TEST_F(Serve, SpawnPublishesARouteStatesAlongItAndLanded) {
   EXPECT_EQ(rep.at("serve").at("shutdown"), true);
 }
 
+TEST_F(Serve, HeadOnFlightsAreAConflictEvent) {
+  start(kScenario, {"--fast"});
+  ASSERT_TRUE(send(spawn({-200, 0}, {200, 0})).accepted);
+  ASSERT_TRUE(send(spawn({200, 0}, {-200, 0})).accepted);
+  auto conflict = [&] {
+    for (const auto& e : events_)
+      if (e.kind == EventKind::kConflict && e.uav_a == 0 && e.uav_b == 1) return true;
+    return false;
+  };
+  ASSERT_TRUE(wait_until(conflict)) << events_.size() << " events";
+  const auto rep = shutdown();
+  EXPECT_GE(rep.at("counts").at("conflicts"), 1);
+}
+
 TEST_F(Serve, LateJoinerGetsCurrentRoutesZonesAndStatus) {
   start(std::string(kScenario) + kZoneScenario, {"--fast"});
   // An external flight: it stays in the air (no telemetry moves it), so its route stays current.
