@@ -33,6 +33,7 @@ namespace skylane::sim {
 namespace {
 
 using Clock = std::chrono::steady_clock;
+constexpr std::size_t kMaxExternalUavs = 10000;
 using wire::Request;
 using wire::RequestKind;
 
@@ -376,7 +377,12 @@ void Server::handle_telemetry() {
     UavId id;
     auto it = telemetry_ids_.find(x.uav_id);
     if (it == telemetry_ids_.end()) {
-      // A drone the server has not heard of: an external UAV, here from now on.
+      // A drone the server has not heard of: an external UAV, here from now on (a flood of
+      // made-up ids is capped rather than allowed to grow the world without bound).
+      if (telemetry_ids_.size() >= kMaxExternalUavs) {
+        ++summary_.dropped_telemetry;
+        continue;
+      }
       FlightSpec f;
       f.waypoints_m = {x.pos_m, x.pos_m};
       f.departure_s = t;
@@ -560,7 +566,7 @@ Result<ServeSummary> serve(const Scenario& scenario, const ServeOptions& options
                 {"commands_accepted", summary.accepted},
                 {"commands_rejected", summary.rejected},
                 {"replans", summary.replans},
-                {"lost", summary.lost}};
+                {"lost", summary.lost}, {"dropped_telemetry", summary.dropped_telemetry}};
   const std::filesystem::path file =
       options.report.empty() ? scenario.outputs.report : options.report;
   auto written = write_text_atomic(file, j.dump(2) + "\n");

@@ -54,6 +54,7 @@ struct ServeSummary {
   bool interrupted = false;  // stopped by the stop flag (signal)
   std::int64_t ticks = 0;
   std::uint32_t accepted = 0, rejected = 0, replans = 0, lost = 0;
+  std::uint64_t dropped_telemetry = 0;  // samples for new ids beyond the external UAV cap
   std::filesystem::path report;
   std::vector<CommandLogEntry> commands;
 };
