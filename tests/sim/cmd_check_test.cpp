@@ -1,6 +1,7 @@
 // `skylane check`, run as its own process: exit codes, the summary on stdout, errors on stderr.
 #include <gtest/gtest.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <array>
 #include <cstdio>
@@ -19,7 +20,8 @@ struct Run {
 };
 
 Run run_check(const std::string& args) {
-  const auto dir = std::filesystem::temp_directory_path() / "skylane-cmd-check-test";
+  const auto dir = std::filesystem::temp_directory_path() /
+                   ("skylane-cmd-check-test-" + std::to_string(::getpid()));
   std::filesystem::create_directories(dir);
   const auto out = dir / "out.txt", err = dir / "err.txt";
   const std::string cmd =
@@ -46,7 +48,8 @@ TEST(CmdCheck, DefaultScenarioIsValidAndSummarised) {
 }
 
 TEST(CmdCheck, InvalidScenarioExits2WithLocatedErrors) {
-  const auto dir = std::filesystem::temp_directory_path() / "skylane-cmd-check-test";
+  const auto dir = std::filesystem::temp_directory_path() /
+                   ("skylane-cmd-check-test-" + std::to_string(::getpid()));
   std::filesystem::create_directories(dir);
   const auto f = dir / "bad.yaml";
   std::ofstream(f) << "origin: {lat_deg: 123, lon_deg: 4}\narea: {size_m: 2000}\nsim: {dt_s: -1}\n";

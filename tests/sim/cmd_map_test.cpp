@@ -2,6 +2,7 @@
 // counts are printed, and bad input exits 2, an unwritable output 1.
 #include <gtest/gtest.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <cstdlib>
 #include <filesystem>
@@ -22,7 +23,8 @@ std::string slurp(const std::filesystem::path& p) {
 
 // Exit code of `skylane map ARGS`, stdout into *out.
 int run_map(const std::string& args, std::string* out) {
-  const auto dir = std::filesystem::temp_directory_path() / "skylane-cmd-map-test";
+  const auto dir = std::filesystem::temp_directory_path() /
+                   ("skylane-cmd-map-test-" + std::to_string(::getpid()));
   std::filesystem::create_directories(dir);
   const auto out_file = dir / "stdout.txt";
   const std::string cmd = std::string(SKYLANE_BINARY) + " map " + args + " >" + out_file.string() +
@@ -33,7 +35,8 @@ int run_map(const std::string& args, std::string* out) {
 }
 
 TEST(CmdMap, WritesAnOctomapBinaryFileAndPrintsItsCounts) {
-  const auto bt = std::filesystem::temp_directory_path() / "skylane-cmd-map-test" / "city.bt";
+  const auto bt = std::filesystem::temp_directory_path() /
+                  ("skylane-cmd-map-test-" + std::to_string(::getpid())) / "city.bt";
   std::filesystem::remove(bt);
   std::string out;
   const auto scenario = skylane::test::source_dir("scenarios/geojson-city.yaml");

@@ -1,6 +1,7 @@
 #include "skylane/sim/osm_buildings.hpp"
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <filesystem>
 #include <fstream>
@@ -12,7 +13,8 @@ namespace {
 using skylane::sim::read_osm_buildings;
 
 std::filesystem::path write_osm(const std::string& name, const std::string& body) {
-  const auto dir = std::filesystem::temp_directory_path() / "skylane-osm-test";
+  const auto dir =
+      std::filesystem::temp_directory_path() / ("skylane-osm-test-" + std::to_string(::getpid()));
   std::filesystem::create_directories(dir);
   const auto p = dir / name;
   std::ofstream(p) << "<?xml version='1.0' encoding='UTF-8'?>\n<osm version=\"0.6\">\n"
@@ -82,7 +84,8 @@ TEST(OsmBuildings, Errors) {
   EXPECT_EQ(r.error(), bad.string() + ":3: node 1: coordinates out of range");
   const auto junk = write_osm("junk.osm", "  <node id=\"x\" lat=\"1\" lon=\"0\"/>\n");
   ASSERT_FALSE(read_osm_buildings(junk).ok());
-  const auto dir = std::filesystem::temp_directory_path() / "skylane-osm-test";
+  const auto dir =
+      std::filesystem::temp_directory_path() / ("skylane-osm-test-" + std::to_string(::getpid()));
   std::ofstream(dir / "not.osm") << "{\"type\": \"FeatureCollection\"}";
   auto r2 = read_osm_buildings(dir / "not.osm");
   ASSERT_FALSE(r2.ok());
