@@ -32,6 +32,8 @@ std::string_view collision_type(ContactKind k) {
       return "collision-uav";
     case ContactKind::kGround:
       return "collision-ground";
+    case ContactKind::kObstacle:
+      return "collision-obstacle";
   }
   return "collision";
 }
@@ -107,6 +109,7 @@ RunReport make_report(const Simulation& sim, const RunOutcome& outcome, const st
     if (c.kind == ContactKind::kBuilding) ++r.building_collisions;
     if (c.kind == ContactKind::kUav) ++r.uav_collisions;
     if (c.kind == ContactKind::kGround) ++r.ground_collisions;
+    if (c.kind == ContactKind::kObstacle) ++r.obstacle_collisions;
     r.events.push_back(std::move(e));
   }
   return r;
@@ -139,6 +142,7 @@ std::string to_json(const RunReport& r) {
   c["building_collisions"] = r.building_collisions;
   c["uav_collisions"] = r.uav_collisions;
   c["ground_collisions"] = r.ground_collisions;
+  c["obstacle_collisions"] = r.obstacle_collisions;
   c["conflicts"] = r.conflicts;
   c["los"] = r.los;
   c["severe_los"] = r.severe_los;
@@ -200,6 +204,7 @@ Result<RunReport> parse_report(const std::string& text) {
     r.building_collisions = c.at("building_collisions").get<std::uint64_t>();
     r.uav_collisions = c.at("uav_collisions").get<std::uint64_t>();
     r.ground_collisions = c.at("ground_collisions").get<std::uint64_t>();
+    r.obstacle_collisions = c.value("obstacle_collisions", std::uint64_t{0});
     r.conflicts = c.at("conflicts").get<std::uint64_t>();
     r.los = c.at("los").get<std::uint64_t>();
     r.severe_los = c.at("severe_los").get<std::uint64_t>();

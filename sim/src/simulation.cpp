@@ -181,6 +181,19 @@ void Simulation::apply_commands() {
       case CommandKind::kLand:
         leave(s, Phase::kLanded, AbortReason::kNone, time_s());
         break;
+      case CommandKind::kCrash: {
+        CollisionEvent e;
+        e.tick = tick_;
+        e.t_s = time_s();
+        e.uav = c.id;
+        e.kind = c.contact;
+        e.other = c.other;
+        e.where_m = c.vec;
+        e.phase_uav = world_.phase[s];
+        collisions_.push_back(e);
+        leave(s, Phase::kCrashed, AbortReason::kNone, time_s());
+        break;
+      }
     }
   }
 }

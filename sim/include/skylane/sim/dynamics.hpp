@@ -30,7 +30,9 @@ struct DynamicsConfig {
   double gravity_mps2 = 9.80665;
 };
 
-enum class ContactKind : std::uint8_t { kBuilding, kUav, kGround };
+// kObstacle: a declared moving obstacle (never produced by Dynamics: the traffic layer reports it
+// through CommandKind::kCrash).
+enum class ContactKind : std::uint8_t { kBuilding, kUav, kGround, kObstacle };
 
 struct Contact {
   UavId uav = 0;

@@ -10,7 +10,8 @@
 //   "counts": {"flights": .., "planned": .., "unplanned": {"unreachable": 2, ...}, "landed": ..,
 //              "crashed": .., "aborted": .., "aborted_by_reason": {"timeout": 3, ...},
 //              "still_waiting": .., "collisions": .., "building_collisions": ..,
-//              "uav_collisions": .., "ground_collisions": .., "conflicts": .., "los": ..,
+//              "uav_collisions": .., "ground_collisions": .., "obstacle_collisions": ..,
+//              "conflicts": .., "los": ..,
 //              "severe_los": .., "zone_intrusions": .., "buffer_intrusions": ..},
 //   "flights": {"planned_length_m": .., "flown_length_m": .., "mean_flight_time_s": ..,
 //               "mean_delay_s": .., "max_delay_s": .., "avoidance_time_s": ..},
@@ -64,6 +65,7 @@ struct RunReport {
   std::uint64_t landed = 0, crashed = 0, aborted = 0, still_waiting = 0;
   std::map<std::string, std::uint64_t> aborted_by_reason;
   std::uint64_t collisions = 0, building_collisions = 0, uav_collisions = 0, ground_collisions = 0;
+  std::uint64_t obstacle_collisions = 0;  // with a declared moving obstacle
   // Filled by the traffic layer / safety monitor (the engine does not compute these).
   std::uint64_t conflicts = 0, los = 0, severe_los = 0, zone_intrusions = 0, buffer_intrusions = 0;
 

@@ -17,6 +17,15 @@
 
 namespace skylane::sim {
 
+// Wall times of the stages (not deterministic; for the summary only).
+struct RunTimings {
+  double airspace_s = 0;  // Airspace::build (+ the all-zones airspace when zones have windows)
+  double fleet_s = 0;     // fleet draw + echelon assignment
+  double plan_s = 0;      // grid warm-up + route planning on `threads` threads
+  double sim_s = 0;       // the stepping
+  int threads = 0;        // planning threads used
+};
+
 struct RunOptions {
   std::optional<int> uavs;             // overrides fleet.count
   std::optional<std::uint64_t> seed;   // overrides the scenario's seed (and derived streams)
@@ -27,6 +36,7 @@ struct RunOptions {
   bool dds = false;                    // publish over DDS (the bridge), as configured by scenario.dds
   bool progress = false;               // progress line on stderr
   const std::atomic<bool>* stop = nullptr;  // checked at tick boundaries
+  RunTimings* timings = nullptr;            // filled when given
 };
 
 // Runs the scenario to its end (duration, every flight final, or *stop). The report is returned,

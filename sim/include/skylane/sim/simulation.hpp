@@ -87,6 +87,8 @@ enum class CommandKind : std::uint8_t {
   kAbort,     // ABORTED with `reason`; leaves the air where it is
   kSetState,  // external UAV: position `vec`, velocity `vec2` (telemetry)
   kLand,      // external UAV: LANDED
+  kCrash,     // CRASHED by a contact the engine does not model (a moving obstacle): recorded as a
+              // collision event of kind `contact` with `other`, at position `vec`
 };
 
 struct Command {
@@ -98,6 +100,8 @@ struct Command {
   Eigen::Vector3d vec2{0, 0, 0};
   AbortReason reason = AbortReason::kCommanded;
   std::vector<Eigen::Vector3d> route;
+  ContactKind contact = ContactKind::kObstacle;  // kCrash
+  std::uint32_t other = 0;                       // kCrash: obstacle index
 };
 
 // A command without a route (all kinds but kSetRoute), for Simulation::queue.
@@ -118,7 +122,7 @@ struct CollisionEvent {
   double t_s = 0;
   UavId uav = 0;
   ContactKind kind = ContactKind::kBuilding;
-  std::uint32_t other = 0;  // kUav: the other id; kBuilding: building index
+  std::uint32_t other = 0;  // kUav: the other id; kBuilding: building index; kObstacle: obstacle
   Eigen::Vector3d where_m{0, 0, 0};
   Phase phase_uav = Phase::kCruise;    // phases just before the crash
   Phase phase_other = Phase::kCruise;  // kUav only
