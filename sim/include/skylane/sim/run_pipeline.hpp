@@ -10,10 +10,12 @@
 #include <functional>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "skylane/planner/result.hpp"
 #include "skylane/sim/report.hpp"
 #include "skylane/sim/scenario.hpp"
+#include "skylane/traffic/fleet_generator.hpp"
 
 namespace skylane::sim {
 
@@ -37,6 +39,9 @@ struct RunOptions {
   bool progress = false;               // progress line on stderr
   const std::atomic<bool>* stop = nullptr;  // checked at tick boundaries
   RunTimings* timings = nullptr;            // filled when given
+  // Fly these flight intents instead of drawing the scenario's random fleet (crafted encounters,
+  // replays); indices must be 0..n-1 in departure order.
+  std::optional<std::vector<traffic::FlightIntent>> intents;
 };
 
 // Runs the scenario to its end (duration, every flight final, or *stop). The report is returned,

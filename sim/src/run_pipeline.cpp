@@ -1,0 +1,883 @@
+// One whole run: scenario -> airspace -> fleet -> echelons -> routes (threads) -> simulation with
+// the traffic hooks -> report. See run_pipeline.hpp.
+#include "skylane/sim/run_pipeline.hpp"
+
+#include <spdlog/spdlog.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <map>
+#include <memory>
+#include <thread>
+#include <vector>
+
+#include "skylane/planner/airspace.hpp"
+#include "skylane/planner/line_of_sight.hpp"
+#include "skylane/planner/local_frame.hpp"
+#include "skylane/planner/polygon.hpp"
+#include "skylane/planner/route_planner.hpp"
+#include "skylane/sim/simulation.hpp"
+#include "skylane/traffic/avoidance.hpp"
+#include "skylane/traffic/conflict_detector.hpp"
+#include "skylane/traffic/echelon_policy.hpp"
+#include "skylane/traffic/event_tracker.hpp"
+#include "skylane/traffic/fleet_generator.hpp"
+
+namespace skylane::sim {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+using planner::Airspace;
+using traffic::CircularObstacle;
+using traffic::UavKinematics;
+
+double seconds_since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+// Times at which the set of active zones can change: 0 and every window start and end.
+std::vector<double> zone_change_times(const planner::AirspaceSpec& spec) {
+  std::vector<double> t{0.0};
+  for (const auto& z : spec.zones) {
+    if (!z.active) continue;
+    t.push_back(std::max(0.0, z.active->start_s));
+    if (std::isfinite(z.active->end_s)) t.push_back(std::max(0.0, z.active->end_s));
+  }
+  std::sort(t.begin(), t.end());
+  t.erase(std::unique(t.begin(), t.end()), t.end());
+  return t;
+}
+
+bool has_timed_zones(const planner::AirspaceSpec& spec) {
+  return std::any_of(spec.zones.begin(), spec.zones.end(),
+                     [](const planner::NoFlyZone& z) { return z.active.has_value(); });
+}
+
+// --- planning -----------------------------------------------------------------------------------
+
+struct PlanJob {
+  traffic::FlightIntent intent;
+  int echelon = 0;
+  bool changes_in_flight = false;  // a zone switches on or off while this flight may be airborne
+};
+
+struct PlanOutcome {
+  planner::Route route;
+  std::string failure;  // empty: planned
+};
+
+// Is the route clear of every zone active at t_s? Cruise legs on the echelon grid of t_s (every
+// point of a free cell is clear), climb and descent columns exactly.
+bool route_clear_at(const Airspace& air, const planner::Route& r, double t_s) {
+  const auto& w = r.waypoints_m;
+  if (w.size() < 4) return false;
+  const auto grid = air.grid_for_echelon(r.echelon, t_s);
+  for (std::size_t i = 1; i + 2 < w.size(); ++i)
+    if (!planner::segment_free(*grid, w[i], w[i + 1])) return false;
+  return air.column_free(w.front().head<2>(), 0.0, w[1].z(), t_s) &&
+         air.column_free(w.back().head<2>(), 0.0, w[w.size() - 2].z(), t_s);
+}
+
+PlanOutcome plan_job(const PlanJob& job, const std::string& planner_name, const Airspace& air,
+                     planner::RoutePlanner& rp, planner::RoutePlanner* rp_all,
+                     const Airspace* air_all, const std::vector<double>& changes) {
+  planner::RouteRequest req;
+  req.origin_m = job.intent.origin_m;
+  req.destination_m = job.intent.destination_m;
+  req.echelon = job.echelon;
+  req.planner = planner_name;
+  req.t_s = job.intent.departure_s;
+  req.cruise_speed_mps = job.intent.cruise_speed_mps;
+  PlanOutcome out;
+  if (job.changes_in_flight && rp_all != nullptr) {
+    // Zones switch while the flight may be airborne: plan against every zone at once (the
+    // all-zones airspace); if that has no route, the time-aware route must be clear at every
+    // switch time too.
+    out.route = rp_all->plan(req);
+    if (out.route.status == planner::PlanStatus::kOk) return out;
+    out.route = rp.plan(req);
+    if (out.route.status != planner::PlanStatus::kOk) {
+      out.failure = planner::to_string(out.route.status);
+      return out;
+    }
+    for (double t : changes)
+      if (!route_clear_at(air, out.route, t)) {
+        out.failure = "zone-schedule";
+        return out;
+      }
+    (void)air_all;
+    return out;
+  }
+  out.route = rp.plan(req);
+  if (out.route.status != planner::PlanStatus::kOk)
+    out.failure = planner::to_string(out.route.status);
+  return out;
+}
+
+// --- the safety monitor -------------------------------------------------------------------------
+
+// Zone and buffer intrusions, every tick, exact: a coarse 2D bucket grid lists, per bucket, the
+// zones whose buffered bounding box meets it, so a UAV far from every zone costs one lookup; the
+// exact horizontal distance to the raw zone is computed only in buckets that hold a zone.
+class SafetyMonitor final : public TickHook {
+ public:
+  SafetyMonitor(const Airspace& air, std::size_t flights) : air_(air), state_(flights) {
+    const auto& spec = air.spec();
+    const auto& a = spec.area;
+    buffer_m_ = spec.zone_buffer_m;
+    bucket_m_ = 50.0;
+    x0_ = a.min_e_m;
+    y0_ = a.min_n_m;
+    nx_ = std::max(1, static_cast<int>(std::ceil((a.max_e_m - a.min_e_m) / bucket_m_)));
+    ny_ = std::max(1, static_cast<int>(std::ceil((a.max_n_m - a.min_n_m) / bucket_m_)));
+    begin_.assign(static_cast<std::size_t>(nx_) * ny_ + 1, 0);
+    std::vector<std::vector<int>> lists(static_cast<std::size_t>(nx_) * ny_);
+    for (int zi = 0; zi < static_cast<int>(spec.zones.size()); ++zi) {
+      const auto& z = spec.zones[zi];
+      Eigen::Vector2d lo, hi;
+      if (z.shape == planner::NoFlyZone::Shape::kCircle) {
+        lo = z.center_m.array() - z.radius_m;
+        hi = z.center_m.array() + z.radius_m;
+      } else {
+        lo = hi = z.polygon.outer.front();
+        for (const auto& p : z.polygon.outer) {
+          lo = lo.cwiseMin(p);
+          hi = hi.cwiseMax(p);
+        }
+      }
+      lo.array() -= buffer_m_ + 1e-6;
+      hi.array() += buffer_m_ + 1e-6;
+      const int ix0 =
+          std::clamp(static_cast<int>(std::floor((lo.x() - x0_) / bucket_m_)), 0, nx_ - 1);
+      const int ix1 =
+          std::clamp(static_cast<int>(std::floor((hi.x() - x0_) / bucket_m_)), 0, nx_ - 1);
+      const int iy0 =
+          std::clamp(static_cast<int>(std::floor((lo.y() - y0_) / bucket_m_)), 0, ny_ - 1);
+      const int iy1 =
+          std::clamp(static_cast<int>(std::floor((hi.y() - y0_) / bucket_m_)), 0, ny_ - 1);
+      for (int iy = iy0; iy <= iy1; ++iy)
+        for (int ix = ix0; ix <= ix1; ++ix)
+          lists[static_cast<std::size_t>(iy) * nx_ + ix].push_back(zi);
+    }
+    for (std::size_t b = 0; b < lists.size(); ++b) {
+      begin_[b + 1] = begin_[b] + static_cast<std::uint32_t>(lists[b].size());
+      zones_.insert(zones_.end(), lists[b].begin(), lists[b].end());
+    }
+  }
+
+  void on_tick(const TickView& v, Simulation&) override {
+    const auto& spec = air_.spec();
+    ++serial_;
+    for (std::size_t s = 0; s < v.ids.size(); ++s) {
+      const Eigen::Vector3d& p = v.pos_m[s];
+      const int ix = static_cast<int>(std::floor((p.x() - x0_) / bucket_m_));
+      const int iy = static_cast<int>(std::floor((p.y() - y0_) / bucket_m_));
+      if (ix < 0 || iy < 0 || ix >= nx_ || iy >= ny_) continue;  // outside: the engine aborts it
+      const std::size_t b = static_cast<std::size_t>(iy) * nx_ + ix;
+      for (std::uint32_t k = begin_[b]; k < begin_[b + 1]; ++k) {
+        const int zi = zones_[k];
+        const auto& z = spec.zones[zi];
+        if (p.z() < z.floor_m || p.z() > z.ceiling_m || !air_.zone_active(zi, v.t_s)) continue;
+        const Eigen::Vector2d en = p.head<2>();
+        const double d = z.shape == planner::NoFlyZone::Shape::kCircle
+                             ? std::max(0.0, (en - z.center_m).norm() - z.radius_m)
+                             : planner::distance_to_polygon(z.polygon, en);
+        if (d > buffer_m_) continue;
+        observe(v.ids[s], zi, d <= 0.0 ? kZone : kBuffer, d, p, v.phase[s], v.t_s);
+      }
+    }
+    // Close the episodes not seen this tick.
+    for (auto it = open_.begin(); it != open_.end();) {
+      Episode& e = state_[it->uav].ep[it->kind];
+      if (e.seen != serial_) {
+        close(e, it->uav, it->kind, v.t_s);
+        it = open_.erase(it);
+      } else {
+        ++it;
+      }
+    }
+  }
+
+  // Closes every open episode at t_s (end of run).
+  void finish(double t_s) {
+    for (const auto& o : open_) close(state_[o.uav].ep[o.kind], o.uav, o.kind, t_s);
+    open_.clear();
+    std::stable_sort(events_.begin(), events_.end(),
+                     [](const ReportEvent& a, const ReportEvent& b) {
+                       return a.start_s != b.start_s ? a.start_s < b.start_s : a.a < b.a;
+                     });
+  }
+
+  std::uint64_t zone_intrusions() const { return count_[kZone]; }
+  std::uint64_t buffer_intrusions() const { return count_[kBuffer]; }
+  const std::vector<ReportEvent>& events() const { return events_; }
+
+ private:
+  enum Kind { kZone = 0, kBuffer = 1 };
+  struct Episode {
+    bool open = false;
+    std::uint64_t seen = 0;
+    int zone = -1;
+    double start_s = 0, min_d_m = 0;
+    Eigen::Vector3d where_m{0, 0, 0};
+    Phase phase = Phase::kCruise;
+  };
+  struct UavState {
+    Episode ep[2];
+  };
+  struct OpenRef {
+    UavId uav;
+    int kind;
+  };
+
+  void observe(UavId id, int zone, Kind kind, double d, const Eigen::Vector3d& p, Phase ph,
+               double t_s) {
+    Episode& e = state_[id].ep[kind];
+    if (!e.open) {
+      e = Episode{true, serial_, zone, t_s, d, p, ph};
+      ++count_[kind];
+      open_.push_back({id, kind});
+      spdlog::warn("{} intrusion: UAV {} in zone {} at t {:.1f} s, ENU ({:.1f}, {:.1f}, {:.1f})",
+                   kind == kZone ? "zone" : "buffer", id, air_.spec().zones[zone].id, t_s, p.x(),
+                   p.y(), p.z());
+    }
+    e.seen = serial_;
+    e.min_d_m = std::min(e.min_d_m, d);
+  }
+
+  void close(Episode& e, UavId id, int kind, double t_s) {
+    ReportEvent r;
+    r.type = kind == kZone ? "zone-intrusion" : "buffer-intrusion";
+    r.start_s = e.start_s;
+    r.end_s = t_s;
+    r.a = id;
+    r.b = static_cast<std::uint32_t>(e.zone);
+    r.min_h_m = e.min_d_m;
+    r.phase_a = to_string(e.phase);
+    r.where_m = e.where_m;
+    events_.push_back(std::move(r));
+    e.open = false;
+  }
+
+  const Airspace& air_;
+  double buffer_m_ = 20, bucket_m_ = 50, x0_ = 0, y0_ = 0;
+  int nx_ = 1, ny_ = 1;
+  std::vector<std::uint32_t> begin_;  // (buckets + 1) CSR into zones_
+  std::vector<int> zones_;
+  std::vector<UavState> state_;  // by id
+  std::vector<OpenRef> open_;    // in opening order (deterministic)
+  std::uint64_t serial_ = 0;
+  std::uint64_t count_[2] = {0, 0};
+  std::vector<ReportEvent> events_;
+};
+
+// --- conflicts, moving obstacles, avoidance
+// ---------------------------------------------------------
+
+struct TrafficConfig {
+  traffic::SeparationSpec sep;
+  traffic::AvoidanceSpec avoid;
+  traffic::AvoidanceParams params;
+  double uav_radius_m = 0.5;
+  std::int64_t detect_every_ticks = 1;
+  double hold_replan_s = 10.0;  // a UAV holding this long gets a new route from where it is
+  std::string planner_name;
+};
+
+class TrafficHook final : public TickHook {
+ public:
+  TrafficHook(const TrafficConfig& cfg, const Airspace& air,
+              std::span<const traffic::MovingObstacleSpec> obstacles, std::size_t flights,
+              std::span<const double> cruise_mps)
+      : cfg_(cfg),
+        air_(air),
+        obstacles_(obstacles),
+        detector_(cfg.sep),
+        tracker_(cfg.sep),
+        state_(flights),
+        cruise_mps_(cruise_mps.begin(), cruise_mps.end()),
+        replanner_(air) {}
+
+  void on_tick(const TickView& v, Simulation& sim) override {
+    const std::size_t n = v.ids.size();
+    for (const CollisionEvent& c : v.collisions)
+      tracker_.record_collision(
+          c.t_s, c.uav, c.kind == ContactKind::kUav ? c.other : traffic::CollisionRecord::kNoUav);
+    obstacle_contacts(v, sim);
+    if (v.tick % cfg_.detect_every_ticks == 0) {
+      phase_.resize(n);
+      for (std::size_t s = 0; s < n; ++s) phase_[s] = static_cast<std::uint8_t>(v.phase[s]);
+      traffic::TrafficView tv{v.pos_m, v.vel_mps, v.ids, {}};
+      const auto conflicts = detector_.detect(tv);
+      tracker_.update(v.t_s, conflicts, phase_);
+      if (cfg_.avoid.mode == traffic::AvoidanceMode::kCircular) collect_threats(v, conflicts);
+    }
+    if (cfg_.avoid.mode == traffic::AvoidanceMode::kCircular) avoid(v, sim);
+  }
+
+  void finish(double t_s) { tracker_.finish(t_s); }
+  const traffic::EventTracker& tracker() const { return tracker_; }
+  std::uint64_t replans() const { return replans_; }
+
+ private:
+  // What a UAV avoids: another UAV (by id) or a declared moving obstacle (by index).
+  struct Target {
+    bool uav = true;
+    std::uint32_t index = 0;
+  };
+  struct AvoidState {
+    bool active = false;
+    bool holding = false;
+    Target target;
+    traffic::TurnDirection dir = traffic::TurnDirection::kAnticlockwise;
+    double hold_since_s = 0;
+  };
+
+  UavKinematics kin(const TickView& v, std::size_t s) const {
+    return UavKinematics{v.pos_m[s], v.vel_mps[s], cfg_.uav_radius_m, v.ids[s]};
+  }
+
+  // The obstacle a target is now; false when it is gone (landed, crashed, inactive).
+  bool obstacle_of(const Target& t, const Simulation& sim, double t_s, CircularObstacle& o) const {
+    if (t.uav) {
+      const std::uint32_t s = sim.world().slot(t.index);
+      if (s == kNoSlot) return false;
+      o.center_m = sim.world().pos_m[s];
+      o.vel_mps = sim.world().vel_mps[s];
+      o.radius_m = cfg_.sep.rpz_m - cfg_.uav_radius_m;
+      o.half_height_m = cfg_.sep.hpz_m;
+      return true;
+    }
+    const auto& m = obstacles_[t.index];
+    if (!m.active.contains(t_s)) return false;
+    o = traffic::obstacle_at(m, t_s);
+    return true;
+  }
+
+  Eigen::Vector3d next_wp(const Simulation& sim, UavId id, std::uint32_t wp) const {
+    const auto& r = sim.route(id);
+    return r[std::min<std::size_t>(wp, r.size() - 1)];
+  }
+
+  // A UAV entering a moving obstacle's sphere (swept over the tick, linear motions) crashes.
+  void obstacle_contacts(const TickView& v, Simulation& sim) {
+    for (std::uint32_t k = 0; k < obstacles_.size(); ++k) {
+      const auto& m = obstacles_[k];
+      if (!m.active.contains(v.t_s)) continue;
+      const Eigen::Vector3d c1 = traffic::obstacle_position(m, v.t_s);
+      const Eigen::Vector3d c0 = traffic::obstacle_position(m, v.t_s - v.dt_s);
+      const double r = m.radius_m + cfg_.uav_radius_m;
+      for (std::size_t s = 0; s < v.ids.size(); ++s) {
+        const Eigen::Vector3d p1 = v.pos_m[s];
+        const Eigen::Vector3d p0 = p1 - v.vel_mps[s] * v.dt_s;
+        const Eigen::Vector3d d0 = p0 - c0, dd = (p1 - c1) - d0;
+        const double dd2 = dd.squaredNorm();
+        const double u = dd2 > 0 ? std::clamp(-d0.dot(dd) / dd2, 0.0, 1.0) : 1.0;
+        if ((d0 + u * dd).squaredNorm() >= r * r) continue;
+        Command c = make_command(v.tick + 1, v.ids[s], CommandKind::kCrash, p0 + u * (p1 - p0));
+        c.contact = ContactKind::kObstacle;
+        c.other = k;
+        sim.queue(std::move(c));
+        tracker_.record_collision(v.t_s, v.ids[s]);
+      }
+    }
+  }
+
+  // Per slot, the most urgent UAV in conflict (smallest t_in, then tcpa, then id).
+  void collect_threats(const TickView& v, std::span<const traffic::Conflict> conflicts) {
+    const std::size_t n = v.ids.size();
+    best_.assign(n, Best{});
+    auto offer = [&](std::uint32_t s, std::uint32_t other_id, const traffic::PairGeometry& g) {
+      Best& b = best_[s];
+      const double t_in = std::max(0.0, g.t_in_s);
+      if (!b.any || t_in < b.t_in ||
+          (t_in == b.t_in && (g.tcpa_s < b.tcpa || (g.tcpa_s == b.tcpa && other_id < b.id)))) {
+        b = Best{true, t_in, g.tcpa_s, other_id};
+      }
+    };
+    for (const auto& c : conflicts) {
+      offer(c.slot_a, c.id_b, c.geo);
+      offer(c.slot_b, c.id_a, c.geo);
+    }
+    fresh_ = true;
+  }
+
+  // The veto: the arc (and the way onto it) must stay in free cells of the UAV's echelon grid.
+  bool arc_blocked(const traffic::AvoidanceArc& arc, const Eigen::Vector3d& from_m,
+                   const planner::VoxelGrid& g) const {
+    const double z_lo = g.origin_m.z() + 1e-6, z_hi = g.origin_m.z() + g.nz * g.res_m - 1e-6;
+    const double z = std::clamp(arc.center_m.z(), z_lo, z_hi);
+    auto at = [&](double ang) {
+      return Eigen::Vector3d(arc.center_m.x() + arc.radius_m * std::cos(ang),
+                             arc.center_m.y() + arc.radius_m * std::sin(ang), z);
+    };
+    Eigen::Vector3d prev(from_m.x(), from_m.y(), z);
+    const double len = std::abs(arc.sweep_rad) * arc.radius_m;
+    const int steps = std::max(4, static_cast<int>(std::ceil(len / (4.0 * g.res_m))));
+    for (int i = 0; i <= steps; ++i) {
+      const Eigen::Vector3d p = at(arc.start_angle_rad + arc.sweep_rad * i / steps);
+      if (!planner::segment_free(g, prev, p)) return true;
+      prev = p;
+    }
+    return false;
+  }
+
+  const planner::VoxelGrid* grid(int echelon, double t_s) {
+    if (grid_tick_t_ != t_s) {
+      grids_.clear();
+      grid_tick_t_ = t_s;
+    }
+    for (const auto& [e, gp] : grids_)
+      if (e == echelon) return gp.get();
+    grids_.emplace_back(echelon, air_.grid_for_echelon(echelon, t_s));
+    return grids_.back().second.get();
+  }
+
+  void avoid(const TickView& v, Simulation& sim) {
+    const std::size_t n = v.ids.size();
+    const double cruise_default = cfg_.params.max_speed_mps;
+    for (std::size_t s = 0; s < n; ++s) {
+      const UavId id = v.ids[s];
+      AvoidState& st = state_[id];
+      const Phase ph = v.phase[s];
+      if (ph != Phase::kCruise && ph != Phase::kAvoiding) {
+        st.active = false;
+        continue;
+      }
+      if (ph == Phase::kCruise && st.active) st.active = false;  // released or replanned
+      const int echelon = v.echelon[s];
+      if (echelon < 0) continue;
+      const planner::VoxelGrid& g = *grid(echelon, v.t_s);
+      const UavKinematics me = kin(v, s);
+      const Eigen::Vector3d wp = next_wp(sim, id, v.waypoint[s]);
+      const double cruise = id < cruise_mps_.size() ? cruise_mps_[id] : cruise_default;
+      auto veto = [&](const traffic::AvoidanceArc& arc) { return arc_blocked(arc, me.pos_m, g); };
+
+      if (st.active) {
+        CircularObstacle o;
+        if (!obstacle_of(st.target, sim, v.t_s, o) ||
+            traffic::should_resume(me, o, wp, cruise, cfg_.params)) {
+          sim.queue(make_command(v.tick + 1, id, CommandKind::kRelease));
+          st.active = false;
+          continue;
+        }
+        if (st.holding) {
+          if (v.t_s - st.hold_since_s >= cfg_.hold_replan_s) replan(v, s, sim, st);
+          // Leave the hold when an arc opens up again.
+          const auto d = traffic::decide_avoidance(me, o, wp, cfg_.params, veto, st.dir);
+          if (d.action == traffic::AvoidanceAction::kCircle) {
+            st.holding = false;
+            st.dir = d.direction;
+          } else {
+            continue;
+          }
+        }
+        const double r_a = traffic::avoidance_radius(me, o, cfg_.params.margin_m);
+        Eigen::Vector3d vel =
+            traffic::circle_velocity(me.pos_m, o, r_a, cruise, st.dir, cfg_.params.max_speed_mps);
+        // The next second of flight must stay in free cells; else the other way round, else hold.
+        if (!step_free(g, me.pos_m, vel)) {
+          const auto other = traffic::opposite(st.dir);
+          const Eigen::Vector3d v2 =
+              traffic::circle_velocity(me.pos_m, o, r_a, cruise, other, cfg_.params.max_speed_mps);
+          if (step_free(g, me.pos_m, v2)) {
+            st.dir = other;
+            vel = v2;
+          } else {
+            hold(v, s, sim, st);
+            continue;
+          }
+        }
+        sim.queue(make_command(v.tick + 1, id, CommandKind::kAvoid, vel));
+        continue;
+      }
+
+      // Not avoiding: the most urgent threat, a UAV in conflict or a moving obstacle.
+      Target target;
+      bool have = false;
+      double best_t = std::numeric_limits<double>::infinity();
+      CircularObstacle obs;
+      if (fresh_ && s < best_.size() && best_[s].any) {
+        target = Target{true, best_[s].id};
+        if (obstacle_of(target, sim, v.t_s, obs)) {
+          have = true;
+          best_t = best_[s].t_in;
+        }
+      }
+      for (std::uint32_t k = 0; k < obstacles_.size(); ++k) {
+        CircularObstacle o;
+        if (!obstacle_of(Target{false, k}, sim, v.t_s, o)) continue;
+        const auto a = traffic::predict_approach(me, o, cfg_.params);
+        if (!a.needed) continue;
+        const double t_in = std::max(0.0, a.t_in_s);
+        if (!have || t_in < best_t) {
+          have = true;
+          best_t = t_in;
+          target = Target{false, k};
+          obs = o;
+        }
+      }
+      if (!have) continue;
+      traffic::AvoidanceDecision d;
+      if (target.uav) {
+        const std::uint32_t so = sim.world().slot(target.index);
+        const UavKinematics other{obs.center_m, obs.vel_mps, cfg_.uav_radius_m, target.index};
+        const Eigen::Vector3d wp_o = next_wp(sim, target.index, sim.world().waypoint[so]);
+        const double cruise_o =
+            target.index < cruise_mps_.size() ? cruise_mps_[target.index] : cruise_default;
+        const auto pd = traffic::pair_directions(me, wp, cruise, other, wp_o, cruise_o,
+                                                 obs.radius_m, obs.half_height_m, cfg_.params);
+        d = traffic::decide_avoidance(me, obs, wp, cfg_.params, veto, pd.a);
+      } else {
+        d = traffic::decide_avoidance(me, obs, wp, cfg_.params, veto);
+      }
+      if (d.action == traffic::AvoidanceAction::kNone) continue;
+      st.active = true;
+      st.target = target;
+      st.dir = d.direction;
+      if (d.action == traffic::AvoidanceAction::kHold) {
+        hold(v, s, sim, st);
+        continue;
+      }
+      st.holding = false;
+      const double r_a = traffic::avoidance_radius(me, obs, cfg_.params.margin_m);
+      sim.queue(make_command(
+          v.tick + 1, id, CommandKind::kAvoid,
+          traffic::circle_velocity(me.pos_m, obs, r_a, cruise, st.dir, cfg_.params.max_speed_mps)));
+    }
+    fresh_ = false;
+  }
+
+  bool step_free(const planner::VoxelGrid& g, const Eigen::Vector3d& p,
+                 const Eigen::Vector3d& vel) {
+    const double z_lo = g.origin_m.z() + 1e-6, z_hi = g.origin_m.z() + g.nz * g.res_m - 1e-6;
+    Eigen::Vector3d a = p, b = p + vel * 1.0;
+    a.z() = b.z() = std::clamp(p.z(), z_lo, z_hi);
+    return planner::segment_free(g, a, b);
+  }
+
+  void hold(const TickView& v, std::size_t s, Simulation& sim, AvoidState& st) {
+    if (!st.holding) {
+      st.holding = true;
+      st.hold_since_s = v.t_s;
+    }
+    sim.queue(make_command(v.tick + 1, v.ids[s], CommandKind::kHold));
+  }
+
+  // A fresh route from where the UAV hovers: planned from the ground point below it (the
+  // planner's contract), flown from the current position onto the new cruise.
+  void replan(const TickView& v, std::size_t s, Simulation& sim, AvoidState& st) {
+    st.hold_since_s = v.t_s;  // next attempt after another timeout
+    const UavId id = v.ids[s];
+    const auto& old = sim.route(id);
+    planner::RouteRequest req;
+    req.origin_m = v.pos_m[s].head<2>();
+    req.destination_m = old.back().head<2>();
+    req.echelon = v.echelon[s];
+    req.planner = cfg_.planner_name;
+    req.t_s = v.t_s;
+    req.cruise_speed_mps = id < cruise_mps_.size() ? cruise_mps_[id] : 10.0;
+    planner::Route r = replanner_.plan(req);
+    if (r.status != planner::PlanStatus::kOk || r.waypoints_m.size() < 3) return;
+    Command c;
+    c.tick = v.tick + 1;
+    c.id = id;
+    c.kind = CommandKind::kSetRoute;
+    c.route.push_back(v.pos_m[s]);
+    c.route.insert(c.route.end(), r.waypoints_m.begin() + 1, r.waypoints_m.end());
+    sim.queue(std::move(c));
+    sim.queue(make_command(v.tick + 1, id, CommandKind::kRelease));
+    st.active = false;
+    st.holding = false;
+    ++replans_;
+  }
+
+  struct Best {
+    bool any = false;
+    double t_in = 0, tcpa = 0;
+    std::uint32_t id = 0;
+  };
+
+  TrafficConfig cfg_;
+  const Airspace& air_;
+  std::span<const traffic::MovingObstacleSpec> obstacles_;
+  traffic::GridConflictDetector detector_;
+  traffic::EventTracker tracker_;
+  std::vector<AvoidState> state_;   // by id
+  std::vector<double> cruise_mps_;  // by id
+  std::vector<std::uint8_t> phase_;
+  std::vector<Best> best_;  // by slot, from the last detection
+  bool fresh_ = false;
+  std::vector<std::pair<int, std::shared_ptr<const planner::VoxelGrid>>> grids_;
+  double grid_tick_t_ = -1;
+  planner::RoutePlanner replanner_;
+  std::uint64_t replans_ = 0;
+};
+
+// --- trajectories and progress ------------------------------------------------------------------
+
+class TrajectoryWriter final : public TickHook {
+ public:
+  TrajectoryWriter(std::FILE* f, int every, const planner::LocalFrame& frame)
+      : f_(f), every_(std::max(1, every)), frame_(frame) {
+    std::fputs("id,tick,t_s,e_m,n_m,u_m,lat_deg,lon_deg,alt_m,phase\n", f_);
+  }
+  void on_tick(const TickView& v, Simulation&) override {
+    if (v.tick % every_ != 0) return;
+    for (std::size_t s = 0; s < v.ids.size(); ++s) {
+      const Eigen::Vector3d& p = v.pos_m[s];
+      const auto g = frame_.to_geodetic(p);
+      const std::string_view ph = to_string(v.phase[s]);
+      std::fprintf(f_, "%u,%lld,%.2f,%.3f,%.3f,%.3f,%.8f,%.8f,%.3f,%.*s\n", v.ids[s],
+                   static_cast<long long>(v.tick), v.t_s, p.x(), p.y(), p.z(), g.lat_deg, g.lon_deg,
+                   g.alt_m, static_cast<int>(ph.size()), ph.data());
+    }
+  }
+
+ private:
+  std::FILE* f_;
+  int every_;
+  const planner::LocalFrame& frame_;
+};
+
+class ProgressHook final : public TickHook {
+ public:
+  explicit ProgressHook(double until_s) : until_s_(until_s), t0_(Clock::now()), last_(t0_) {}
+  void on_tick(const TickView& v, Simulation& sim) override {
+    if (v.tick % 20 != 0) return;
+    const auto now = Clock::now();
+    if (std::chrono::duration<double>(now - last_).count() < 1.0) return;
+    last_ = now;
+    std::size_t landed = 0;
+    for (const auto& r : sim.records()) landed += r.phase == Phase::kLanded;
+    const double wall = std::chrono::duration<double>(now - t0_).count();
+    const double steps = static_cast<double>(v.tick + 1) / std::max(wall, 1e-9);
+    const double eta = (until_s_ - v.t_s) / v.dt_s / std::max(steps, 1e-9);
+    std::fprintf(stderr,
+                 "\r  t %7.1f / %.0f s  airborne %6zu  landed %6zu  %8.0f steps/s  ETA %5.0f s ",
+                 v.t_s, until_s_, sim.airborne(), landed, steps, std::max(0.0, eta));
+    std::fflush(stderr);
+    printed_ = true;
+  }
+  ~ProgressHook() override {
+    if (printed_) std::fputs("\n", stderr);
+  }
+
+ private:
+  double until_s_;
+  Clock::time_point t0_, last_;
+  bool printed_ = false;
+};
+
+std::string event_type(traffic::PairEventKind k) {
+  return k == traffic::PairEventKind::kConflict ? "conflict" : "los";
+}
+
+}  // namespace
+
+Result<RunReport> run_scenario(const Scenario& scenario_in, const RunOptions& options) {
+  Scenario sc = scenario_in;
+  if (options.uavs) {
+    if (*options.uavs < 0) return Error{"--uavs: must be >= 0"};
+    sc.fleet.count = *options.uavs;
+  }
+  if (options.seed) {
+    // A new traffic sample over the same city: the fleet and GPS streams derive from the seed.
+    sc.seed = *options.seed;
+    sc.fleet.seed = derive_seed(sc.seed, "fleet");
+    sc.sim.gps_seed = derive_seed(sc.seed, "gps");
+  }
+  if (options.duration_s) {
+    if (!(*options.duration_s > 0)) return Error{"--duration: must be > 0 s"};
+    sc.sim.duration_s = *options.duration_s;
+  }
+  RunTimings timings;
+  const auto& spec = sc.airspace;
+  if (spec.echelons.empty()) return Error{sc.file.string() + ": echelons: at least one is needed"};
+
+  // 1. Airspace (and, when zones switch during the run, the all-zones airspace).
+  auto t0 = Clock::now();
+  auto air = Airspace::build(spec);
+  if (!air) return Error{sc.file.string() + ": " + air.error()};
+  std::unique_ptr<Airspace> air_all;
+  if (has_timed_zones(spec)) {
+    planner::AirspaceSpec all = spec;
+    for (auto& z : all.zones) z.active.reset();
+    auto a2 = Airspace::build(std::move(all));
+    if (!a2) return Error{sc.file.string() + ": " + a2.error()};
+    air_all = std::make_unique<Airspace>(std::move(*a2));
+  }
+  timings.airspace_s = seconds_since(t0);
+  const std::vector<double> changes = zone_change_times(spec);
+
+  // 2. Fleet on free ground (climb and descent columns free at every zone schedule), echelons.
+  t0 = Clock::now();
+  const double top_m = spec.echelons.back().ceiling_m;
+  const Airspace& ground_air = air_all ? *air_all : *air;
+  traffic::GroundFree ground_free = [&](const Eigen::Vector2d& p) {
+    return ground_air.column_free(p, 0.0, top_m, 0.0);
+  };
+  Result<traffic::FleetDraw> draw = traffic::FleetDraw{};
+  if (options.intents)
+    draw->flights = *options.intents;
+  else
+    draw = traffic::generate_fleet(sc.fleet, spec.area, ground_free);
+  if (!draw) return Error{sc.file.string() + ": " + draw.error()};
+  std::vector<traffic::EchelonInput> inputs;
+  inputs.reserve(draw->flights.size());
+  for (const auto& f : draw->flights) {
+    traffic::EchelonInput in;
+    in.origin_m = {f.origin_m.x(), f.origin_m.y(), 0};
+    in.destination_m = {f.destination_m.x(), f.destination_m.y(), 0};
+    in.departure_s = f.departure_s;
+    in.speed_mps = f.cruise_speed_mps;
+    inputs.push_back(std::move(in));
+  }
+  traffic::EchelonOptions eopt;
+  eopt.rpz_m = sc.separation.rpz_m;
+  const std::vector<int> echelons = traffic::assign_echelons(
+      sc.echelon_policy, inputs, static_cast<int>(spec.echelons.size()), eopt);
+  timings.fleet_s = seconds_since(t0);
+
+  // 3. Routes on all cores; results by flight index, so the thread count changes nothing.
+  t0 = Clock::now();
+  std::vector<PlanJob> jobs(draw->flights.size());
+  for (std::size_t i = 0; i < jobs.size(); ++i) {
+    const auto& f = draw->flights[i];
+    jobs[i].intent = f;
+    jobs[i].echelon = echelons[i];
+    // Could a zone switch while it flies? A generous bound of its airborne time.
+    const double trip_m = (f.destination_m - f.origin_m).norm();
+    const double t_end = f.departure_s + 3.0 * trip_m / f.cruise_speed_mps + 300.0;
+    for (double t : changes)
+      if (t > f.departure_s && t <= t_end) jobs[i].changes_in_flight = true;
+  }
+  for (int k = 0; k < static_cast<int>(spec.echelons.size()); ++k) {
+    for (double t : changes) (void)air->grid_for_echelon(k, t);
+    if (air_all) (void)air_all->grid_for_echelon(k, 0.0);
+  }
+  int threads =
+      options.threads > 0 ? options.threads : static_cast<int>(std::thread::hardware_concurrency());
+  threads = std::clamp(threads, 1, std::max(1, static_cast<int>(jobs.size())));
+  timings.threads = threads;
+  planner::RoutePlannerOptions ropt;
+  ropt.max_pitch_rad = sc.uav.max_path_pitch_rad;
+  std::vector<PlanOutcome> outcomes(jobs.size());
+  std::atomic<std::size_t> next{0};
+  auto worker = [&] {
+    planner::RoutePlanner rp(*air, ropt);
+    std::unique_ptr<planner::RoutePlanner> rp_all;
+    if (air_all) rp_all = std::make_unique<planner::RoutePlanner>(*air_all, ropt);
+    for (std::size_t i = next++; i < jobs.size(); i = next++)
+      outcomes[i] =
+          plan_job(jobs[i], sc.fleet.planner, *air, rp, rp_all.get(), air_all.get(), changes);
+  };
+  {
+    std::vector<std::thread> pool;
+    for (int k = 1; k < threads; ++k) pool.emplace_back(worker);
+    worker();
+    for (auto& t : pool) t.join();
+  }
+  timings.plan_s = seconds_since(t0);
+
+  // 4. The simulation.
+  Simulation sim(make_sim_config(sc), spec.buildings);
+  std::map<std::string, std::uint64_t> unplanned;
+  for (const auto& f : draw->failures)
+    ++unplanned[f.reason == traffic::DrawFailure::kNoOrigin ? "no-origin" : "no-destination"];
+  std::vector<double> cruise_by_id;
+  std::uint64_t planned = 0;
+  for (std::size_t i = 0; i < jobs.size(); ++i) {
+    if (!outcomes[i].failure.empty()) {
+      ++unplanned[outcomes[i].failure];
+      continue;
+    }
+    const auto& r = outcomes[i].route;
+    FlightSpec fs;
+    fs.waypoints_m = r.waypoints_m;
+    fs.departure_s = jobs[i].intent.departure_s;
+    fs.cruise_speed_mps = jobs[i].intent.cruise_speed_mps;
+    fs.echelon = r.echelon;
+    fs.planned_length_m = r.length_m;
+    sim.add_flight(fs);
+    cruise_by_id.push_back(fs.cruise_speed_mps);
+    ++planned;
+  }
+  spdlog::info("{}: {} flights planned, {} not, on {} threads in {:.2f} s", sc.name, planned,
+               jobs.size() + draw->failures.size() - planned, threads, timings.plan_s);
+
+  TrafficConfig tc;
+  tc.sep = sc.separation;
+  tc.avoid = sc.avoidance;
+  tc.params.margin_m = sc.avoidance.margin_m;
+  tc.params.lookahead_s = sc.separation.lookahead_s;
+  tc.params.max_speed_mps = sc.uav.max_speed_mps;
+  tc.uav_radius_m = sc.uav.radius_m;
+  tc.detect_every_ticks =
+      sc.separation.interval_s > 0
+          ? std::max<std::int64_t>(1, std::llround(sc.separation.interval_s / sc.sim.dt_s))
+          : 1;
+  tc.planner_name = sc.fleet.planner;
+  TrafficHook traffic_hook(tc, *air, sc.obstacles, sim.flight_count(), cruise_by_id);
+  SafetyMonitor safety(*air, sim.flight_count());
+  sim.add_hook(HookStage::kTraffic, &traffic_hook);
+  sim.add_hook(HookStage::kSafety, &safety);
+
+  std::unique_ptr<std::FILE, int (*)(std::FILE*)> traj(nullptr, &std::fclose);
+  const planner::LocalFrame frame(spec.origin);
+  std::unique_ptr<TrajectoryWriter> traj_hook;
+  if (!options.trajectories.empty()) {
+    traj.reset(std::fopen(options.trajectories.c_str(), "w"));
+    if (!traj) return Error{options.trajectories.string() + ": cannot create the trajectory file"};
+    traj_hook = std::make_unique<TrajectoryWriter>(traj.get(), options.every_ticks, frame);
+    sim.add_hook(HookStage::kMetrics, traj_hook.get());
+  }
+  std::unique_ptr<ProgressHook> progress;
+  if (options.progress) {
+    progress = std::make_unique<ProgressHook>(sc.sim.duration_s);
+    sim.add_hook(HookStage::kMetrics, progress.get());
+  }
+
+  const RunOutcome out = sim.run(sc.sim.duration_s, options.stop);
+  progress.reset();
+  timings.sim_s = out.wall_s;
+  sim.finish();
+  traffic_hook.finish(sim.time_s());
+  safety.finish(sim.time_s());
+
+  // 5. The report.
+  RunReport rep = make_report(sim, out, sc.name, sc.seed);
+  rep.planned = planned;
+  rep.unplanned = std::move(unplanned);
+  const auto& cnt = traffic_hook.tracker().counters();
+  rep.conflicts = cnt.conflicts;
+  rep.los = cnt.los;
+  rep.severe_los = cnt.severe_los;
+  rep.zone_intrusions = safety.zone_intrusions();
+  rep.buffer_intrusions = safety.buffer_intrusions();
+  for (const auto& e : traffic_hook.tracker().events()) {
+    ReportEvent r;
+    r.type = event_type(e.kind);
+    if (e.kind == traffic::PairEventKind::kLoS && e.severe) r.type = "los-severe";
+    r.start_s = e.start_s;
+    r.end_s = e.end_s;
+    r.a = e.id_a;
+    r.b = e.id_b;
+    r.min_h_m = std::isfinite(e.min_h_m) ? e.min_h_m : 0;
+    r.min_v_m = std::isfinite(e.min_v_m) ? e.min_v_m : 0;
+    r.phase_a = to_string(static_cast<Phase>(e.phase_a));
+    r.phase_b = to_string(static_cast<Phase>(e.phase_b));
+    rep.events.push_back(std::move(r));
+  }
+  rep.events.insert(rep.events.end(), safety.events().begin(), safety.events().end());
+  if (options.timings) *options.timings = timings;
+  return rep;
+}
+
+}  // namespace skylane::sim

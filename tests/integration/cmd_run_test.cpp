@@ -1,0 +1,159 @@
+// `skylane run` as a user runs it: the real binary on a small scenario file. Summary, report,
+// determinism over --threads, SIGINT mid-run (exit 130, report marked interrupted), bad scenario
+// (exit 2, file:line on stderr), trajectories CSV.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <thread>
+
+#include "child_process.hpp"
+#include "skylane/sim/report.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+using skylane::test::ChildProcess;
+
+const char* kScenario = R"(name: cli-small
+seed: 5
+origin: {lat_deg: 52.0116, lon_deg: 4.3571, ground_height_m: 45}
+area: {size_m: [600, 600], max_alt_m: 120}
+city:
+  procedural: {seed: 2, block_m: 80, street_m: 20, lots_per_side: 2, setback_m: 2,
+               height_min_m: 10, height_max_m: 80, height_median_m: 25, height_sigma: 0.5,
+               fill: 0.7}
+zones:
+  - {id: pad, center_m: [100, 100], radius_m: 40, floor_m: 0, ceiling_m: 120}
+echelons: [[60, 72], [72, 84]]
+fleet: {count: 20, seed: 3, departure_window_s: [0, 30], min_trip_m: 200}
+sim: {dt_s: 0.1, duration_s: 120}
+outputs: {report: default-report.json}
+dds: {enabled: false}
+)";
+
+class CmdRun : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           ("skylane-cmd-run-" + std::to_string(::getpid()) + "-" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::create_directories(dir_);
+    std::ofstream(dir_ / "s.yaml") << kScenario;
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  std::string path(const char* name) const { return (dir_ / name).string(); }
+
+  skylane::sim::RunReport read_report(const std::string& file) {
+    std::ifstream in(file);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    auto r = skylane::sim::parse_report(ss.str());
+    EXPECT_TRUE(r.ok()) << file << ": " << (r.ok() ? "" : r.error());
+    return r.ok() ? *r : skylane::sim::RunReport{};
+  }
+
+  fs::path dir_;
+};
+
+// Runs the binary through the shell with stderr folded into stdout; returns the exit code.
+int run_shell(const std::string& args, std::string& out) {
+  const std::string cmd = std::string(SKYLANE_BINARY) + " " + args + " 2>&1";
+  FILE* p = ::popen(cmd.c_str(), "r");
+  if (!p) return -1;
+  char buf[4096];
+  std::size_t n;
+  while ((n = std::fread(buf, 1, sizeof buf, p)) > 0) out.append(buf, n);
+  const int st = ::pclose(p);
+  return WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
+}
+
+std::string without_wall(skylane::sim::RunReport r) {
+  r.wall_s = 0;
+  r.real_time_factor = 0;
+  return skylane::sim::to_json(r);
+}
+
+TEST_F(CmdRun, RunsPrintsTheSummaryAndWritesIdenticalReportsForAnyThreadCount) {
+  ChildProcess a({"run", path("s.yaml"), "--no-dds", "--threads", "1", "--report", path("a.json"),
+                  "--trajectories", path("t.csv"), "--every", "50"});
+  ASSERT_EQ(a.wait(120), 0);
+  EXPECT_NE(a.output().find("planned"), std::string::npos);
+  EXPECT_NE(a.output().find("checksum"), std::string::npos);
+  EXPECT_NE(a.output().find(path("a.json")), std::string::npos);
+  ChildProcess b({"run", path("s.yaml"), "--no-dds", "--threads", "2", "--report", path("b.json")});
+  ASSERT_EQ(b.wait(120), 0);
+  const auto ra = read_report(path("a.json"));
+  const auto rb = read_report(path("b.json"));
+  EXPECT_EQ(without_wall(ra), without_wall(rb));
+  EXPECT_EQ(ra.scenario, "cli-small");
+  EXPECT_EQ(ra.zone_intrusions, 0u);
+  EXPECT_EQ(ra.building_collisions, 0u);
+  std::uint64_t unplanned = 0;
+  for (const auto& [k, v] : ra.unplanned) unplanned += v;
+  EXPECT_EQ(ra.planned + unplanned, 20u);
+  EXPECT_EQ(ra.landed + ra.aborted + ra.crashed + ra.still_waiting, ra.planned);
+  // Trajectories: a header and rows every 50 ticks with 10 fields.
+  std::ifstream csv(path("t.csv"));
+  std::string header, line;
+  std::getline(csv, header);
+  EXPECT_EQ(header, "id,tick,t_s,e_m,n_m,u_m,lat_deg,lon_deg,alt_m,phase");
+  ASSERT_TRUE(std::getline(csv, line));
+  EXPECT_EQ(std::count(line.begin(), line.end(), ','), 9);
+  const auto c1 = line.find(','), c2 = line.find(',', c1 + 1);
+  EXPECT_EQ(std::stol(line.substr(c1 + 1, c2 - c1 - 1)) % 50, 0);
+}
+
+TEST_F(CmdRun, OverridesAndTheDefaultReportPathRelativeToTheWorkingDirectory) {
+  std::string out;
+  const int rc =
+      run_shell("run " + path("s.yaml") + " --no-dds --uavs 5 --duration 20 --seed 8", out);
+  // The default report lands in the CWD (the test's working directory): move it away.
+  ASSERT_EQ(rc, 0) << out;
+  ASSERT_TRUE(fs::exists("default-report.json"));
+  const auto r = read_report("default-report.json");
+  fs::remove("default-report.json");
+  std::uint64_t unplanned = 0;
+  for (const auto& [k, v] : r.unplanned) unplanned += v;
+  EXPECT_EQ(r.planned + unplanned, 5u);
+  EXPECT_EQ(r.seed, 8u);
+  EXPECT_EQ(r.ticks, 200);
+}
+
+TEST_F(CmdRun, SigintStopsAtATickBoundaryAndWritesAnInterruptedReport) {
+  ChildProcess c({"run", path("s.yaml"), "--no-dds", "--uavs", "60", "--duration", "100000",
+                  "--report", path("i.json")});
+  ASSERT_TRUE(c.started());
+  std::this_thread::sleep_for(std::chrono::milliseconds(2500));
+  c.terminate(SIGINT);
+  ASSERT_EQ(c.wait(60), 130);
+  const auto r = read_report(path("i.json"));
+  EXPECT_TRUE(r.interrupted);
+  EXPECT_LT(r.sim_time_s, 100000.0);
+  EXPECT_NE(c.output().find("INTERRUPTED"), std::string::npos);
+}
+
+TEST_F(CmdRun, SigtermExits143) {
+  ChildProcess c({"run", path("s.yaml"), "--no-dds", "--uavs", "60", "--duration", "100000",
+                  "--report", path("t.json")});
+  std::this_thread::sleep_for(std::chrono::milliseconds(2500));
+  c.terminate(SIGTERM);
+  ASSERT_EQ(c.wait(60), 143);
+  EXPECT_TRUE(read_report(path("t.json")).interrupted);
+}
+
+TEST_F(CmdRun, BadScenarioExits2WithFileAndLine) {
+  std::ofstream(dir_ / "bad.yaml") << "name: bad\narea: {size_m: [600, 600]}\nsim: {dt_s: -1}\n";
+  std::string out;
+  EXPECT_EQ(run_shell("run " + path("bad.yaml") + " --no-dds", out), 2);
+  EXPECT_NE(out.find(path("bad.yaml") + ":3:"), std::string::npos) << out;
+  EXPECT_NE(out.find("dt_s"), std::string::npos) << out;
+  out.clear();
+  EXPECT_EQ(run_shell("run " + path("missing.yaml") + " --no-dds", out), 2);
+}
+
+}  // namespace

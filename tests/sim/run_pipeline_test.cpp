@@ -1,0 +1,172 @@
+// run_scenario end to end on small scenarios: every flight accounted for, zero intrusions and
+// building collisions, determinism over thread counts, what circular avoidance buys on a crafted
+// head-on encounter and against a moving obstacle.
+#include "skylane/sim/run_pipeline.hpp"
+
+#include <gtest/gtest.h>
+
+#include <numeric>
+#include <string>
+
+namespace {
+
+using skylane::sim::run_scenario;
+using skylane::sim::RunOptions;
+using skylane::sim::RunReport;
+using skylane::sim::Scenario;
+
+// A 700 m procedural city with a circular zone and a zone that switches on during the run.
+const char* kSmallCity = R"(
+name: small-city
+seed: 9
+origin: {lat_deg: 52.0116, lon_deg: 4.3571, ground_height_m: 45}
+area: {size_m: [700, 700], max_alt_m: 120}
+city:
+  procedural: {seed: 3, block_m: 80, street_m: 20, lots_per_side: 2, setback_m: 2,
+               height_min_m: 10, height_max_m: 90, height_median_m: 25, height_sigma: 0.5,
+               fill: 0.7}
+zones:
+  - {id: pad, center_m: [120, -100], radius_m: 50, floor_m: 0, ceiling_m: 120}
+  - id: late
+    polygon_m: [[-250, 100], [-150, 100], [-150, 200], [-250, 200]]
+    floor_m: 0
+    ceiling_m: 120
+    active: {start_s: 40, end_s: 1000}
+zone_buffer_m: 20
+resolution_m: 2
+echelons: [[60, 72], [72, 84]]
+fleet: {count: 30, seed: 4, departure_window_s: [0, 40], cruise_speed_mps: [8, 15],
+        min_trip_m: 200, planner: lining-smoothed}
+echelon_policy: conflict-aware
+avoidance: {mode: circular, margin_m: 5}
+sim: {dt_s: 0.1, duration_s: 220}
+dds: {enabled: false}
+)";
+
+Scenario load(const std::string& yaml, const std::string& name = "test.yaml") {
+  auto s = skylane::sim::load_scenario_text(yaml, name);
+  EXPECT_TRUE(s.ok()) << s.error();
+  return *s;
+}
+
+std::string without_wall(RunReport r) {
+  r.wall_s = 0;
+  r.real_time_factor = 0;
+  return skylane::sim::to_json(r);
+}
+
+TEST(RunPipeline, SmallCityAccountsForEveryFlightWithoutIntrusions) {
+  const Scenario sc = load(kSmallCity);
+  RunOptions o;
+  o.threads = 2;
+  auto r = run_scenario(sc, o);
+  ASSERT_TRUE(r.ok()) << r.error();
+  std::uint64_t unplanned = 0;
+  for (const auto& [k, v] : r->unplanned) unplanned += v;
+  EXPECT_EQ(r->planned + unplanned, 30u);
+  EXPECT_GE(r->planned, 25u);
+  EXPECT_EQ(r->flights, r->planned);
+  // finish(): the airborne ones are aborted (timeout), so every planned flight has one fate.
+  EXPECT_EQ(r->landed + r->aborted + r->crashed + r->still_waiting, r->planned);
+  EXPECT_GE(r->landed, r->planned * 8 / 10);
+  EXPECT_EQ(r->zone_intrusions, 0u);
+  EXPECT_EQ(r->buffer_intrusions, 0u);
+  EXPECT_EQ(r->building_collisions, 0u);
+  EXPECT_FALSE(r->interrupted);
+  EXPECT_EQ(r->ticks, 2200);
+}
+
+TEST(RunPipeline, BitIdenticalWhateverTheThreadCountAndRun) {
+  Scenario sc = load(kSmallCity);
+  sc.sim.duration_s = 90;
+  RunOptions one, two;
+  one.threads = 1;
+  two.threads = 2;
+  auto a = run_scenario(sc, one);
+  auto b = run_scenario(sc, two);
+  auto c = run_scenario(sc, two);
+  ASSERT_TRUE(a.ok() && b.ok() && c.ok());
+  EXPECT_EQ(without_wall(*a), without_wall(*b));
+  EXPECT_EQ(without_wall(*b), without_wall(*c));
+  EXPECT_NE(a->checksum, 0u);
+  // A different seed is a different traffic sample.
+  RunOptions other = two;
+  other.seed = 12345;
+  auto d = run_scenario(sc, other);
+  ASSERT_TRUE(d.ok());
+  EXPECT_NE(d->checksum, a->checksum);
+}
+
+// Open ground, one echelon: two UAVs at the same speed on the same line in opposite directions,
+// departing together, meet head-on at the middle.
+const char* kHeadOn = R"(
+name: head-on
+seed: 1
+origin: {lat_deg: 52.0, lon_deg: 4.0, ground_height_m: 0}
+area: {size_m: [1200, 600], max_alt_m: 100}
+echelons: [[60, 72]]
+fleet: {count: 2, departure_window_s: [0, 10], cruise_speed_mps: [8, 12], min_trip_m: 200}
+echelon_policy: single
+avoidance: {mode: circular, margin_m: 5}
+sim: {dt_s: 0.1, duration_s: 150}
+dds: {enabled: false}
+)";
+
+std::vector<skylane::traffic::FlightIntent> head_on_intents() {
+  skylane::traffic::FlightIntent a, b;
+  a.index = 0;
+  a.origin_m = {-400, 0};
+  a.destination_m = {400, 0};
+  a.cruise_speed_mps = 10;
+  b = a;
+  b.index = 1;
+  b.origin_m = {400, 0};
+  b.destination_m = {-400, 0};
+  return {a, b};
+}
+
+TEST(RunPipeline, CircularAvoidanceResolvesAHeadOnEncounter) {
+  Scenario sc = load(kHeadOn);
+  RunOptions o;
+  o.intents = head_on_intents();
+  sc.avoidance.mode = skylane::traffic::AvoidanceMode::kNone;
+  auto off = run_scenario(sc, o);
+  sc.avoidance.mode = skylane::traffic::AvoidanceMode::kCircular;
+  auto on = run_scenario(sc, o);
+  ASSERT_TRUE(off.ok() && on.ok());
+  EXPECT_EQ(off->planned, 2u);
+  // Without avoidance they fly into each other: a LoS, and the touch is a collision.
+  EXPECT_EQ(off->los, 1u);
+  EXPECT_EQ(off->uav_collisions, 1u);
+  EXPECT_EQ(off->crashed, 2u);
+  // With it they pass: no collision, both land, and they spent time avoiding.
+  EXPECT_EQ(on->collisions, 0u);
+  EXPECT_EQ(on->landed, 2u);
+  EXPECT_GT(on->avoidance_time_s, 0.0);
+  EXPECT_EQ(on->los, 0u);
+  EXPECT_GT(on->conflicts, 0u);
+}
+
+TEST(RunPipeline, MovingObstacleIsAvoidedOrACollision) {
+  Scenario sc = load(std::string(kHeadOn) + R"(
+obstacles:
+  - {id: balloon, radius_m: 8, start_m: [0, 0, 67], velocity_mps: [0, 0, 0]}
+)");
+  RunOptions o;
+  auto intents = head_on_intents();
+  intents.resize(1);
+  o.intents = intents;
+  sc.avoidance.mode = skylane::traffic::AvoidanceMode::kNone;
+  auto off = run_scenario(sc, o);
+  sc.avoidance.mode = skylane::traffic::AvoidanceMode::kCircular;
+  auto on = run_scenario(sc, o);
+  ASSERT_TRUE(off.ok() && on.ok());
+  EXPECT_EQ(off->obstacle_collisions, 1u);
+  EXPECT_EQ(off->crashed, 1u);
+  ASSERT_FALSE(off->events.empty());
+  EXPECT_EQ(off->events[0].type, "collision-obstacle");
+  EXPECT_EQ(on->collisions, 0u);
+  EXPECT_EQ(on->landed, 1u);
+}
+
+}  // namespace
