@@ -421,6 +421,10 @@ TEST(ScenarioErrors, EnumsAndShapes) {
                 "  - {center_m: [0, 0], radius_m: 5, polygon_m: [[0, 0], [1, 0], [0, 1]]}\n");
   EXPECT_HAS(e, "t.yaml:3:17: echelon_policy: must be single, heading, length or conflict-aware");
   EXPECT_HAS(e, "t.yaml:4:19: avoidance.mode: must be none or circular, got 'swerve'");
+  const auto e2 = errors_of(kBase + "fleet: {planner: a-star}\n");
+  EXPECT_HAS(e2,
+             "t.yaml:3:18: fleet.planner: unknown planner 'a-star' (one of astar, improved, "
+             "bidirectional, lining, lining-smoothed, weighted)");
   EXPECT_HAS(e, "t.yaml:6:5: zones[0]: needs a shape");
   EXPECT_HAS(e, "t.yaml:7:5: zones[1]: give only one shape");
 }
@@ -510,6 +514,44 @@ TEST(ScenarioSeeds, DerivedPerStreamAndExplicitWins) {
   auto r2 = load_scenario_text(kBase + "seed: 9\nfleet: {seed: 123}\n", "t.yaml");
   ASSERT_TRUE(r2.ok()) << r2.error();
   EXPECT_EQ(r2->fleet.seed, 123u);
+}
+
+}  // namespace
+
+namespace {
+
+TEST(ZoneProblem, SameRulesOutsideTheFile) {
+  using skylane::planner::NoFlyZone;
+  using skylane::sim::zone_problem;
+  const skylane::planner::Area area{-1000, -1000, 1000, 1000, 150};
+  NoFlyZone z;
+  z.polygon.outer = {{0, 0}, {100, 0}, {100, 100}, {0, 100}};
+  z.ceiling_m = 120;
+  EXPECT_FALSE(zone_problem(z, area));
+  auto bow = z;
+  bow.polygon.outer = {{0, 0}, {100, 100}, {100, 0}, {0, 100}};
+  EXPECT_TRUE(zone_problem(bow, area));
+  auto nan = z;
+  nan.polygon.outer[1].x() = std::nan("");
+  EXPECT_EQ(zone_problem(nan, area).value_or(""), "outer ring: non-finite vertex");
+  auto huge = z;
+  huge.polygon.outer.assign(1'000'000, {0, 0});
+  EXPECT_NE(zone_problem(huge, area).value_or("").find("too many vertices"), std::string::npos);
+  auto upside = z;
+  upside.floor_m = 130;
+  EXPECT_TRUE(zone_problem(upside, area));
+  auto far = z;
+  for (auto& p : far.polygon.outer) p.x() += 5000;
+  EXPECT_EQ(zone_problem(far, area).value_or(""), "zone lies entirely outside the area");
+  NoFlyZone c;
+  c.shape = NoFlyZone::Shape::kCircle;
+  c.radius_m = 0;
+  EXPECT_EQ(zone_problem(c, area).value_or(""), "radius must be > 0");
+  c.radius_m = 50;
+  c.active = skylane::planner::TimeWindow{100, 50};
+  EXPECT_TRUE(zone_problem(c, area));
+  c.active = skylane::planner::TimeWindow{100, 500};
+  EXPECT_FALSE(zone_problem(c, area));
 }
 
 }  // namespace
