@@ -96,7 +96,16 @@ void Controller::update(World& w, std::span<const std::vector<Eigen::Vector3d>> 
 
     // Waypoint stack: pop every waypoint already within the acceptance radius (not the last).
     std::uint32_t& k = w.waypoint[s];
-    while (k + 1 < n && (route[k] - p).norm() < acc_r) {
+    // A cruise waypoint is also popped once passed (beyond the plane through it normal to the
+    // incoming leg) within 3 acceptance radii: at speed, closely spaced arc waypoints can be
+    // missed by a metre or two, and turning back to a missed one loops across the turn's inside.
+    // Climb top (k = 1) and descent top (k = n - 2) keep the strict rule: vertical columns.
+    auto passed = [&](std::uint32_t j) {
+      if (j < 2 || j + 2 >= n) return false;
+      const Eigen::Vector3d d = route[j] - route[j - 1];
+      return (p - route[j]).dot(d) > 0 && (route[j] - p).norm() < 3 * acc_r;
+    };
+    while (k + 1 < n && ((route[k] - p).norm() < acc_r || passed(k))) {
       ++k;
       events.popped.push_back(w.id[s]);
     }

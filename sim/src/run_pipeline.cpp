@@ -86,7 +86,7 @@ bool route_clear_at(const Airspace& air, const planner::Route& r, double t_s) {
 
 PlanOutcome plan_job(const PlanJob& job, const std::string& planner_name, const Airspace& air,
                      planner::RoutePlanner& rp, planner::RoutePlanner* rp_all,
-                     const Airspace* air_all, const std::vector<double>& changes) {
+                     const std::vector<double>& changes) {
   planner::RouteRequest req;
   req.origin_m = job.intent.origin_m;
   req.destination_m = job.intent.destination_m;
@@ -111,7 +111,6 @@ PlanOutcome plan_job(const PlanJob& job, const std::string& planner_name, const 
         out.failure = "zone-schedule";
         return out;
       }
-    (void)air_all;
     return out;
   }
   out.route = rp.plan(req);
@@ -337,6 +336,10 @@ class TrafficHook final : public TickHook {
     Target target;
     traffic::TurnDirection dir = traffic::TurnDirection::kAnticlockwise;
     double hold_since_s = 0;
+    // The way back: where the UAV left its route, then a point every second of the manoeuvre
+    // (flown, so free), retraced on resume until the route is in line of sight again.
+    std::vector<Eigen::Vector3d> trail_m;
+    std::int64_t trail_tick = 0;
   };
 
   UavKinematics kin(const TickView& v, std::size_t s) const {
@@ -463,12 +466,19 @@ class TrafficHook final : public TickHook {
         CircularObstacle o;
         if (!obstacle_of(st.target, sim, v.t_s, o) ||
             traffic::should_resume(me, o, wp, cruise, cfg_.params)) {
-          sim.queue(make_command(v.tick + 1, id, CommandKind::kRelease));
-          st.active = false;
+          rejoin(v, s, sim, st, g);
           continue;
         }
+        if (!st.holding && v.tick - st.trail_tick >= 10) {
+          st.trail_m.push_back(me.pos_m);
+          st.trail_tick = v.tick;
+        }
         if (st.holding) {
-          if (v.t_s - st.hold_since_s >= cfg_.hold_replan_s) replan(v, s, sim, st);
+          if (v.t_s - st.hold_since_s >= cfg_.hold_replan_s) {
+            // Stuck: a fresh route from here, else back along the trail to the route.
+            if (!replan(v, s, sim, st)) rejoin(v, s, sim, st, g);
+            continue;
+          }
           // Leave the hold when an arc opens up again.
           const auto d = traffic::decide_avoidance(me, o, wp, cfg_.params, veto, st.dir);
           if (d.action == traffic::AvoidanceAction::kCircle) {
@@ -541,17 +551,74 @@ class TrafficHook final : public TickHook {
       st.active = true;
       st.target = target;
       st.dir = d.direction;
-      if (d.action == traffic::AvoidanceAction::kHold) {
-        hold(v, s, sim, st);
-        continue;
-      }
+      st.trail_m.assign(1, me.pos_m);
+      st.trail_tick = v.tick;
       st.holding = false;
-      const double r_a = traffic::avoidance_radius(me, obs, cfg_.params.margin_m);
-      sim.queue(make_command(
-          v.tick + 1, id, CommandKind::kAvoid,
-          traffic::circle_velocity(me.pos_m, obs, r_a, cruise, st.dir, cfg_.params.max_speed_mps)));
+      if (d.action == traffic::AvoidanceAction::kCircle) {
+        const double r_a = traffic::avoidance_radius(me, obs, cfg_.params.margin_m);
+        Eigen::Vector3d vel =
+            traffic::circle_velocity(me.pos_m, obs, r_a, cruise, st.dir, cfg_.params.max_speed_mps);
+        if (!step_free(g, me.pos_m, vel)) {
+          st.dir = traffic::opposite(st.dir);
+          vel = traffic::circle_velocity(me.pos_m, obs, r_a, cruise, st.dir,
+                                         cfg_.params.max_speed_mps);
+        }
+        if (step_free(g, me.pos_m, vel)) {
+          sim.queue(make_command(v.tick + 1, id, CommandKind::kAvoid, vel));
+          continue;
+        }
+      }
+      hold(v, s, sim, st);
     }
     fresh_ = false;
+  }
+
+  // Back to the route: straight to the next waypoint when that leg is clear (horizontally, at
+  // the cruise height), else by the trail: to the earliest trail point in sight, then along the
+  // trail to where the UAV left the route. Nothing clear (cannot happen while the trail's last
+  // point is where the UAV is): keep the manoeuvre and try again next tick.
+  void rejoin(const TickView& v, std::size_t s, Simulation& sim, AvoidState& st,
+              const planner::VoxelGrid& g) {
+    const UavId id = v.ids[s];
+    const auto& route = sim.route(id);
+    std::uint32_t k = std::min<std::uint32_t>(v.waypoint[s], route.size() - 1);
+    const Eigen::Vector3d p = v.pos_m[s];
+    // Heading for the touchdown point: aim at the top of the descent column instead, so the
+    // descent stays vertical.
+    const bool landing = k + 1 == route.size() && k >= 1;
+    if (landing) --k;
+    if (!landing && level_free(g, p, route[k])) {
+      sim.queue(make_command(v.tick + 1, id, CommandKind::kRelease));
+      st.active = st.holding = false;
+      return;
+    }
+    for (std::size_t j = 0; j <= st.trail_m.size(); ++j) {
+      // j == trail size: straight to the route (only when landing, see above).
+      if (j == st.trail_m.size() ? !(landing && level_free(g, p, route[k]))
+                                 : !level_free(g, p, st.trail_m[j]))
+        continue;
+      Command c;
+      c.tick = v.tick + 1;
+      c.id = id;
+      c.kind = CommandKind::kSetRoute;
+      // Two copies of the current position: both pop at once, so the phase is CRUISE (index 2).
+      c.route = {p, p};
+      for (std::size_t i = std::min(j + 1, st.trail_m.size()); i-- > 0;)
+        if (j < st.trail_m.size()) c.route.push_back(st.trail_m[i]);
+      c.route.insert(c.route.end(), route.begin() + k, route.end());
+      sim.queue(std::move(c));
+      sim.queue(make_command(v.tick + 1, id, CommandKind::kRelease));
+      st.active = st.holding = false;
+      ++rejoins_;
+      return;
+    }
+  }
+
+  bool level_free(const planner::VoxelGrid& g, const Eigen::Vector3d& a_m,
+                  const Eigen::Vector3d& b_m) const {
+    const double z_lo = g.origin_m.z() + 1e-6, z_hi = g.origin_m.z() + g.nz * g.res_m - 1e-6;
+    const double z = std::clamp(a_m.z(), z_lo, z_hi);
+    return planner::segment_free(g, {a_m.x(), a_m.y(), z}, {b_m.x(), b_m.y(), z});
   }
 
   bool step_free(const planner::VoxelGrid& g, const Eigen::Vector3d& p,
@@ -572,7 +639,7 @@ class TrafficHook final : public TickHook {
 
   // A fresh route from where the UAV hovers: planned from the ground point below it (the
   // planner's contract), flown from the current position onto the new cruise.
-  void replan(const TickView& v, std::size_t s, Simulation& sim, AvoidState& st) {
+  bool replan(const TickView& v, std::size_t s, Simulation& sim, AvoidState& st) {
     st.hold_since_s = v.t_s;  // next attempt after another timeout
     const UavId id = v.ids[s];
     const auto& old = sim.route(id);
@@ -584,18 +651,19 @@ class TrafficHook final : public TickHook {
     req.t_s = v.t_s;
     req.cruise_speed_mps = id < cruise_mps_.size() ? cruise_mps_[id] : 10.0;
     planner::Route r = replanner_.plan(req);
-    if (r.status != planner::PlanStatus::kOk || r.waypoints_m.size() < 3) return;
+    if (r.status != planner::PlanStatus::kOk || r.waypoints_m.size() < 3) return false;
     Command c;
     c.tick = v.tick + 1;
     c.id = id;
     c.kind = CommandKind::kSetRoute;
-    c.route.push_back(v.pos_m[s]);
+    c.route = {v.pos_m[s], v.pos_m[s]};
     c.route.insert(c.route.end(), r.waypoints_m.begin() + 1, r.waypoints_m.end());
     sim.queue(std::move(c));
     sim.queue(make_command(v.tick + 1, id, CommandKind::kRelease));
     st.active = false;
     st.holding = false;
     ++replans_;
+    return true;
   }
 
   struct Best {
@@ -618,6 +686,7 @@ class TrafficHook final : public TickHook {
   double grid_tick_t_ = -1;
   planner::RoutePlanner replanner_;
   std::uint64_t replans_ = 0;
+  std::uint64_t rejoins_ = 0;
 };
 
 // --- trajectories and progress ------------------------------------------------------------------
@@ -775,8 +844,7 @@ Result<RunReport> run_scenario(const Scenario& scenario_in, const RunOptions& op
     std::unique_ptr<planner::RoutePlanner> rp_all;
     if (air_all) rp_all = std::make_unique<planner::RoutePlanner>(*air_all, ropt);
     for (std::size_t i = next++; i < jobs.size(); i = next++)
-      outcomes[i] =
-          plan_job(jobs[i], sc.fleet.planner, *air, rp, rp_all.get(), air_all.get(), changes);
+      outcomes[i] = plan_job(jobs[i], sc.fleet.planner, *air, rp, rp_all.get(), changes);
   };
   {
     std::vector<std::thread> pool;
@@ -805,7 +873,14 @@ Result<RunReport> run_scenario(const Scenario& scenario_in, const RunOptions& op
     fs.cruise_speed_mps = jobs[i].intent.cruise_speed_mps;
     fs.echelon = r.echelon;
     fs.planned_length_m = r.length_m;
-    sim.add_flight(fs);
+    const UavId id = sim.add_flight(fs);
+    if (spdlog::should_log(spdlog::level::trace)) {
+      std::string w;
+      for (const auto& p : r.waypoints_m)
+        w += fmt::format(" ({:.2f} {:.2f} {:.2f})", p.x(), p.y(), p.z());
+      spdlog::trace("flight {} (intent {}): echelon {}, {} waypoints:{}", id, jobs[i].intent.index,
+                    r.echelon, r.waypoints_m.size(), w);
+    }
     cruise_by_id.push_back(fs.cruise_speed_mps);
     ++planned;
   }
