@@ -286,6 +286,8 @@ struct TrafficConfig {
   double uav_radius_m = 0.5;
   std::int64_t detect_every_ticks = 1;
   double hold_replan_s = 10.0;  // a UAV holding this long gets a new route from where it is
+  double max_avoid_s = 60.0;    // a manoeuvre lasting longer is abandoned: back to the route
+  double max_accel_mps2 = 4.0;  // UavModel::max_accel_mps2
   std::string planner_name;
 };
 
@@ -336,6 +338,7 @@ class TrafficHook final : public TickHook {
     Target target;
     traffic::TurnDirection dir = traffic::TurnDirection::kAnticlockwise;
     double hold_since_s = 0;
+    double since_s = 0;  // start of the manoeuvre
     // The way back: where the UAV left its route, then a point every second of the manoeuvre
     // (flown, so free), retraced on resume until the route is in line of sight again.
     std::vector<Eigen::Vector3d> trail_m;
@@ -404,7 +407,14 @@ class TrafficHook final : public TickHook {
         b = Best{true, t_in, g.tcpa_s, other_id};
       }
     };
+    // Threats are other UAVs cruising or avoiding in the layers: a UAV climbing or descending in
+    // its column passes through in seconds and is not circled (it would be a moving target that
+    // drags the cruising UAV off its route for minutes).
+    auto level = [&](std::uint32_t s) {
+      return v.phase[s] == Phase::kCruise || v.phase[s] == Phase::kAvoiding;
+    };
     for (const auto& c : conflicts) {
+      if (!level(c.slot_a) || !level(c.slot_b)) continue;
       offer(c.slot_a, c.id_b, c.geo);
       offer(c.slot_b, c.id_a, c.geo);
     }
@@ -465,7 +475,8 @@ class TrafficHook final : public TickHook {
       if (st.active) {
         CircularObstacle o;
         if (!obstacle_of(st.target, sim, v.t_s, o) ||
-            traffic::should_resume(me, o, wp, cruise, cfg_.params)) {
+            traffic::should_resume(me, o, wp, cruise, cfg_.params) ||
+            v.t_s - st.since_s > cfg_.max_avoid_s) {
           rejoin(v, s, sim, st, g);
           continue;
         }
@@ -492,11 +503,11 @@ class TrafficHook final : public TickHook {
         Eigen::Vector3d vel =
             traffic::circle_velocity(me.pos_m, o, r_a, cruise, st.dir, cfg_.params.max_speed_mps);
         // The next second of flight must stay in free cells; else the other way round, else hold.
-        if (!step_free(g, me.pos_m, vel)) {
+        if (!step_free(g, me, vel)) {
           const auto other = traffic::opposite(st.dir);
           const Eigen::Vector3d v2 =
               traffic::circle_velocity(me.pos_m, o, r_a, cruise, other, cfg_.params.max_speed_mps);
-          if (step_free(g, me.pos_m, v2)) {
+          if (step_free(g, me, v2)) {
             st.dir = other;
             vel = v2;
           } else {
@@ -552,18 +563,19 @@ class TrafficHook final : public TickHook {
       st.target = target;
       st.dir = d.direction;
       st.trail_m.assign(1, me.pos_m);
+      st.since_s = v.t_s;
       st.trail_tick = v.tick;
       st.holding = false;
       if (d.action == traffic::AvoidanceAction::kCircle) {
         const double r_a = traffic::avoidance_radius(me, obs, cfg_.params.margin_m);
         Eigen::Vector3d vel =
             traffic::circle_velocity(me.pos_m, obs, r_a, cruise, st.dir, cfg_.params.max_speed_mps);
-        if (!step_free(g, me.pos_m, vel)) {
+        if (!step_free(g, me, vel)) {
           st.dir = traffic::opposite(st.dir);
           vel = traffic::circle_velocity(me.pos_m, obs, r_a, cruise, st.dir,
                                          cfg_.params.max_speed_mps);
         }
-        if (step_free(g, me.pos_m, vel)) {
+        if (step_free(g, me, vel)) {
           sim.queue(make_command(v.tick + 1, id, CommandKind::kAvoid, vel));
           continue;
         }
@@ -621,12 +633,19 @@ class TrafficHook final : public TickHook {
     return planner::segment_free(g, {a_m.x(), a_m.y(), z}, {b_m.x(), b_m.y(), z});
   }
 
-  bool step_free(const planner::VoxelGrid& g, const Eigen::Vector3d& p,
-                 const Eigen::Vector3d& vel) {
-    const double z_lo = g.origin_m.z() + 1e-6, z_hi = g.origin_m.z() + g.nz * g.res_m - 1e-6;
-    Eigen::Vector3d a = p, b = p + vel * 1.0;
-    a.z() = b.z() = std::clamp(p.z(), z_lo, z_hi);
-    return planner::segment_free(g, a, b);
+  // Can the UAV fly `vel` from where it is and still stop in free cells? Both the way it moves
+  // now and the commanded way are checked over the stopping distance (braking at half the max
+  // acceleration, as the controller does) plus 3 m, at least one second of the commanded velocity.
+  bool step_free(const planner::VoxelGrid& g, const UavKinematics& me, const Eigen::Vector3d& vel) {
+    const double v_now = me.vel_mps.head<2>().norm();
+    const double d_stop = v_now * v_now / std::max(cfg_.max_accel_mps2, 0.1) + 3.0;
+    auto clear = [&](const Eigen::Vector3d& dir, double len) {
+      const double n = dir.head<2>().norm();
+      if (n < 1e-9) return true;
+      const Eigen::Vector3d d(dir.x() / n, dir.y() / n, 0);
+      return level_free(g, me.pos_m, me.pos_m + d * len);
+    };
+    return clear(me.vel_mps, d_stop) && clear(vel, std::max(d_stop, vel.head<2>().norm()));
   }
 
   void hold(const TickView& v, std::size_t s, Simulation& sim, AvoidState& st) {
@@ -789,8 +808,17 @@ Result<RunReport> run_scenario(const Scenario& scenario_in, const RunOptions& op
   t0 = Clock::now();
   const double top_m = spec.echelons.back().ceiling_m;
   const Airspace& ground_air = air_all ? *air_all : *air;
+  // The column and a ring of 3 m round it: a UAV reaching the top of its descent column a metre
+  // or two off (braking from the last corner) still descends in free air.
   traffic::GroundFree ground_free = [&](const Eigen::Vector2d& p) {
-    return ground_air.column_free(p, 0.0, top_m, 0.0);
+    if (!ground_air.column_free(p, 0.0, top_m, 0.0)) return false;
+    for (int k = 0; k < 8; ++k) {
+      const double a = k * 0.7853981633974483;
+      if (!ground_air.column_free(p + 3.0 * Eigen::Vector2d(std::cos(a), std::sin(a)), 0.0, top_m,
+                                  0.0))
+        return false;
+    }
+    return true;
   };
   Result<traffic::FleetDraw> draw = traffic::FleetDraw{};
   if (options.intents)
@@ -894,6 +922,7 @@ Result<RunReport> run_scenario(const Scenario& scenario_in, const RunOptions& op
   tc.params.lookahead_s = sc.separation.lookahead_s;
   tc.params.max_speed_mps = sc.uav.max_speed_mps;
   tc.uav_radius_m = sc.uav.radius_m;
+  tc.max_accel_mps2 = sc.uav.max_accel_mps2;
   tc.detect_every_ticks =
       sc.separation.interval_s > 0
           ? std::max<std::int64_t>(1, std::llround(sc.separation.interval_s / sc.sim.dt_s))
