@@ -593,37 +593,40 @@ class TrafficHook final : public TickHook {
               const planner::VoxelGrid& g) {
     const UavId id = v.ids[s];
     const auto& route = sim.route(id);
-    std::uint32_t k = std::min<std::uint32_t>(v.waypoint[s], route.size() - 1);
+    const std::size_t n = route.size();
     const Eigen::Vector3d p = v.pos_m[s];
-    // Heading for the touchdown point: aim at the top of the descent column instead, so the
-    // descent stays vertical.
-    const bool landing = k + 1 == route.size() && k >= 1;
-    if (landing) --k;
-    if (!landing && level_free(g, p, route[k])) {
-      sim.queue(make_command(v.tick + 1, id, CommandKind::kRelease));
-      st.active = st.holding = false;
-      return;
-    }
-    for (std::size_t j = 0; j <= st.trail_m.size(); ++j) {
-      // j == trail size: straight to the route (only when landing, see above).
-      if (j == st.trail_m.size() ? !(landing && level_free(g, p, route[k]))
-                                 : !level_free(g, p, st.trail_m[j]))
-        continue;
+    // Never aim at the touchdown point itself (the descent stays vertical): at most the top of
+    // the descent column, index n - 2.
+    const std::size_t last = n >= 2 ? n - 2 : 0;
+    const std::size_t k = std::min<std::size_t>(v.waypoint[s], last);
+    // Always a new route that starts here, so the controller sees the real approach angle of the
+    // first corner and brakes for it (the old route's corner may have been straight).
+    auto fly = [&](std::vector<Eigen::Vector3d> head, std::size_t from) {
       Command c;
       c.tick = v.tick + 1;
       c.id = id;
       c.kind = CommandKind::kSetRoute;
       // Two copies of the current position: both pop at once, so the phase is CRUISE (index 2).
       c.route = {p, p};
-      for (std::size_t i = std::min(j + 1, st.trail_m.size()); i-- > 0;)
-        if (j < st.trail_m.size()) c.route.push_back(st.trail_m[i]);
-      c.route.insert(c.route.end(), route.begin() + k, route.end());
+      c.route.insert(c.route.end(), head.begin(), head.end());
+      c.route.insert(c.route.end(), route.begin() + static_cast<std::ptrdiff_t>(from), route.end());
       sim.queue(std::move(c));
       sim.queue(make_command(v.tick + 1, id, CommandKind::kRelease));
       st.active = st.holding = false;
       ++rejoins_;
-      return;
+    };
+    // The farthest waypoint ahead in line of sight (shortcuts are flown, a sharp turn back is not).
+    for (std::size_t j = last + 1; j-- > k;)
+      if (level_free(g, p, route[j])) return fly({}, j);
+    // Else back along the trail: to the earliest trail point in sight, then to where it left.
+    for (std::size_t j = 0; j < st.trail_m.size(); ++j) {
+      if (!level_free(g, p, st.trail_m[j])) continue;
+      std::vector<Eigen::Vector3d> back;
+      for (std::size_t i = j + 1; i-- > 0;) back.push_back(st.trail_m[i]);
+      return fly(std::move(back), k);
     }
+    // Nothing in sight (the trail's last point is within a second of here, so this is rare):
+    // keep the manoeuvre and try again next tick.
   }
 
   bool level_free(const planner::VoxelGrid& g, const Eigen::Vector3d& a_m,
