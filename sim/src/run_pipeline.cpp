@@ -323,6 +323,11 @@ class TrafficHook final : public TickHook {
   }
 
   void finish(double t_s) { tracker_.finish(t_s); }
+  // The all-zones airspace and the zone switch times (when zones have windows).
+  void set_zone_schedule(const Airspace* all, std::vector<double> changes) {
+    air_all_ = all;
+    changes_ = std::move(changes);
+  }
   const traffic::EventTracker& tracker() const { return tracker_; }
   std::uint64_t replans() const { return replans_; }
 
@@ -441,6 +446,8 @@ class TrafficHook final : public TickHook {
     return false;
   }
 
+  // The veto's grid: the zones active now, or every zone when one switches within the next two
+  // minutes (a manoeuvre must not leave a UAV inside a zone that is about to switch on).
   const planner::VoxelGrid* grid(int echelon, double t_s) {
     if (grid_tick_t_ != t_s) {
       grids_.clear();
@@ -448,7 +455,11 @@ class TrafficHook final : public TickHook {
     }
     for (const auto& [e, gp] : grids_)
       if (e == echelon) return gp.get();
-    grids_.emplace_back(echelon, air_.grid_for_echelon(echelon, t_s));
+    const bool soon = air_all_ != nullptr &&
+                      std::any_of(changes_.begin(), changes_.end(),
+                                  [&](double tc) { return tc > t_s && tc <= t_s + 120.0; });
+    grids_.emplace_back(echelon, soon ? air_all_->grid_for_echelon(echelon, 0.0)
+                                      : air_.grid_for_echelon(echelon, t_s));
     return grids_.back().second.get();
   }
 
@@ -707,6 +718,8 @@ class TrafficHook final : public TickHook {
   std::vector<std::pair<int, std::shared_ptr<const planner::VoxelGrid>>> grids_;
   double grid_tick_t_ = -1;
   planner::RoutePlanner replanner_;
+  const Airspace* air_all_ = nullptr;
+  std::vector<double> changes_;
   std::uint64_t replans_ = 0;
   std::uint64_t rejoins_ = 0;
 };
@@ -932,6 +945,7 @@ Result<RunReport> run_scenario(const Scenario& scenario_in, const RunOptions& op
           : 1;
   tc.planner_name = sc.fleet.planner;
   TrafficHook traffic_hook(tc, *air, sc.obstacles, sim.flight_count(), cruise_by_id);
+  traffic_hook.set_zone_schedule(air_all.get(), changes);
   SafetyMonitor safety(*air, sim.flight_count());
   sim.add_hook(HookStage::kTraffic, &traffic_hook);
   sim.add_hook(HookStage::kSafety, &safety);
