@@ -629,12 +629,22 @@ class TrafficHook final : public TickHook {
     // The farthest waypoint ahead in line of sight (shortcuts are flown, a sharp turn back is not).
     for (std::size_t j = last + 1; j-- > k;)
       if (level_free(g, p, route[j])) return fly({}, j);
-    // Else back along the trail: to the earliest trail point in sight, then to where it left.
+    // Else back along the trail: to the earliest trail point in sight, then from the trail's
+    // start to the farthest waypoint it sees (the trail may start off the route when one
+    // manoeuvre followed another; the controller may have popped waypoints while circling).
+    if (st.trail_m.empty()) return;
+    std::size_t w = last + 1;
+    for (std::size_t j = last + 1; j-- > 0;)
+      if (level_free(g, st.trail_m.front(), route[j])) {
+        w = j;
+        break;
+      }
+    if (w > last) return;
     for (std::size_t j = 0; j < st.trail_m.size(); ++j) {
       if (!level_free(g, p, st.trail_m[j])) continue;
       std::vector<Eigen::Vector3d> back;
       for (std::size_t i = j + 1; i-- > 0;) back.push_back(st.trail_m[i]);
-      return fly(std::move(back), k);
+      return fly(std::move(back), w);
     }
     // Nothing in sight (the trail's last point is within a second of here, so this is rare):
     // keep the manoeuvre and try again next tick.

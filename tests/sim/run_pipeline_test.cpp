@@ -73,7 +73,7 @@ TEST(RunPipeline, SmallCityAccountsForEveryFlightWithoutIntrusions) {
   EXPECT_EQ(r->buffer_intrusions, 0u);
   EXPECT_EQ(r->building_collisions, 0u);
   EXPECT_FALSE(r->interrupted);
-  EXPECT_EQ(r->ticks, 2200);
+  EXPECT_LE(r->ticks, 2200);  // it stops early once every flight is final
 }
 
 TEST(RunPipeline, BitIdenticalWhateverTheThreadCountAndRun) {
