@@ -897,8 +897,14 @@ Result<RunReport> run_scenario(const Scenario& scenario_in, const RunOptions& op
     planner::RoutePlanner rp(*air, ropt);
     std::unique_ptr<planner::RoutePlanner> rp_all;
     if (air_all) rp_all = std::make_unique<planner::RoutePlanner>(*air_all, ropt);
-    for (std::size_t i = next++; i < jobs.size(); i = next++)
+    for (std::size_t i = next++; i < jobs.size(); i = next++) {
+      // Stopped (SIGINT / SIGTERM) while planning: the rest is counted as not planned.
+      if (options.stop != nullptr && options.stop->load()) {
+        outcomes[i].failure = "interrupted";
+        continue;
+      }
       outcomes[i] = plan_job(jobs[i], sc.fleet.planner, *air, rp, rp_all.get(), changes);
+    }
   };
   {
     std::vector<std::thread> pool;

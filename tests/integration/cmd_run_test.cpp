@@ -44,6 +44,11 @@ class CmdRun : public ::testing::Test {
             ::testing::UnitTest::GetInstance()->current_test_info()->name());
     fs::create_directories(dir_);
     std::ofstream(dir_ / "s.yaml") << kScenario;
+    // Departures spread over a day: the run cannot end by itself within the test.
+    std::string endless = kScenario;
+    endless.replace(endless.find("departure_window_s: [0, 30]"), 27,
+                    "departure_window_s: [0, 86400]");
+    std::ofstream(dir_ / "endless.yaml") << endless;
   }
   void TearDown() override { fs::remove_all(dir_); }
   std::string path(const char* name) const { return (dir_ / name).string(); }
@@ -125,7 +130,7 @@ TEST_F(CmdRun, OverridesAndTheDefaultReportPathRelativeToTheWorkingDirectory) {
 }
 
 TEST_F(CmdRun, SigintStopsAtATickBoundaryAndWritesAnInterruptedReport) {
-  ChildProcess c({"run", path("s.yaml"), "--no-dds", "--uavs", "60", "--duration", "100000",
+  ChildProcess c({"run", path("endless.yaml"), "--no-dds", "--uavs", "2000", "--duration", "86400",
                   "--report", path("i.json")});
   ASSERT_TRUE(c.started());
   std::this_thread::sleep_for(std::chrono::milliseconds(2500));
@@ -133,12 +138,12 @@ TEST_F(CmdRun, SigintStopsAtATickBoundaryAndWritesAnInterruptedReport) {
   ASSERT_EQ(c.wait(60), 130);
   const auto r = read_report(path("i.json"));
   EXPECT_TRUE(r.interrupted);
-  EXPECT_LT(r.sim_time_s, 100000.0);
+  EXPECT_LT(r.sim_time_s, 86400.0);
   EXPECT_NE(c.output().find("INTERRUPTED"), std::string::npos);
 }
 
 TEST_F(CmdRun, SigtermExits143) {
-  ChildProcess c({"run", path("s.yaml"), "--no-dds", "--uavs", "60", "--duration", "100000",
+  ChildProcess c({"run", path("endless.yaml"), "--no-dds", "--uavs", "2000", "--duration", "86400",
                   "--report", path("t.json")});
   std::this_thread::sleep_for(std::chrono::milliseconds(2500));
   c.terminate(SIGTERM);
