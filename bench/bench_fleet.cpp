@@ -3,8 +3,8 @@
 //                     the scenario's planner, echelon grids warmed up first;
 //   BM_FleetStep/N    steps/s of the simulation with N UAVs flying planned routes and conflict
 //                     detection (GridConflictDetector + EventTracker) every tick, dt 0.1 s.
-// Routes are precomputed outside the timing: 500 distinct planned routes, flight i flies route
-// i % 500 departing (i / 500) * 4 s later, so N UAVs share the city's streets and echelons.
+// Routes are precomputed outside the timing: 200 distinct planned routes, flight i flies route
+// i % 200 departing (i / 200) * 4 s later, so N UAVs share the city's streets and echelons.
 //   ./build/bench/bench_fleet --benchmark_min_time=1
 #include <benchmark/benchmark.h>
 
@@ -126,7 +126,7 @@ class DetectHook final : public sim::TickHook {
 
 void BM_FleetStep(benchmark::State& state) {
   const int n = static_cast<int>(state.range(0));
-  static const std::vector<planner::Route> routes = plan_all(2, 500);
+  static const std::vector<planner::Route> routes = plan_all(2, 200);
   City& c = city();
   sim::Simulation simu(sim::make_sim_config(c.scenario), c.scenario.airspace.buildings);
   std::size_t added = 0;
@@ -142,7 +142,7 @@ void BM_FleetStep(benchmark::State& state) {
   DetectHook hook(c.scenario.separation);
   simu.add_hook(sim::HookStage::kTraffic, &hook);
   // Until every flight has departed (and 30 s more: all climbing or cruising).
-  const double t_all = 4.0 * (n / 500 + 1) + 30.0;
+  const double t_all = 4.0 * (n / 200 + 1) + 30.0;
   simu.run(t_all);
   for (auto _ : state) simu.step();
   const double steps = static_cast<double>(state.iterations());
