@@ -10,12 +10,23 @@
 #include <functional>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "skylane/planner/result.hpp"
 #include "skylane/sim/report.hpp"
 #include "skylane/sim/scenario.hpp"
+#include "skylane/traffic/fleet_generator.hpp"
 
 namespace skylane::sim {
+
+// Wall times of the stages (not deterministic; for the summary only).
+struct RunTimings {
+  double airspace_s = 0;  // Airspace::build (+ the all-zones airspace when zones have windows)
+  double fleet_s = 0;     // fleet draw + echelon assignment
+  double plan_s = 0;      // grid warm-up + route planning on `threads` threads
+  double sim_s = 0;       // the stepping
+  int threads = 0;        // planning threads used
+};
 
 struct RunOptions {
   std::optional<int> uavs;             // overrides fleet.count
@@ -27,6 +38,10 @@ struct RunOptions {
   bool dds = false;                    // publish over DDS (the bridge), as configured by scenario.dds
   bool progress = false;               // progress line on stderr
   const std::atomic<bool>* stop = nullptr;  // checked at tick boundaries
+  RunTimings* timings = nullptr;            // filled when given
+  // Fly these flight intents instead of drawing the scenario's random fleet (crafted encounters,
+  // replays); indices must be 0..n-1 in departure order.
+  std::optional<std::vector<traffic::FlightIntent>> intents;
 };
 
 // Runs the scenario to its end (duration, every flight final, or *stop). The report is returned,
