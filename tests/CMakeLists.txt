@@ -21,3 +21,8 @@ skylane_test_suite(planner_tests planner skylane::planner skylane::octomap fcl s
 skylane_test_suite(traffic_tests traffic skylane::traffic)
 skylane_test_suite(sim_tests sim skylane::sim skylane::geographiclib skylane::bullet skylane::idl CycloneDDS::ddsc nlohmann_json::nlohmann_json yaml-cpp)
 skylane_test_suite(integration_tests integration skylane::sim nlohmann_json::nlohmann_json)
+
+# The scenario suite's safety net: every shipped scenario with a golden file (all but the
+# benchmark-only random-fleet-large) run and compared, invariants checked (docs/scenarios.md).
+add_test(NAME regress COMMAND skylane --log-level warn regress ${PROJECT_SOURCE_DIR}/scenarios --jobs 2)
+set_tests_properties(regress PROPERTIES TIMEOUT 900 RUN_SERIAL TRUE)

@@ -109,16 +109,12 @@ std::function<int()> setup(CLI::App& app) {
                   "override a setting before validation: KEY=VALUE, e.g. "
                   "fleet.count=50 (repeatable)");
   return [opts] {
-    skylane::sim::Overrides overrides;
-    for (const auto& s : opts->sets) {
-      const auto eq = s.find('=');
-      if (eq == std::string::npos || eq == 0) {
-        std::cerr << "error: --set " << s << ": expected KEY=VALUE\n";
-        return skylane::cli::kExitBadInput;
-      }
-      overrides.emplace_back(s.substr(0, eq), s.substr(eq + 1));
+    auto overrides = skylane::sim::parse_overrides(opts->sets);
+    if (!overrides) {
+      std::cerr << "error: " << overrides.error() << "\n";
+      return skylane::cli::kExitBadInput;
     }
-    auto sc = skylane::sim::load_scenario(opts->file, overrides);
+    auto sc = skylane::sim::load_scenario(opts->file, *overrides);
     if (!sc) {
       std::cerr << sc.error() << "\n";
       return skylane::cli::kExitBadInput;

@@ -235,7 +235,11 @@ Result<RunReport> parse_report(const std::string& text) {
 
 Result<std::filesystem::path> write_report_atomic(const std::filesystem::path& file,
                                                   const RunReport& report) {
-  const std::string text = to_json(report);
+  return write_text_atomic(file, to_json(report));
+}
+
+Result<std::filesystem::path> write_text_atomic(const std::filesystem::path& file,
+                                                const std::string& text) {
   const std::filesystem::path tmp = file.string() + ".tmp";
   const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
   if (fd < 0) return Error{tmp.string() + ": cannot create: " + errno_text()};

@@ -1661,4 +1661,14 @@ Result<Scenario> load_scenario(const std::filesystem::path& file, const Override
   return load_scenario_text(text.str(), file, overrides);
 }
 
+Result<Overrides> parse_overrides(const std::vector<std::string>& sets) {
+  Overrides out;
+  for (const auto& s : sets) {
+    const auto eq = s.find('=');
+    if (eq == std::string::npos || eq == 0) return Error{"--set " + s + ": expected KEY=VALUE"};
+    out.emplace_back(s.substr(0, eq), s.substr(eq + 1));
+  }
+  return out;
+}
+
 }  // namespace skylane::sim

@@ -500,6 +500,19 @@ TEST(ScenarioOverrides, ApplyBeforeValidation) {
   EXPECT_HAS(e2, "override origin.lat_deg.x=1");
 }
 
+TEST(ScenarioOverrides, ParsedFromKeyValueStrings) {
+  auto o = skylane::sim::parse_overrides({"fleet.count=50", "echelons=[[60, 120]]", "name=a=b"});
+  ASSERT_TRUE(o.ok()) << o.error();
+  ASSERT_EQ(o->size(), 3u);
+  EXPECT_EQ((*o)[0], std::make_pair(std::string("fleet.count"), std::string("50")));
+  EXPECT_EQ((*o)[1].second, "[[60, 120]]");
+  EXPECT_EQ((*o)[2], std::make_pair(std::string("name"), std::string("a=b")));  // first '=' splits
+  auto bad = skylane::sim::parse_overrides({"fleet.count=1", "=3"});
+  ASSERT_FALSE(bad.ok());
+  EXPECT_HAS(bad.error(), "--set =3: expected KEY=VALUE");
+  EXPECT_FALSE(skylane::sim::parse_overrides({"novalue"}).ok());
+}
+
 TEST(ScenarioSeeds, DerivedPerStreamAndExplicitWins) {
   auto r = load_scenario_text(kBase + "seed: 9\n", "t.yaml");
   ASSERT_TRUE(r.ok()) << r.error();

@@ -90,4 +90,8 @@ Result<RunReport> parse_report(const std::string& json_text);
 Result<std::filesystem::path> write_report_atomic(const std::filesystem::path& file,
                                                   const RunReport& report);
 
+// The same for any text (golden files, sweep tables): FILE.tmp, fsync, rename, fsync the folder.
+Result<std::filesystem::path> write_text_atomic(const std::filesystem::path& file,
+                                                const std::string& text);
+
 }  // namespace skylane::sim

@@ -68,6 +68,10 @@ struct Scenario {
 // by index (`zones.0.floor_m`). Errors in an overridden value name the override.
 using Overrides = std::vector<std::pair<std::string, std::string>>;
 
+// Splits command-line "KEY=VALUE" strings (--set, golden files' "overrides") at the first '=';
+// an entry without '=' or without a key is an error naming it.
+Result<Overrides> parse_overrides(const std::vector<std::string>& sets);
+
 // Seed of one consumer's stream ("fleet", "city", "gps", ...) derived from the scenario seed:
 // splitmix64 of the seed mixed with a 64-bit FNV-1a hash of the name. Stable across builds.
 std::uint64_t derive_seed(std::uint64_t scenario_seed, std::string_view stream);
