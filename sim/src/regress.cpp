@@ -406,11 +406,13 @@ Result<RegressResult> run_regress(const RegressOptions& options, const ScenarioR
       for (const auto& r : rows)
         if (r.difference != "0") changed.push_back(r.figure + " " + r.golden + " -> " + r.now);
       if (!changed.empty() || !g.figures) {
+        const bool fresh = !g.figures;
         g.figures = now;
         auto w = write_text_atomic(g.file, golden_to_json(g));
         if (!w) return Error{w.error()};
-        std::string line = g.file.string() + ": " + (changed.empty() ? "written" : "");
-        for (std::size_t k = 0; k < changed.size(); ++k) line += (k ? ", " : "") + changed[k];
+        std::string line = g.file.string() + ": " + (fresh ? "new golden" : "");
+        for (std::size_t k = 0; !fresh && k < changed.size(); ++k)
+          line += (k ? ", " : "") + changed[k];
         result.updated.push_back(line);
       }
       for (auto& r : rows) r.ok = true;  // the golden now holds these figures

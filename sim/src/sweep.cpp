@@ -168,15 +168,16 @@ std::string sweep_csv(const std::vector<SweepAxis>& axes, const std::vector<Swee
   std::ostringstream o;
   for (const auto& a : axes) o << csv_field(a.key) << ",";
   o << "seed,status,flights,planned,unplanned,landed,crashed,aborted,still_waiting,collisions,"
-       "building_collisions,uav_collisions,ground_collisions,conflicts,los,severe_los,"
+       "building_collisions,uav_collisions,ground_collisions,obstacle_collisions,conflicts,los,"
+       "severe_los,"
        "zone_intrusions,buffer_intrusions,planned_length_m,flown_length_m,mean_flight_time_s,"
        "mean_delay_s,max_delay_s,avoidance_time_s,checksum,sim_time_s,wall_s\n";
   for (const auto& run : runs) {
     for (const auto& [k, v] : run.settings) o << csv_field(v) << ",";
     o << run.seed << ",";
     if (!run.report) {
-      // status, then the 24 report columns left empty, then the wall time.
-      o << csv_field("error: " + run.error) << std::string(25, ',') << exact(run.wall_s) << "\n";
+      // status, then the 25 report columns left empty, then the wall time.
+      o << csv_field("error: " + run.error) << std::string(26, ',') << exact(run.wall_s) << "\n";
       continue;
     }
     const RunReport& r = *run.report;
@@ -186,9 +187,9 @@ std::string sweep_csv(const std::vector<SweepAxis>& axes, const std::vector<Swee
     o << "ok," << r.flights << "," << r.planned << "," << unplanned_total(r) << "," << r.landed
       << "," << r.crashed << "," << r.aborted << "," << r.still_waiting << "," << r.collisions
       << "," << r.building_collisions << "," << r.uav_collisions << "," << r.ground_collisions
-      << "," << r.conflicts << "," << r.los << "," << r.severe_los << "," << r.zone_intrusions
-      << "," << r.buffer_intrusions << "," << exact(r.planned_length_m) << ","
-      << exact(r.flown_length_m) << "," << exact(r.mean_flight_time_s) << ","
+      << "," << r.obstacle_collisions << "," << r.conflicts << "," << r.los << "," << r.severe_los
+      << "," << r.zone_intrusions << "," << r.buffer_intrusions << "," << exact(r.planned_length_m)
+      << "," << exact(r.flown_length_m) << "," << exact(r.mean_flight_time_s) << ","
       << exact(r.mean_delay_s) << "," << exact(r.max_delay_s) << "," << exact(r.avoidance_time_s)
       << "," << checksum << "," << exact(r.sim_time_s) << "," << exact(run.wall_s) << "\n";
   }
