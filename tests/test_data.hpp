@@ -25,3 +25,10 @@ inline std::filesystem::path source_dir(const std::string& rel = "") {
       GTEST_SKIP() << "shared data not found: " << (path_expr).string()                      \
                    << " (the ../shared/data folder is absent; this test needs it)";          \
   } while (0)
+
+// Substring check with both texts in the failure message (error messages, tables, CSV).
+#ifndef EXPECT_HAS
+#define EXPECT_HAS(haystack, needle)                                                            \
+  EXPECT_NE((haystack).find(needle), std::string::npos) << "missing: " << (needle) << "\nin:\n" \
+                                                        << (haystack)
+#endif

@@ -17,12 +17,6 @@ namespace {
 
 using nlohmann::ordered_json;
 
-std::string hex64(std::uint64_t v) {
-  char buf[24];
-  std::snprintf(buf, sizeof buf, "0x%016llx", static_cast<unsigned long long>(v));
-  return buf;
-}
-
 // Integers print as integers; reals with up to 6 decimals, trailing zeros dropped.
 std::string format_value(double v, bool integer) {
   char buf[64];
@@ -78,7 +72,7 @@ Figures figures_of(const RunReport& r) {
               {"collisions", static_cast<double>(r.collisions)},
               {"zone_intrusions", static_cast<double>(r.zone_intrusions)},
               {"mean_flight_time_s", r.mean_flight_time_s}};
-  f.checksum = hex64(r.checksum);
+  f.checksum = checksum_hex(r.checksum);
   return f;
 }
 

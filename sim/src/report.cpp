@@ -115,6 +115,8 @@ RunReport make_report(const Simulation& sim, const RunOutcome& outcome, const st
   return r;
 }
 
+std::string checksum_hex(std::uint64_t checksum) { return hex64(checksum); }
+
 std::string to_json(const RunReport& r) {
   ordered_json j;
   j["scenario"] = r.scenario;

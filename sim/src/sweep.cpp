@@ -181,9 +181,6 @@ std::string sweep_csv(const std::vector<SweepAxis>& axes, const std::vector<Swee
       continue;
     }
     const RunReport& r = *run.report;
-    char checksum[24];
-    std::snprintf(checksum, sizeof checksum, "0x%016llx",
-                  static_cast<unsigned long long>(r.checksum));
     o << "ok," << r.flights << "," << r.planned << "," << unplanned_total(r) << "," << r.landed
       << "," << r.crashed << "," << r.aborted << "," << r.still_waiting << "," << r.collisions
       << "," << r.building_collisions << "," << r.uav_collisions << "," << r.ground_collisions
@@ -191,7 +188,8 @@ std::string sweep_csv(const std::vector<SweepAxis>& axes, const std::vector<Swee
       << "," << r.zone_intrusions << "," << r.buffer_intrusions << "," << exact(r.planned_length_m)
       << "," << exact(r.flown_length_m) << "," << exact(r.mean_flight_time_s) << ","
       << exact(r.mean_delay_s) << "," << exact(r.max_delay_s) << "," << exact(r.avoidance_time_s)
-      << "," << checksum << "," << exact(r.sim_time_s) << "," << exact(run.wall_s) << "\n";
+      << "," << checksum_hex(r.checksum) << "," << exact(r.sim_time_s) << "," << exact(run.wall_s)
+      << "\n";
   }
   return o.str();
 }

@@ -18,10 +18,6 @@ using skylane::sim::Golden;
 using skylane::sim::parse_golden;
 using skylane::sim::RunReport;
 
-#define EXPECT_HAS(haystack, needle)                                                            \
-  EXPECT_NE((haystack).find(needle), std::string::npos) << "missing: " << (needle) << "\nin:\n" \
-                                                        << (haystack)
-
 // A consistent report of 10 intents: 9 planned (1 unreachable), 5 landed, 1 aborted, 2 crashed
 // into each other (one collision event), 1 still airborne.
 RunReport sample_report() {

@@ -112,5 +112,10 @@ TEST(Report, UnwritableFolderIsAClearError) {
   EXPECT_FALSE(parse_report("not json").ok());
 }
 
+TEST(Report, ChecksumHexIsSixteenLowerCaseDigits) {
+  EXPECT_EQ(checksum_hex(0xabcull), "0x0000000000000abc");
+  EXPECT_EQ(checksum_hex(0xFEDCBA9876543210ull), "0xfedcba9876543210");
+}
+
 }  // namespace
 }  // namespace skylane::sim

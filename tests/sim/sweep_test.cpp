@@ -7,6 +7,8 @@
 #include <sstream>
 #include <string>
 
+#include "test_data.hpp"
+
 namespace {
 
 using skylane::sim::cross_product;
@@ -14,10 +16,6 @@ using skylane::sim::parse_sweep_axis;
 using skylane::sim::RunReport;
 using skylane::sim::SweepAxis;
 using skylane::sim::SweepRun;
-
-#define EXPECT_HAS(haystack, needle)                                                            \
-  EXPECT_NE((haystack).find(needle), std::string::npos) << "missing: " << (needle) << "\nin:\n" \
-                                                        << (haystack)
 
 std::vector<std::string> split_lines(const std::string& text) {
   std::vector<std::string> out;

@@ -85,6 +85,9 @@ struct RunReport {
 RunReport make_report(const Simulation& sim, const RunOutcome& outcome, const std::string& scenario,
                       std::uint64_t seed);
 
+// The checksum as the report writes it: "0x" and 16 lower-case hex digits.
+std::string checksum_hex(std::uint64_t checksum);
+
 std::string to_json(const RunReport& report);  // pretty-printed, 2 spaces, trailing newline
 Result<RunReport> parse_report(const std::string& json_text);
 
