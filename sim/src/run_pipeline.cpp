@@ -86,7 +86,7 @@ bool route_clear_at(const Airspace& air, const planner::Route& r, double t_s) {
 
 PlanOutcome plan_job(const PlanJob& job, const std::string& planner_name, const Airspace& air,
                      planner::RoutePlanner& rp, planner::RoutePlanner* rp_all,
-                     const Airspace* air_all, const std::vector<double>& changes) {
+                     const std::vector<double>& changes) {
   planner::RouteRequest req;
   req.origin_m = job.intent.origin_m;
   req.destination_m = job.intent.destination_m;
@@ -111,7 +111,6 @@ PlanOutcome plan_job(const PlanJob& job, const std::string& planner_name, const 
         out.failure = "zone-schedule";
         return out;
       }
-    (void)air_all;
     return out;
   }
   out.route = rp.plan(req);
@@ -287,6 +286,8 @@ struct TrafficConfig {
   double uav_radius_m = 0.5;
   std::int64_t detect_every_ticks = 1;
   double hold_replan_s = 10.0;  // a UAV holding this long gets a new route from where it is
+  double max_avoid_s = 60.0;    // a manoeuvre lasting longer is abandoned: back to the route
+  double max_accel_mps2 = 4.0;  // UavModel::max_accel_mps2
   std::string planner_name;
 };
 
@@ -322,6 +323,11 @@ class TrafficHook final : public TickHook {
   }
 
   void finish(double t_s) { tracker_.finish(t_s); }
+  // The all-zones airspace and the zone switch times (when zones have windows).
+  void set_zone_schedule(const Airspace* all, std::vector<double> changes) {
+    air_all_ = all;
+    changes_ = std::move(changes);
+  }
   const traffic::EventTracker& tracker() const { return tracker_; }
   std::uint64_t replans() const { return replans_; }
 
@@ -337,6 +343,11 @@ class TrafficHook final : public TickHook {
     Target target;
     traffic::TurnDirection dir = traffic::TurnDirection::kAnticlockwise;
     double hold_since_s = 0;
+    double since_s = 0;  // start of the manoeuvre
+    // The way back: where the UAV left its route, then a point every second of the manoeuvre
+    // (flown, so free), retraced on resume until the route is in line of sight again.
+    std::vector<Eigen::Vector3d> trail_m;
+    std::int64_t trail_tick = 0;
   };
 
   UavKinematics kin(const TickView& v, std::size_t s) const {
@@ -401,7 +412,14 @@ class TrafficHook final : public TickHook {
         b = Best{true, t_in, g.tcpa_s, other_id};
       }
     };
+    // Threats are other UAVs cruising or avoiding in the layers: a UAV climbing or descending in
+    // its column passes through in seconds and is not circled (it would be a moving target that
+    // drags the cruising UAV off its route for minutes).
+    auto level = [&](std::uint32_t s) {
+      return v.phase[s] == Phase::kCruise || v.phase[s] == Phase::kAvoiding;
+    };
     for (const auto& c : conflicts) {
+      if (!level(c.slot_a) || !level(c.slot_b)) continue;
       offer(c.slot_a, c.id_b, c.geo);
       offer(c.slot_b, c.id_a, c.geo);
     }
@@ -428,6 +446,8 @@ class TrafficHook final : public TickHook {
     return false;
   }
 
+  // The veto's grid: the zones active now, or every zone when one switches within the next two
+  // minutes (a manoeuvre must not leave a UAV inside a zone that is about to switch on).
   const planner::VoxelGrid* grid(int echelon, double t_s) {
     if (grid_tick_t_ != t_s) {
       grids_.clear();
@@ -435,7 +455,11 @@ class TrafficHook final : public TickHook {
     }
     for (const auto& [e, gp] : grids_)
       if (e == echelon) return gp.get();
-    grids_.emplace_back(echelon, air_.grid_for_echelon(echelon, t_s));
+    const bool soon = air_all_ != nullptr &&
+                      std::any_of(changes_.begin(), changes_.end(),
+                                  [&](double tc) { return tc > t_s && tc <= t_s + 120.0; });
+    grids_.emplace_back(echelon, soon ? air_all_->grid_for_echelon(echelon, 0.0)
+                                      : air_.grid_for_echelon(echelon, t_s));
     return grids_.back().second.get();
   }
 
@@ -462,13 +486,21 @@ class TrafficHook final : public TickHook {
       if (st.active) {
         CircularObstacle o;
         if (!obstacle_of(st.target, sim, v.t_s, o) ||
-            traffic::should_resume(me, o, wp, cruise, cfg_.params)) {
-          sim.queue(make_command(v.tick + 1, id, CommandKind::kRelease));
-          st.active = false;
+            traffic::should_resume(me, o, wp, cruise, cfg_.params) ||
+            v.t_s - st.since_s > cfg_.max_avoid_s) {
+          rejoin(v, s, sim, st, g);
           continue;
         }
+        if (!st.holding && v.tick - st.trail_tick >= 10) {
+          st.trail_m.push_back(me.pos_m);
+          st.trail_tick = v.tick;
+        }
         if (st.holding) {
-          if (v.t_s - st.hold_since_s >= cfg_.hold_replan_s) replan(v, s, sim, st);
+          if (v.t_s - st.hold_since_s >= cfg_.hold_replan_s) {
+            // Stuck: a fresh route from here, else back along the trail to the route.
+            if (!replan(v, s, sim, st)) rejoin(v, s, sim, st, g);
+            continue;
+          }
           // Leave the hold when an arc opens up again.
           const auto d = traffic::decide_avoidance(me, o, wp, cfg_.params, veto, st.dir);
           if (d.action == traffic::AvoidanceAction::kCircle) {
@@ -482,11 +514,11 @@ class TrafficHook final : public TickHook {
         Eigen::Vector3d vel =
             traffic::circle_velocity(me.pos_m, o, r_a, cruise, st.dir, cfg_.params.max_speed_mps);
         // The next second of flight must stay in free cells; else the other way round, else hold.
-        if (!step_free(g, me.pos_m, vel)) {
+        if (!step_free(g, me, vel)) {
           const auto other = traffic::opposite(st.dir);
           const Eigen::Vector3d v2 =
               traffic::circle_velocity(me.pos_m, o, r_a, cruise, other, cfg_.params.max_speed_mps);
-          if (step_free(g, me.pos_m, v2)) {
+          if (step_free(g, me, v2)) {
             st.dir = other;
             vel = v2;
           } else {
@@ -541,25 +573,93 @@ class TrafficHook final : public TickHook {
       st.active = true;
       st.target = target;
       st.dir = d.direction;
-      if (d.action == traffic::AvoidanceAction::kHold) {
-        hold(v, s, sim, st);
-        continue;
-      }
+      st.trail_m.assign(1, me.pos_m);
+      st.since_s = v.t_s;
+      st.trail_tick = v.tick;
       st.holding = false;
-      const double r_a = traffic::avoidance_radius(me, obs, cfg_.params.margin_m);
-      sim.queue(make_command(
-          v.tick + 1, id, CommandKind::kAvoid,
-          traffic::circle_velocity(me.pos_m, obs, r_a, cruise, st.dir, cfg_.params.max_speed_mps)));
+      if (d.action == traffic::AvoidanceAction::kCircle) {
+        const double r_a = traffic::avoidance_radius(me, obs, cfg_.params.margin_m);
+        Eigen::Vector3d vel =
+            traffic::circle_velocity(me.pos_m, obs, r_a, cruise, st.dir, cfg_.params.max_speed_mps);
+        if (!step_free(g, me, vel)) {
+          st.dir = traffic::opposite(st.dir);
+          vel = traffic::circle_velocity(me.pos_m, obs, r_a, cruise, st.dir,
+                                         cfg_.params.max_speed_mps);
+        }
+        if (step_free(g, me, vel)) {
+          sim.queue(make_command(v.tick + 1, id, CommandKind::kAvoid, vel));
+          continue;
+        }
+      }
+      hold(v, s, sim, st);
     }
     fresh_ = false;
   }
 
-  bool step_free(const planner::VoxelGrid& g, const Eigen::Vector3d& p,
-                 const Eigen::Vector3d& vel) {
+  // Back to the route: straight to the next waypoint when that leg is clear (horizontally, at
+  // the cruise height), else by the trail: to the earliest trail point in sight, then along the
+  // trail to where the UAV left the route. Nothing clear (cannot happen while the trail's last
+  // point is where the UAV is): keep the manoeuvre and try again next tick.
+  void rejoin(const TickView& v, std::size_t s, Simulation& sim, AvoidState& st,
+              const planner::VoxelGrid& g) {
+    const UavId id = v.ids[s];
+    const auto& route = sim.route(id);
+    const std::size_t n = route.size();
+    const Eigen::Vector3d p = v.pos_m[s];
+    // Never aim at the touchdown point itself (the descent stays vertical): at most the top of
+    // the descent column, index n - 2.
+    const std::size_t last = n >= 2 ? n - 2 : 0;
+    const std::size_t k = std::min<std::size_t>(v.waypoint[s], last);
+    // Always a new route that starts here, so the controller sees the real approach angle of the
+    // first corner and brakes for it (the old route's corner may have been straight).
+    auto fly = [&](std::vector<Eigen::Vector3d> head, std::size_t from) {
+      Command c;
+      c.tick = v.tick + 1;
+      c.id = id;
+      c.kind = CommandKind::kSetRoute;
+      // Two copies of the current position: both pop at once, so the phase is CRUISE (index 2).
+      c.route = {p, p};
+      c.route.insert(c.route.end(), head.begin(), head.end());
+      c.route.insert(c.route.end(), route.begin() + static_cast<std::ptrdiff_t>(from), route.end());
+      sim.queue(std::move(c));
+      sim.queue(make_command(v.tick + 1, id, CommandKind::kRelease));
+      st.active = st.holding = false;
+      ++rejoins_;
+    };
+    // The farthest waypoint ahead in line of sight (shortcuts are flown, a sharp turn back is not).
+    for (std::size_t j = last + 1; j-- > k;)
+      if (level_free(g, p, route[j])) return fly({}, j);
+    // Else back along the trail: to the earliest trail point in sight, then to where it left.
+    for (std::size_t j = 0; j < st.trail_m.size(); ++j) {
+      if (!level_free(g, p, st.trail_m[j])) continue;
+      std::vector<Eigen::Vector3d> back;
+      for (std::size_t i = j + 1; i-- > 0;) back.push_back(st.trail_m[i]);
+      return fly(std::move(back), k);
+    }
+    // Nothing in sight (the trail's last point is within a second of here, so this is rare):
+    // keep the manoeuvre and try again next tick.
+  }
+
+  bool level_free(const planner::VoxelGrid& g, const Eigen::Vector3d& a_m,
+                  const Eigen::Vector3d& b_m) const {
     const double z_lo = g.origin_m.z() + 1e-6, z_hi = g.origin_m.z() + g.nz * g.res_m - 1e-6;
-    Eigen::Vector3d a = p, b = p + vel * 1.0;
-    a.z() = b.z() = std::clamp(p.z(), z_lo, z_hi);
-    return planner::segment_free(g, a, b);
+    const double z = std::clamp(a_m.z(), z_lo, z_hi);
+    return planner::segment_free(g, {a_m.x(), a_m.y(), z}, {b_m.x(), b_m.y(), z});
+  }
+
+  // Can the UAV fly `vel` from where it is and still stop in free cells? Both the way it moves
+  // now and the commanded way are checked over the stopping distance (braking at half the max
+  // acceleration, as the controller does) plus 3 m, at least one second of the commanded velocity.
+  bool step_free(const planner::VoxelGrid& g, const UavKinematics& me, const Eigen::Vector3d& vel) {
+    const double v_now = me.vel_mps.head<2>().norm();
+    const double d_stop = v_now * v_now / std::max(cfg_.max_accel_mps2, 0.1) + 3.0;
+    auto clear = [&](const Eigen::Vector3d& dir, double len) {
+      const double n = dir.head<2>().norm();
+      if (n < 1e-9) return true;
+      const Eigen::Vector3d d(dir.x() / n, dir.y() / n, 0);
+      return level_free(g, me.pos_m, me.pos_m + d * len);
+    };
+    return clear(me.vel_mps, d_stop) && clear(vel, std::max(d_stop, vel.head<2>().norm()));
   }
 
   void hold(const TickView& v, std::size_t s, Simulation& sim, AvoidState& st) {
@@ -572,7 +672,7 @@ class TrafficHook final : public TickHook {
 
   // A fresh route from where the UAV hovers: planned from the ground point below it (the
   // planner's contract), flown from the current position onto the new cruise.
-  void replan(const TickView& v, std::size_t s, Simulation& sim, AvoidState& st) {
+  bool replan(const TickView& v, std::size_t s, Simulation& sim, AvoidState& st) {
     st.hold_since_s = v.t_s;  // next attempt after another timeout
     const UavId id = v.ids[s];
     const auto& old = sim.route(id);
@@ -584,18 +684,19 @@ class TrafficHook final : public TickHook {
     req.t_s = v.t_s;
     req.cruise_speed_mps = id < cruise_mps_.size() ? cruise_mps_[id] : 10.0;
     planner::Route r = replanner_.plan(req);
-    if (r.status != planner::PlanStatus::kOk || r.waypoints_m.size() < 3) return;
+    if (r.status != planner::PlanStatus::kOk || r.waypoints_m.size() < 3) return false;
     Command c;
     c.tick = v.tick + 1;
     c.id = id;
     c.kind = CommandKind::kSetRoute;
-    c.route.push_back(v.pos_m[s]);
+    c.route = {v.pos_m[s], v.pos_m[s]};
     c.route.insert(c.route.end(), r.waypoints_m.begin() + 1, r.waypoints_m.end());
     sim.queue(std::move(c));
     sim.queue(make_command(v.tick + 1, id, CommandKind::kRelease));
     st.active = false;
     st.holding = false;
     ++replans_;
+    return true;
   }
 
   struct Best {
@@ -617,7 +718,10 @@ class TrafficHook final : public TickHook {
   std::vector<std::pair<int, std::shared_ptr<const planner::VoxelGrid>>> grids_;
   double grid_tick_t_ = -1;
   planner::RoutePlanner replanner_;
+  const Airspace* air_all_ = nullptr;
+  std::vector<double> changes_;
   std::uint64_t replans_ = 0;
+  std::uint64_t rejoins_ = 0;
 };
 
 // --- trajectories and progress ------------------------------------------------------------------
@@ -720,8 +824,17 @@ Result<RunReport> run_scenario(const Scenario& scenario_in, const RunOptions& op
   t0 = Clock::now();
   const double top_m = spec.echelons.back().ceiling_m;
   const Airspace& ground_air = air_all ? *air_all : *air;
+  // The column and a ring of 3 m round it: a UAV reaching the top of its descent column a metre
+  // or two off (braking from the last corner) still descends in free air.
   traffic::GroundFree ground_free = [&](const Eigen::Vector2d& p) {
-    return ground_air.column_free(p, 0.0, top_m, 0.0);
+    if (!ground_air.column_free(p, 0.0, top_m, 0.0)) return false;
+    for (int k = 0; k < 8; ++k) {
+      const double a = k * 0.7853981633974483;
+      if (!ground_air.column_free(p + 3.0 * Eigen::Vector2d(std::cos(a), std::sin(a)), 0.0, top_m,
+                                  0.0))
+        return false;
+    }
+    return true;
   };
   Result<traffic::FleetDraw> draw = traffic::FleetDraw{};
   if (options.intents)
@@ -775,8 +888,7 @@ Result<RunReport> run_scenario(const Scenario& scenario_in, const RunOptions& op
     std::unique_ptr<planner::RoutePlanner> rp_all;
     if (air_all) rp_all = std::make_unique<planner::RoutePlanner>(*air_all, ropt);
     for (std::size_t i = next++; i < jobs.size(); i = next++)
-      outcomes[i] =
-          plan_job(jobs[i], sc.fleet.planner, *air, rp, rp_all.get(), air_all.get(), changes);
+      outcomes[i] = plan_job(jobs[i], sc.fleet.planner, *air, rp, rp_all.get(), changes);
   };
   {
     std::vector<std::thread> pool;
@@ -805,7 +917,14 @@ Result<RunReport> run_scenario(const Scenario& scenario_in, const RunOptions& op
     fs.cruise_speed_mps = jobs[i].intent.cruise_speed_mps;
     fs.echelon = r.echelon;
     fs.planned_length_m = r.length_m;
-    sim.add_flight(fs);
+    const UavId id = sim.add_flight(fs);
+    if (spdlog::should_log(spdlog::level::trace)) {
+      std::string w;
+      for (const auto& p : r.waypoints_m)
+        w += fmt::format(" ({:.2f} {:.2f} {:.2f})", p.x(), p.y(), p.z());
+      spdlog::trace("flight {} (intent {}): echelon {}, {} waypoints:{}", id, jobs[i].intent.index,
+                    r.echelon, r.waypoints_m.size(), w);
+    }
     cruise_by_id.push_back(fs.cruise_speed_mps);
     ++planned;
   }
@@ -819,12 +938,14 @@ Result<RunReport> run_scenario(const Scenario& scenario_in, const RunOptions& op
   tc.params.lookahead_s = sc.separation.lookahead_s;
   tc.params.max_speed_mps = sc.uav.max_speed_mps;
   tc.uav_radius_m = sc.uav.radius_m;
+  tc.max_accel_mps2 = sc.uav.max_accel_mps2;
   tc.detect_every_ticks =
       sc.separation.interval_s > 0
           ? std::max<std::int64_t>(1, std::llround(sc.separation.interval_s / sc.sim.dt_s))
           : 1;
   tc.planner_name = sc.fleet.planner;
   TrafficHook traffic_hook(tc, *air, sc.obstacles, sim.flight_count(), cruise_by_id);
+  traffic_hook.set_zone_schedule(air_all.get(), changes);
   SafetyMonitor safety(*air, sim.flight_count());
   sim.add_hook(HookStage::kTraffic, &traffic_hook);
   sim.add_hook(HookStage::kSafety, &safety);
