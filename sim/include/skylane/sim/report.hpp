@@ -85,11 +85,18 @@ struct RunReport {
 RunReport make_report(const Simulation& sim, const RunOutcome& outcome, const std::string& scenario,
                       std::uint64_t seed);
 
+// The checksum as the report writes it: "0x" and 16 lower-case hex digits.
+std::string checksum_hex(std::uint64_t checksum);
+
 std::string to_json(const RunReport& report);  // pretty-printed, 2 spaces, trailing newline
 Result<RunReport> parse_report(const std::string& json_text);
 
 // Writes atomically; returns the final path or an error naming the file and the failing step.
 Result<std::filesystem::path> write_report_atomic(const std::filesystem::path& file,
                                                   const RunReport& report);
+
+// The same for any text (golden files, sweep tables): FILE.tmp, fsync, rename, fsync the folder.
+Result<std::filesystem::path> write_text_atomic(const std::filesystem::path& file,
+                                                const std::string& text);
 
 }  // namespace skylane::sim
