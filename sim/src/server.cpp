@@ -504,22 +504,6 @@ ServeSummary Server::run() {
   return summary_;
 }
 
-Result<std::filesystem::path> write_text_atomic(const std::filesystem::path& file,
-                                                const std::string& text) {
-  const std::filesystem::path tmp = file.string() + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) return Error{file.string() + ": cannot open " + tmp.string() + " for writing"};
-    out << text;
-    out.flush();
-    if (!out) return Error{file.string() + ": writing " + tmp.string() + " failed"};
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, file, ec);
-  if (ec)
-    return Error{file.string() + ": rename from " + tmp.string() + " failed: " + ec.message()};
-  return file;
-}
 
 }  // namespace
 
