@@ -84,10 +84,22 @@ Result<Golden> parse_golden(const std::string& text, const std::filesystem::path
   g.file = file;
   g.name = file.stem().string();
   g.scenario = g.name + ".yaml";
-  static const std::set<std::string> keys = {"scenario", "overrides", "tolerance", "figures"};
+  static const std::set<std::string> keys = {"scenario", "overrides", "tolerance", "figures",
+                                             "known_violations"};
   for (const auto& [k, v] : j.items()) {
     if (!keys.count(k))
-      return Error{where + k + ": unknown key (expected scenario, overrides, tolerance, figures)"};
+      return Error{where + k +
+                   ": unknown key (expected scenario, overrides, tolerance, figures, "
+                   "known_violations)"};
+  }
+  if (j.contains("known_violations")) {
+    if (!j["known_violations"].is_object())
+      return Error{where + "known_violations: must be a mapping of invariant -> reason"};
+    for (const auto& [k, v] : j["known_violations"].items()) {
+      if (!v.is_string() || v.get<std::string>().empty())
+        return Error{where + "known_violations." + k + ": must give a reason (a string)"};
+      g.known_violations[k] = v.get<std::string>();
+    }
   }
   if (j.contains("scenario")) {
     if (!j["scenario"].is_string() || j["scenario"].get<std::string>().empty())
@@ -151,6 +163,11 @@ std::string golden_to_json(const Golden& g) {
     ordered_json t = ordered_json::object();
     for (const auto& [k, v] : g.tolerance) t[k] = v;
     j["tolerance"] = t;
+  }
+  if (!g.known_violations.empty()) {
+    ordered_json k = ordered_json::object();
+    for (const auto& [rule, why] : g.known_violations) k[rule] = why;
+    j["known_violations"] = k;
   }
   if (g.figures) {
     ordered_json f = ordered_json::object();
@@ -248,7 +265,12 @@ std::string figure_table_text(const std::vector<FigureRow>& rows,
   for (const auto& i : invariants) {
     if (i.ok) continue;
     ++bad_inv;
-    o << "INVARIANT FAILED " << i.scenario << ": " << i.rule << " (" << i.detail << ")\n";
+    if (i.known.empty()) {
+      o << "INVARIANT FAILED " << i.scenario << ": " << i.rule << " (" << i.detail << ")\n";
+    } else {
+      o << "KNOWN VIOLATION  " << i.scenario << ": " << i.rule << " (" << i.detail
+        << "): " << i.known << "\n";
+    }
   }
   o << rows.size() - bad_rows << "/" << rows.size() << " figures match, "
     << invariants.size() - bad_inv << "/" << invariants.size() << " invariants hold\n";
@@ -268,7 +290,8 @@ std::string figure_table_markdown(const std::vector<FigureRow>& rows,
     if (i.ok) continue;
     if (!any) o << "\nInvariants failed:\n\n";
     any = true;
-    o << "- " << i.scenario << ": `" << i.rule << "` (" << i.detail << ")\n";
+    o << "- " << i.scenario << ": `" << i.rule << "` (" << i.detail << ")"
+      << (i.known.empty() ? "" : " known violation: " + i.known) << "\n";
   }
   std::size_t ok_rows = 0, ok_inv = 0;
   for (const auto& r : rows) ok_rows += r.ok;
@@ -285,7 +308,7 @@ bool RegressResult::passed() const {
   for (const auto& r : rows)
     if (!r.ok) return false;
   for (const auto& i : invariants)
-    if (!i.ok) return false;
+    if (i.failing()) return false;
   return true;
 }
 
@@ -385,6 +408,17 @@ Result<RegressResult> run_regress(const RegressOptions& options, const ScenarioR
     if (!out.report) continue;
     const Figures now = figures_of(*out.report);
     auto inv = check_invariants(g.name, *out.report, intents[i]);
+    for (auto& c : inv) {
+      const std::string key = c.rule.substr(0, c.rule.find(' '));
+      const auto k = g.known_violations.find(key);
+      if (k == g.known_violations.end()) continue;
+      if (!c.ok) {
+        c.known = k->second;
+      } else {
+        std::fprintf(stderr, "%s: known violation '%s' holds now: remove it from %s\n",
+                     g.name.c_str(), key.c_str(), g.file.string().c_str());
+      }
+    }
     result.invariants.insert(result.invariants.end(), inv.begin(), inv.end());
     std::vector<FigureRow> rows;
     if (g.figures) {

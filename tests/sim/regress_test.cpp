@@ -228,6 +228,33 @@ TEST(RegressGolden, RoundTripsAndKeepsVariantKeys) {
   EXPECT_EQ(skylane::sim::golden_to_json(*minimal), "{}\n");
 }
 
+TEST(RegressGolden, KnownViolationsRoundTripAndNeedAReason) {
+  Golden g;
+  g.name = "n";
+  g.file = "g/n.json";
+  g.scenario = "n.yaml";
+  g.known_violations = {{"building_collisions", "issue 4: rejoin leg"}};
+  const std::string text = skylane::sim::golden_to_json(g);
+  EXPECT_HAS(text, "\"known_violations\"");
+  auto back = parse_golden(text, g.file);
+  ASSERT_TRUE(back.ok()) << back.error();
+  EXPECT_EQ(back->known_violations, g.known_violations);
+  auto bad = parse_golden("{\"known_violations\": {\"zone_intrusions\": \"\"}}", "g/n.json");
+  ASSERT_FALSE(bad.ok());
+  EXPECT_HAS(bad.error(), "known_violations.zone_intrusions: must give a reason");
+}
+
+TEST(RegressInvariants, OnlyUnlistedViolationsFailTheRun) {
+  skylane::sim::RegressResult r;
+  skylane::sim::InvariantCheck c{"s", "building_collisions == 0", "building_collisions 3", false,
+                                 ""};
+  r.invariants.push_back(c);
+  EXPECT_FALSE(r.passed());
+  r.invariants[0].known = "issue 4";
+  EXPECT_TRUE(r.passed());
+  EXPECT_HAS(skylane::sim::figure_table_text({}, r.invariants), "KNOWN VIOLATION  s");
+}
+
 TEST(RegressGolden, ErrorsNameTheFileAndKey) {
   auto err = [](const std::string& text) {
     auto g = parse_golden(text, "g/n.json");

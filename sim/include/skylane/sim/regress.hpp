@@ -46,7 +46,12 @@ struct Golden {
   std::filesystem::path scenario;           // as written (relative to DIR), default NAME.yaml
   std::vector<std::string> overrides;       // "KEY=VALUE", applied in order
   std::map<std::string, double> tolerance;  // figure -> absolute tolerance (>= 0)
-  std::optional<Figures> figures;           // absent: not generated yet
+  // Invariants known to fail on this scenario, by the rule's first word (e.g.
+  // "building_collisions"), each with the reason and the issue that tracks it. A known violation
+  // is printed as such and does not fail the run; any other violation does; a known one that
+  // holds again is reported so it can be removed.
+  std::map<std::string, std::string> known_violations;
+  std::optional<Figures> figures;  // absent: not generated yet
 };
 
 // Parses a golden file's text; errors name `file` and the key. Unknown figure names, a tolerance
@@ -75,6 +80,8 @@ struct InvariantCheck {
   std::string rule;    // "zone_intrusions == 0", ...
   std::string detail;  // the numbers that were checked
   bool ok = true;
+  std::string known;  // non-empty: a known violation listed in the golden file (its reason)
+  bool failing() const { return !ok && known.empty(); }
 };
 
 // The truth checks on one report:
