@@ -39,7 +39,7 @@ build: configure
 	cmake --build $(BUILD_DIR) -j $(JOBS)
 
 run: build
-	$(BUILD_DIR)/skylane run $(SCENARIO) --no-dds
+	$(BUILD_DIR)/skylane run $(SCENARIO)
 
 test: build
 	cd $(BUILD_DIR) && ctest --output-on-failure -j $(JOBS)

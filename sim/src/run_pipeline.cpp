@@ -21,6 +21,7 @@
 #include "skylane/planner/local_frame.hpp"
 #include "skylane/planner/polygon.hpp"
 #include "skylane/planner/route_planner.hpp"
+#include "skylane/sim/dds_publisher.hpp"
 #include "skylane/sim/simulation.hpp"
 #include "skylane/traffic/avoidance.hpp"
 #include "skylane/traffic/conflict_detector.hpp"
@@ -979,6 +980,16 @@ Result<RunReport> run_scenario(const Scenario& scenario_in, const RunOptions& op
   if (options.progress) {
     progress = std::make_unique<ProgressHook>(sc.sim.duration_s);
     sim.add_hook(HookStage::kMetrics, progress.get());
+  }
+
+  // DDS: publishing only (a metrics hook reading the state): the run's figures do not depend on it.
+  std::unique_ptr<DdsPublisher> dds_pub;
+  if (options.dds) {
+    auto pub = make_dds_publisher(sc, frame, std::max(1, sc.dds.state_every_ticks));
+    if (!pub) return Error{"dds: " + pub.error()};
+    dds_pub = std::move(*pub);
+    dds_pub->watch(&traffic_hook.tracker());
+    sim.add_hook(HookStage::kMetrics, dds_pub.get());
   }
 
   const RunOutcome out = sim.run(sc.sim.duration_s, options.stop);
