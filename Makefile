@@ -8,6 +8,8 @@ BUILD_TYPE  ?= RelWithDebInfo
 JOBS        ?= $(shell nproc)
 # ccache hits across clones (CI builds a fresh clone in another folder).
 export CCACHE_BASEDIR := $(CURDIR)
+# Debug info holds the build folder; do not hash it, so clones share the cache.
+export CCACHE_NOHASHDIR := 1
 SCENARIO    ?= scenarios/default.yaml
 DEBIAN_PACKAGES := cmake g++ make ninja-build ccache pkg-config \
   libbullet-dev libeigen3-dev cyclonedds-dev cyclonedds-tools liboctomap-dev libfcl-dev \
