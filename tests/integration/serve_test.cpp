@@ -204,7 +204,10 @@ TEST_F(Serve, SpawnPublishesARouteStatesAlongItAndLanded) {
   int airborne = 0;
   for (const auto& s : states_) {
     if (s.uav_id != 0) continue;
-    EXPECT_LT(dist_to_polyline(w, enu(s)), 3.0) << "state off its route";
+    // The controller cuts a corner by popping a cruise waypoint once passed within three
+    // acceptance radii (1.5 m here), so a state may lie up to ~4.5 m off the polyline there; which
+    // states the keep-last-1 reader sees varies from run to run.
+    EXPECT_LT(dist_to_polyline(w, enu(s)), 3 * 1.5 + 0.5) << "state off its route";
     if (s.phase == Phase::kCruise) ++airborne;
     if (s.phase == Phase::kLanded) {
       EXPECT_LT((enu(s).head<2>() - to).norm(), 2.0);
