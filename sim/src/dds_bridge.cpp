@@ -14,6 +14,7 @@
 #include <thread>
 
 #include "skylane.h"
+#include "status_fields.hpp"
 
 namespace skylane::sim {
 
@@ -281,26 +282,7 @@ skylane_Status to_dds(const StatusMsg& m) {
   skylane_Status s{};
   s.tick = m.tick;
   s.sim_time_s = m.sim_time_s;
-  s.wall_time_s = m.wall_time_s;
-  s.real_time_factor = m.real_time_factor;
-  s.target_rate = m.target_rate;
-  s.paused = m.paused;
-  s.uavs_total = m.uavs_total;
-  s.waiting = m.waiting;
-  s.airborne = m.airborne;
-  s.landed = m.landed;
-  s.aborted = m.aborted;
-  s.crashed = m.crashed;
-  s.external_uavs = m.external_uavs;
-  s.lost = m.lost;
-  s.conflicts = m.conflicts;
-  s.losses_of_separation = m.losses_of_separation;
-  s.collisions = m.collisions;
-  s.intrusions = m.intrusions;
-  s.replans = m.replans;
-  s.zones = m.zones;
-  s.commands_accepted = m.commands_accepted;
-  s.commands_rejected = m.commands_rejected;
+  copy_status_figures(s, m);
   return s;
 }
 
@@ -308,26 +290,7 @@ StatusMsg from_dds(const skylane_Status& s) {
   StatusMsg m;
   m.tick = s.tick;
   m.sim_time_s = s.sim_time_s;
-  m.wall_time_s = s.wall_time_s;
-  m.real_time_factor = s.real_time_factor;
-  m.target_rate = s.target_rate;
-  m.paused = s.paused;
-  m.uavs_total = s.uavs_total;
-  m.waiting = s.waiting;
-  m.airborne = s.airborne;
-  m.landed = s.landed;
-  m.aborted = s.aborted;
-  m.crashed = s.crashed;
-  m.external_uavs = s.external_uavs;
-  m.lost = s.lost;
-  m.conflicts = s.conflicts;
-  m.losses_of_separation = s.losses_of_separation;
-  m.collisions = s.collisions;
-  m.intrusions = s.intrusions;
-  m.replans = s.replans;
-  m.zones = s.zones;
-  m.commands_accepted = s.commands_accepted;
-  m.commands_rejected = s.commands_rejected;
+  copy_status_figures(m, s);
   return m;
 }
 

@@ -8,6 +8,7 @@
 #include "skylane/sim/command_validation.hpp"
 #include "skylane/sim/dds_bridge.hpp"
 #include "skylane/sim/messages.hpp"
+#include "status_fields.hpp"
 
 namespace skylane::sim::wire {
 
@@ -152,26 +153,7 @@ bool Link::publish_status(std::uint64_t tick, double t_s, const Status& s) {
   StatusMsg m;
   m.tick = tick;
   m.sim_time_s = t_s;
-  m.wall_time_s = s.wall_time_s;
-  m.real_time_factor = s.real_time_factor;
-  m.target_rate = s.target_rate;
-  m.paused = s.paused;
-  m.uavs_total = s.uavs_total;
-  m.waiting = s.waiting;
-  m.airborne = s.airborne;
-  m.landed = s.landed;
-  m.aborted = s.aborted;
-  m.crashed = s.crashed;
-  m.external_uavs = s.external_uavs;
-  m.lost = s.lost;
-  m.conflicts = s.conflicts;
-  m.losses_of_separation = s.losses_of_separation;
-  m.collisions = s.collisions;
-  m.intrusions = s.intrusions;
-  m.replans = s.replans;
-  m.zones = s.zones;
-  m.commands_accepted = s.commands_accepted;
-  m.commands_rejected = s.commands_rejected;
+  copy_status_figures(m, s);
   return impl_->bridge->publish(m);
 }
 
