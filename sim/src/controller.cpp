@@ -50,17 +50,90 @@ Eigen::Vector3d Controller::wanted_velocity(const Eigen::Vector3d& pos,
 
 double Controller::corner_speed(std::span<const Eigen::Vector3d> route, std::uint32_t k,
                                 double cruise) const {
-  if (k + 1 >= route.size()) return 0;  // the destination: stop there
+  const std::size_t n = route.size();
+  if (k + 1 >= n) return 0;  // the destination: stop there
   if (k == 0) return speed_limit(Eigen::Vector3d::UnitZ(), cruise);
-  const Eigen::Vector3d in = route[k] - route[k - 1], out = route[k + 1] - route[k];
-  if (in.norm() < 1e-9 || out.norm() < 1e-9) return 0;
-  const double c = in.normalized().dot(out.normalized());
-  // The slowest speed kept through a corner: one that turns 90 degrees within the acceptance
-  // radius at max acceleration.
-  const double v_min = std::sqrt(params_.max_accel_mps2 * params_.acceptance_radius_m);
-  const double v_out = speed_limit(out.normalized(), cruise);
-  const double v_in = speed_limit(in.normalized(), cruise);
-  return std::min({v_in, v_out, std::max(v_min, v_out * std::max(c, 0.0))});
+  // The legs into and out of the corner, skipping repeated points (planners emit them where an
+  // arc meets a straight): a repeat is not a stop, the corner is between the distinct neighbours.
+  constexpr double kSame = 1e-6;
+  std::size_t b = k + 1;
+  while (b < n && (route[b] - route[k]).norm() <= kSame) ++b;
+  if (b >= n) return 0;  // only repeats of the destination's column top follow
+  const Eigen::Vector3d out = route[b] - route[k];
+  const double l_out = out.norm();
+  const double v_out = speed_limit(out / l_out, cruise);
+  std::size_t a = k;
+  while (a > 0 && (route[k] - route[a - 1]).norm() <= kSame) --a;
+  if (a == 0) return v_out;  // a route flown from where the UAV is: no incoming leg
+  const Eigen::Vector3d in = route[k] - route[a - 1];
+  const double l_in = in.norm();
+  const double v_in = speed_limit(in / l_in, cruise);
+  const double c = std::clamp(in.dot(out) / (l_in * l_out), -1.0, 1.0);
+  const double turn = std::acos(c);  // [0, pi]
+  if (turn < 1e-3) return std::min(v_in, v_out);
+  // The turn at lateral acceleration a_lat on the largest arc that (1) fits the corner, tangent
+  // to both legs no farther than half of the shorter one from the corner (so consecutive arc
+  // corners of a smoothed route do not overlap: for chords of length L turning theta each this is
+  // the arc's own radius L / (2 tan(theta / 2))), and (2) cuts the corner by at most the
+  // acceptance radius: r (1 / cos(theta / 2) - 1) <= r_acc. Speed sqrt(a_lat r).
+  const double half = 0.5 * turn;
+  const double r_fit = 0.5 * std::min(l_in, l_out) / std::tan(half);
+  const double cut = 1.0 / std::max(std::cos(half), 1e-9) - 1.0;
+  // Half the acceptance radius: the velocity loop's lag (speed / gain) widens the turn by about
+  // as much again.
+  const double r_cut = 0.5 * params_.acceptance_radius_m / cut;
+  const double v_turn = std::sqrt(kLateralShare * params_.max_accel_mps2 * std::min(r_fit, r_cut));
+  return std::min({v_in, v_out, v_turn});
+}
+
+double Controller::approach_speed(std::span<const Eigen::Vector3d> route, std::uint32_t k,
+                                  const Eigen::Vector3d& pos_m, double cruise_mps,
+                                  double limit_mps) const {
+  // Braking at half the max acceleration b: the speed now may be at most sqrt(v_j^2 + 2 b D_j)
+  // for every waypoint j ahead (v_j its corner speed, D_j the distance along the route to it).
+  // Only waypoints within the braking distance of the limit can bind, so the scan stops there:
+  // on a long straight leg it looks at one waypoint.
+  const double brake = 0.5 * params_.max_accel_mps2;
+  const double lag = brake / params_.velocity_gain_per_s;
+  const double horizon = (limit_mps + lag) * (limit_mps + lag) / (2 * brake);
+  double s = limit_mps;
+  double d = (route[k] - pos_m).norm();
+  for (std::uint32_t j = k; j < route.size() && d < horizon; ++j) {
+    if (j > k) d += (route[j] - route[j - 1]).norm();
+    const double v = corner_speed(route, j, cruise_mps);
+    // Braking at b, the velocity loop lags the wanted speed by b / gain: ask that much less.
+    s = std::min(s, std::max(v, std::sqrt(v * v + 2 * brake * d) - lag));
+    if (j + 1 >= route.size()) break;
+  }
+  return s;
+}
+
+Eigen::Vector3d Controller::track_velocity(std::span<const Eigen::Vector3d> route, std::uint32_t k,
+                                           const Eigen::Vector3d& pos_m,
+                                           const Eigen::Vector3d& vel_mps,
+                                           double cruise_mps) const {
+  const Eigen::Vector3d& target = route[k];
+  Eigen::Vector3d aim = target;
+  if (k > 0) {
+    // Cross-track guidance: aim at a carrot on the leg (from the previous waypoint to the next),
+    // one second of flight (at least two acceptance radii) ahead of the UAV's projection on it,
+    // so the UAV flies the leg the planner checked instead of the chord from wherever it is to
+    // the waypoint (which cuts corners towards what the route goes round).
+    const Eigen::Vector3d from = route[k - 1];
+    const Eigen::Vector3d leg = target - from;
+    const double len = leg.norm();
+    if (len > 1e-6) {
+      const Eigen::Vector3d u = leg / len;
+      const double along = std::clamp((pos_m - from).dot(u), 0.0, len);
+      const double look = std::max(2 * params_.acceptance_radius_m, vel_mps.norm() * 1.0);
+      aim = along + look >= len ? target : Eigen::Vector3d(from + u * (along + look));
+    }
+  }
+  const Eigen::Vector3d d = aim - pos_m;
+  const double dist = d.norm();
+  if (dist <= 1e-9) return Eigen::Vector3d::Zero();
+  const Eigen::Vector3d dir = d / dist;
+  return dir * approach_speed(route, k, pos_m, cruise_mps, speed_limit(dir, cruise_mps));
 }
 
 void Controller::gps(World& w, std::uint32_t s, std::int64_t tick) const {
@@ -108,6 +181,12 @@ void Controller::update(World& w, std::span<const std::vector<Eigen::Vector3d>> 
     while (k + 1 < n && ((route[k] - p).norm() < acc_r || passed(k))) {
       ++k;
       events.popped.push_back(w.id[s]);
+      // A repeated waypoint is the one just reached: popped with it (else, a metre past the
+      // corner, the UAV would turn back to it: the repeat has no leg to be passed along).
+      while (k + 1 < n && (route[k] - route[k - 1]).norm() <= 1e-6) {
+        ++k;
+        events.popped.push_back(w.id[s]);
+      }
     }
     if (w.phase[s] != Phase::kAvoiding) w.phase[s] = route_phase(k, n);
     if (w.phase[s] == Phase::kLanding && n > 0) {
@@ -125,7 +204,7 @@ void Controller::update(World& w, std::span<const std::vector<Eigen::Vector3d>> 
       v_want =
           clamp_velocity(w.cmd_vel_mps[s], std::max(cruise, w.cmd_vel_mps[s].head<2>().norm()));
     } else {
-      v_want = wanted_velocity(p, route[k], cruise, corner_speed(route, k, cruise));
+      v_want = track_velocity(route, k, p, w.vel_mps[s], cruise);
     }
 
     // Disturbance observer: the acceleration measured over the last tick minus the one asked.

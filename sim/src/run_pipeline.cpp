@@ -23,6 +23,7 @@
 #include "skylane/planner/route_planner.hpp"
 #include "skylane/sim/dds_publisher.hpp"
 #include "skylane/sim/simulation.hpp"
+#include "skylane/sim/zone_watch.hpp"
 #include "skylane/traffic/avoidance.hpp"
 #include "skylane/traffic/conflict_detector.hpp"
 #include "skylane/traffic/echelon_policy.hpp"
@@ -328,6 +329,7 @@ class TrafficHook final : public TickHook {
   void set_zone_schedule(const Airspace* all, std::vector<double> changes) {
     air_all_ = all;
     changes_ = std::move(changes);
+    if (all != nullptr) replanner_all_ = std::make_unique<planner::RoutePlanner>(*all);
   }
   const traffic::EventTracker& tracker() const { return tracker_; }
   std::uint64_t replans() const { return replans_; }
@@ -627,28 +629,49 @@ class TrafficHook final : public TickHook {
       st.active = st.holding = false;
       ++rejoins_;
     };
-    // The farthest waypoint ahead in line of sight (shortcuts are flown, a sharp turn back is not).
+    // The farthest waypoint ahead reachable in free cells, swing included (shortcuts are flown, a
+    // sharp turn back is not).
+    const Eigen::Vector3d vel = v.vel_mps[s];
     for (std::size_t j = last + 1; j-- > k;)
-      if (level_free(g, p, route[j])) return fly({}, j);
+      if (swing_free(g, p, vel, route[j])) return fly({}, j);
     // Else back along the trail: to the earliest trail point in sight, then from the trail's
     // start to the farthest waypoint it sees (the trail may start off the route when one
     // manoeuvre followed another; the controller may have popped waypoints while circling).
-    if (st.trail_m.empty()) return;
     std::size_t w = last + 1;
-    for (std::size_t j = last + 1; j-- > 0;)
-      if (level_free(g, st.trail_m.front(), route[j])) {
-        w = j;
-        break;
+    if (!st.trail_m.empty())
+      for (std::size_t j = last + 1; j-- > 0;)
+        if (level_free(g, st.trail_m.front(), route[j])) {
+          w = j;
+          break;
+        }
+    if (w <= last)
+      for (std::size_t j = 0; j < st.trail_m.size(); ++j) {
+        if (!swing_free(g, p, vel, st.trail_m[j])) continue;
+        std::vector<Eigen::Vector3d> back;
+        for (std::size_t i = j + 1; i-- > 0;) back.push_back(st.trail_m[i]);
+        return fly(std::move(back), w);
       }
-    if (w > last) return;
-    for (std::size_t j = 0; j < st.trail_m.size(); ++j) {
-      if (!level_free(g, p, st.trail_m[j])) continue;
-      std::vector<Eigen::Vector3d> back;
-      for (std::size_t i = j + 1; i-- > 0;) back.push_back(st.trail_m[i]);
-      return fly(std::move(back), w);
-    }
-    // Nothing in sight (the trail's last point is within a second of here, so this is rare):
-    // keep the manoeuvre and try again next tick.
+    // Nothing reachable at this speed: brake in place (the stopping path was checked free by the
+    // manoeuvre's last step) and try again next tick, with a shorter swing; a hold that lasts
+    // gets a fresh route.
+    if (st.holding && v.t_s - st.hold_since_s >= cfg_.hold_replan_s && replan(v, s, sim, st))
+      return;
+    hold(v, s, sim, st);
+  }
+
+  // Can the UAV, moving at vel_mps, turn onto the straight leg to target_m in free cells? Its
+  // velocity turns within about its stopping distance (the velocity loop brakes the old
+  // component while it builds the new one), so the swing stays inside the triangle (here, the
+  // stop point along the current track, target): its three sides are checked.
+  bool swing_free(const planner::VoxelGrid& g, const Eigen::Vector3d& p_m,
+                  const Eigen::Vector3d& vel_mps, const Eigen::Vector3d& target_m) const {
+    if (!level_free(g, p_m, target_m)) return false;
+    const double vh = vel_mps.head<2>().norm();
+    if (vh < 0.5) return true;
+    const double d_stop = vh * vh / std::max(cfg_.max_accel_mps2, 0.1) + 3.0;
+    const Eigen::Vector3d stop(p_m.x() + vel_mps.x() / vh * d_stop,
+                               p_m.y() + vel_mps.y() / vh * d_stop, p_m.z());
+    return level_free(g, p_m, stop) && level_free(g, stop, target_m);
   }
 
   bool level_free(const planner::VoxelGrid& g, const Eigen::Vector3d& a_m,
@@ -694,7 +717,11 @@ class TrafficHook final : public TickHook {
     req.planner = cfg_.planner_name;
     req.t_s = v.t_s;
     req.cruise_speed_mps = id < cruise_mps_.size() ? cruise_mps_[id] : 10.0;
-    planner::Route r = replanner_.plan(req);
+    // Round every zone first when zones switch (a route through a zone that opens later would
+    // need replanning again), else round those active now.
+    planner::Route r;
+    if (replanner_all_) r = replanner_all_->plan(req);
+    if (r.status != planner::PlanStatus::kOk) r = replanner_.plan(req);
     if (r.status != planner::PlanStatus::kOk || r.waypoints_m.size() < 3) return false;
     Command c;
     c.tick = v.tick + 1;
@@ -729,6 +756,7 @@ class TrafficHook final : public TickHook {
   std::vector<std::pair<int, std::shared_ptr<const planner::VoxelGrid>>> grids_;
   double grid_tick_t_ = -1;
   planner::RoutePlanner replanner_;
+  std::unique_ptr<planner::RoutePlanner> replanner_all_;  // round every zone (timed zones only)
   const Airspace* air_all_ = nullptr;
   std::vector<double> changes_;
   std::uint64_t replans_ = 0;
@@ -921,6 +949,7 @@ Result<RunReport> run_scenario(const Scenario& scenario_in, const RunOptions& op
   for (const auto& f : draw->failures)
     ++unplanned[f.reason == traffic::DrawFailure::kNoOrigin ? "no-origin" : "no-destination"];
   std::vector<double> cruise_by_id;
+  std::vector<WatchedFlight> watched_by_id;
   std::uint64_t planned = 0;
   for (std::size_t i = 0; i < jobs.size(); ++i) {
     if (!outcomes[i].failure.empty()) {
@@ -943,6 +972,7 @@ Result<RunReport> run_scenario(const Scenario& scenario_in, const RunOptions& op
                     r.echelon, r.waypoints_m.size(), w);
     }
     cruise_by_id.push_back(fs.cruise_speed_mps);
+    watched_by_id.push_back({jobs[i].intent.destination_m, r.echelon, fs.cruise_speed_mps});
     ++planned;
   }
   spdlog::info("{}: {} flights planned, {} not, on {} threads in {:.2f} s", sc.name, planned,
@@ -965,6 +995,15 @@ Result<RunReport> run_scenario(const Scenario& scenario_in, const RunOptions& op
   traffic_hook.set_zone_schedule(air_all.get(), changes);
   SafetyMonitor safety(*air, sim.flight_count());
   sim.add_hook(HookStage::kTraffic, &traffic_hook);
+  // Zones that open during the run: the flights they would catch are replanned before they open.
+  std::unique_ptr<ZoneWatch> zone_watch;
+  if (air_all) {
+    ZoneWatchConfig zc;
+    zc.planner = sc.fleet.planner;
+    zc.options = ropt;
+    zone_watch = std::make_unique<ZoneWatch>(*air, air_all.get(), std::move(watched_by_id), zc);
+    sim.add_hook(HookStage::kTraffic, zone_watch.get());
+  }
   sim.add_hook(HookStage::kSafety, &safety);
 
   std::unique_ptr<std::FILE, int (*)(std::FILE*)> traj(nullptr, &std::fclose);

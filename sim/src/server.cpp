@@ -25,6 +25,7 @@
 #include "skylane/sim/dds_publisher.hpp"
 #include "skylane/sim/report.hpp"
 #include "skylane/sim/simulation.hpp"
+#include "skylane/sim/zone_replan.hpp"
 #include "skylane/traffic/conflict_detector.hpp"
 #include "skylane/traffic/event_tracker.hpp"
 
@@ -256,38 +257,22 @@ std::string Server::zone_remove(const Request& r, CommandLogEntry& log) {
 bool Server::replan_from(UavId id, const Eigen::Vector3d& pos_m, bool allow_escape) {
   FlightInfo& f = flights_[id];
   const double t = sim_.time_s();
-  std::vector<Eigen::Vector3d> prefix{pos_m};
-  Eigen::Vector2d from = pos_m.head<2>();
-  planner::Route route = planner_.plan(from, f.destination_m, f.echelon, t, f.speed_mps);
-  if (route.status == planner::PlanStatus::kStartBlocked && allow_escape) {
-    // Rings of growing radius, 64 bearings each: the nearest free point from which a route exists.
-    const double step = air_.spec().resolution_m;
-    bool found = false;
-    for (double r = step; r <= 2000 && !found; r += step) {
-      for (int k = 0; k < 64 && !found; ++k) {
-        const double a = 2 * std::numbers::pi * k / 64;
-        const Eigen::Vector3d q = pos_m + Eigen::Vector3d(r * std::cos(a), r * std::sin(a), 0);
-        if (!air_.is_free(q, t)) continue;
-        planner::Route rr = planner_.plan(q.head<2>(), f.destination_m, f.echelon, t, f.speed_mps);
-        if (rr.status != planner::PlanStatus::kOk) continue;
-        prefix.push_back(q);
-        route = std::move(rr);
-        found = true;
-      }
-    }
-  }
-  if (route.status != planner::PlanStatus::kOk || route.waypoints_m.size() < 2) return false;
+  planner::Route last;
+  const PlanFrom plan = [&](const Eigen::Vector2d& from) {
+    last = planner_.plan(from, f.destination_m, f.echelon, t, f.speed_mps);
+    return last;
+  };
+  std::vector<Eigen::Vector3d> wps = replan_waypoints(air_, pos_m, t, plan, allow_escape);
+  if (wps.empty()) return false;
   Command c;
   c.tick = sim_.tick();
   c.id = id;
   c.kind = CommandKind::kSetRoute;
-  c.route = prefix;
-  // The route's first waypoint is the ground under its origin: flown from the air, it is dropped.
-  c.route.insert(c.route.end(), route.waypoints_m.begin() + 1, route.waypoints_m.end());
+  c.route = std::move(wps);
   double len = 0;
   for (std::size_t i = 1; i < c.route.size(); ++i) len += (c.route[i] - c.route[i - 1]).norm();
   sim_.queue(std::move(c));
-  pub_->note_route(id, route.planner, len);
+  pub_->note_route(id, last.planner, len);
   f.last_replan_s = t;
   ++summary_.replans;
   return true;
@@ -296,25 +281,16 @@ bool Server::replan_from(UavId id, const Eigen::Vector3d& pos_m, bool allow_esca
 void Server::replan_for_zone(const std::string& zone_id) {
   const double t = sim_.time_s();
   const World& w = sim_.world();
-  auto hits_zone = [&](const Eigen::Vector3d& p) {
+  const PointTest hits_zone = [&](const Eigen::Vector3d& p) {
     const planner::Occupant o = air_.occupant(p, t);
     return o.kind == planner::Occupant::Kind::kZone && o.id == zone_id;
   };
+  const double step = std::max(0.25, air_.spec().resolution_m / 4);
   for (std::size_t s = 0; s < w.size(); ++s) {
     const UavId id = w.id[s];
     if (id >= flights_.size() || flights_[id].external) continue;
-    const auto& route = sim_.route(id);
-    // The remaining route: from here through the waypoints not reached yet.
-    std::vector<Eigen::Vector3d> rest{w.pos_m[s]};
-    for (std::size_t i = w.waypoint[s]; i < route.size(); ++i) rest.push_back(route[i]);
-    bool crosses = hits_zone(w.pos_m[s]);
-    const double step = std::max(0.25, air_.spec().resolution_m / 4);
-    for (std::size_t i = 1; i < rest.size() && !crosses; ++i) {
-      const int n = std::max(1, static_cast<int>(std::ceil((rest[i] - rest[i - 1]).norm() / step)));
-      for (int k = 0; k <= n && !crosses; ++k)
-        crosses = hits_zone(rest[i - 1] + (rest[i] - rest[i - 1]) * (static_cast<double>(k) / n));
-    }
-    if (crosses && !replan_from(id, w.pos_m[s], true)) {
+    if (remaining_path_enters(sim_.route(id), w.waypoint[s], w.pos_m[s], step, hits_zone) &&
+        !replan_from(id, w.pos_m[s], true)) {
       // No way round: hold where it is (outside) rather than fly into the zone.
       sim_.queue(make_command(sim_.tick(), id, CommandKind::kHold));
     }
@@ -504,7 +480,6 @@ ServeSummary Server::run() {
   return summary_;
 }
 
-
 }  // namespace
 
 Result<ServeSummary> serve(const Scenario& scenario, const ServeOptions& options) {
@@ -550,7 +525,8 @@ Result<ServeSummary> serve(const Scenario& scenario, const ServeOptions& options
                 {"commands_accepted", summary.accepted},
                 {"commands_rejected", summary.rejected},
                 {"replans", summary.replans},
-                {"lost", summary.lost}, {"dropped_telemetry", summary.dropped_telemetry}};
+                {"lost", summary.lost},
+                {"dropped_telemetry", summary.dropped_telemetry}};
   const std::filesystem::path file =
       options.report.empty() ? scenario.outputs.report : options.report;
   auto written = write_text_atomic(file, j.dump(2) + "\n");

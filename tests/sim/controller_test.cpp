@@ -37,6 +37,64 @@ TEST(Controller, WantedVelocityBrakesToTheCornerSpeed) {
   EXPECT_NEAR(v.x(), 0, 1e-12);
 }
 
+TEST(Controller, CornerSpeedComesFromTheTurnThatFitsAndSkipsRepeatedPoints) {
+  UavParams p;  // max accel 4, acceptance radius 1.5
+  Controller c(p, {});
+  const double a_lat = Controller::kLateralShare * p.max_accel_mps2;  // 2.4 m/s^2
+  // 90 degrees between two 100 m legs: the arc that cuts the corner by half the acceptance
+  // radius, 0.75 m, has r = 0.75 / (sqrt(2) - 1) = 1.8107 m.
+  const std::vector<Eigen::Vector3d> l = {
+      {0, 0, 0}, {0, 0, 50}, {100, 0, 50}, {100, 100, 50}, {100, 100, 0}};
+  const double v90 = std::sqrt(a_lat * 0.75 / (std::sqrt(2.0) - 1));
+  EXPECT_NEAR(c.corner_speed(l, 2, 12), v90, 1e-9);
+  // The same corner given twice (as planners emit it): both copies are that corner, not a stop.
+  const std::vector<Eigen::Vector3d> rep = {{0, 0, 0},    {0, 0, 50},     {100, 0, 50},
+                                            {100, 0, 50}, {100, 100, 50}, {100, 100, 0}};
+  EXPECT_NEAR(c.corner_speed(rep, 2, 12), v90, 1e-9);
+  EXPECT_NEAR(c.corner_speed(rep, 3, 12), v90, 1e-9);
+  // An arc of 2 m chords turning 15 degrees each: its own radius 1 / tan(7.5 deg) = 7.5958 m.
+  const double th = 15.0 * 3.141592653589793 / 180;
+  const std::vector<Eigen::Vector3d> arc = {{0, 0, 0},
+                                            {0, 0, 50},
+                                            {10, 0, 50},
+                                            {12, 0, 50},
+                                            {12 + 2 * std::cos(th), 2 * std::sin(th), 50},
+                                            {50, 30, 50},
+                                            {50, 30, 0}};
+  EXPECT_NEAR(c.corner_speed(arc, 3, 12), std::sqrt(a_lat / std::tan(th / 2)), 1e-9);
+  // Straight through: the leg limits; the destination: a stop.
+  const std::vector<Eigen::Vector3d> line = {
+      {0, 0, 0}, {0, 0, 50}, {50, 0, 50}, {100, 0, 50}, {100, 0, 0}};
+  EXPECT_NEAR(c.corner_speed(line, 2, 12), 12, 1e-12);
+  EXPECT_EQ(c.corner_speed(line, 4, 12), 0.0);
+}
+
+TEST(Controller, ApproachSpeedBrakesForEveryCornerWithinReach) {
+  UavParams p;
+  Controller c(p, {});
+  // Heading for a straight-through waypoint 10 m ahead; 2 m past it the route turns 90 degrees
+  // down into the descent column. That turn fits an arc of r = 0.5 * 2 m (half the 2 m leg), so
+  // its speed is sqrt(2.4 * 1); 12 m away, braking at 2 m/s^2: sqrt(2.4 + 2 * 2 * 12), less the
+  // velocity loop's lag 2 / 2 = 1 m/s.
+  const std::vector<Eigen::Vector3d> r = {
+      {0, 0, 0}, {0, 0, 50}, {100, 0, 50}, {102, 0, 50}, {102, 0, 0}};
+  EXPECT_NEAR(c.approach_speed(r, 2, {90, 0, 50}, 12, 12), std::sqrt(2.4 + 48.0) - 1, 1e-9);
+  // Far away the cruise limit holds.
+  EXPECT_NEAR(c.approach_speed(r, 2, {10, 0, 50}, 12, 12), 12.0, 1e-12);
+}
+
+TEST(Controller, TrackVelocityAimsBackAtTheLegNotStraightAtTheWaypoint) {
+  UavParams p;
+  Controller c(p, {});
+  // 3 m north of an eastward leg, at rest: the carrot is 2 acceptance radii (3 m) ahead on the
+  // leg, so the UAV heads 45 degrees back towards the leg at the cruise speed.
+  const std::vector<Eigen::Vector3d> r = {{0, 0, 0}, {0, 0, 50}, {100, 0, 50}, {100, 0, 0}};
+  const Eigen::Vector3d v = c.track_velocity(r, 2, {20, 3, 50}, Eigen::Vector3d::Zero(), 12);
+  EXPECT_NEAR(v.x(), 12 / std::sqrt(2.0), 1e-9);
+  EXPECT_NEAR(v.y(), -12 / std::sqrt(2.0), 1e-9);
+  EXPECT_NEAR(v.z(), 0, 1e-12);
+}
+
 TEST(Controller, PhaseFollowsTheWaypointStack) {
   EXPECT_EQ(Controller::route_phase(0, 5), Phase::kTakeoff);
   EXPECT_EQ(Controller::route_phase(1, 5), Phase::kTakeoff);
@@ -51,19 +109,19 @@ TEST(Controller, HoverThrustBalancesGravityAndPopsWithinTheAcceptanceRadius) {
   Controller c(p, cfg);
   World w;
   const std::uint32_t s = w.add(0);
-  w.pos_m[s] = {0, 0, 40};
+  w.pos_m[s] = {0.9, 0, 40};
   w.cruise_speed_mps[s] = 10;
   w.waypoint[s] = 1;
   std::vector<std::vector<Eigen::Vector3d>> routes = {
-      {{0, 0, 0}, {0, 0, 40.9}, {100, 0, 40}, {100, 0, 0}}};
+      {{0, 0, 0}, {0, 0, 40}, {100, 0, 40}, {100, 0, 0}}};
   ControllerEvents ev;
   c.update(w, routes, 0, ev);
-  // 0.9 m from waypoint 1 (< 1.5 m): popped, cruising to waypoint 2.
+  // 0.9 m past waypoint 1 (< 1.5 m): popped, cruising to waypoint 2 along the level leg.
   EXPECT_EQ(w.waypoint[s], 2u);
   ASSERT_EQ(ev.popped.size(), 1u);
   EXPECT_EQ(w.phase[s], Phase::kCruise);
   // At rest, asking for +x: thrust = m (a + g z) with |a| = max_accel along +x (gain 2 * 10
-  // m/s exceeds 4 m/s^2), vertical slightly down towards 40 m.
+  // m/s exceeds 4 m/s^2), nothing vertical (on the leg's height).
   EXPECT_NEAR(w.thrust_N[s].z() / p.mass_kg, cfg.gravity_mps2 + w.accel_cmd_mps2[s].z(), 1e-12);
   EXPECT_NEAR(w.accel_cmd_mps2[s].norm(), p.max_accel_mps2, 1e-12);
   EXPECT_GT(w.accel_cmd_mps2[s].x(), 3.9);

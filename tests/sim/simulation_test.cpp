@@ -60,6 +60,44 @@ TEST(Simulation, SingleUavFliesLRouteAndLandsWithinAcceptanceRadius) {
   EXPECT_TRUE(sim.collisions().empty());
 }
 
+// A route as the planner gives it (run of nofly-heavy, flight 52): a 178 m leg into a tight arc
+// of 2-6 m chords, a corner given three times, then a sharp turn. Braking only for the next
+// corner, the UAV met the arc at 14.5 m/s, overshot it by 20 m, missed the corner and looped back
+// across the zone it was going round. It must stay within the acceptance radius of the planned
+// legs and fly no more than the route.
+TEST(Simulation, TightArcAfterALongLegIsFlownWithoutOvershoot) {
+  SimConfig cfg;
+  Simulation sim(cfg, {});
+  FlightSpec f;
+  f.waypoints_m = {{178.14, -337.31, 0},  {178.14, -337.31, 97}, {179, -337, 97}, {90, -182, 97},
+                   {88, -180, 97},        {82, -178, 97},        {82, -178, 97},  {82, -178, 97},
+                   {-326.03, -44.46, 97}, {-326.03, -44.46, 0}};
+  f.cruise_speed_mps = 15;
+  const UavId id = sim.add_flight(f);
+  struct Probe : TickHook {
+    std::vector<Eigen::Vector3d> legs;
+    double worst_m = 0;
+    void on_tick(const TickView& v, Simulation&) override {
+      for (const auto& p : v.pos_m) {
+        double best = 1e9;
+        for (std::size_t i = 1; i < legs.size(); ++i) {
+          const Eigen::Vector3d d = legs[i] - legs[i - 1];
+          const double l2 = d.squaredNorm();
+          const double u = l2 > 0 ? std::clamp((p - legs[i - 1]).dot(d) / l2, 0.0, 1.0) : 0.0;
+          best = std::min(best, (legs[i - 1] + u * d - p).norm());
+        }
+        worst_m = std::max(worst_m, best);
+      }
+    }
+  } probe;
+  probe.legs = f.waypoints_m;
+  sim.add_hook(HookStage::kMetrics, &probe);
+  sim.run(400);
+  EXPECT_EQ(sim.phase(id), Phase::kLanded);
+  EXPECT_LT(probe.worst_m, sim.config().uav.acceptance_radius_m);
+  EXPECT_LT(sim.records()[id].flown_m, sim.records()[id].planned_length_m + 2.0);
+}
+
 TEST(Simulation, SameRunTwiceGivesTheSameChecksum) {
   auto run = [](double gps_sigma) {
     SimConfig cfg;

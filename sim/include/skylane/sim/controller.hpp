@@ -11,9 +11,12 @@
 // the climb and descent rates; each tick the velocity loop moves the horizontal velocity along a
 // straight line towards the wanted one and the vertical monotonically towards it, so the true
 // velocity stays in the same limits up to the disturbance the observer has not yet cancelled.
-// The commanded acceleration is clamped to max_accel, the vertical served first. Before a waypoint
-// the speed is cut so that the UAV can brake (at half the max acceleration) to the corner speed of
-// the next leg, and to zero at the destination, so it lands inside the acceptance radius.
+// The commanded acceleration is clamped to max_accel, the vertical served first. The wanted
+// velocity points at a carrot on the current leg (cross-track guidance: the UAV flies the leg the
+// planner checked, not a chord that cuts the corner), at a speed that can still brake, at half
+// the max acceleration, to the corner speed of every waypoint ahead within braking reach (a turn
+// at 0.6 a_max on an arc that cuts the corner by at most half the acceptance radius; zero at the
+// destination, so it lands inside the acceptance radius).
 //
 // Thrust = m (a_cmd + g z) - drag(v, no wind) - m d_hat, where d_hat is a disturbance observer's
 // low-passed estimate of the unexplained acceleration (wind, drag error): the controller does not
@@ -73,9 +76,27 @@ class Controller {
 
   const UavParams& params() const { return params_; }
 
- private:
+  // Share of the max acceleration a corner's turn may use (the rest: braking, tracking errors).
+  static constexpr double kLateralShare = 0.6;
+
+  // The speed through waypoint k of a route: limited by the legs' speed limits and by the turn
+  // (sqrt(a_lat r) on the largest arc that fits the corner and cuts it by at most half the
+  // acceptance radius); 0 at the destination. Repeated waypoints are skipped. Pure; exposed for
+  // tests.
   double corner_speed(std::span<const Eigen::Vector3d> route, std::uint32_t k,
                       double cruise_mps) const;
+  // The largest speed from pos_m (heading for waypoint k) that can still brake, at half the max
+  // acceleration b, to the corner speed of every waypoint ahead, at most limit_mps; b / gain less
+  // (the velocity loop's lag while braking), never below the corner speed.
+  double approach_speed(std::span<const Eigen::Vector3d> route, std::uint32_t k,
+                        const Eigen::Vector3d& pos_m, double cruise_mps, double limit_mps) const;
+  // The wanted velocity on the route: towards a point on the leg into waypoint k (cross-track
+  // guidance), at approach_speed.
+  Eigen::Vector3d track_velocity(std::span<const Eigen::Vector3d> route, std::uint32_t k,
+                                 const Eigen::Vector3d& pos_m, const Eigen::Vector3d& vel_mps,
+                                 double cruise_mps) const;
+
+ private:
   void gps(World& w, std::uint32_t s, std::int64_t tick) const;
 
   UavParams params_;
