@@ -415,16 +415,20 @@ class TrafficHook final : public TickHook {
         b = Best{true, t_in, g.tcpa_s, other_id};
       }
     };
-    // Threats are other UAVs cruising or avoiding in the layers: a UAV climbing or descending in
-    // its column passes through in seconds and is not circled (it would be a moving target that
-    // drags the cruising UAV off its route for minutes).
+    // Only UAVs in the layers (cruising or avoiding) manoeuvre; their threats are the other UAVs
+    // in conflict, climbing and descending ones included: a UAV in its column cannot leave it,
+    // so a cruising UAV about to cross the column at its height must give way (the conflict
+    // prediction is 3D: it is a threat only while its climb or descent brings it into the layer).
     auto level = [&](std::uint32_t s) {
       return v.phase[s] == Phase::kCruise || v.phase[s] == Phase::kAvoiding;
     };
+    auto vertical = [&](std::uint32_t s) {
+      return v.phase[s] == Phase::kTakeoff || v.phase[s] == Phase::kLanding;
+    };
     for (const auto& c : conflicts) {
-      if (!level(c.slot_a) || !level(c.slot_b)) continue;
-      offer(c.slot_a, c.id_b, c.geo);
-      offer(c.slot_b, c.id_a, c.geo);
+      const bool la = level(c.slot_a), lb = level(c.slot_b);
+      if (la && (lb || vertical(c.slot_b))) offer(c.slot_a, c.id_b, c.geo);
+      if (lb && (la || vertical(c.slot_a))) offer(c.slot_b, c.id_a, c.geo);
     }
     fresh_ = true;
   }
@@ -486,6 +490,7 @@ class TrafficHook final : public TickHook {
       const double cruise = id < cruise_mps_.size() ? cruise_mps_[id] : cruise_default;
       auto veto = [&](const traffic::AvoidanceArc& arc) { return arc_blocked(arc, me.pos_m, g); };
 
+      if (st.active) retarget(v, s, sim, st, me, wp, cruise, veto);
       if (st.active) {
         CircularObstacle o;
         if (!obstacle_of(st.target, sim, v.t_s, o) ||
@@ -558,20 +563,14 @@ class TrafficHook final : public TickHook {
           obs = o;
         }
       }
-      if (!have) continue;
-      traffic::AvoidanceDecision d;
-      if (target.uav) {
-        const std::uint32_t so = sim.world().slot(target.index);
-        const UavKinematics other{obs.center_m, obs.vel_mps, cfg_.uav_radius_m, target.index};
-        const Eigen::Vector3d wp_o = next_wp(sim, target.index, sim.world().waypoint[so]);
-        const double cruise_o =
-            target.index < cruise_mps_.size() ? cruise_mps_[target.index] : cruise_default;
-        const auto pd = traffic::pair_directions(me, wp, cruise, other, wp_o, cruise_o,
-                                                 obs.radius_m, obs.half_height_m, cfg_.params);
-        d = traffic::decide_avoidance(me, obs, wp, cfg_.params, veto, pd.a);
-      } else {
-        d = traffic::decide_avoidance(me, obs, wp, cfg_.params, veto);
+      if (!have) {
+        // AVOIDING without a manoeuvre of ours (a hold another hook commanded): never coast on a
+        // stale velocity.
+        if (ph == Phase::kAvoiding && !sim.world().cmd_vel_mps[sim.world().slot(id)].isZero())
+          sim.queue(make_command(v.tick + 1, id, CommandKind::kHold));
+        continue;
       }
+      const traffic::AvoidanceDecision d = decide(sim, target, obs, me, wp, cruise, veto);
       if (d.action == traffic::AvoidanceAction::kNone) continue;
       st.active = true;
       st.target = target;
@@ -597,6 +596,51 @@ class TrafficHook final : public TickHook {
       hold(v, s, sim, st);
     }
     fresh_ = false;
+  }
+
+  // Algorithm 2's decision against one target; for a UAV, with the pair rule's direction.
+  traffic::AvoidanceDecision decide(const Simulation& sim, const Target& target,
+                                    const CircularObstacle& obs, const UavKinematics& me,
+                                    const Eigen::Vector3d& wp, double cruise,
+                                    const traffic::ArcBlocked& veto) const {
+    if (!target.uav) return traffic::decide_avoidance(me, obs, wp, cfg_.params, veto);
+    const double cruise_default = cfg_.params.max_speed_mps;
+    const std::uint32_t so = sim.world().slot(target.index);
+    const UavKinematics other{obs.center_m, obs.vel_mps, cfg_.uav_radius_m, target.index};
+    const Eigen::Vector3d wp_o = next_wp(sim, target.index, sim.world().waypoint[so]);
+    const double cruise_o =
+        target.index < cruise_mps_.size() ? cruise_mps_[target.index] : cruise_default;
+    const auto pd = traffic::pair_directions(me, wp, cruise, other, wp_o, cruise_o, obs.radius_m,
+                                             obs.half_height_m, cfg_.params);
+    return traffic::decide_avoidance(me, obs, wp, cfg_.params, veto, pd.a);
+  }
+
+  // A UAV avoiding one target switches to another UAV whose predicted approach starts sooner
+  // (circling the first, it would otherwise fly into the second unseen: most UAV-UAV collisions
+  // with avoidance on were of that kind). The trail and the manoeuvre's start are kept.
+  void retarget(const TickView& v, std::size_t s, Simulation& sim, AvoidState& st,
+                const UavKinematics& me, const Eigen::Vector3d& wp, double cruise,
+                const traffic::ArcBlocked& veto) {
+    if (!fresh_ || s >= best_.size() || !best_[s].any) return;
+    if (st.target.uav && st.target.index == best_[s].id) return;
+    const Target cand{true, best_[s].id};
+    CircularObstacle o_new, o_cur;
+    if (!obstacle_of(cand, sim, v.t_s, o_new)) return;
+    double t_cur = std::numeric_limits<double>::infinity();
+    if (obstacle_of(st.target, sim, v.t_s, o_cur)) {
+      const auto a = traffic::predict_approach(me, o_cur, cfg_.params);
+      if (a.needed) t_cur = std::max(0.0, a.t_in_s);
+    }
+    if (!(best_[s].t_in < t_cur)) return;
+    const traffic::AvoidanceDecision d = decide(sim, cand, o_new, me, wp, cruise, veto);
+    if (d.action == traffic::AvoidanceAction::kNone) return;
+    st.target = cand;
+    st.dir = d.direction;
+    if (d.action == traffic::AvoidanceAction::kHold)
+      hold(v, s, sim, st);
+    else
+      st.holding = false;
+    ++retargets_;
   }
 
   // Back to the route: straight to the next waypoint when that leg is clear (horizontally, at
@@ -761,6 +805,7 @@ class TrafficHook final : public TickHook {
   std::vector<double> changes_;
   std::uint64_t replans_ = 0;
   std::uint64_t rejoins_ = 0;
+  std::uint64_t retargets_ = 0;
 };
 
 // --- trajectories and progress ------------------------------------------------------------------

@@ -171,4 +171,29 @@ obstacles:
   EXPECT_EQ(on->landed, 1u);
 }
 
+// The head-on pair meets beside a building: a tower just south of the line where they meet, and
+// a wall just north of it a little farther east, so the manoeuvre's arc, the swing back onto the
+// route and the rejoin leg all pass close to buildings. Nothing may touch them.
+TEST(RunPipeline, AvoidanceBesideBuildingsNeverHitsThem) {
+  Scenario sc = load(kHeadOn);
+  auto box = [](const char* id, double e0, double n0, double e1, double n1) {
+    skylane::planner::Building b;
+    b.id = id;
+    b.footprint.outer = {{e0, n0}, {e1, n0}, {e1, n1}, {e0, n1}};
+    b.height_m = 90;
+    return b;
+  };
+  sc.airspace.buildings = {box("tower", -30, -45, 30, -20), box("wall", 60, 25, 140, 32)};
+  sc.sim.duration_s = 400;
+  RunOptions o;
+  o.intents = head_on_intents();
+  auto on = run_scenario(sc, o);
+  ASSERT_TRUE(on.ok()) << on.error();
+  EXPECT_EQ(on->planned, 2u);
+  EXPECT_EQ(on->building_collisions, 0u);
+  EXPECT_EQ(on->uav_collisions, 0u);
+  EXPECT_EQ(on->landed, 2u) << skylane::sim::to_json(*on).substr(0, 1500);
+  EXPECT_GT(on->avoidance_time_s, 0.0);
+}
+
 }  // namespace
