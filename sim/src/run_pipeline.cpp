@@ -677,7 +677,8 @@ class TrafficHook final : public TickHook {
     // sharp turn back is not).
     const Eigen::Vector3d vel = v.vel_mps[s];
     for (std::size_t j = last + 1; j-- > k;)
-      if (swing_free(g, p, vel, route[j])) return fly({}, j);
+      if (swing_free(g, p, vel, route[j]) && corner_free(g, p, route[j], route[j + 1]))
+        return fly({}, j);
     // Else back along the trail: to the earliest trail point in sight, then from the trail's
     // start to the farthest waypoint it sees (the trail may start off the route when one
     // manoeuvre followed another; the controller may have popped waypoints while circling).
@@ -701,6 +702,21 @@ class TrafficHook final : public TickHook {
     if (st.holding && v.t_s - st.hold_since_s >= cfg_.hold_replan_s && replan(v, s, sim, st))
       return;
     hold(v, s, sim, st);
+  }
+
+  // Joining the route at waypoint `corner_m` from p_m turns there onto the leg to next_m at an
+  // angle the planner did not check (the route hugs buildings at its corners): the UAV runs on
+  // past the corner by about the velocity loop's lag at corner speed plus the acceptance radius
+  // (3 m) before it is on the new leg; that run-on and the way from its end to next_m must be
+  // free too.
+  bool corner_free(const planner::VoxelGrid& g, const Eigen::Vector3d& p_m,
+                   const Eigen::Vector3d& corner_m, const Eigen::Vector3d& next_m) const {
+    const Eigen::Vector2d in = (corner_m - p_m).head<2>();
+    const double n = in.norm();
+    if (n < 1e-6) return true;
+    const Eigen::Vector3d over(corner_m.x() + in.x() / n * 3.0, corner_m.y() + in.y() / n * 3.0,
+                               corner_m.z());
+    return level_free(g, corner_m, over) && level_free(g, over, next_m);
   }
 
   // Can the UAV, moving at vel_mps, turn onto the straight leg to target_m in free cells? Its

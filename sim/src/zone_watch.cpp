@@ -80,6 +80,8 @@ void ZoneWatch::zone_opens(int zone, double t_open_s, const TickView& v, Simulat
     c.kind = CommandKind::kSetRoute;
     c.route = std::move(wps);
     sim.queue(std::move(c));
+    // A UAV avoiding or holding flies the new route now: staying put may be staying in the zone.
+    sim.queue(make_command(v.tick + 1, id, CommandKind::kRelease));
     ++replans_;
   }
 }

@@ -3,9 +3,10 @@
 // lead_s before a zone switches on, replans every airborne flight whose remaining path (from
 // where it is through its waypoints not reached yet) comes within the zone's buffer, so the UAV
 // is never inside the zone when it opens. A UAV already there leaves by the shortest horizontal
-// way out (replan_waypoints). Replans go round every zone of the scenario first (the all-zones
-// airspace, when given), then round the zones active at the switch time; no route at all: the
-// UAV holds where it is (outside the zone's volume, which is not active yet) and is counted.
+// way out (replan_waypoints); a UAV avoiding or holding is released onto its new route. Replans go
+// round every zone of the scenario first (the all-zones airspace, when given), then round the zones
+// active at the switch time; no route at all: the UAV holds where it is (outside the zone's volume,
+// which is not active yet) and is counted.
 #include <Eigen/Core>
 #include <cstdint>
 #include <memory>
