@@ -23,6 +23,7 @@
 #include "skylane/planner/route_planner.hpp"
 #include "skylane/sim/dds_publisher.hpp"
 #include "skylane/sim/simulation.hpp"
+#include "skylane/sim/traffic_layer.hpp"
 #include "skylane/traffic/avoidance.hpp"
 #include "skylane/traffic/conflict_detector.hpp"
 #include "skylane/traffic/echelon_policy.hpp"
@@ -292,7 +293,7 @@ struct TrafficConfig {
   std::string planner_name;
 };
 
-class TrafficHook final : public TickHook {
+class TrafficHook final : public TrafficLayer {
  public:
   TrafficHook(const TrafficConfig& cfg, const Airspace& air,
               std::span<const traffic::MovingObstacleSpec> obstacles, std::size_t flights,
@@ -318,18 +319,22 @@ class TrafficHook final : public TickHook {
       traffic::TrafficView tv{v.pos_m, v.vel_mps, v.ids, {}};
       const auto conflicts = detector_.detect(tv);
       tracker_.update(v.t_s, conflicts, phase_);
-      if (cfg_.avoid.mode == traffic::AvoidanceMode::kCircular) collect_threats(v, conflicts);
+      if (cfg_.avoid.mode == traffic::AvoidanceMode::kCircular) collect_threats(v, sim, conflicts);
     }
     if (cfg_.avoid.mode == traffic::AvoidanceMode::kCircular) avoid(v, sim);
   }
 
-  void finish(double t_s) { tracker_.finish(t_s); }
+  void finish(double t_s) override { tracker_.finish(t_s); }
+  void set_cruise(UavId id, double cruise_mps) override {
+    if (id >= cruise_mps_.size()) cruise_mps_.resize(id + 1, cfg_.params.max_speed_mps);
+    cruise_mps_[id] = cruise_mps;
+  }
   // The all-zones airspace and the zone switch times (when zones have windows).
   void set_zone_schedule(const Airspace* all, std::vector<double> changes) {
     air_all_ = all;
     changes_ = std::move(changes);
   }
-  const traffic::EventTracker& tracker() const { return tracker_; }
+  const traffic::EventTracker& tracker() const override { return tracker_; }
   std::uint64_t replans() const { return replans_; }
 
  private:
@@ -350,6 +355,10 @@ class TrafficHook final : public TickHook {
     std::vector<Eigen::Vector3d> trail_m;
     std::int64_t trail_tick = 0;
   };
+
+  static bool external(const Simulation& sim, std::size_t slot) {
+    return (sim.world().flags[slot] & kFlagExternal) != 0;
+  }
 
   UavKinematics kin(const TickView& v, std::size_t s) const {
     return UavKinematics{v.pos_m[s], v.vel_mps[s], cfg_.uav_radius_m, v.ids[s]};
@@ -386,6 +395,7 @@ class TrafficHook final : public TickHook {
       const Eigen::Vector3d c0 = traffic::obstacle_position(m, v.t_s - v.dt_s);
       const double r = m.radius_m + cfg_.uav_radius_m;
       for (std::size_t s = 0; s < v.ids.size(); ++s) {
+        if (external(sim, s)) continue;  // a real drone: not ours to crash
         const Eigen::Vector3d p1 = v.pos_m[s];
         const Eigen::Vector3d p0 = p1 - v.vel_mps[s] * v.dt_s;
         const Eigen::Vector3d d0 = p0 - c0, dd = (p1 - c1) - d0;
@@ -402,7 +412,8 @@ class TrafficHook final : public TickHook {
   }
 
   // Per slot, the most urgent UAV in conflict (smallest t_in, then tcpa, then id).
-  void collect_threats(const TickView& v, std::span<const traffic::Conflict> conflicts) {
+  void collect_threats(const TickView& v, const Simulation& sim,
+                       std::span<const traffic::Conflict> conflicts) {
     const std::size_t n = v.ids.size();
     best_.assign(n, Best{});
     auto offer = [&](std::uint32_t s, std::uint32_t other_id, const traffic::PairGeometry& g) {
@@ -415,14 +426,15 @@ class TrafficHook final : public TickHook {
     };
     // Threats are other UAVs cruising or avoiding in the layers: a UAV climbing or descending in
     // its column passes through in seconds and is not circled (it would be a moving target that
-    // drags the cruising UAV off its route for minutes).
+    // drags the cruising UAV off its route for minutes). An external UAV is a threat in any phase
+    // (its phase is not flown by us) and is never offered one (it is not steered).
     auto level = [&](std::uint32_t s) {
-      return v.phase[s] == Phase::kCruise || v.phase[s] == Phase::kAvoiding;
+      return v.phase[s] == Phase::kCruise || v.phase[s] == Phase::kAvoiding || external(sim, s);
     };
     for (const auto& c : conflicts) {
       if (!level(c.slot_a) || !level(c.slot_b)) continue;
-      offer(c.slot_a, c.id_b, c.geo);
-      offer(c.slot_b, c.id_a, c.geo);
+      if (!external(sim, c.slot_a)) offer(c.slot_a, c.id_b, c.geo);
+      if (!external(sim, c.slot_b)) offer(c.slot_b, c.id_a, c.geo);
     }
     fresh_ = true;
   }
@@ -469,6 +481,8 @@ class TrafficHook final : public TickHook {
     const double cruise_default = cfg_.params.max_speed_mps;
     for (std::size_t s = 0; s < n; ++s) {
       const UavId id = v.ids[s];
+      if (external(sim, s)) continue;
+      if (id >= state_.size()) state_.resize(id + 1);  // flights added while running (serve)
       AvoidState& st = state_[id];
       const Phase ph = v.phase[s];
       if (ph != Phase::kCruise && ph != Phase::kAvoiding) {
@@ -558,7 +572,9 @@ class TrafficHook final : public TickHook {
       }
       if (!have) continue;
       traffic::AvoidanceDecision d;
-      if (target.uav) {
+      // An external UAV does not cooperate: it is avoided as an obstacle, without the pair's
+      // agreed turn directions.
+      if (target.uav && !external(sim, sim.world().slot(target.index))) {
         const std::uint32_t so = sim.world().slot(target.index);
         const UavKinematics other{obs.center_m, obs.vel_mps, cfg_.uav_radius_m, target.index};
         const Eigen::Vector3d wp_o = next_wp(sim, target.index, sim.world().waypoint[so]);
@@ -734,6 +750,24 @@ class TrafficHook final : public TickHook {
   std::uint64_t replans_ = 0;
   std::uint64_t rejoins_ = 0;
 };
+
+// The traffic layer's parameters from the scenario (run and serve alike).
+TrafficConfig traffic_config(const Scenario& sc) {
+  TrafficConfig tc;
+  tc.sep = sc.separation;
+  tc.avoid = sc.avoidance;
+  tc.params.margin_m = sc.avoidance.margin_m;
+  tc.params.lookahead_s = sc.separation.lookahead_s;
+  tc.params.max_speed_mps = sc.uav.max_speed_mps;
+  tc.uav_radius_m = sc.uav.radius_m;
+  tc.max_accel_mps2 = sc.uav.max_accel_mps2;
+  tc.detect_every_ticks =
+      sc.separation.interval_s > 0
+          ? std::max<std::int64_t>(1, std::llround(sc.separation.interval_s / sc.sim.dt_s))
+          : 1;
+  tc.planner_name = sc.fleet.planner;
+  return tc;
+}
 
 // --- trajectories and progress ------------------------------------------------------------------
 
@@ -948,20 +982,8 @@ Result<RunReport> run_scenario(const Scenario& scenario_in, const RunOptions& op
   spdlog::info("{}: {} flights planned, {} not, on {} threads in {:.2f} s", sc.name, planned,
                jobs.size() + draw->failures.size() - planned, threads, timings.plan_s);
 
-  TrafficConfig tc;
-  tc.sep = sc.separation;
-  tc.avoid = sc.avoidance;
-  tc.params.margin_m = sc.avoidance.margin_m;
-  tc.params.lookahead_s = sc.separation.lookahead_s;
-  tc.params.max_speed_mps = sc.uav.max_speed_mps;
-  tc.uav_radius_m = sc.uav.radius_m;
-  tc.max_accel_mps2 = sc.uav.max_accel_mps2;
-  tc.detect_every_ticks =
-      sc.separation.interval_s > 0
-          ? std::max<std::int64_t>(1, std::llround(sc.separation.interval_s / sc.sim.dt_s))
-          : 1;
-  tc.planner_name = sc.fleet.planner;
-  TrafficHook traffic_hook(tc, *air, sc.obstacles, sim.flight_count(), cruise_by_id);
+  TrafficHook traffic_hook(traffic_config(sc), *air, sc.obstacles, sim.flight_count(),
+                           cruise_by_id);
   traffic_hook.set_zone_schedule(air_all.get(), changes);
   SafetyMonitor safety(*air, sim.flight_count());
   sim.add_hook(HookStage::kTraffic, &traffic_hook);
@@ -1026,6 +1048,13 @@ Result<RunReport> run_scenario(const Scenario& scenario_in, const RunOptions& op
   rep.events.insert(rep.events.end(), safety.events().begin(), safety.events().end());
   if (options.timings) *options.timings = timings;
   return rep;
+}
+
+std::unique_ptr<TrafficLayer> make_traffic_layer(const Scenario& scenario,
+                                                 const planner::Airspace& air,
+                                                 std::span<const double> cruise_mps) {
+  return std::make_unique<TrafficHook>(traffic_config(scenario), air, scenario.obstacles,
+                                       cruise_mps.size(), cruise_mps);
 }
 
 }  // namespace skylane::sim

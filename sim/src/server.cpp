@@ -25,8 +25,7 @@
 #include "skylane/sim/dds_publisher.hpp"
 #include "skylane/sim/report.hpp"
 #include "skylane/sim/simulation.hpp"
-#include "skylane/traffic/conflict_detector.hpp"
-#include "skylane/traffic/event_tracker.hpp"
+#include "skylane/sim/traffic_layer.hpp"
 
 namespace skylane::sim {
 
@@ -75,23 +74,6 @@ class ServerPlanner {
   std::string name_;
 };
 
-// Conflict and LoS detection over every UAV in the air, external ones included (kTraffic stage):
-// the events the publisher reports and the status counts.
-class ConflictHook : public TickHook {
- public:
-  explicit ConflictHook(const traffic::SeparationSpec& sep) : detector_(sep), tracker_(sep) {}
-  void on_tick(const TickView& v, Simulation&) override {
-    traffic::TrafficView t{v.pos_m, v.vel_mps, v.ids, {}};
-    tracker_.update(v.t_s, detector_.detect(t));
-  }
-  const traffic::EventTracker& tracker() const { return tracker_; }
-  traffic::EventTracker& tracker() { return tracker_; }
-
- private:
-  traffic::GridConflictDetector detector_;
-  traffic::EventTracker tracker_;
-};
-
 struct FlightInfo {
   Eigen::Vector2d destination_m{0, 0};
   double speed_mps = 10;
@@ -118,10 +100,12 @@ class Server {
         sim_(make_sim_config(sc), sc.airspace.buildings),
         pub_(std::move(pub)),
         planner_(air_, sc.fleet.planner),
-        conflicts_(sc.separation) {
-    sim_.add_hook(HookStage::kTraffic, &conflicts_);
+        traffic_(make_traffic_layer(sc, air_, {})) {
+    // The same traffic layer as `skylane run`: conflicts and events over every UAV in the air,
+    // and circular avoidance of the others, external and LOST ones included (traffic_layer.hpp).
+    sim_.add_hook(HookStage::kTraffic, traffic_.get());
     sim_.add_hook(HookStage::kMetrics, pub_.get());
-    pub_->watch(&conflicts_.tracker());
+    pub_->watch(&traffic_->tracker());
     pub_->publish_zones(air_.spec());
     pub_->set_zones_in_force(static_cast<std::uint32_t>(air_.spec().zones.size()));
     rate_ = opt.realtime ? opt.rate : 0.0;
@@ -129,7 +113,7 @@ class Server {
 
   ServeSummary run();
   Simulation& sim() { return sim_; }
-  traffic::EventTracker& tracker() { return conflicts_.tracker(); }
+  TrafficLayer& traffic() { return *traffic_; }
   double wall_s() const { return seconds_since(start_); }
 
  private:
@@ -150,7 +134,7 @@ class Server {
   Simulation sim_;
   std::unique_ptr<DdsPublisher> pub_;
   ServerPlanner planner_;
-  ConflictHook conflicts_;
+  std::unique_ptr<TrafficLayer> traffic_;
   std::vector<FlightInfo> flights_;               // by id
   std::map<std::uint32_t, UavId> telemetry_ids_;  // telemetry uav_id -> flight id
   ServeSummary summary_;
@@ -200,6 +184,7 @@ std::string Server::spawn(const Request& r, CommandLogEntry& log) {
   f.planned_length_m = route.length_m;
   f.external = r.external;
   const UavId id = sim_.add_flight(f);
+  traffic_->set_cruise(id, speed);
   FlightInfo info;
   info.destination_m = r.destination_m;
   info.speed_mps = speed;
@@ -504,7 +489,6 @@ ServeSummary Server::run() {
   return summary_;
 }
 
-
 }  // namespace
 
 Result<ServeSummary> serve(const Scenario& scenario, const ServeOptions& options) {
@@ -532,10 +516,11 @@ Result<ServeSummary> serve(const Scenario& scenario, const ServeOptions& options
   outcome.finished = sim.all_final();
   outcome.wall_s = server->wall_s();
   RunReport report = make_report(sim, outcome, scenario.name, scenario.seed);
-  server->tracker().finish(sim.time_s());
-  report.conflicts = server->tracker().counters().conflicts;
-  report.los = server->tracker().counters().los;
-  report.severe_los = server->tracker().counters().severe_los;
+  server->traffic().finish(sim.time_s());
+  const auto& counts = server->traffic().tracker().counters();
+  report.conflicts = counts.conflicts;
+  report.los = counts.los;
+  report.severe_los = counts.severe_los;
   nlohmann::ordered_json j = nlohmann::ordered_json::parse(to_json(report));
   nlohmann::ordered_json cmds = nlohmann::ordered_json::array();
   for (const CommandLogEntry& c : summary.commands)
@@ -550,7 +535,8 @@ Result<ServeSummary> serve(const Scenario& scenario, const ServeOptions& options
                 {"commands_accepted", summary.accepted},
                 {"commands_rejected", summary.rejected},
                 {"replans", summary.replans},
-                {"lost", summary.lost}, {"dropped_telemetry", summary.dropped_telemetry}};
+                {"lost", summary.lost},
+                {"dropped_telemetry", summary.dropped_telemetry}};
   const std::filesystem::path file =
       options.report.empty() ? scenario.outputs.report : options.report;
   auto written = write_text_atomic(file, j.dump(2) + "\n");

@@ -446,5 +446,69 @@ TEST_F(Serve, ReplayedTelemetryIsAnExternalUavAndADeviationReplans) {
   shutdown();
 }
 
+TEST_F(Serve, SimulatedFlightAvoidsAnExternalUavOnItsReplayedTrack) {
+  // Paced at 10x, the telemetry replayed at 10x: the external drone's track time runs with the
+  // sim's time.
+  start(kScenario, {"--realtime", "--rate", "10", "--telemetry-timeout", "2"});
+  // A recorded track: a drone at the cruise height (35 m) crossing the line y = 0 at x = 0 from
+  // the north at 0.4 m/s for 150 s, a fix a second (then LOST, an obstacle where it stopped).
+  const auto csv = dir_ / "crossing.csv";
+  {
+    std::ofstream out(csv);
+    out << "time_s,lat_deg,lon_deg,alt_m,heading_deg,ground_speed_mps,vertical_speed_mps\n";
+    out.precision(12);
+    for (int k = 0; k <= 150; ++k) {
+      const auto g = frame_->to_geodetic({0.0, 20.0 - 0.4 * k, 35.0});
+      out << k << "," << g.lat_deg << "," << g.lon_deg << "," << g.alt_m << ",180,0.4,0\n";
+    }
+  }
+  ChildProcess replay({"replay-telemetry", csv.string(), "--uav-id", "77", "--speedup", "10",
+                       "--domain", std::to_string(domain_), "--dds-partition",
+                       test::private_dds_partition()});
+  ASSERT_TRUE(replay.started());
+  // The drone is in the server's sky before the simulated flight departs.
+  std::uint32_t ext = 0xFFFFFFFFu;
+  ASSERT_TRUE(wait_until([&] {
+    for (const auto& s : states_)
+      if (s.phase == Phase::kExternal) ext = s.uav_id;
+    return ext != 0xFFFFFFFFu;
+  })) << "the replayed drone never appeared";
+  // A simulated flight along y = 0 from west to east: its route crosses the drone's track.
+  const ReplyMsg r = send(spawn({-200, 0}, {200, 0}));
+  ASSERT_TRUE(r.accepted) << r.reason;
+  auto landed = [&] {
+    for (const auto& s : states_)
+      if (s.uav_id == r.uav_id && s.phase == Phase::kLanded) return true;
+    return false;
+  };
+  ASSERT_TRUE(wait_until(landed, 60.0)) << states_.size() << " states, no LANDED";
+  // AVOIDING seen on skylane/uav_state; the distance between the two at every tick both were
+  // seen stays above the collision distance (two UAV radii, 0.5 m each: the scenario's model).
+  bool avoiding = false;
+  std::map<std::uint64_t, Eigen::Vector3d> own, other;
+  for (const auto& s : states_) {
+    if (s.uav_id == r.uav_id) {
+      avoiding = avoiding || s.phase == Phase::kAvoiding;
+      own[s.tick] = enu(s);
+    } else if (s.uav_id == ext) {
+      other[s.tick] = enu(s);
+    }
+  }
+  EXPECT_TRUE(avoiding) << "the flight never entered AVOIDING";
+  double closest = std::numeric_limits<double>::infinity();
+  int pairs = 0;
+  for (const auto& [tick, p] : own) {
+    auto it = other.find(tick);
+    if (it == other.end()) continue;
+    ++pairs;
+    closest = std::min(closest, (p - it->second).norm());
+  }
+  EXPECT_GT(pairs, 10) << "too few ticks with both states";
+  EXPECT_GT(closest, 2 * 0.5);
+  const auto rep = shutdown();
+  EXPECT_EQ(rep.at("counts").at("landed"), 1);
+  EXPECT_EQ(rep.at("counts").at("crashed"), 0);
+}
+
 }  // namespace
 }  // namespace skylane::sim

@@ -9,7 +9,9 @@
 //      ones apply here, in arrival order, and are logged (ServeReport::commands) so that the run
 //      can be replayed without DDS;
 //   2. telemetry of external UAVs (kSetState), deviation check and replan, LOST timeouts;
-//   3. one Simulation::step() unless paused (a step command steps N ticks while paused).
+//   3. one Simulation::step() unless paused (a step command steps N ticks while paused), with the
+//      traffic layer of `skylane run` (traffic_layer.hpp): conflicts, events and circular
+//      avoidance, the simulated UAVs avoiding the external ones (LOST ones at their last fix).
 // Pacing: `realtime` sleeps so that sim time = wall time x rate; otherwise as fast as possible.
 // The server never dies on bad input: every failure is a rejection, a dropped sample or a count.
 #include <atomic>
