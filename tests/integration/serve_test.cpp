@@ -510,5 +510,44 @@ TEST_F(Serve, SimulatedFlightAvoidsAnExternalUavOnItsReplayedTrack) {
   EXPECT_EQ(rep.at("counts").at("crashed"), 0);
 }
 
+// A reliable subscriber SIGKILLed mid-run stays matched until its lease expires (Cyclone's
+// default: 10 s); all that time the server must keep its pace (status ticks advancing at the
+// target rate) and still shut down cleanly.
+TEST_F(Serve, KilledSubscriberDoesNotSlowOrStallTheServer) {
+  const double rate = 5, dt_s = 0.1;  // 50 ticks a wall second
+  start(kScenario, {"--realtime", "--rate", "5"});
+  // External flights without telemetry stay in the air: 20 states published every tick.
+  for (int k = 0; k < 20; ++k)
+    ASSERT_TRUE(send(spawn({-250.0 + 25 * k, -100}, {-250.0 + 25 * k, 100}, true)).accepted);
+  // Ticks a wall second over `window_s`, from the status samples.
+  auto tick_rate = [&](double window_s) {
+    drain();
+    const std::uint64_t t0 = status_.empty() ? 0 : status_.back().tick;
+    const auto w0 = std::chrono::steady_clock::now();
+    wait_until([] { return false; }, window_s);
+    const double wall =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
+    return static_cast<double>(status_.back().tick - t0) / wall;
+  };
+  ChildProcess victim({"echo", "uav_state", "--timeout", "60", "--domain", std::to_string(domain_),
+                       "--dds-partition", test::private_dds_partition()});
+  ASSERT_TRUE(victim.started());
+  const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(kWait);
+  while (victim.lines().empty() && std::chrono::steady_clock::now() < end) victim.drain(50);
+  ASSERT_FALSE(victim.lines().empty()) << "the subscriber received nothing before being killed";
+  const double before = tick_rate(1.5);
+  victim.terminate(SIGKILL);
+  ASSERT_EQ(victim.wait(kWait), 128 + SIGKILL);
+  const double after = tick_rate(3.0);  // well inside the dead reader's lease
+  const double expected = rate / dt_s;
+  // Paced: never faster than the target; a loaded 2-core machine may lag a little, a writer
+  // blocked on the dead reader would lag by its whole blocking time (seconds).
+  EXPECT_GT(after, 0.6 * expected) << "before the kill " << before << " ticks/s";
+  EXPECT_GT(after, 0.6 * before);
+  EXPECT_LT(after, 1.1 * expected);
+  const auto rep = shutdown();
+  EXPECT_EQ(rep.at("counts").at("flights"), 20);
+}
+
 }  // namespace
 }  // namespace skylane::sim
