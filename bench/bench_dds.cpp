@@ -24,7 +24,7 @@ namespace {
 
 using skylane::sim::DdsBridge;
 using skylane::sim::DdsOptions;
-using skylane::sim::StateMsg;
+using skylane::sim::msg::StateMsg;
 using skylane::sim::Topic;
 
 int g_domain = 0;
@@ -86,7 +86,7 @@ std::vector<StateMsg> fleet(std::size_t n) {
     v[i].lat_deg = 48.85 + 1e-5 * static_cast<double>(i % 1000);
     v[i].lon_deg = 2.35 + 1e-5 * static_cast<double>(i / 1000);
     v[i].alt_m = 60;
-    v[i].phase = skylane::sim::Phase::kCruise;
+    v[i].phase = skylane::sim::msg::Phase::kCruise;
     v[i].waypoint_count = 8;
   }
   return v;

@@ -29,8 +29,8 @@
 
 namespace {
 
-using skylane::sim::CommandKind;
-using skylane::sim::CommandMsg;
+using skylane::sim::msg::CommandKind;
+using skylane::sim::msg::CommandMsg;
 
 struct SendArgs {
   CommandMsg cmd;
@@ -77,7 +77,7 @@ std::string build(SendArgs& a) {
     if (a.polygon.empty() == a.circle.empty())
       return "zone-add needs exactly one of --polygon or --circle";
     if (!a.polygon.empty()) {
-      z.shape = skylane::sim::ZoneShape::kPolygon;
+      z.shape = skylane::sim::msg::ZoneShape::kPolygon;
       std::stringstream ss(a.polygon);
       std::string pt;
       while (std::getline(ss, pt, ';')) {
@@ -85,7 +85,7 @@ std::string build(SendArgs& a) {
         z.vertices.push_back({v[0], v[1]});
       }
     } else {
-      z.shape = skylane::sim::ZoneShape::kCircle;
+      z.shape = skylane::sim::msg::ZoneShape::kCircle;
       if (!parse_numbers(a.circle, ',', 3, v))
         return "--circle must be LAT,LON,RADIUS_M, got '" + a.circle + "'";
       z.center_lat_deg = v[0];
@@ -106,7 +106,7 @@ std::string build(SendArgs& a) {
 int run(SendArgs& a) {
   using namespace skylane;
   if (const std::string e = build(a); !e.empty()) {
-    std::cerr << "skylane send " << sim::command_kind_name(a.cmd.kind) << ": " << e << "\n";
+    std::cerr << "skylane send " << sim::msg::command_kind_name(a.cmd.kind) << ": " << e << "\n";
     return cli::kExitBadInput;
   }
   auto& c = a.cmd;

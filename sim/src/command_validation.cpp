@@ -8,6 +8,8 @@
 #include "skylane/planner/polygon.hpp"
 
 namespace skylane::sim {
+
+using namespace msg;  // the message types (messages.hpp)
 namespace {
 
 constexpr double kEarthRadiusM = 6371008.8;  // mean radius: enough for a shape check

@@ -18,6 +18,8 @@
 
 namespace skylane::sim {
 
+using namespace msg;  // the message types (messages.hpp)
+
 namespace {
 
 constexpr std::array<const char*, kTopicCount> kTopicNames = {

@@ -1,4 +1,5 @@
-// The simulation side of the publisher; dds_wire.cpp turns its structs into messages.
+// The simulation side of the publisher; dds_wire.cpp turns its structs into messages. The engine's
+// Phase values 0..7 are the wire's msg::Phase values 0..7 (the IDL adds LOST and EXTERNAL).
 #include "skylane/sim/dds_publisher.hpp"
 
 #include <algorithm>
@@ -49,8 +50,11 @@ std::uint64_t DdsPublisher::error_count() const { return link_->error_count(); }
 const std::string& DdsPublisher::last_error() const { return link_->last_error(); }
 
 static std::uint8_t echelon_code(int echelon) {
-  return echelon >= 0 && echelon < 255 ? static_cast<std::uint8_t>(echelon) : wire::kNoEchelon;
+  return echelon >= 0 && echelon < msg::kNoEchelon ? static_cast<std::uint8_t>(echelon)
+                                                   : msg::kNoEchelon;
 }
+
+static msg::Phase wire_phase(Phase p) { return static_cast<msg::Phase>(p); }
 
 void DdsPublisher::publish_routes(const Simulation& sim) {
   const std::size_t n = sim.flight_count();
@@ -88,13 +92,13 @@ void DdsPublisher::zone_added(const planner::NoFlyZone& zone, double buffer_m) {
 }
 void DdsPublisher::zone_removed(const std::string& zone_id) { link_->remove_zone(zone_id); }
 
-std::uint64_t DdsPublisher::publish_event(PublishedEvent kind, UavId a, std::uint32_t b,
+std::uint64_t DdsPublisher::publish_event(msg::EventKind kind, UavId a, std::uint32_t b,
                                           const std::string& other_id, double start_s, double end_s,
                                           bool ongoing, const Eigen::Vector3d& where_m,
                                           std::uint64_t event_id) {
   wire::Event e;
   e.event_id = event_id != 0 ? event_id : next_event_id_++;
-  e.kind = static_cast<wire::EventCode>(kind);
+  e.kind = kind;
   e.uav_a = a;
   e.uav_b = b;
   e.other_id = other_id;
@@ -114,8 +118,8 @@ void DdsPublisher::publish_tracker_events(std::int64_t tick) {
   auto to_wire = [](const traffic::PairEvent& p, std::uint64_t id, bool ongoing) {
     wire::Event e;
     e.event_id = id;
-    e.kind = p.kind == traffic::PairEventKind::kConflict ? wire::EventCode::kConflict
-                                                         : wire::EventCode::kLoS;
+    e.kind = p.kind == traffic::PairEventKind::kConflict ? msg::EventKind::kConflict
+                                                         : msg::EventKind::kLossOfSeparation;
     e.uav_a = p.id_a;
     e.uav_b = p.id_b;
     e.start_s = p.start_s;
@@ -168,7 +172,9 @@ void DdsPublisher::publish_tracker_events(std::int64_t tick) {
 }
 
 void DdsPublisher::publish_status(const Simulation& sim, double wall_s, double real_time_factor) {
-  wire::Status s;
+  msg::StatusMsg s;
+  s.tick = static_cast<std::uint64_t>(sim.tick());
+  s.sim_time_s = sim.time_s();
   s.wall_time_s = wall_s;
   s.real_time_factor = real_time_factor;
   s.target_rate = extras_.target_rate;
@@ -208,7 +214,7 @@ void DdsPublisher::publish_status(const Simulation& sim, double wall_s, double r
   s.commands_accepted = extras_.commands_accepted;
   s.commands_rejected = extras_.commands_rejected;
   s.zones = zones_in_force_;
-  link_->publish_status(static_cast<std::uint64_t>(sim.tick()), sim.time_s(), s);
+  link_->publish_status(s);
 }
 
 void DdsPublisher::on_tick(const TickView& view, Simulation& sim) {
@@ -218,7 +224,7 @@ void DdsPublisher::on_tick(const TickView& view, Simulation& sim) {
   for (const CollisionEvent& c : view.collisions) {
     wire::Event e;
     e.event_id = next_event_id_++;
-    e.kind = wire::EventCode::kCollision;
+    e.kind = msg::EventKind::kCollision;
     e.uav_a = c.uav;
     if (c.kind == ContactKind::kUav)
       e.uav_b = c.other;
@@ -242,9 +248,9 @@ void DdsPublisher::on_tick(const TickView& view, Simulation& sim) {
     m.id = id;
     m.pos_m = r.end_pos_m;
     m.echelon = echelon_code(r.echelon);
-    m.phase = static_cast<std::uint8_t>(r.phase);
+    m.phase = wire_phase(r.phase);
     m.waypoint_count = static_cast<std::uint32_t>(sim.route(id).size());
-    m.waypoint_index = m.phase == static_cast<std::uint8_t>(Phase::kLanded) ? m.waypoint_count : 0;
+    m.waypoint_index = r.phase == Phase::kLanded ? m.waypoint_count : 0;
     out.push_back(m);
   }
   prev_ids_.assign(view.ids.begin(), view.ids.end());
@@ -259,9 +265,9 @@ void DdsPublisher::on_tick(const TickView& view, Simulation& sim) {
       m.vel_mps = view.vel_mps[s];
       m.roll_rate_rps = w.roll_rate_rps[s];
       m.echelon = echelon_code(view.echelon[s]);
-      m.phase = static_cast<std::uint8_t>(view.phase[s]);
+      m.phase = wire_phase(view.phase[s]);
       if (w.flags[s] & kFlagExternal)
-        m.phase = id < lost_.size() && lost_[id] ? wire::kPhaseLost : wire::kPhaseExternal;
+        m.phase = id < lost_.size() && lost_[id] ? msg::Phase::kLost : msg::Phase::kExternal;
       m.waypoint_index = view.waypoint[s];
       m.waypoint_count = static_cast<std::uint32_t>(sim.route(id).size());
     }

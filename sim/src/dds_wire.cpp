@@ -8,16 +8,13 @@
 #include "skylane/sim/command_validation.hpp"
 #include "skylane/sim/dds_bridge.hpp"
 #include "skylane/sim/messages.hpp"
-#include "status_fields.hpp"
 
 namespace skylane::sim::wire {
 
+using namespace msg;  // the message types (messages.hpp)
+
 namespace {
 constexpr double kDegPerRad = 180.0 / std::numbers::pi;
-}
-
-const char* request_kind_name(RequestKind k) {
-  return command_kind_name(static_cast<CommandKind>(k));
 }
 
 struct Link::Impl {
@@ -75,7 +72,7 @@ bool Link::publish_states(std::uint64_t tick, double t_s, std::span<const State>
     m.vertical_speed_mps = static_cast<float>(s.vel_mps.z());
     m.roll_rate_dps = static_cast<float>(s.roll_rate_rps * kDegPerRad);
     m.echelon = s.echelon;
-    m.phase = static_cast<Phase>(s.phase);
+    m.phase = s.phase;
     m.waypoint_index = s.waypoint_index;
     m.waypoint_count = s.waypoint_count;
   }
@@ -105,7 +102,7 @@ bool Link::remove_route(std::uint32_t id) { return impl_->bridge->remove_route(i
 bool Link::publish_event(std::uint64_t tick, const Event& e) {
   EventMsg m;
   m.event_id = e.event_id;
-  m.kind = static_cast<EventKind>(e.kind);
+  m.kind = e.kind;
   m.uav_a = e.uav_a;
   m.uav_b = e.uav_b;
   m.other_id = e.other_id;
@@ -149,13 +146,7 @@ bool Link::publish_zone(const planner::NoFlyZone& z, double buffer_m) {
 
 bool Link::remove_zone(const std::string& zone_id) { return impl_->bridge->remove_zone(zone_id); }
 
-bool Link::publish_status(std::uint64_t tick, double t_s, const Status& s) {
-  StatusMsg m;
-  m.tick = tick;
-  m.sim_time_s = t_s;
-  copy_status_figures(m, s);
-  return impl_->bridge->publish(m);
-}
+bool Link::publish_status(const StatusMsg& s) { return impl_->bridge->publish(s); }
 
 void Link::poll_requests(std::vector<Request>& out, std::uint32_t* rejected, std::uint64_t tick) {
   out.clear();
@@ -168,7 +159,7 @@ void Link::poll_requests(std::vector<Request>& out, std::uint32_t* rejected, std
       if (rejected) ++*rejected;
       continue;
     }
-    r.kind = static_cast<RequestKind>(c.kind);
+    r.kind = c.kind;
     r.uav_id = c.uav_id;
     r.origin_m = impl_->to_en(c.origin_lat_deg, c.origin_lon_deg);
     r.destination_m = impl_->to_en(c.dest_lat_deg, c.dest_lon_deg);

@@ -7,6 +7,8 @@
 #include <string>
 
 namespace skylane::sim {
+
+using namespace msg;  // the message types (messages.hpp)
 namespace {
 using nlohmann::json;
 

@@ -3,7 +3,7 @@
 
 #include <array>
 
-namespace skylane::sim {
+namespace skylane::sim::msg {
 namespace {
 constexpr std::array<const char*, kPhaseCount> kPhaseNames = {
     "waiting", "takeoff", "cruise",  "avoiding", "landing",
@@ -42,4 +42,4 @@ bool command_kind_from_name(const std::string& name, CommandKind& out) {
   return false;
 }
 
-}  // namespace skylane::sim
+}  // namespace skylane::sim::msg

@@ -34,7 +34,6 @@ namespace {
 using Clock = std::chrono::steady_clock;
 constexpr std::size_t kMaxExternalUavs = 10000;
 using wire::Request;
-using wire::RequestKind;
 
 double seconds_since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
@@ -308,9 +307,9 @@ void Server::replan_for_zone(const std::string& zone_id) {
 
 std::string Server::check_and_apply(const Request& r, CommandLogEntry& log) {
   switch (r.kind) {
-    case RequestKind::kSpawn:
+    case msg::CommandKind::kSpawn:
       return spawn(r, log);
-    case RequestKind::kCancel: {
+    case msg::CommandKind::kCancel: {
       log.uav_id = r.uav_id;
       if (r.uav_id >= sim_.flight_count())
         return "cancel: unknown uav_id " + std::to_string(r.uav_id);
@@ -322,33 +321,33 @@ std::string Server::check_and_apply(const Request& r, CommandLogEntry& log) {
       sim_.queue(make_command(sim_.tick(), r.uav_id, CommandKind::kAbort));
       return {};
     }
-    case RequestKind::kZoneAdd:
+    case msg::CommandKind::kZoneAdd:
       return zone_add(r, log);
-    case RequestKind::kZoneRemove:
+    case msg::CommandKind::kZoneRemove:
       return zone_remove(r, log);
-    case RequestKind::kPause:
+    case msg::CommandKind::kPause:
       if (paused_) return "pause: already paused";
       paused_ = true;
       step_budget_ = 0;
       return {};
-    case RequestKind::kResume:
+    case msg::CommandKind::kResume:
       if (!paused_) return "resume: not paused";
       paused_ = false;
       pace_wall0_ = Clock::now();
       pace_sim0_ = sim_.time_s();
       return {};
-    case RequestKind::kStep:
+    case msg::CommandKind::kStep:
       if (!paused_) return "step: the server is not paused";
       step_budget_ += r.step_ticks;
       log.detail = std::to_string(r.step_ticks) + " ticks";
       return {};
-    case RequestKind::kSetRate:
+    case msg::CommandKind::kSetRate:
       rate_ = r.rate;
       pace_wall0_ = Clock::now();
       pace_sim0_ = sim_.time_s();
       log.detail = "rate " + std::to_string(r.rate);
       return {};
-    case RequestKind::kShutdown:
+    case msg::CommandKind::kShutdown:
       shutdown_ = true;
       return {};
   }
@@ -406,7 +405,7 @@ void Server::handle_telemetry() {
     pub_->set_lost(id, true);
     const Eigen::Vector3d where = f.fix_pos_m;
     // Kept as an obstacle where it was last seen (below: zero velocity, every tick).
-    pub_->publish_event(PublishedEvent::kLost, id, 0xFFFFFFFFu, "", t, t, false, where);
+    pub_->publish_event(msg::EventKind::kLost, id, 0xFFFFFFFFu, "", t, t, false, where);
   }
   // Every tick, each external UAV is put where its last fix says it is now: the fix moved on by
   // its velocity for the wall time since (the drone flies in real time whatever the sim's pace),
@@ -461,7 +460,7 @@ ServeSummary Server::run() {
       log.tick = tick;
       log.request_id = r.request_id;
       log.client = r.client;
-      log.kind = wire::request_kind_name(r.kind);
+      log.kind = msg::command_kind_name(r.kind);
       const std::string problem = check_and_apply(r, log);
       log.accepted = problem.empty();
       log.reason = log.accepted ? "accepted" : problem;

@@ -1,7 +1,7 @@
 #pragma once
-// The status figures shared by the IDL's skylane_Status, the core's StatusMsg and the server's
-// wire::Status: one field list for every copy between them (the three types name the fields the
-// same). tick and sim_time_s are not in it: each caller sets those from its own clock.
+// The status figures shared by the IDL's skylane_Status and the core's msg::StatusMsg: one field
+// list for the copies between them (both name the fields the same). tick and sim_time_s are not
+// in it: each caller sets those from its own clock.
 
 namespace skylane::sim {
 

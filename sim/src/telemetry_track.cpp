@@ -8,6 +8,8 @@
 #include <sstream>
 
 namespace skylane::sim {
+
+using namespace msg;  // the message types (messages.hpp)
 namespace {
 
 std::vector<std::string> split(const std::string& line) {

@@ -15,6 +15,8 @@
 #include "skylane/sim/dds_bridge.hpp"
 
 namespace skylane::sim {
+
+using namespace msg;  // the message types (messages.hpp)
 namespace {
 
 using nlohmann::json;

@@ -9,6 +9,8 @@
 #include <random>
 
 namespace skylane::sim {
+
+using namespace msg;  // the message types (messages.hpp)
 namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();

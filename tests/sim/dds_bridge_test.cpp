@@ -13,6 +13,8 @@
 #include "skylane/sim/command_validation.hpp"
 
 namespace skylane::sim {
+
+using namespace msg;  // the message types (messages.hpp)
 namespace {
 
 constexpr double kWait = 5.0;  // seconds; generous on a loaded 2-core machine

@@ -1,6 +1,6 @@
 // DdsPublisher as a hook of a real Simulation in this process, read by `skylane echo` children
-// (real Cyclone participants, private domain and partition, loopback). This file cannot include
-// the bridge itself: messages.hpp and simulation.hpp both define sim::Phase.
+// (real Cyclone participants, private domain and partition, loopback): the subscriber is another
+// process, as a user's would be.
 #include "skylane/sim/dds_publisher.hpp"
 
 #include <gtest/gtest.h>

@@ -7,6 +7,8 @@
 #include <limits>
 
 namespace skylane::sim {
+
+using namespace msg;  // the message types (messages.hpp)
 namespace {
 
 TEST(MessageJson, StateHasEveryIdlFieldWithFloatsInShortestForm) {

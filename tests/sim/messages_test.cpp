@@ -4,6 +4,8 @@
 #include <gtest/gtest.h>
 
 namespace skylane::sim {
+
+using namespace msg;  // the message types (messages.hpp)
 namespace {
 
 TEST(Messages, PhaseNamesFollowTheIdlOrder) {

@@ -6,6 +6,8 @@
 #include <sstream>
 
 namespace skylane::sim {
+
+using namespace msg;  // the message types (messages.hpp)
 namespace {
 
 Result<std::vector<TelemetryMsg>> parse(const std::string& text) {

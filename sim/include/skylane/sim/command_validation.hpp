@@ -29,11 +29,12 @@ struct CommandLimits {
 
 // Why `cmd` is rejected ("spawn: origin_lat_deg = 91 is outside [-90, 90]"), or nullopt when it
 // is well formed. Never throws; every input, however hostile, gets an answer.
-std::optional<std::string> command_problem(const CommandMsg& cmd, const CommandLimits& limits = {});
+std::optional<std::string> command_problem(const msg::CommandMsg& cmd,
+                                           const CommandLimits& limits = {});
 
 // The same checks for a zone on its own (a zone-add command's payload, or a scenario zone given
 // in degrees); `field` prefixes the reason ("zone").
-std::optional<std::string> zone_problem(const ZoneMsg& zone, const CommandLimits& limits = {},
+std::optional<std::string> zone_problem(const msg::ZoneMsg& zone, const CommandLimits& limits = {},
                                         const std::string& field = "zone");
 
 }  // namespace skylane::sim

@@ -99,29 +99,29 @@ class DdsBridge {
 
   // --- publishing: false on a DDS error (counted; last_error() says what). Never throws.
   // The state batch is written and then flushed as a whole (one tick's worth).
-  bool publish_states(std::span<const StateMsg> states);
-  bool publish(const StateMsg& state);
-  bool publish(const RouteMsg& route);
+  bool publish_states(std::span<const msg::StateMsg> states);
+  bool publish(const msg::StateMsg& state);
+  bool publish(const msg::RouteMsg& route);
   bool remove_route(std::uint32_t uav_id);  // disposes the instance (flight gone from the run)
-  bool publish(const EventMsg& event);
-  bool publish(const ZoneMsg& zone);
+  bool publish(const msg::EventMsg& event);
+  bool publish(const msg::ZoneMsg& zone);
   bool remove_zone(const std::string& zone_id);  // disposes: late joiners no longer see it
-  bool publish(const StatusMsg& status);
-  bool send(const CommandMsg& command);
-  bool reply(const ReplyMsg& reply);
-  bool publish(const TelemetryMsg& telemetry);
+  bool publish(const msg::StatusMsg& status);
+  bool send(const msg::CommandMsg& command);
+  bool reply(const msg::ReplyMsg& reply);
+  bool publish(const msg::TelemetryMsg& telemetry);
 
   // --- taking: every sample received since the last call, oldest first (empty on error).
-  std::vector<CommandMsg> poll_commands();
-  std::vector<TelemetryMsg> poll_telemetry();
-  std::vector<StateMsg> take_states();
-  std::vector<RouteMsg> take_routes();
-  std::vector<EventMsg> take_events();
-  std::vector<ZoneMsg> take_zones();  // disposed zones come back with removed = true
-  std::vector<StatusMsg> take_status();
-  std::vector<ReplyMsg> take_replies();
-  std::vector<CommandMsg> take_commands() { return poll_commands(); }
-  std::vector<TelemetryMsg> take_telemetry() { return poll_telemetry(); }
+  std::vector<msg::CommandMsg> poll_commands();
+  std::vector<msg::TelemetryMsg> poll_telemetry();
+  std::vector<msg::StateMsg> take_states();
+  std::vector<msg::RouteMsg> take_routes();
+  std::vector<msg::EventMsg> take_events();
+  std::vector<msg::ZoneMsg> take_zones();  // disposed zones come back with removed = true
+  std::vector<msg::StatusMsg> take_status();
+  std::vector<msg::ReplyMsg> take_replies();
+  std::vector<msg::CommandMsg> take_commands() { return poll_commands(); }
+  std::vector<msg::TelemetryMsg> take_telemetry() { return poll_telemetry(); }
 
   // Blocks until one of this bridge's readers has data, or timeout_s passes. True when data.
   bool wait_for_data(double timeout_s);

@@ -18,6 +18,7 @@
 #include "skylane/planner/airspace_spec.hpp"
 #include "skylane/planner/local_frame.hpp"
 #include "skylane/planner/result.hpp"
+#include "skylane/sim/messages.hpp"
 #include "skylane/sim/simulation.hpp"
 
 namespace skylane::traffic {
@@ -35,9 +36,6 @@ struct DdsPublisherOptions {
   int state_every_ticks = 1;   // >= 1
   int status_every_ticks = 1;  // >= 1
 };
-
-// Event kinds the publisher accepts from outside (intrusions, LOST); the values follow the IDL.
-enum class PublishedEvent : std::uint8_t { kConflict, kLoS, kCollision, kIntrusion, kLost };
 
 // Figures of the status message the publisher cannot see in the simulation itself.
 struct StatusExtras {
@@ -70,7 +68,7 @@ class DdsPublisher : public TickHook {
   void zone_removed(const std::string& zone_id);
   // An event from outside the engine (intrusion, lost); returns its event id. `ongoing` events
   // are updated by calling again with the same id (`event_id` != 0).
-  std::uint64_t publish_event(PublishedEvent kind, UavId a, std::uint32_t b,
+  std::uint64_t publish_event(msg::EventKind kind, UavId a, std::uint32_t b,
                               const std::string& other_id, double start_s, double end_s,
                               bool ongoing, const Eigen::Vector3d& where_m,
                               std::uint64_t event_id = 0);

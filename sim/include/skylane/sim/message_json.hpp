@@ -8,13 +8,13 @@
 
 namespace skylane::sim {
 
-nlohmann::json to_json(const StateMsg& m);
-nlohmann::json to_json(const RouteMsg& m);
-nlohmann::json to_json(const EventMsg& m);
-nlohmann::json to_json(const ZoneMsg& m);
-nlohmann::json to_json(const StatusMsg& m);
-nlohmann::json to_json(const CommandMsg& m);
-nlohmann::json to_json(const ReplyMsg& m);
-nlohmann::json to_json(const TelemetryMsg& m);
+nlohmann::json to_json(const msg::StateMsg& m);
+nlohmann::json to_json(const msg::RouteMsg& m);
+nlohmann::json to_json(const msg::EventMsg& m);
+nlohmann::json to_json(const msg::ZoneMsg& m);
+nlohmann::json to_json(const msg::StatusMsg& m);
+nlohmann::json to_json(const msg::CommandMsg& m);
+nlohmann::json to_json(const msg::ReplyMsg& m);
+nlohmann::json to_json(const msg::TelemetryMsg& m);
 
 }  // namespace skylane::sim

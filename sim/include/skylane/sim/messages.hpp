@@ -9,7 +9,10 @@
 #include <string>
 #include <vector>
 
-namespace skylane::sim {
+// Namespace msg: the wire's enums (Phase has the wire-only LOST and EXTERNAL, CommandKind the
+// ground station's requests) are not the engine's sim::Phase and sim::CommandKind (world.hpp,
+// simulation.hpp); both can be seen from one translation unit.
+namespace skylane::sim::msg {
 
 // Where a UAV is in its flight (skylane::Phase). Values match the IDL enumerators' order.
 enum class Phase : std::uint32_t {
@@ -210,4 +213,4 @@ const char* zone_shape_name(ZoneShape s);
 const char* command_kind_name(CommandKind k);  // "spawn", "cancel", "zone-add", ...
 bool command_kind_from_name(const std::string& name, CommandKind& out);
 
-}  // namespace skylane::sim
+}  // namespace skylane::sim::msg

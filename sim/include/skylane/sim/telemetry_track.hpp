@@ -19,9 +19,9 @@ namespace skylane::sim {
 
 // Errors read "track.csv:12:3: lat_deg: '91.5' is outside [-90, 90]" (column is the field's
 // 1-based index on the line).
-Result<std::vector<TelemetryMsg>> read_telemetry_csv(std::istream& in, const std::string& name,
-                                                     std::uint32_t uav_id);
-Result<std::vector<TelemetryMsg>> load_telemetry_csv(const std::filesystem::path& file,
-                                                     std::uint32_t uav_id);
+Result<std::vector<msg::TelemetryMsg>> read_telemetry_csv(std::istream& in, const std::string& name,
+                                                          std::uint32_t uav_id);
+Result<std::vector<msg::TelemetryMsg>> load_telemetry_csv(const std::filesystem::path& file,
+                                                          std::uint32_t uav_id);
 
 }  // namespace skylane::sim
