@@ -3,8 +3,12 @@
 //   BM_StateTick/N            ticks back to back: publish cost per tick, samples/s offered
 //   BM_StateTickPaced/N/ms    ticks paced at a real-time tick period (serve at rate 1)
 //   BM_StateTickDeadReader/N  the subscriber was SIGKILLed: does the writer stall?
+//   BM_StateToGeodetic/N      what the tick thread pays before the hand-over in run / serve: the
+//                             ENU -> WGS84 conversion of every state (dds_wire.cpp, LocalFrame)
 // Counters: delivered = fraction of published samples the subscriber took, delivered_per_s,
-// cost_per_tick_ms, share_of_tick (publishing time / tick period, paced only).
+// cost_per_tick_ms (wall time of publish_states on the tick thread), cpu_per_tick_ms (the whole
+// process: Cyclone's and the bridge's writer threads included), tick_ms (the tick period as
+// measured in this run: wall time / ticks), share_of_tick = cost_per_tick_ms / tick_ms.
 #include <benchmark/benchmark.h>
 #include <fcntl.h>
 #include <signal.h>
@@ -15,17 +19,19 @@
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
 #include <thread>
 #include <vector>
 
+#include "skylane/planner/local_frame.hpp"
 #include "skylane/sim/dds_bridge.hpp"
 
 namespace {
 
 using skylane::sim::DdsBridge;
 using skylane::sim::DdsOptions;
-using skylane::sim::msg::StateMsg;
 using skylane::sim::Topic;
+using skylane::sim::msg::StateMsg;
 
 int g_domain = 0;
 pid_t g_child = -1;
@@ -92,12 +98,19 @@ std::vector<StateMsg> fleet(std::size_t n) {
   return v;
 }
 
+double process_cpu_s() {
+  timespec t{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+}
+
 void run_ticks(benchmark::State& st, double period_ms) {
   const auto n = static_cast<std::size_t>(st.range(0));
   auto states = fleet(n);
   const std::uint64_t before = settle(0);
   std::uint64_t tick = 0;
   double publish_s = 0;
+  const double cpu0 = process_cpu_s();
   const auto t0 = std::chrono::steady_clock::now();
   for (auto _ : st) {
     ++tick;
@@ -115,15 +128,20 @@ void run_ticks(benchmark::State& st, double period_ms) {
       std::this_thread::sleep_until(start + std::chrono::duration<double, std::milli>(period_ms));
     }
   }
+  const double ticks_wall_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const double cpu_s = process_cpu_s() - cpu0;
   const std::uint64_t published = tick * n;
   const std::uint64_t delivered = settle(before + published) - before;
   const double wall_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   st.counters["delivered"] = static_cast<double>(delivered) / static_cast<double>(published);
   st.counters["delivered_per_s"] = static_cast<double>(delivered) / wall_s;
-  st.counters["cost_per_tick_ms"] = 1e3 * publish_s / static_cast<double>(tick);
-  if (period_ms > 0)
-    st.counters["share_of_tick"] = 1e3 * publish_s / static_cast<double>(tick) / period_ms;
+  const double ticks = static_cast<double>(tick);
+  st.counters["cost_per_tick_ms"] = 1e3 * publish_s / ticks;
+  st.counters["cpu_per_tick_ms"] = 1e3 * cpu_s / ticks;
+  st.counters["tick_ms"] = 1e3 * ticks_wall_s / ticks;
+  st.counters["share_of_tick"] = publish_s / ticks_wall_s;
   st.SetItemsProcessed(static_cast<std::int64_t>(published));
 }
 
@@ -138,6 +156,23 @@ void BM_StateTickDeadReader(benchmark::State& st) {
   run_ticks(st, static_cast<double>(st.range(1)));
 }
 
+void BM_StateToGeodetic(benchmark::State& st) {
+  const auto n = static_cast<std::size_t>(st.range(0));
+  const skylane::planner::LocalFrame frame({48.85, 2.35, 35});
+  auto states = fleet(n);
+  for (auto _ : st) {
+    for (std::size_t i = 0; i < n; ++i) {
+      const auto g = frame.to_geodetic({static_cast<double>(i % 1000), static_cast<double>(i), 60});
+      states[i].lat_deg = g.lat_deg;
+      states[i].lon_deg = g.lon_deg;
+      states[i].alt_m = g.alt_m;
+    }
+    benchmark::DoNotOptimize(states.data());
+  }
+  st.SetItemsProcessed(static_cast<std::int64_t>(st.iterations() * n));
+}
+
+BENCHMARK(BM_StateToGeodetic)->Arg(10000)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_StateTick)->Arg(1000)->Arg(10000)->Iterations(30)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_StateTickPaced)
     ->Args({10000, 100})

@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <array>
 #include <chrono>
+#include <condition_variable>
 #include <cstdlib>
 #include <map>
 #include <mutex>
@@ -452,6 +453,64 @@ std::string dds_config_xml(const DdsOptions& o) {
   return xml;
 }
 
+// skylane/uav_state is written on a thread of its own: publish_states() converts the batch into
+// the IDL type in the pending buffer and hands it over, so the caller (the tick thread) pays that
+// copy only, while this thread writes and flushes the batch. Two buffers swap, so nothing is
+// allocated per tick once they have grown. At most one batch waits: when the thread is a whole
+// batch behind, publish_states() waits for it, so no sample is ever dropped.
+struct StateWriter {
+  std::mutex mutex;
+  std::condition_variable cv;
+  std::vector<skylane_UavState> pending, writing;
+  bool has_pending = false, busy = false, stop = false;
+  std::uint64_t errors = 0;  // write failures not yet reported to the bridge
+  std::string last_error;
+  std::thread thread;
+
+  void run(dds_entity_t writer) {
+    std::unique_lock<std::mutex> lock(mutex);
+    for (;;) {
+      cv.wait(lock, [&] { return has_pending || stop; });
+      if (!has_pending) return;  // stopped with nothing left to write
+      std::swap(pending, writing);
+      has_pending = false;
+      busy = true;
+      lock.unlock();
+      cv.notify_all();
+      std::uint64_t failed = 0;
+      dds_return_t bad = 0;
+      for (const skylane_UavState& sample : writing) {
+        const dds_return_t rc = dds_write(writer, &sample);
+        if (rc < 0) {
+          ++failed;
+          bad = rc;
+        }
+      }
+      dds_write_flush(writer);
+      lock.lock();
+      busy = false;
+      if (failed > 0) {
+        errors += failed;
+        last_error = rc_text("dds_write", Topic::kUavState, bad);
+      }
+      cv.notify_all();
+    }
+  }
+  // Writes what is pending, then ends the thread.
+  void shutdown() {
+    {
+      std::lock_guard<std::mutex> lock(mutex);
+      stop = true;
+    }
+    cv.notify_all();
+    if (thread.joinable()) thread.join();
+  }
+  void wait_idle() {
+    std::unique_lock<std::mutex> lock(mutex);
+    cv.wait(lock, [&] { return !has_pending && !busy; });
+  }
+};
+
 struct DdsBridge::Impl {
   DdsOptions options;
   int domain_id = 0;
@@ -466,8 +525,10 @@ struct DdsBridge::Impl {
   std::vector<skylane_UavState> state_scratch;
   std::vector<skylane_Waypoint> waypoint_scratch;
   std::vector<skylane_LatLon> vertex_scratch;
+  StateWriter state_writer;
 
   ~Impl() {
+    state_writer.shutdown();  // the last batch goes out before the writer is deleted
     if (participant > 0) dds_delete(participant);  // deletes topics, writers, readers, waitset
     if (!own_domain) return;
     auto& reg = domain_registry();
@@ -621,13 +682,23 @@ bool DdsBridge::dispose_flush(int writer, const void* key_sample, Topic t) {
 
 bool DdsBridge::publish_states(std::span<const StateMsg> states) {
   SKYLANE_REQUIRE_WRITER(Topic::kUavState);
+  StateWriter& w = impl_->state_writer;
+  std::unique_lock<std::mutex> lock(w.mutex);
+  if (!w.thread.joinable()) w.thread = std::thread([&w, wr] { w.run(wr); });
+  w.cv.wait(lock, [&] { return !w.has_pending; });
+  w.pending.resize(states.size());
+  for (std::size_t i = 0; i < states.size(); ++i) w.pending[i] = to_dds(states[i]);
+  w.has_pending = true;
+  // Failures of earlier batches (the thread's) are reported here, on the caller's thread.
   bool ok = true;
-  for (const auto& m : states) {
-    const skylane_UavState s = to_dds(m);
-    const dds_return_t rc = dds_write(wr, &s);
-    if (rc < 0) ok = fail("dds_write", Topic::kUavState, rc);
+  if (w.errors > 0) {
+    errors_ += w.errors;
+    last_error_ = w.last_error;
+    w.errors = 0;
+    ok = false;
   }
-  dds_write_flush(wr);
+  lock.unlock();
+  w.cv.notify_all();
   return ok;
 }
 
@@ -809,6 +880,7 @@ bool DdsBridge::wait_for_data(double timeout_s) {
 }
 
 bool DdsBridge::wait_for_acks(Topic t, double timeout_s) {
+  if (t == Topic::kUavState) impl_->state_writer.wait_idle();  // handed over is not yet sent
   const dds_entity_t wr = impl_->writers[idx(t)];
   if (wr <= 0)
     return fail("dds_wait_for_acks (no writer for this topic)", t,

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cstdlib>
 #include <limits>
 
@@ -40,7 +41,10 @@ std::unique_ptr<DdsBridge> open_or_die(DdsOptions o) {
 template <class Take>
 auto collect(DdsBridge& b, std::size_t n, Take take) {
   decltype(take()) all;
-  for (int i = 0; i < 100 && all.size() < n; ++i) {
+  // Up to 10 s: wait_for_data() returns at once while another reader holds samples, and states
+  // are written by the bridge's own thread after publish_states() returned.
+  const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+  while (all.size() < n && std::chrono::steady_clock::now() < end) {
     b.wait_for_data(0.1);
     auto got = take();
     all.insert(all.end(), got.begin(), got.end());

@@ -98,7 +98,10 @@ class DdsBridge {
   DdsBridge& operator=(const DdsBridge&) = delete;
 
   // --- publishing: false on a DDS error (counted; last_error() says what). Never throws.
-  // The state batch is written and then flushed as a whole (one tick's worth).
+  // The state batch is copied and handed to the bridge's writer thread, which writes it and
+  // flushes it as a whole (one tick's worth); the call waits only when the thread is still a
+  // whole batch behind (no sample is dropped). A write failure of the thread is returned (false)
+  // by the next call; wait_for_acks(kUavState) first waits for the thread.
   bool publish_states(std::span<const msg::StateMsg> states);
   bool publish(const msg::StateMsg& state);
   bool publish(const msg::RouteMsg& route);
