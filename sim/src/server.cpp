@@ -25,9 +25,8 @@
 #include "skylane/sim/dds_publisher.hpp"
 #include "skylane/sim/report.hpp"
 #include "skylane/sim/simulation.hpp"
+#include "skylane/sim/traffic_layer.hpp"
 #include "skylane/sim/zone_replan.hpp"
-#include "skylane/traffic/conflict_detector.hpp"
-#include "skylane/traffic/event_tracker.hpp"
 
 namespace skylane::sim {
 
@@ -36,7 +35,6 @@ namespace {
 using Clock = std::chrono::steady_clock;
 constexpr std::size_t kMaxExternalUavs = 10000;
 using wire::Request;
-using wire::RequestKind;
 
 double seconds_since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
@@ -76,23 +74,6 @@ class ServerPlanner {
   std::string name_;
 };
 
-// Conflict and LoS detection over every UAV in the air, external ones included (kTraffic stage):
-// the events the publisher reports and the status counts.
-class ConflictHook : public TickHook {
- public:
-  explicit ConflictHook(const traffic::SeparationSpec& sep) : detector_(sep), tracker_(sep) {}
-  void on_tick(const TickView& v, Simulation&) override {
-    traffic::TrafficView t{v.pos_m, v.vel_mps, v.ids, {}};
-    tracker_.update(v.t_s, detector_.detect(t));
-  }
-  const traffic::EventTracker& tracker() const { return tracker_; }
-  traffic::EventTracker& tracker() { return tracker_; }
-
- private:
-  traffic::GridConflictDetector detector_;
-  traffic::EventTracker tracker_;
-};
-
 struct FlightInfo {
   Eigen::Vector2d destination_m{0, 0};
   double speed_mps = 10;
@@ -119,10 +100,12 @@ class Server {
         sim_(make_sim_config(sc), sc.airspace.buildings),
         pub_(std::move(pub)),
         planner_(air_, sc.fleet.planner),
-        conflicts_(sc.separation) {
-    sim_.add_hook(HookStage::kTraffic, &conflicts_);
+        traffic_(make_traffic_layer(sc, air_, {})) {
+    // The same traffic layer as `skylane run`: conflicts and events over every UAV in the air,
+    // and circular avoidance of the others, external and LOST ones included (traffic_layer.hpp).
+    sim_.add_hook(HookStage::kTraffic, traffic_.get());
     sim_.add_hook(HookStage::kMetrics, pub_.get());
-    pub_->watch(&conflicts_.tracker());
+    pub_->watch(&traffic_->tracker());
     pub_->publish_zones(air_.spec());
     pub_->set_zones_in_force(static_cast<std::uint32_t>(air_.spec().zones.size()));
     rate_ = opt.realtime ? opt.rate : 0.0;
@@ -130,7 +113,7 @@ class Server {
 
   ServeSummary run();
   Simulation& sim() { return sim_; }
-  traffic::EventTracker& tracker() { return conflicts_.tracker(); }
+  TrafficLayer& traffic() { return *traffic_; }
   double wall_s() const { return seconds_since(start_); }
 
  private:
@@ -151,7 +134,7 @@ class Server {
   Simulation sim_;
   std::unique_ptr<DdsPublisher> pub_;
   ServerPlanner planner_;
-  ConflictHook conflicts_;
+  std::unique_ptr<TrafficLayer> traffic_;
   std::vector<FlightInfo> flights_;               // by id
   std::map<std::uint32_t, UavId> telemetry_ids_;  // telemetry uav_id -> flight id
   ServeSummary summary_;
@@ -201,6 +184,7 @@ std::string Server::spawn(const Request& r, CommandLogEntry& log) {
   f.planned_length_m = route.length_m;
   f.external = r.external;
   const UavId id = sim_.add_flight(f);
+  traffic_->set_cruise(id, speed);
   FlightInfo info;
   info.destination_m = r.destination_m;
   info.speed_mps = speed;
@@ -299,9 +283,9 @@ void Server::replan_for_zone(const std::string& zone_id) {
 
 std::string Server::check_and_apply(const Request& r, CommandLogEntry& log) {
   switch (r.kind) {
-    case RequestKind::kSpawn:
+    case msg::CommandKind::kSpawn:
       return spawn(r, log);
-    case RequestKind::kCancel: {
+    case msg::CommandKind::kCancel: {
       log.uav_id = r.uav_id;
       if (r.uav_id >= sim_.flight_count())
         return "cancel: unknown uav_id " + std::to_string(r.uav_id);
@@ -313,33 +297,33 @@ std::string Server::check_and_apply(const Request& r, CommandLogEntry& log) {
       sim_.queue(make_command(sim_.tick(), r.uav_id, CommandKind::kAbort));
       return {};
     }
-    case RequestKind::kZoneAdd:
+    case msg::CommandKind::kZoneAdd:
       return zone_add(r, log);
-    case RequestKind::kZoneRemove:
+    case msg::CommandKind::kZoneRemove:
       return zone_remove(r, log);
-    case RequestKind::kPause:
+    case msg::CommandKind::kPause:
       if (paused_) return "pause: already paused";
       paused_ = true;
       step_budget_ = 0;
       return {};
-    case RequestKind::kResume:
+    case msg::CommandKind::kResume:
       if (!paused_) return "resume: not paused";
       paused_ = false;
       pace_wall0_ = Clock::now();
       pace_sim0_ = sim_.time_s();
       return {};
-    case RequestKind::kStep:
+    case msg::CommandKind::kStep:
       if (!paused_) return "step: the server is not paused";
       step_budget_ += r.step_ticks;
       log.detail = std::to_string(r.step_ticks) + " ticks";
       return {};
-    case RequestKind::kSetRate:
+    case msg::CommandKind::kSetRate:
       rate_ = r.rate;
       pace_wall0_ = Clock::now();
       pace_sim0_ = sim_.time_s();
       log.detail = "rate " + std::to_string(r.rate);
       return {};
-    case RequestKind::kShutdown:
+    case msg::CommandKind::kShutdown:
       shutdown_ = true;
       return {};
   }
@@ -397,7 +381,7 @@ void Server::handle_telemetry() {
     pub_->set_lost(id, true);
     const Eigen::Vector3d where = f.fix_pos_m;
     // Kept as an obstacle where it was last seen (below: zero velocity, every tick).
-    pub_->publish_event(PublishedEvent::kLost, id, 0xFFFFFFFFu, "", t, t, false, where);
+    pub_->publish_event(msg::EventKind::kLost, id, 0xFFFFFFFFu, "", t, t, false, where);
   }
   // Every tick, each external UAV is put where its last fix says it is now: the fix moved on by
   // its velocity for the wall time since (the drone flies in real time whatever the sim's pace),
@@ -452,7 +436,7 @@ ServeSummary Server::run() {
       log.tick = tick;
       log.request_id = r.request_id;
       log.client = r.client;
-      log.kind = wire::request_kind_name(r.kind);
+      log.kind = msg::command_kind_name(r.kind);
       const std::string problem = check_and_apply(r, log);
       log.accepted = problem.empty();
       log.reason = log.accepted ? "accepted" : problem;
@@ -507,10 +491,11 @@ Result<ServeSummary> serve(const Scenario& scenario, const ServeOptions& options
   outcome.finished = sim.all_final();
   outcome.wall_s = server->wall_s();
   RunReport report = make_report(sim, outcome, scenario.name, scenario.seed);
-  server->tracker().finish(sim.time_s());
-  report.conflicts = server->tracker().counters().conflicts;
-  report.los = server->tracker().counters().los;
-  report.severe_los = server->tracker().counters().severe_los;
+  server->traffic().finish(sim.time_s());
+  const auto& counts = server->traffic().tracker().counters();
+  report.conflicts = counts.conflicts;
+  report.los = counts.los;
+  report.severe_los = counts.severe_los;
   nlohmann::ordered_json j = nlohmann::ordered_json::parse(to_json(report));
   nlohmann::ordered_json cmds = nlohmann::ordered_json::array();
   for (const CommandLogEntry& c : summary.commands)

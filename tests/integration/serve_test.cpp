@@ -21,6 +21,8 @@
 #include "skylane/sim/dds_bridge.hpp"
 
 namespace skylane::sim {
+
+using namespace msg;  // the message types (messages.hpp)
 namespace {
 
 using test::ChildProcess;
@@ -444,6 +446,109 @@ TEST_F(Serve, ReplayedTelemetryIsAnExternalUavAndADeviationReplans) {
   };
   EXPECT_TRUE(wait_until(lost));
   shutdown();
+}
+
+TEST_F(Serve, SimulatedFlightAvoidsAnExternalUavOnItsReplayedTrack) {
+  // Paced at 10x, the telemetry replayed at 10x: the external drone's track time runs with the
+  // sim's time.
+  start(kScenario, {"--realtime", "--rate", "10", "--telemetry-timeout", "2"});
+  // A recorded track: a drone at the cruise height (35 m) crossing the line y = 0 at x = 0 from
+  // the north at 0.4 m/s for 150 s, a fix a second (then LOST, an obstacle where it stopped).
+  const auto csv = dir_ / "crossing.csv";
+  {
+    std::ofstream out(csv);
+    out << "time_s,lat_deg,lon_deg,alt_m,heading_deg,ground_speed_mps,vertical_speed_mps\n";
+    out.precision(12);
+    for (int k = 0; k <= 150; ++k) {
+      const auto g = frame_->to_geodetic({0.0, 20.0 - 0.4 * k, 35.0});
+      out << k << "," << g.lat_deg << "," << g.lon_deg << "," << g.alt_m << ",180,0.4,0\n";
+    }
+  }
+  ChildProcess replay({"replay-telemetry", csv.string(), "--uav-id", "77", "--speedup", "10",
+                       "--domain", std::to_string(domain_), "--dds-partition",
+                       test::private_dds_partition()});
+  ASSERT_TRUE(replay.started());
+  // The drone is in the server's sky before the simulated flight departs.
+  std::uint32_t ext = 0xFFFFFFFFu;
+  ASSERT_TRUE(wait_until([&] {
+    for (const auto& s : states_)
+      if (s.phase == Phase::kExternal) ext = s.uav_id;
+    return ext != 0xFFFFFFFFu;
+  })) << "the replayed drone never appeared";
+  // A simulated flight along y = 0 from west to east: its route crosses the drone's track.
+  const ReplyMsg r = send(spawn({-200, 0}, {200, 0}));
+  ASSERT_TRUE(r.accepted) << r.reason;
+  auto landed = [&] {
+    for (const auto& s : states_)
+      if (s.uav_id == r.uav_id && s.phase == Phase::kLanded) return true;
+    return false;
+  };
+  ASSERT_TRUE(wait_until(landed, 60.0)) << states_.size() << " states, no LANDED";
+  // AVOIDING seen on skylane/uav_state; the distance between the two at every tick both were
+  // seen stays above the collision distance (two UAV radii, 0.5 m each: the scenario's model).
+  bool avoiding = false;
+  std::map<std::uint64_t, Eigen::Vector3d> own, other;
+  for (const auto& s : states_) {
+    if (s.uav_id == r.uav_id) {
+      avoiding = avoiding || s.phase == Phase::kAvoiding;
+      own[s.tick] = enu(s);
+    } else if (s.uav_id == ext) {
+      other[s.tick] = enu(s);
+    }
+  }
+  EXPECT_TRUE(avoiding) << "the flight never entered AVOIDING";
+  double closest = std::numeric_limits<double>::infinity();
+  int pairs = 0;
+  for (const auto& [tick, p] : own) {
+    auto it = other.find(tick);
+    if (it == other.end()) continue;
+    ++pairs;
+    closest = std::min(closest, (p - it->second).norm());
+  }
+  EXPECT_GT(pairs, 10) << "too few ticks with both states";
+  EXPECT_GT(closest, 2 * 0.5);
+  const auto rep = shutdown();
+  EXPECT_EQ(rep.at("counts").at("landed"), 1);
+  EXPECT_EQ(rep.at("counts").at("crashed"), 0);
+}
+
+// A reliable subscriber SIGKILLed mid-run stays matched until its lease expires (Cyclone's
+// default: 10 s); all that time the server must keep its pace (status ticks advancing at the
+// target rate) and still shut down cleanly.
+TEST_F(Serve, KilledSubscriberDoesNotSlowOrStallTheServer) {
+  const double rate = 5, dt_s = 0.1;  // 50 ticks a wall second
+  start(kScenario, {"--realtime", "--rate", "5"});
+  // External flights without telemetry stay in the air: 20 states published every tick.
+  for (int k = 0; k < 20; ++k)
+    ASSERT_TRUE(send(spawn({-250.0 + 25 * k, -100}, {-250.0 + 25 * k, 100}, true)).accepted);
+  // Ticks a wall second over `window_s`, from the status samples.
+  auto tick_rate = [&](double window_s) {
+    drain();
+    const std::uint64_t t0 = status_.empty() ? 0 : status_.back().tick;
+    const auto w0 = std::chrono::steady_clock::now();
+    wait_until([] { return false; }, window_s);
+    const double wall =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
+    return static_cast<double>(status_.back().tick - t0) / wall;
+  };
+  ChildProcess victim({"echo", "uav_state", "--timeout", "60", "--domain", std::to_string(domain_),
+                       "--dds-partition", test::private_dds_partition()});
+  ASSERT_TRUE(victim.started());
+  const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(kWait);
+  while (victim.lines().empty() && std::chrono::steady_clock::now() < end) victim.drain(50);
+  ASSERT_FALSE(victim.lines().empty()) << "the subscriber received nothing before being killed";
+  const double before = tick_rate(1.5);
+  victim.terminate(SIGKILL);
+  ASSERT_EQ(victim.wait(kWait), 128 + SIGKILL);
+  const double after = tick_rate(3.0);  // well inside the dead reader's lease
+  const double expected = rate / dt_s;
+  // Paced: never faster than the target; a loaded 2-core machine may lag a little, a writer
+  // blocked on the dead reader would lag by its whole blocking time (seconds).
+  EXPECT_GT(after, 0.6 * expected) << "before the kill " << before << " ticks/s";
+  EXPECT_GT(after, 0.6 * before);
+  EXPECT_LT(after, 1.1 * expected);
+  const auto rep = shutdown();
+  EXPECT_EQ(rep.at("counts").at("flights"), 20);
 }
 
 }  // namespace
