@@ -73,8 +73,9 @@ void BM_Grid(benchmark::State& st) {
   st.counters["entries"] = static_cast<double>(det.stats().entries);
 }
 BENCHMARK(BM_Grid)
-    ->ArgsProduct({{1000, 4000, 16000, 64000}, {4}, {0}, {0}})
+    ->ArgsProduct({{1000, 4000, 16000, 64000}, {2, 4}, {0}, {0}})
     ->ArgsProduct({{16000}, {2, 8}, {0, 96}, {0, 16}})
+    ->ArgsProduct({{16000}, {1, 3}, {64, 128}, {0}})
     ->Unit(benchmark::kMillisecond);
 
 // The same traffic density as 1,000 UAVs in the 2 km city (250 per km^2): the area grows with N.

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <limits>
 
 namespace skylane::traffic {
@@ -142,11 +143,144 @@ std::span<const Conflict> BruteForceConflictDetector::detect(const TrafficView& 
 GridConflictDetector::GridConflictDetector(SeparationSpec sep, GridOptions opt)
     : sep_(sep), opt_(opt) {
   opt_.time_slices = std::max(1, opt_.time_slices);
+  opt_.threads = std::max(1, opt_.threads);
+  if (opt_.threads > 1) pool_ = std::make_unique<WorkerPool>(opt_.threads);
+}
+
+GridConflictDetector::~GridConflictDetector() = default;
+
+namespace {
+
+// Entry classes per cell: bit 0/1/2 set when the box started in an earlier cell along x/y/z.
+constexpr std::uint32_t kClasses = 8;
+// The pairs of different classes with no common bit (class 0 also pairs with itself).
+constexpr std::pair<std::uint32_t, std::uint32_t> kPairings[] = {
+    {0, 1}, {0, 2}, {0, 3}, {0, 4}, {0, 5}, {0, 6}, {0, 7},
+    {1, 2}, {1, 4}, {1, 6}, {2, 4}, {2, 5}, {3, 4}};
+
+// The cell of a coordinate (relative to the grid origin), clamped into [0, count). Monotone in x,
+// and the one function used for the boxes' cell ranges and for the reference points, so that the
+// reference point of two overlapping boxes always falls in a cell both boxes were binned into.
+inline std::uint32_t bin_of(float x, float inv_cell, std::size_t count) {
+  const float f = std::floor(x * inv_cell);
+  if (!(f > 0)) return 0;
+  const float top = static_cast<float>(count - 1);
+  return static_cast<std::uint32_t>(f < top ? f : top);
+}
+
+inline bool boxes_overlap(const float* alo, const float* ahi, const float* blo, const float* bhi) {
+  return (alo[0] <= bhi[0]) & (ahi[0] >= blo[0]) & (alo[1] <= bhi[1]) & (ahi[1] >= blo[1]) &
+         (alo[2] <= bhi[2]) & (ahi[2] >= blo[2]);
+}
+
+}  // namespace
+
+void GridConflictDetector::scan_slice(std::size_t k, const TrafficView& t, Scan& out) {
+  const std::size_t K = static_cast<std::size_t>(opt_.time_slices);
+  const std::size_t m = slots_.size();
+  const std::size_t volume = nx_ * ny_ * nz_;
+  const std::size_t n_groups = volume * kClasses;
+  // Two passes over the UAVs' boxes of this slice: count the (cell, class) groups, then fill
+  // them (a counting sort; items of a group stay in ascending UAV order). The class of an entry
+  // says on which axes its box started in an earlier cell.
+  const auto for_each_entry = [&](auto&& f) {
+    for (std::size_t a = 0; a < m; ++a) {
+      const Box& box = box_[a * K + k];
+      std::uint32_t b0[3], b1[3];
+      for (int ax = 0; ax < 3; ++ax) {
+        const float inv = ax < 2 ? inv_cell_h_ : inv_cell_v_;
+        const std::size_t cnt = ax == 0 ? nx_ : ax == 1 ? ny_ : nz_;
+        b0[ax] = bin_of(box.lo[ax], inv, cnt);
+        b1[ax] = bin_of(box.hi[ax], inv, cnt);
+      }
+      for (std::uint32_t iz = b0[2]; iz <= b1[2]; ++iz)
+        for (std::uint32_t iy = b0[1]; iy <= b1[1]; ++iy)
+          for (std::uint32_t ix = b0[0]; ix <= b1[0]; ++ix) {
+            const std::uint32_t cls =
+                (ix != b0[0] ? 1u : 0u) | (iy != b0[1] ? 2u : 0u) | (iz != b0[2] ? 4u : 0u);
+            f(static_cast<std::uint32_t>(a),
+              static_cast<std::uint32_t>(((iz * ny_ + iy) * nx_ + ix) * kClasses + cls), box);
+          }
+    }
+  };
+  auto& begin = out.cell_begin;
+  begin.assign(n_groups + 1, 0);
+  std::size_t n_entries = 0;
+  for_each_entry([&](std::uint32_t, std::uint32_t g, const Box&) {
+    ++begin[g + 1];
+    ++n_entries;
+  });
+  for (std::size_t g = 0; g < n_groups; ++g) begin[g + 1] += begin[g];
+  out.entries += n_entries;
+  for (auto& v : out.cell_box) v.resize(n_entries);
+  out.cell_uav.resize(n_entries);
+  // begin[g] is the fill cursor, restored by shifting afterwards.
+  for_each_entry([&](std::uint32_t a, std::uint32_t g, const Box& box) {
+    const std::uint32_t q = begin[g]++;
+    for (int c = 0; c < 3; ++c) {
+      out.cell_box[c][q] = box.lo[c];
+      out.cell_box[c + 3][q] = box.hi[c];
+    }
+    out.cell_uav[q] = a;
+  });
+  for (std::size_t g = n_groups; g > 0; --g) begin[g] = begin[g - 1];
+  begin[0] = 0;
+
+  // Tests item i against the items [jb, je) of the same cell and sends the overlapping pairs that
+  // do not overlap in an earlier slice to the narrow phase.
+  const auto test = [&](std::uint32_t i, std::uint32_t jb, std::uint32_t je) {
+    const float lo[3] = {out.cell_box[0][i], out.cell_box[1][i], out.cell_box[2][i]};
+    const float hi[3] = {out.cell_box[3][i], out.cell_box[4][i], out.cell_box[5][i]};
+    const std::uint32_t cnt = je - jb;
+    if (out.hits.size() < cnt) {
+      out.hits.resize(cnt);
+      out.hit_index.resize(cnt);
+    }
+    // Overlap flags (a vectorisable loop), then a branch-free compaction of the hits.
+    overlap_mask(out.cell_box, jb, je, lo, hi, out.hits.data());
+    out.visits += cnt;
+    std::uint32_t n_hit = 0;
+    for (std::uint32_t h = 0; h < cnt; ++h) {
+      out.hit_index[n_hit] = h;
+      n_hit += out.hits[h];
+    }
+    const std::uint32_t a = out.cell_uav[i];
+    const Box* boxes_a = &box_[a * K];
+    for (std::uint32_t q = 0; q < n_hit; ++q) {
+      const std::uint32_t b = out.cell_uav[jb + out.hit_index[q]];
+      // Only in the first slice where the two boxes overlap.
+      const Box* boxes_b = &box_[b * K];
+      bool earlier = false;
+      for (std::size_t kk = 0; kk < k && !earlier; ++kk)
+        earlier = boxes_overlap(boxes_a[kk].lo, boxes_a[kk].hi, boxes_b[kk].lo, boxes_b[kk].hi);
+      if (earlier) continue;
+      ++out.candidates;
+      // Lower slot first, exactly as the all-pairs detector evaluates the pair.
+      const bool fwd = slots_[a] < slots_[b];
+      const std::uint32_t lo_a = fwd ? a : b, hi_a = fwd ? b : a;
+      PairGeometry g;
+      if (narrow_phase(pos_[lo_a], vel_[lo_a], pos_[hi_a], vel_[hi_a], sep_, g)) {
+        const std::uint32_t s0 = slots_[lo_a], s1 = slots_[hi_a];
+        out.found.push_back({s0, s1, t.ids[s0], t.ids[s1], g});
+      }
+    }
+  };
+  // A pair is examined in the cell of its reference point (the lower corner of the two boxes'
+  // intersection), i.e. where, on every axis, at least one of the two boxes starts: classes with
+  // no common bit. Class 0 pairs with itself; the other pairings are between two classes.
+  for (std::size_t c = 0; c < volume; ++c) {
+    const std::uint32_t* group = &begin[c * kClasses];  // kClasses + 1 bounds
+    if (group[kClasses] - group[0] < 2) continue;
+    for (std::uint32_t i = group[0]; i + 1 < group[1]; ++i) test(i, i + 1, group[1]);
+    for (const auto& [ca, cb] : kPairings) {
+      if (group[ca] == group[ca + 1] || group[cb] == group[cb + 1]) continue;
+      for (std::uint32_t i = group[ca]; i < group[ca + 1]; ++i) test(i, group[cb], group[cb + 1]);
+    }
+  }
 }
 
 std::span<const Conflict> GridConflictDetector::detect(const TrafficView& t) {
   out_.clear();
-  found_.clear();
   stats_ = {};
   slots_.clear();
   const std::size_t n = t.size();
@@ -162,10 +296,11 @@ std::span<const Conflict> GridConflictDetector::detect(const TrafficView& t) {
   stats_.active = m;
   if (m < 2 || !valid_zone(sep_)) return out_;
 
-  const int K = opt_.time_slices;
+  const std::size_t K = static_cast<std::size_t>(opt_.time_slices);
   const double T = std::max(0.0, sep_.lookahead_s);
-  const double dt_slice = T / K;
-  // Outward slack so that rounding in the narrow phase can never find a pair the bins missed.
+  const double dt_slice = T / static_cast<double>(K);
+  // Outward slack so that rounding in the narrow phase (and the float boxes) can never find a
+  // pair the bins missed.
   const auto slack = [](double x) { return 1e-3 + 1e-6 * std::abs(x); };
   const double half_h = 0.5 * sep_.rpz_m, half_v = 0.5 * sep_.hpz_m;
 
@@ -182,25 +317,23 @@ std::span<const Conflict> GridConflictDetector::detect(const TrafficView& t) {
 
   double cell_h = opt_.cell_h_m > 0 ? opt_.cell_h_m : sep_.rpz_m + vmax_h * dt_slice + 0.01;
   double cell_v = opt_.cell_v_m > 0 ? opt_.cell_v_m : sep_.hpz_m;
-  std::size_t nx = 0, ny = 0, nz = 0;
   for (;;) {
-    nx = static_cast<std::size_t>((hi.x() - lo.x()) / cell_h) + 1;
-    ny = static_cast<std::size_t>((hi.y() - lo.y()) / cell_h) + 1;
-    nz = static_cast<std::size_t>((hi.z() - lo.z()) / cell_v) + 1;
-    const double cells = static_cast<double>(nx) * ny * nz * K;
+    nx_ = static_cast<std::size_t>((hi.x() - lo.x()) / cell_h) + 1;
+    ny_ = static_cast<std::size_t>((hi.y() - lo.y()) / cell_h) + 1;
+    nz_ = static_cast<std::size_t>((hi.z() - lo.z()) / cell_v) + 1;
+    const double cells = static_cast<double>(nx_) * ny_ * nz_ * K;
     if (cells <= static_cast<double>(opt_.max_cells)) break;
     const double grow = std::cbrt(cells / static_cast<double>(opt_.max_cells)) * 1.01;
     cell_h *= grow;
     cell_v *= grow;
   }
-  const std::size_t n_cells = nx * ny * nz * static_cast<std::size_t>(K);
+  inv_cell_h_ = static_cast<float>(1.0 / cell_h);
+  inv_cell_v_ = static_cast<float>(1.0 / cell_v);
+  const std::size_t volume = nx_ * ny_ * nz_;
+  const std::size_t n_cells = volume * K;
   stats_.cells = n_cells;
   stats_.cell_h_m = cell_h;
   stats_.cell_v_m = cell_v;
-  const auto bin = [](double x, double cell, std::size_t count) {
-    const double f = std::floor(x / cell);
-    return static_cast<std::size_t>(std::clamp(f, 0.0, static_cast<double>(count - 1)));
-  };
 
   // Spatial order: the UAVs sorted by the cell of their current position (ties by slot), so that
   // consecutive UAVs touch neighbouring cell lists and states (cache locality). The output is
@@ -209,8 +342,10 @@ std::span<const Conflict> GridConflictDetector::detect(const TrafficView& t) {
   for (std::size_t a = 0; a < m; ++a) {
     const Eigen::Vector3d& p = t.pos_m[slots_[a]];
     const std::uint64_t c =
-        (bin(p.z() - lo.z(), cell_v, nz) * ny + bin(p.y() - lo.y(), cell_h, ny)) * nx +
-        bin(p.x() - lo.x(), cell_h, nx);
+        (std::uint64_t{bin_of(static_cast<float>(p.z() - lo.z()), inv_cell_v_, nz_)} * ny_ +
+         bin_of(static_cast<float>(p.y() - lo.y()), inv_cell_h_, ny_)) *
+            nx_ +
+        bin_of(static_cast<float>(p.x() - lo.x()), inv_cell_h_, nx_);
     order_key_[a] = (c << 32) | slots_[a];
   }
   std::sort(order_key_.begin(), order_key_.end());
@@ -222,118 +357,76 @@ std::span<const Conflict> GridConflictDetector::detect(const TrafficView& t) {
     vel_[a] = t.vel_mps[slots_[a]];
   }
 
-  // Entries: each UAV's slice boxes, binned.
-  entry_begin_.assign(m + 1, 0);
-  entry_cell_.clear();
-  entry_box_.clear();
+  // Each UAV's slice boxes (float, rounded out by the slack).
+  box_.resize(m * K);
   for (std::size_t a = 0; a < m; ++a) {
-    entry_begin_[a] = static_cast<std::uint32_t>(entry_cell_.size());
     const Eigen::Vector3d& p = pos_[a];
     const Eigen::Vector3d& v = vel_[a];
-    for (int k = 0; k < K; ++k) {
-      const Eigen::Vector3d q0 = p + v * (dt_slice * k), q1 = p + v * (dt_slice * (k + 1));
-      std::size_t b0[3], b1[3];
-      Box box{};
+    for (std::size_t k = 0; k < K; ++k) {
+      const double t0 = dt_slice * static_cast<double>(k);
+      const double t1 = dt_slice * static_cast<double>(k + 1);
+      Box& box = box_[a * K + k];
       for (int ax = 0; ax < 3; ++ax) {
+        const double q0 = p[ax] + v[ax] * t0, q1 = p[ax] + v[ax] * t1;
         const double half = ax < 2 ? half_h : half_v;
-        const double cmin = std::min(q0[ax], q1[ax]), cmax = std::max(q0[ax], q1[ax]);
-        // Relative to the grid origin; the slack (>= 16 float ulps) also covers the rounding of
-        // the float copy kept for the overlap test.
-        const double rmin = cmin - lo[ax], rmax = cmax - lo[ax];
-        const double bmin = rmin - half - slack(rmin), bmax = rmax + half + slack(rmax);
-        const double cell = ax < 2 ? cell_h : cell_v;
-        const std::size_t cnt = ax == 0 ? nx : ax == 1 ? ny : nz;
-        b0[ax] = bin(bmin, cell, cnt);
-        b1[ax] = bin(bmax, cell, cnt);
-        box.lo[ax] = static_cast<float>(bmin);
-        box.hi[ax] = static_cast<float>(bmax);
-      }
-      for (std::size_t iz = b0[2]; iz <= b1[2]; ++iz)
-        for (std::size_t iy = b0[1]; iy <= b1[1]; ++iy)
-          for (std::size_t ix = b0[0]; ix <= b1[0]; ++ix) {
-            entry_cell_.push_back(static_cast<std::uint32_t>(
-                ((static_cast<std::size_t>(k) * nz + iz) * ny + iy) * nx + ix));
-            entry_box_.push_back(box);
-          }
-    }
-  }
-  entry_begin_[m] = static_cast<std::uint32_t>(entry_cell_.size());
-  const std::size_t n_entries = entry_cell_.size();
-  stats_.entries = n_entries;
-
-  // Counting sort of the entries by cell; items inside a cell stay in ascending UAV order.
-  cell_begin_.assign(n_cells + 1, 0);
-  for (std::uint32_t c : entry_cell_) ++cell_begin_[c + 1];
-  for (std::size_t c = 0; c < n_cells; ++c) cell_begin_[c + 1] += cell_begin_[c];
-  for (auto& v : cell_box_) v.resize(n_entries);
-  cell_uav_.resize(n_entries);
-  entry_pos_.resize(n_entries);
-  // cell_begin_[c] is used as the fill cursor, then restored by shifting.
-  for (std::size_t a = 0; a < m; ++a) {
-    for (std::uint32_t e = entry_begin_[a]; e < entry_begin_[a + 1]; ++e) {
-      const std::uint32_t q = cell_begin_[entry_cell_[e]]++;
-      for (int c = 0; c < 3; ++c) {
-        cell_box_[c][q] = entry_box_[e].lo[c];
-        cell_box_[c + 3][q] = entry_box_[e].hi[c];
-      }
-      cell_uav_[q] = static_cast<std::uint32_t>(a);
-      entry_pos_[e] = q;
-    }
-  }
-  for (std::size_t c = n_cells; c > 0; --c) cell_begin_[c] = cell_begin_[c - 1];
-  cell_begin_[0] = 0;
-
-  // Candidate pairs a < b sharing a cell with overlapping slice boxes, each evaluated once.
-  mark_.assign(m, 0);
-  std::size_t candidates = 0, visits = 0;
-  for (std::size_t a = 0; a < m; ++a) {
-    const std::uint32_t sa = slots_[a];
-    const std::uint32_t tag = static_cast<std::uint32_t>(a) + 1;
-    for (std::uint32_t e = entry_begin_[a]; e < entry_begin_[a + 1]; ++e) {
-      const std::uint32_t end = cell_begin_[entry_cell_[e] + 1];
-      const Box& mine = entry_box_[e];
-      const std::uint32_t begin = entry_pos_[e] + 1;
-      if (begin >= end) continue;
-      visits += end - begin;
-      // Overlap flags of the cell's later items (a vectorisable loop), then the rare hits go
-      // through the marker and the narrow phase.
-      if (hit_mask_.size() < end - begin) hit_mask_.resize(end - begin);
-      overlap_mask(cell_box_, begin, end, mine.lo, mine.hi, hit_mask_.data());
-      for (std::uint32_t h = 0; h < end - begin; ++h) {
-        if (!hit_mask_[h]) continue;
-        const std::uint32_t b = cell_uav_[begin + h];
-        if (mark_[b] == tag) continue;
-        mark_[b] = tag;
-        ++candidates;
-        const std::uint32_t sb = slots_[b];
-        // Lower slot first, exactly as the all-pairs detector evaluates the pair.
-        const bool fwd = sa < sb;
-        const std::size_t lo_a = fwd ? a : b, hi_a = fwd ? b : a;
-        PairGeometry g;
-        if (narrow_phase(pos_[lo_a], vel_[lo_a], pos_[hi_a], vel_[hi_a], sep_, g)) {
-          const std::uint32_t s0 = slots_[lo_a], s1 = slots_[hi_a];
-          found_.push_back({s0, s1, t.ids[s0], t.ids[s1], g});
-        }
+        const double rmin = std::min(q0, q1) - lo[ax], rmax = std::max(q0, q1) - lo[ax];
+        box.lo[ax] = static_cast<float>(rmin - half - slack(rmin));
+        box.hi[ax] = static_cast<float>(rmax + half + slack(rmax));
       }
     }
   }
 
-  // Back to slot order: a counting sort on slot_a, then each (short) bucket by slot_b.
+  // The slices are independent (each has its own grid, and a pair is taken in its first
+  // overlapping slice only): the workers take contiguous runs of slices, each with its own
+  // grid buffers, so the working set of one slice stays small.
+  const std::size_t workers =
+      pool_ && m >= 1024 ? std::min<std::size_t>(static_cast<std::size_t>(pool_->size()), K) : 1;
+  scans_.resize(std::max(scans_.size(), workers));
+  for (auto& sc : scans_) {
+    sc.found.clear();
+    sc.visits = sc.candidates = sc.entries = 0;
+  }
+  const auto work = [&](std::size_t w) {
+    for (std::size_t k = K * w / workers; k < K * (w + 1) / workers; ++k)
+      scan_slice(k, t, scans_[w]);
+  };
+  if (workers == 1)
+    work(0);
+  else
+    pool_->run([&](int w) {
+      if (static_cast<std::size_t>(w) < workers) work(static_cast<std::size_t>(w));
+    });
+  for (std::size_t w = 0; w < workers; ++w) stats_.entries += scans_[w].entries;
+
+  // Back to slot order: a counting sort on slot_a, then each (short) bucket by slot_b. The pairs
+  // are unique, so the order does not depend on which worker found what.
+  std::size_t total_found = 0, candidates = 0, visits = 0;
   bucket_.assign(n + 1, 0);
-  for (const Conflict& c : found_) ++bucket_[c.slot_a + 1];
+  for (std::size_t k = 0; k < workers; ++k) {
+    total_found += scans_[k].found.size();
+    candidates += scans_[k].candidates;
+    visits += scans_[k].visits;
+    for (const Conflict& c : scans_[k].found) ++bucket_[c.slot_a + 1];
+  }
   for (std::size_t s = 0; s < n; ++s) bucket_[s + 1] += bucket_[s];
-  perm_.resize(found_.size());
-  for (std::uint32_t i = 0; i < found_.size(); ++i) perm_[bucket_[found_[i].slot_a]++] = i;
+  // Keys (slot_b << 32 | worker << 28 | index in that worker's list), bucketed by slot_a, then
+  // each short bucket sorted on the keys themselves (no pointer chasing).
+  if (total_found >= (std::size_t{1} << 28) || workers > 16) std::abort();
+  sorted_.resize(total_found);
+  for (std::size_t k = 0; k < workers; ++k) {
+    const auto& found = scans_[k].found;
+    for (std::size_t i = 0; i < found.size(); ++i)
+      sorted_[bucket_[found[i].slot_a]++] = (std::uint64_t{found[i].slot_b} << 32) | (k << 28) | i;
+  }
   std::uint32_t start = 0;
   for (std::size_t s = 0; s < n; ++s) {
     const std::uint32_t end = bucket_[s];
-    std::sort(perm_.begin() + start, perm_.begin() + end, [&](std::uint32_t x, std::uint32_t y) {
-      return found_[x].slot_b < found_[y].slot_b;
-    });
+    if (end - start > 1) std::sort(sorted_.begin() + start, sorted_.begin() + end);
     start = end;
   }
-  out_.resize(found_.size());
-  for (std::size_t i = 0; i < perm_.size(); ++i) out_[i] = found_[perm_[i]];
+  out_.reserve(total_found);
+  for (std::uint64_t key : sorted_)
+    out_.push_back(scans_[(key >> 28) & 0xfu].found[key & 0x0fffffffu]);
   stats_.candidates = candidates;
   stats_.visits = visits;
   return out_;

@@ -11,11 +11,13 @@
 // (no zone) both return nothing.
 #include <Eigen/Core>
 #include <cstdint>
+#include <memory>
 #include <optional>
 #include <span>
 #include <vector>
 
 #include "skylane/traffic/traffic_spec.hpp"
+#include "skylane/traffic/worker_pool.hpp"
 
 namespace skylane::traffic {
 
@@ -67,10 +69,11 @@ std::optional<PairGeometry> evaluate_pair(const Eigen::Vector3d& pos_a_m,
 
 // Tuning of the grid broadphase; the output does not depend on it (only the speed does).
 struct GridOptions {
-  int time_slices = 4;  // the look-ahead is cut into this many slices, each with its own boxes
+  int time_slices = 2;  // the look-ahead is cut into this many slices, each with its own boxes
   double cell_h_m = 0;  // horizontal cell edge; 0 = rpz + vmax * lookahead / time_slices
   double cell_v_m = 0;  // vertical cell edge; 0 = hpz
   std::size_t max_cells = std::size_t{1} << 22;  // the cell edge grows to keep the grid this small
+  int threads = 1;  // worker threads for the slice scans (>= 1); the output does not depend on it
 };
 
 class BruteForceConflictDetector {
@@ -85,14 +88,19 @@ class BruteForceConflictDetector {
 };
 
 // Broadphase: the look-ahead [0, T] is cut into K slices; in each slice every UAV's swept segment
-// has an axis-aligned box inflated by rpz/2 (horizontal) and hpz/2 (vertical), so two UAVs that
-// intrude at some t share a box overlap in the slice holding t. Boxes are binned into a dense
-// (slice, z, y, x) grid; pairs sharing a cell whose slice boxes overlap are candidates,
-// deduplicated per slot with a marker array, and passed to evaluate_pair(). Buffers only grow: no
-// allocation once warmed up.
+// has an axis-aligned box (float, rounded outwards) inflated by rpz/2 (horizontal) and hpz/2
+// (vertical), so two UAVs that intrude at some t have overlapping boxes in the slice holding t.
+// Each slice's boxes are counting-sorted into a dense (z, y, x) grid of that slice. Each pair is
+// examined once without any marker: only in the first slice where its boxes overlap, and there
+// only in the cell holding the lower corner of the two boxes' intersection (the reference point:
+// entries are grouped per cell by the axes on which their box starts in an earlier cell, and
+// only groups with no such axis in common are paired). So the slices are independent and scanned
+// in parallel; the pairs found are sorted by (slot_a, slot_b) at the end, whatever the thread
+// count. Buffers only grow: no allocation once warmed up.
 class GridConflictDetector {
  public:
   explicit GridConflictDetector(SeparationSpec sep, GridOptions opt = {});
+  ~GridConflictDetector();
   // The returned span stays valid until the next call.
   std::span<const Conflict> detect(const TrafficView& traffic);
 
@@ -100,34 +108,41 @@ class GridConflictDetector {
     std::size_t active = 0;      // slots taking part
     std::size_t cells = 0;       // grid cells (all slices)
     std::size_t entries = 0;     // (UAV, cell) entries
-    std::size_t visits = 0;      // (UAV, UAV) meetings in a cell, duplicates included
+    std::size_t visits = 0;      // (UAV, UAV) box tests in a cell
     std::size_t candidates = 0;  // unique pairs passed to the narrow phase
     double cell_h_m = 0, cell_v_m = 0;
   };
   const Stats& stats() const { return stats_; }
 
  private:
-  SeparationSpec sep_;
-  GridOptions opt_;
-  Stats stats_;
-  std::vector<std::uint32_t> slots_;        // (m) active slots, in spatial order
-  std::vector<std::uint64_t> order_key_;    // (m) (cell << 32) | slot, sorted
-  std::vector<Eigen::Vector3d> pos_, vel_;  // (m) states in spatial order
-  std::vector<Conflict> found_;             // conflicts in discovery order
-  std::vector<std::uint32_t> bucket_;       // (n + 1) counting sort on slot_a
-  std::vector<std::uint32_t> perm_;         // (conflicts) slot order -> discovery order
-  std::vector<std::uint32_t> entry_begin_;  // (m + 1) CSR over entries, per active UAV
-  std::vector<std::uint32_t> entry_cell_;   // (entries) cell index
-  std::vector<std::uint32_t> entry_pos_;    // (entries) position inside the cell's item list
-  std::vector<std::uint32_t> cell_begin_;   // (cells + 1) CSR over cell items
   struct Box {
     float lo[3], hi[3];  // a slice box (ENU m relative to the grid origin, rounded out)
   };
-  std::vector<Box> entry_box_;           // (entries) the box of each entry
-  std::vector<float> cell_box_[6];       // (entries) per coordinate, grouped by cell (SoA)
-  std::vector<std::uint32_t> cell_uav_;  // (entries) UAV index (spatial order), by cell
-  std::vector<std::uint32_t> hit_mask_;  // (largest cell) overlap flags of one cell scan
-  std::vector<std::uint32_t> mark_;      // (m) last UAV that visited this one, + 1
+  struct Scan {  // one worker's buffers: the grid of the slice it scans, and what it found
+    std::vector<std::uint32_t> cell_begin;  // (cells x 8 + 1) CSR over cell items, by class
+    std::vector<float> cell_box[6];         // (entries) box lo x, y, z, hi x, y, z (SoA), by cell
+    std::vector<std::uint32_t> cell_uav;    // (entries) UAV index (spatial order), by cell
+    std::vector<std::uint32_t> hits;        // overlap flags of one item against a group
+    std::vector<std::uint32_t> hit_index;   // the flagged positions, compacted
+    std::vector<Conflict> found;
+    std::size_t visits = 0, candidates = 0, entries = 0;
+  };
+  void scan_slice(std::size_t k, const TrafficView& t, Scan& out);
+
+  SeparationSpec sep_;
+  GridOptions opt_;
+  Stats stats_;
+  // Grid geometry of the current call.
+  std::size_t nx_ = 0, ny_ = 0, nz_ = 0;
+  float inv_cell_h_ = 0, inv_cell_v_ = 0;
+  std::vector<std::uint32_t> slots_;        // (m) active slots, in spatial order
+  std::vector<std::uint64_t> order_key_;    // (m) (cell << 32) | slot, sorted
+  std::vector<Eigen::Vector3d> pos_, vel_;  // (m) states in spatial order
+  std::vector<Box> box_;                    // (m x K) slice boxes, UAV-major
+  std::unique_ptr<WorkerPool> pool_;        // threads > 1 only
+  std::vector<Scan> scans_;                 // (workers)
+  std::vector<std::uint32_t> bucket_;       // (n + 1) counting sort on slot_a
+  std::vector<std::uint64_t> sorted_;       // (conflicts) sort keys, in slot order
   std::vector<Conflict> out_;
 };
 
