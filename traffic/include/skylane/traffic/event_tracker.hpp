@@ -2,11 +2,10 @@
 // Conflict and loss-of-separation events per unordered pair of UAVs, built from the detector's
 // output at each detection time. One event runs from onset to clearance; a re-onset within the
 // hysteresis window (SeparationSpec::hysteresis_s) after clearance continues the same event.
-// Ordered containers only: the event list and counters are a deterministic function of the
-// sequence of update() calls.
+// Sorted tables only (no hashing): the event list and counters are a deterministic function of
+// the sequence of update() calls.
 #include <cstdint>
 #include <limits>
-#include <map>
 #include <span>
 #include <vector>
 
@@ -68,20 +67,22 @@ class EventTracker {
 
  private:
   struct Live {
+    std::uint64_t key = 0;  // (id_a << 32) | id_b
     PairEvent ev;
-    std::uint64_t seen = 0;  // serial of the last update that saw the condition
-    bool cleared = false;    // clear since end_s, within the hysteresis window
+    bool cleared = false;  // clear since end_s, within the hysteresis window
   };
-  using Map = std::map<std::uint64_t, Live>;  // key (id_a << 32) | id_b
-  void expire(Map& m, double t_s);
-  void observe(Map& m, PairEventKind kind, double t_s, const Conflict& c, std::uint8_t pa,
-               std::uint8_t pb);
-  void clear_unseen(Map& m, double t_s);
+  // Live events of one kind, sorted by key (the order a std::map would iterate them in); each
+  // update merges the sorted observations of the tick into it in one linear pass.
+  using Table = std::vector<Live>;
+  void merge(Table& live, PairEventKind kind, double t_s, std::span<const Conflict> conflicts,
+             std::span<const std::uint8_t> phase_by_slot, bool los_only);
 
   SeparationSpec sep_;
   EventCounters counters_;
-  std::uint64_t serial_ = 0;
-  Map conflict_, los_;
+  Table conflict_, los_;
+  Table next_;                                                // merge scratch
+  std::vector<std::pair<std::uint64_t, std::uint32_t>> obs_;  // (key, conflict index) scratch
+  std::vector<std::pair<std::uint64_t, std::uint32_t>> tmp_;  // radix sort scratch
   std::vector<PairEvent> closed_;
   std::vector<CollisionRecord> collisions_;
 };
