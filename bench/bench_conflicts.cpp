@@ -1,8 +1,9 @@
 // Conflict detection on a dense city: 16,000 UAVs over a 2 km x 2 km area in 5 echelons (30, 45,
 // 60, 75, 90 m, +-2 m of altitude noise), 90 % cruising at 8-15 m/s on random headings, 10 %
 // climbing or descending between layers. SeparationSpec defaults (32 m, 7.62 m, 20 s).
-// BM_Grid/N/K/cell_h/cell_v: GridConflictDetector (0 = default cell); BM_GridFixedDensity/N: the
-// area grows with N; BM_BruteForce/N: the all-pairs oracle. Counters: conflicts and LoS pairs
+// BM_Grid/N/K/cell_h/cell_v: GridConflictDetector (0 = default cell); BM_GridThreads/N/T: default
+// options on T threads (wall time); BM_GridFixedDensity/N: the area grows with N; BM_BruteForce/N:
+// the all-pairs oracle. Counters: conflicts and LoS pairs
 // found, unique candidate pairs, (UAV, cell) entries, cell meetings (visits).
 //   ./build/bench/bench_conflicts
 #include <benchmark/benchmark.h>
@@ -77,6 +78,19 @@ BENCHMARK(BM_Grid)
     ->ArgsProduct({{16000}, {2, 8}, {0, 96}, {0, 16}})
     ->ArgsProduct({{16000}, {1, 3}, {64, 128}, {0}})
     ->Unit(benchmark::kMillisecond);
+
+// The default options on T worker threads (the output does not depend on T).
+void BM_GridThreads(benchmark::State& st) {
+  const City c = make_city(static_cast<int>(st.range(0)), 42);
+  GridOptions opt;
+  opt.threads = static_cast<int>(st.range(1));
+  GridConflictDetector det(SeparationSpec{}, opt);
+  st.counters["conflicts"] = static_cast<double>(time_detect(st, det, c));
+}
+BENCHMARK(BM_GridThreads)
+    ->ArgsProduct({{16000}, {1, 2}})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
 // The same traffic density as 1,000 UAVs in the 2 km city (250 per km^2): the area grows with N.
 void BM_GridFixedDensity(benchmark::State& st) {

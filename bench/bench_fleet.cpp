@@ -1,14 +1,24 @@
 // Fleet figures on the default city (scenarios/default.yaml):
-//   BM_PlanRoutes/T   fleet planning throughput (routes/s) with T threads, one RoutePlanner each,
-//                     the scenario's planner, echelon grids warmed up first;
-//   BM_FleetStep/N    steps/s of the simulation with N UAVs flying planned routes and conflict
-//                     detection (GridConflictDetector + EventTracker) every tick, dt 0.1 s.
-// Routes are precomputed outside the timing: 200 distinct planned routes, flight i flies route
-// i % 200 departing (i / 200) * 4 s later, so N UAVs share the city's streets and echelons.
+//   BM_PlanRoutes/T     fleet planning throughput (routes/s) with T threads, one RoutePlanner
+//                       each, the scenario's planner, echelon grids warmed up first;
+//   BM_FleetStep/N/T    steps/s and real-time factor of the simulation with N UAVs airborne and
+//                       conflict detection (GridConflictDetector + EventTracker) every tick,
+//                       dt 0.1 s, T threads (controller and pair scan; results do not depend on T).
+// The fleet step is honest: every UAV is airborne for the whole measured window. Routes are
+// precomputed outside the timing (kRoutes planned routes of the scenario's random fleet, in
+// their conflict-aware echelons); UAV i starts already in cruise on one of them, part-way along
+// its cruise legs and far enough from the descent that it cannot land within the window (see
+// place_fleet), with the route's cruise speed. UAVs sharing a route are spaced evenly along it;
+// routes cross each other in the echelons as the planned traffic does, each lifted to one of 9
+// levels inside its echelon (route_lifts) so that the crossings are not certain crashes. Counters:
+// airborne at the start and at the end of the window (crashes in the window show as the
+// difference), conflicts.
 //   ./build/bench/bench_fleet --benchmark_min_time=1
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <atomic>
+#include <cmath>
 #include <memory>
 #include <thread>
 #include <vector>
@@ -26,6 +36,10 @@ namespace {
 
 using namespace skylane;
 
+constexpr std::size_t kIntents = 600;  // random flights drawn (the planning pool)
+constexpr std::size_t kRoutes = 600;   // routes planned for the fleet step
+constexpr int kWarmupSteps = 40;       // accelerate to cruise speed outside the timing (4 s)
+
 struct City {
   sim::Scenario scenario;
   std::unique_ptr<planner::Airspace> air;
@@ -39,7 +53,7 @@ City& city() {
     auto s = sim::load_scenario(std::string(SKYLANE_SOURCE_DIR) + "/scenarios/default.yaml");
     if (!s) std::abort();
     c.scenario = *s;
-    c.scenario.fleet.count = 500;
+    c.scenario.fleet.count = kIntents;
     auto a = planner::Airspace::build(c.scenario.airspace);
     if (!a) std::abort();
     c.air = std::make_unique<planner::Airspace>(std::move(*a));
@@ -90,7 +104,7 @@ std::vector<planner::Route> plan_all(int threads, std::size_t count) {
 
 void BM_PlanRoutes(benchmark::State& state) {
   const int threads = static_cast<int>(state.range(0));
-  const std::size_t count = 100;
+  const std::size_t count = 200;
   std::size_t ok = 0;
   for (auto _ : state) {
     const auto routes = plan_all(threads, count);
@@ -111,7 +125,8 @@ BENCHMARK(BM_PlanRoutes)
 // Conflict detection every tick, as run_scenario's traffic hook does it.
 class DetectHook final : public sim::TickHook {
  public:
-  explicit DetectHook(const traffic::SeparationSpec& sep) : det_(sep), events_(sep) {}
+  DetectHook(const traffic::SeparationSpec& sep, int threads)
+      : det_(sep, grid_options(threads)), events_(sep) {}
   void on_tick(const sim::TickView& v, sim::Simulation&) override {
     phase_.resize(v.ids.size());
     for (std::size_t s = 0; s < v.ids.size(); ++s)
@@ -119,39 +134,156 @@ class DetectHook final : public sim::TickHook {
     const auto c = det_.detect({v.pos_m, v.vel_mps, v.ids, {}});
     events_.update(v.t_s, c, phase_);
   }
+  static traffic::GridOptions grid_options(int threads) {
+    traffic::GridOptions o;
+    o.threads = threads;  // threads
+    return o;
+  }
   traffic::GridConflictDetector det_;
   traffic::EventTracker events_;
   std::vector<std::uint8_t> phase_;
 };
 
-void BM_FleetStep(benchmark::State& state) {
-  const int n = static_cast<int>(state.range(0));
-  static const std::vector<planner::Route> routes = plan_all(2, 200);
-  City& c = city();
-  sim::Simulation simu(sim::make_sim_config(c.scenario), c.scenario.airspace.buildings);
-  std::size_t added = 0;
-  for (int i = 0; added < static_cast<std::size_t>(n); ++i) {
-    const auto& r = routes[i % routes.size()];
-    if (i > 100 * n) break;
-    if (r.status != planner::PlanStatus::kOk) continue;
-    const auto& f = c.intents[i % c.intents.size()];
-    simu.add_flight({r.waypoints_m, 4.0 * (i / static_cast<int>(routes.size())), f.cruise_speed_mps,
-                     r.echelon, r.length_m, false});
-    ++added;
+// One UAV to place: a cruise start point on a route and the rest of that route.
+struct Placement {
+  std::size_t route = 0;
+  double s_m = 0;  // arc length along the cruise legs (waypoints 1 .. n-2) of the start point
+};
+
+// N start points spread evenly over the usable cruise length of all routes. A route's usable
+// part is its cruise length minus `reserve_m` (the distance the fastest UAV can fly in the warm-up
+// and the window, plus a margin), so no UAV reaches its descent while measured.
+std::vector<Placement> place_fleet(const std::vector<planner::Route>& routes, std::size_t n,
+                                   double reserve_m) {
+  std::vector<double> usable(routes.size(), 0);
+  double total = 0;
+  for (std::size_t r = 0; r < routes.size(); ++r) {
+    const auto& w = routes[r].waypoints_m;
+    if (routes[r].status != planner::PlanStatus::kOk || w.size() < 4) continue;
+    double len = 0;
+    for (std::size_t i = 2; i + 1 < w.size(); ++i) len += (w[i] - w[i - 1]).norm();
+    usable[r] = std::max(0.0, len - reserve_m);
+    total += usable[r];
   }
-  DetectHook hook(c.scenario.separation);
+  std::vector<Placement> out;
+  if (total <= 0 || n == 0) return out;
+  const double spacing = total / static_cast<double>(n);
+  double next = 0.5 * spacing, acc = 0;
+  for (std::size_t r = 0; r < routes.size() && out.size() < n; ++r) {
+    while (next < acc + usable[r] && out.size() < n) {
+      out.push_back({r, next - acc});
+      next += spacing;
+    }
+    acc += usable[r];
+  }
+  return out;
+}
+
+// The route from arc length s along the cruise legs: the point there, then the rest.
+std::vector<Eigen::Vector3d> route_from(const std::vector<Eigen::Vector3d>& w, double s_m) {
+  std::size_t i = 2;
+  for (; i + 1 < w.size(); ++i) {
+    const double leg = (w[i] - w[i - 1]).norm();
+    if (s_m <= leg) break;
+    s_m -= leg;
+  }
+  const Eigen::Vector3d d = w[i] - w[i - 1];
+  const double leg = d.norm();
+  const Eigen::Vector3d start = leg > 0 ? Eigen::Vector3d(w[i - 1] + d * (s_m / leg)) : w[i - 1];
+  // The start three times, as origin, climb top and cruise point: all three are popped on the
+  // first tick, so the flight is in cruise (waypoint index 3) from then on.
+  std::vector<Eigen::Vector3d> out(3, start);
+  out.insert(out.end(), w.begin() + static_cast<long>(i), w.end());
+  return out;
+}
+
+// Routes of one echelon cross each other at the same planned altitude, and UAVs spawned on them
+// at the same time would crash at the crossings within seconds. Each route is lifted or lowered
+// by one of 9 levels 1.2 m apart (more than the 1 m of two UAV radii), chosen by route index,
+// when the shifted cruise legs stay inside the echelon band and at least 2 m clear of every
+// building and zone (sampled every 2 m; the exact contact tests would show any miss as a crash).
+std::vector<double> route_lifts(const std::vector<planner::Route>& routes) {
+  City& c = city();
+  std::vector<double> lift(routes.size(), 0.0);
+  for (std::size_t r = 0; r < routes.size(); ++r) {
+    const auto& w = routes[r].waypoints_m;
+    if (routes[r].status != planner::PlanStatus::kOk || w.size() < 4 || routes[r].echelon < 0)
+      continue;
+    const auto& band = c.scenario.airspace.echelons[static_cast<std::size_t>(routes[r].echelon)];
+    const double dz = 1.2 * (static_cast<double>(r % 9) - 4.0);
+    bool ok = true;
+    for (std::size_t i = 2; ok && i + 1 < w.size(); ++i) {
+      const Eigen::Vector3d a = w[i - 1] + Eigen::Vector3d(0, 0, dz),
+                            b = w[i] + Eigen::Vector3d(0, 0, dz);
+      if (a.z() < band.floor_m + 0.5 || a.z() > band.ceiling_m - 0.5 ||
+          b.z() < band.floor_m + 0.5 || b.z() > band.ceiling_m - 0.5) {
+        ok = false;
+        break;
+      }
+      const int samples = 1 + static_cast<int>((b - a).norm() / 2.0);
+      for (int k = 0; ok && k <= samples; ++k)
+        ok = c.air->clearance_m(a + (b - a) * (static_cast<double>(k) / samples), 0.0) > 2.0;
+    }
+    if (ok) lift[r] = dz;
+  }
+  return lift;
+}
+
+void BM_FleetStep(benchmark::State& state) {
+  const auto n = static_cast<std::size_t>(state.range(0));
+  const int threads = static_cast<int>(state.range(1));
+  static const std::vector<planner::Route> routes = plan_all(2, kRoutes);
+  static const std::vector<double> lifts = route_lifts(routes);
+  City& c = city();
+  const double window_s = 0.1 * static_cast<double>(state.max_iterations);
+  const double vmax = c.scenario.uav.max_speed_mps;
+  const auto place = place_fleet(routes, n, vmax * (0.1 * kWarmupSteps + window_s) + 100.0);
+  if (place.size() < n) {
+    state.SkipWithError("not enough route length for the fleet");
+    return;
+  }
+  sim::SimConfig cfg = sim::make_sim_config(c.scenario);
+  cfg.threads = threads;  // threads
+  sim::Simulation simu(cfg, c.scenario.airspace.buildings);
+  for (const Placement& p : place) {
+    const auto& r = routes[p.route];
+    const auto& f = c.intents[p.route % c.intents.size()];
+    std::vector<Eigen::Vector3d> wp = route_from(r.waypoints_m, p.s_m);
+    for (std::size_t i = 0; i + 1 < wp.size(); ++i) wp[i].z() += lifts[p.route];
+    simu.add_flight({std::move(wp), 0.0, f.cruise_speed_mps, r.echelon, r.length_m, false});
+  }
+  // The warm-up needs no detection (nothing here steers on it).
+  for (int k = 0; k < kWarmupSteps; ++k) simu.step();
+  DetectHook hook(c.scenario.separation, threads);
   simu.add_hook(sim::HookStage::kTraffic, &hook);
-  // Until every flight has departed (and 30 s more: all climbing or cruising).
-  const double t_all = 4.0 * (n / 200 + 1) + 30.0;
-  simu.run(t_all);
+  const auto airborne_start = static_cast<double>(simu.airborne());
   for (auto _ : state) simu.step();
   const double steps = static_cast<double>(state.iterations());
-  state.counters["airborne"] = static_cast<double>(simu.airborne());
+  state.counters["airborne_start"] = airborne_start;
+  state.counters["airborne_end"] = static_cast<double>(simu.airborne());
   state.counters["steps_per_s"] = benchmark::Counter(steps, benchmark::Counter::kIsRate);
-  state.counters["rtf"] = benchmark::Counter(steps * 0.1, benchmark::Counter::kIsRate);
+  state.counters["rtf"] = benchmark::Counter(steps * cfg.dt_s, benchmark::Counter::kIsRate);
   state.counters["conflicts"] = static_cast<double>(hook.events_.counters().conflicts);
 }
-BENCHMARK(BM_FleetStep)->Arg(1000)->Arg(10000)->Unit(benchmark::kMillisecond)->UseRealTime();
+// Fixed windows (so the route reserve is known): 30 s at 1,000, 10 s at 10,000, 1 s at 100,000.
+BENCHMARK(BM_FleetStep)
+    ->Args({1000, 1})
+    ->Args({1000, 2})
+    ->Iterations(300)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK(BM_FleetStep)
+    ->Args({10000, 1})
+    ->Args({10000, 2})
+    ->Iterations(100)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK(BM_FleetStep)
+    ->Args({100000, 1})
+    ->Args({100000, 2})
+    ->Iterations(10)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
 }  // namespace
 

@@ -80,12 +80,32 @@ void Controller::gps(World& w, std::uint32_t s, std::int64_t tick) const {
 }
 
 void Controller::update(World& w, std::span<const std::vector<Eigen::Vector3d>> routes_m,
-                        std::int64_t tick, ControllerEvents& events) {
+                        std::int64_t tick, ControllerEvents& events, traffic::WorkerPool* pool) {
+  share_events_.resize(pool ? static_cast<std::size_t>(pool->size()) : 1);
+  // Below a few hundred slots per share the hand-over costs more than it saves.
+  const int shares = traffic::WorkerPool::for_shares(
+      pool, w.size(), 512, [&](int k, std::size_t begin, std::size_t end) {
+        ControllerEvents& e = share_events_[static_cast<std::size_t>(k)];
+        e.landed.clear();
+        e.popped.clear();
+        update_slots(w, routes_m, tick, static_cast<std::uint32_t>(begin),
+                     static_cast<std::uint32_t>(end), e);
+      });
+  for (int k = 0; k < shares; ++k) {
+    const ControllerEvents& e = share_events_[static_cast<std::size_t>(k)];
+    events.landed.insert(events.landed.end(), e.landed.begin(), e.landed.end());
+    events.popped.insert(events.popped.end(), e.popped.begin(), e.popped.end());
+  }
+}
+
+void Controller::update_slots(World& w, std::span<const std::vector<Eigen::Vector3d>> routes_m,
+                              std::int64_t tick, std::uint32_t begin, std::uint32_t end,
+                              ControllerEvents& events) const {
   const double dt = config_.dt_s;
   const double m = params_.mass_kg;
   const bool gps_on = config_.gps_sigma_h_m > 0 || config_.gps_sigma_v_m > 0;
   const double acc_r = params_.acceptance_radius_m;
-  for (std::uint32_t s = 0; s < w.size(); ++s) {
+  for (std::uint32_t s = begin; s < end; ++s) {
     if (w.flags[s] & kFlagExternal) continue;
     if (gps_on) w.flags[s] |= kFlagGpsError;
     gps(w, s, tick);

@@ -53,34 +53,98 @@ double first_touch_fraction(const Eigen::Vector3d& d0, const Eigen::Vector3d& dd
   return s <= 1 ? s : 2;
 }
 
+// Bodies per share of the parallel per-body loops (below it the hand-over costs more).
+constexpr std::size_t kMinShare = 2048;
+
 // Bullet's world without the parts a touch-is-a-crash world never needs: no constraint solver
-// pass (there are no constraints and no contact manifolds), no islands, no sleeping. Measured:
-// these were ~15% of a 10,000-UAV step. Bullet normally applies the forces inside the solver;
-// here the velocities are integrated (v += F/m dt, semi-implicit Euler as Bullet does) before
-// the motion is predicted, so the predicted transform, and with it each body's swept broadphase
-// AABB, is exactly this step's motion from start to end.
+// pass (there are no constraints and no contact manifolds), no islands, no sleeping, no
+// narrowphase dispatch, no kinematic or motion-state bookkeeping. Measured: these were ~15% of a
+// 10,000-UAV step. Bullet normally applies the forces inside the solver; here the velocities are
+// integrated (v += F/m dt, semi-implicit Euler as Bullet does) before the motion is predicted, so
+// the predicted transform, and with it each body's swept broadphase AABB, is exactly this step's
+// motion from start to end. The per-body passes (gravity, integration, AABBs, transforms, force
+// clearing) run on the pool in contiguous shares: each body's arithmetic is the same as serial,
+// so the results are bit-identical whatever the thread count; the broadphase stays serial.
 class FlightWorld : public btDiscreteDynamicsWorld {
  public:
   using btDiscreteDynamicsWorld::btDiscreteDynamicsWorld;
+  traffic::WorkerPool* pool = nullptr;  // set by Dynamics::step for the duration of a step
 
  protected:
+  template <class F>
+  void for_bodies(F&& f) {
+    const auto n = static_cast<std::size_t>(m_nonStaticRigidBodies.size());
+    traffic::WorkerPool::for_shares(pool, n, kMinShare, [&](int, std::size_t b, std::size_t e) {
+      for (std::size_t i = b; i < e; ++i) f(*m_nonStaticRigidBodies[static_cast<int>(i)]);
+    });
+  }
+  // Every UAV is active (DISABLE_DEACTIVATION), as Bullet's own loop requires.
+  void applyGravity() override {
+    for_bodies([](btRigidBody& b) {
+      if (b.isActive()) b.applyGravity();
+    });
+  }
+  void clearForces() override {
+    for_bodies([](btRigidBody& b) { b.clearForces(); });
+  }
   // The spheres never rotate (angular factor 0), so the motion is a pure translation; that
   // skips Bullet's quaternion integration (measured 17% of a step when done twice).
   void predictUnconstraintMotion(btScalar dt) override {
-    for (int i = 0; i < m_nonStaticRigidBodies.size(); ++i) {
-      btRigidBody* b = m_nonStaticRigidBodies[i];
-      b->integrateVelocities(dt);
-      btTransform& next = b->getInterpolationWorldTransform();
-      next = b->getWorldTransform();
-      next.getOrigin() += b->getLinearVelocity() * dt;
-    }
+    for_bodies([dt](btRigidBody& b) {
+      b.integrateVelocities(dt);
+      btTransform& next = b.getInterpolationWorldTransform();
+      next = b.getWorldTransform();
+      next.getOrigin() += b.getLinearVelocity() * dt;
+    });
   }
   // The end of the step is the predicted transform (no constraints moved it).
   void integrateTransforms(btScalar) override {
-    for (int i = 0; i < m_nonStaticRigidBodies.size(); ++i) {
-      btRigidBody* b = m_nonStaticRigidBodies[i];
-      b->setWorldTransform(b->getInterpolationWorldTransform());
+    for_bodies([](btRigidBody& b) { b.setWorldTransform(b.getInterpolationWorldTransform()); });
+  }
+  // Bullet's updateSingleAabb, with the boxes computed in parallel and handed to the broadphase
+  // serially in object order (the same boxes and the same order as Bullet's own loop).
+  void updateAabbs() override {
+    const int n = m_collisionObjects.size();
+    aabb_.resize(static_cast<std::size_t>(n));
+    const btVector3 margin(gContactBreakingThreshold, gContactBreakingThreshold,
+                           gContactBreakingThreshold);
+    const bool continuous = getDispatchInfo().m_useContinuous;
+    traffic::WorkerPool::for_shares(
+        pool, static_cast<std::size_t>(n), kMinShare, [&](int, std::size_t b, std::size_t e) {
+          for (std::size_t i = b; i < e; ++i) {
+            const btCollisionObject* o = m_collisionObjects[static_cast<int>(i)];
+            auto& [lo, hi] = aabb_[i];
+            o->getCollisionShape()->getAabb(o->getWorldTransform(), lo, hi);
+            lo -= margin;
+            hi += margin;
+            if (continuous && o->getInternalType() == btCollisionObject::CO_RIGID_BODY &&
+                !o->isStaticOrKinematicObject()) {
+              btVector3 lo2, hi2;
+              o->getCollisionShape()->getAabb(o->getInterpolationWorldTransform(), lo2, hi2);
+              lo2 -= margin;
+              hi2 += margin;
+              lo.setMin(lo2);
+              hi.setMax(hi2);
+            }
+          }
+        });
+    btBroadphaseInterface* bp = getBroadphase();
+    for (int i = 0; i < n; ++i) {
+      btCollisionObject* o = m_collisionObjects[i];
+      if (!(m_forceUpdateAllAabbs || o->isActive())) continue;
+      const auto& [lo, hi] = aabb_[static_cast<std::size_t>(i)];
+      // Bullet drops (deactivates) absurdly large moving boxes; keep the same rule.
+      if (o->isStaticObject() || (hi - lo).length2() < btScalar(1e12))
+        bp->setAabb(o->getBroadphaseHandle(), lo, hi, m_dispatcher1);
+      else
+        o->setActivationState(DISABLE_SIMULATION);
     }
+  }
+  // Bullet's narrowphase is not used (contacts come from the exact swept tests in step()): only
+  // the boxes and the broadphase pairs.
+  void performDiscreteCollisionDetection() override {
+    updateAabbs();
+    computeOverlappingPairs();
   }
   void solveConstraints(btContactSolverInfo&) override {}
   // Bullet's CCD is not used (the swept tests in step() replace it); this pass only predicted
@@ -88,6 +152,12 @@ class FlightWorld : public btDiscreteDynamicsWorld {
   void createPredictiveContacts(btScalar) override {}
   void calculateSimulationIslands() override {}
   void updateActivationState(btScalar) override {}
+  // No kinematic bodies and no motion states: these passes only looped over every body.
+  void saveKinematicState(btScalar) override {}
+  void synchronizeMotionStates() override {}
+
+ private:
+  std::vector<std::pair<btVector3, btVector3>> aabb_;  // (objects) scratch of updateAabbs
 };
 
 }  // namespace
@@ -198,31 +268,38 @@ void Dynamics::set_state(std::uint32_t slot, const Eigen::Vector3d& pos_m,
   b.setInterpolationLinearVelocity(bt(vel_mps));
 }
 
-void Dynamics::step(World& w, std::vector<Contact>& contacts) {
+void Dynamics::step(World& w, std::vector<Contact>& contacts, traffic::WorkerPool* pool) {
   auto& I = *impl_;
   const std::size_t n = w.size();
   I.start_m.resize(n);
   const double dt = config_.dt_s;
-  for (std::size_t s = 0; s < n; ++s) {
-    btRigidBody& b = *I.bodies[s];
-    I.start_m[s] = w.pos_m[s];
-    if (w.flags[s] & kFlagExternal) {
-      // Coasting on its telemetry: gravity cancelled, no thrust, no drag.
-      b.applyCentralForce(
-          btVector3(0, 0, static_cast<btScalar>(params_.mass_kg * config_.gravity_mps2)));
-      continue;
+  // Each body is touched by its own slot only, so the shares are independent.
+  traffic::WorkerPool::for_shares(pool, n, kMinShare, [&](int, std::size_t begin, std::size_t end) {
+    for (std::size_t s = begin; s < end; ++s) {
+      btRigidBody& b = *I.bodies[s];
+      I.start_m[s] = w.pos_m[s];
+      if (w.flags[s] & kFlagExternal) {
+        // Coasting on its telemetry: gravity cancelled, no thrust, no drag.
+        b.applyCentralForce(
+            btVector3(0, 0, static_cast<btScalar>(params_.mass_kg * config_.gravity_mps2)));
+        continue;
+      }
+      const Eigen::Vector3d f =
+          w.thrust_N[s] + drag_N(params_.drag_coeff_kg_m, w.vel_mps[s], config_.wind_mps);
+      b.applyCentralForce(bt(f));
     }
-    const Eigen::Vector3d f =
-        w.thrust_N[s] + drag_N(params_.drag_coeff_kg_m, w.vel_mps[s], config_.wind_mps);
-    b.applyCentralForce(bt(f));
-  }
+  });
+  I.world.pool = pool;
   I.world.stepSimulation(static_cast<btScalar>(dt), 0, static_cast<btScalar>(dt));
-  for (std::size_t s = 0; s < n; ++s) {
-    const btRigidBody& b = *I.bodies[s];
-    w.pos_m[s] = eig(b.getWorldTransform().getOrigin());
-    w.vel_mps[s] = eig(b.getLinearVelocity());
-    w.flown_m[s] += (w.pos_m[s] - I.start_m[s]).norm();
-  }
+  I.world.pool = nullptr;
+  traffic::WorkerPool::for_shares(pool, n, kMinShare, [&](int, std::size_t begin, std::size_t end) {
+    for (std::size_t s = begin; s < end; ++s) {
+      const btRigidBody& b = *I.bodies[s];
+      w.pos_m[s] = eig(b.getWorldTransform().getOrigin());
+      w.vel_mps[s] = eig(b.getLinearVelocity());
+      w.flown_m[s] += (w.pos_m[s] - I.start_m[s]).norm();
+    }
+  });
 
   // Exact tests over the broadphase's candidate pairs (swept AABBs of this step).
   const std::size_t first = contacts.size();

@@ -286,6 +286,7 @@ struct TrafficConfig {
   traffic::AvoidanceParams params;
   double uav_radius_m = 0.5;
   std::int64_t detect_every_ticks = 1;
+  int threads = 1;              // conflict detection workers (the output does not depend on it)
   double hold_replan_s = 10.0;  // a UAV holding this long gets a new route from where it is
   double max_avoid_s = 60.0;    // a manoeuvre lasting longer is abandoned: back to the route
   double max_accel_mps2 = 4.0;  // UavModel::max_accel_mps2
@@ -300,7 +301,7 @@ class TrafficHook final : public TickHook {
       : cfg_(cfg),
         air_(air),
         obstacles_(obstacles),
-        detector_(cfg.sep),
+        detector_(cfg.sep, detector_options(cfg.threads)),
         tracker_(cfg.sep),
         state_(flights),
         cruise_mps_(cruise_mps.begin(), cruise_mps.end()),
@@ -323,6 +324,11 @@ class TrafficHook final : public TickHook {
     if (cfg_.avoid.mode == traffic::AvoidanceMode::kCircular) avoid(v, sim);
   }
 
+  static traffic::GridOptions detector_options(int threads) {
+    traffic::GridOptions o;
+    o.threads = threads;
+    return o;
+  }
   void finish(double t_s) { tracker_.finish(t_s); }
   // The all-zones airspace and the zone switch times (when zones have windows).
   void set_zone_schedule(const Airspace* all, std::vector<double> changes) {
@@ -916,7 +922,9 @@ Result<RunReport> run_scenario(const Scenario& scenario_in, const RunOptions& op
   timings.plan_s = seconds_since(t0);
 
   // 4. The simulation.
-  Simulation sim(make_sim_config(sc), spec.buildings);
+  SimConfig sim_config = make_sim_config(sc);
+  sim_config.threads = threads;  // the results do not depend on it
+  Simulation sim(sim_config, spec.buildings);
   std::map<std::string, std::uint64_t> unplanned;
   for (const auto& f : draw->failures)
     ++unplanned[f.reason == traffic::DrawFailure::kNoOrigin ? "no-origin" : "no-destination"];
@@ -961,6 +969,7 @@ Result<RunReport> run_scenario(const Scenario& scenario_in, const RunOptions& op
           ? std::max<std::int64_t>(1, std::llround(sc.separation.interval_s / sc.sim.dt_s))
           : 1;
   tc.planner_name = sc.fleet.planner;
+  tc.threads = threads;
   TrafficHook traffic_hook(tc, *air, sc.obstacles, sim.flight_count(), cruise_by_id);
   traffic_hook.set_zone_schedule(air_all.get(), changes);
   SafetyMonitor safety(*air, sim.flight_count());

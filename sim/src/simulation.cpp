@@ -55,6 +55,7 @@ Simulation::Simulation(const SimConfig& config, std::span<const planner::Buildin
       dynamics_(std::make_unique<Dynamics>(
           config.uav, DynamicsConfig{config.dt_s, config.wind_mps, config.gravity_mps2})),
       controller_(config.uav, controller_config(config)) {
+  if (config.threads > 1) pool_ = std::make_unique<traffic::WorkerPool>(config.threads);
   dynamics_->add_buildings(buildings);
 }
 
@@ -243,12 +244,12 @@ void Simulation::step() {
 
   events_.landed.clear();
   events_.popped.clear();
-  controller_.update(world_, routes_, tick_, events_);
+  controller_.update(world_, routes_, tick_, events_, pool_.get());
   for (UavId id : events_.landed) records_[id].phase = Phase::kLanded;
   leave_ids(events_.landed, Phase::kLanded, AbortReason::kNone, time_s());
 
   contacts_.clear();
-  dynamics_->step(world_, contacts_);
+  dynamics_->step(world_, contacts_, pool_.get());
   const double t_end = static_cast<double>(tick_ + 1) * config_.dt_s;
   tick_collisions_begin_ = collisions_.size();
   for (const Contact& c : contacts_) {

@@ -82,6 +82,33 @@ TEST(Simulation, SameRunTwiceGivesTheSameChecksum) {
   EXPECT_NE(run(0), run(1.5));
 }
 
+TEST(Simulation, ThreadCountDoesNotChangeTheRun) {
+  // Enough UAVs for the parallel controller and body loops to split (> 2 x 2048 slots), some
+  // crossing in pairs so that contacts and crashes happen on the way, with GPS error on.
+  auto run = [](int threads) {
+    SimConfig cfg;
+    cfg.wind_mps = {1, 0.5, 0};
+    cfg.gps_sigma_h_m = cfg.gps_sigma_v_m = 0.5;
+    cfg.threads = threads;
+    Simulation sim(cfg, {});
+    for (int i = 0; i < 4500; ++i) {
+      const double x = 3.0 * (i % 90), y = 3.0 * (i / 90);
+      FlightSpec f;
+      f.waypoints_m = {
+          {x, y, 0}, {x, y, 20}, {x + 40, y + (i % 2 ? 3.0 : -3.0), 20}, {x + 40, y, 0}};
+      f.cruise_speed_mps = 8 + (i % 5);
+      f.departure_s = 0.1 * (i % 7);
+      sim.add_flight(f);
+    }
+    sim.run(8);
+    return std::make_pair(sim.checksum(), sim.collisions().size());
+  };
+  const auto one = run(1), two = run(2);
+  EXPECT_EQ(one.first, two.first);
+  EXPECT_EQ(one.second, two.second);
+  EXPECT_GT(one.second, 0u);
+}
+
 TEST(Simulation, WindIsCompensatedAndTheUavStillLands) {
   // A 4 m/s crosswind from the south on the east leg (y = 0) and 3 m/s along it. Uncompensated
   // it would push the UAV north at up to 4 m/s; the observer holds the track within 1 m.

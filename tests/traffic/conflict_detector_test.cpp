@@ -182,8 +182,9 @@ TEST(GridConflictDetector, MatchesBruteForceWithOtherOptions) {
   SeparationSpec sep{50, 10, 30, 0, 5};
   BruteForceConflictDetector brute(sep);
   auto b = brute.detect(f.view());
-  for (GridOptions opt : {GridOptions{1, 0, 0}, GridOptions{8, 0, 0}, GridOptions{3, 17, 4},
-                          GridOptions{4, 0, 0, 64}}) {
+  for (GridOptions opt :
+       {GridOptions{1, 0, 0}, GridOptions{8, 0, 0}, GridOptions{3, 17, 4}, GridOptions{4, 0, 0, 64},
+        GridOptions{2, 0, 0, 1u << 22, 2}, GridOptions{5, 0, 0, 1u << 22, 3}}) {
     GridConflictDetector grid(sep, opt);
     expect_same(grid.detect(f.view()), b);
   }

@@ -29,6 +29,7 @@
 #include <vector>
 
 #include "skylane/sim/world.hpp"
+#include "skylane/traffic/worker_pool.hpp"
 
 namespace skylane::sim {
 
@@ -53,8 +54,11 @@ class Controller {
 
   // One tick for every non-external slot: GPS error, waypoint pops, phase changes, the wanted
   // velocity and w.thrust_N. routes_m is indexed by UAV id (the route each UAV flies).
+  // With a pool, the slots are split into pool->size() contiguous shares flown in parallel (each
+  // slot's update reads and writes only its own slot) and the shares' events are appended in
+  // slot order: the result is bit-identical to the serial one.
   void update(World& w, std::span<const std::vector<Eigen::Vector3d>> routes_m, std::int64_t tick,
-              ControllerEvents& events);
+              ControllerEvents& events, traffic::WorkerPool* pool = nullptr);
 
   // The wanted velocity towards `target` from `pos`, for a leg whose end has the corner speed
   // `end_speed_mps`, within the UAV's limits and the cruise speed. Pure; exposed for tests.
@@ -77,11 +81,15 @@ class Controller {
   double corner_speed(std::span<const Eigen::Vector3d> route, std::uint32_t k,
                       double cruise_mps) const;
   void gps(World& w, std::uint32_t s, std::int64_t tick) const;
+  void update_slots(World& w, std::span<const std::vector<Eigen::Vector3d>> routes_m,
+                    std::int64_t tick, std::uint32_t begin, std::uint32_t end,
+                    ControllerEvents& events) const;
 
   UavParams params_;
   ControllerConfig config_;
-  double gps_decay_ = 0;  // exp(-dt / tau)
-  double gps_drive_ = 0;  // sqrt(1 - decay^2)
+  double gps_decay_ = 0;                        // exp(-dt / tau)
+  double gps_drive_ = 0;                        // sqrt(1 - decay^2)
+  std::vector<ControllerEvents> share_events_;  // (pool size) scratch of the parallel update
 };
 
 }  // namespace skylane::sim

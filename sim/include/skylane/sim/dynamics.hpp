@@ -21,6 +21,7 @@
 
 #include "skylane/planner/airspace_spec.hpp"
 #include "skylane/sim/world.hpp"
+#include "skylane/traffic/worker_pool.hpp"
 
 namespace skylane::sim {
 
@@ -67,7 +68,9 @@ class Dynamics {
   // w.pos_m / w.vel_mps / w.flown_m, and appends this step's contacts to `contacts`, sorted by
   // (uav, kind, other). External slots (kFlagExternal) coast at their given velocity (gravity
   // cancelled, no thrust, no drag) until the next set_state.
-  void step(World& w, std::vector<Contact>& contacts);
+  // With a pool, the per-body force and state loops run in contiguous shares of slots (the
+  // result does not depend on it); Bullet's step and the contact tests stay serial.
+  void step(World& w, std::vector<Contact>& contacts, traffic::WorkerPool* pool = nullptr);
 
   // Drag force (N) on a UAV flying at ground velocity v in wind w: -k |v - w| (v - w).
   static Eigen::Vector3d drag_N(double k_kg_m, const Eigen::Vector3d& vel_mps,

@@ -9,7 +9,8 @@
 //      queue commands, applied at the start of the next tick), then kSafety, then kMetrics, each
 //      stage in registration order;
 //   6. the run checksum folds the quantised state of every slot (id, phase, mm, mm/s).
-// Nothing here depends on the thread count; the step itself is single-threaded.
+// Nothing here depends on the thread count: the controller and the per-body loops run on
+// SimConfig::threads in fixed contiguous shares of slots, everything else is serial.
 //
 // Usage (what `skylane run` does):
 //   Simulation sim(make_sim_config(scenario), scenario.airspace.buildings);
@@ -48,6 +49,9 @@ struct SimConfig {
   std::uint64_t seed = 1;
   // A UAV leaving this area (horizontally, or above max_alt_m + 50 m) is ABORTED (left-area).
   std::optional<planner::Area> area;
+  // Threads for the controller and the per-body force and state loops (>= 1). The results are
+  // bit-identical whatever the count (each share of slots is independent, merged in slot order).
+  int threads = 1;
 };
 
 // The run parameters of a scenario: dt, UAV model, wind, GPS error, seed, area.
@@ -208,6 +212,7 @@ class Simulation {
   World world_;
   std::unique_ptr<Dynamics> dynamics_;
   Controller controller_;
+  std::unique_ptr<traffic::WorkerPool> pool_;            // SimConfig::threads > 1 only
   std::vector<std::vector<Eigen::Vector3d>> routes_;     // by id
   std::vector<FlightRecord> records_;                    // by id
   std::vector<double> spec_speed_;                       // by id: cruise speed
