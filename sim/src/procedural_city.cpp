@@ -5,19 +5,19 @@
 #include <random>
 #include <string>
 
+#include "skylane/traffic/splitmix.hpp"
+
 namespace skylane::sim {
 namespace {
 
-constexpr double kTwoPi = 6.283185307179586;
-
 // Uniform in [0, 1) from the top 53 bits of one raw draw: identical on every platform.
-double uniform01(std::mt19937_64& rng) { return static_cast<double>(rng() >> 11) * 0x1.0p-53; }
+double uniform01(std::mt19937_64& rng) { return traffic::unit_double(rng()); }
 
 // Standard normal by Box-Muller from two raw draws (one value per call, no cached state).
 double standard_normal(std::mt19937_64& rng) {
   const double u1 = 1.0 - uniform01(rng);  // (0, 1]: log stays finite
   const double u2 = uniform01(rng);
-  return std::sqrt(-2.0 * std::log(u1)) * std::cos(kTwoPi * u2);
+  return traffic::box_muller(u1, u2);
 }
 
 }  // namespace

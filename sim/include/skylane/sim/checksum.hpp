@@ -6,6 +6,8 @@
 #include <cmath>
 #include <cstdint>
 
+#include "skylane/traffic/splitmix.hpp"
+
 namespace skylane::sim {
 
 class Checksum {
@@ -24,12 +26,7 @@ class Checksum {
     quantised(v.z(), scale);
   }
   // Closes a tick: avalanche so that a change in tick k spreads into every later value.
-  void seal() {
-    std::uint64_t x = h_ + 0x9e3779b97f4a7c15ull;
-    x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ull;
-    x = (x ^ (x >> 27)) * 0x94d049bb133111ebull;
-    h_ = x ^ (x >> 31);
-  }
+  void seal() { h_ = traffic::splitmix64(h_); }
   std::uint64_t value() const { return h_; }
 
  private:

@@ -1,27 +1,22 @@
 #pragma once
 // A seeded random stream whose doubles are bit-identical on every standard library: raw 64-bit
-// words from std::mt19937_64 (fully specified by the standard) turned into doubles by our own
-// arithmetic, never by std::uniform_real_distribution (implementation-defined).
+// words from std::mt19937_64 (fully specified by the standard), seeded through splitmix64 and
+// turned into doubles by the shared core (splitmix.hpp), never by
+// std::uniform_real_distribution (implementation-defined).
 #include <cmath>
 #include <cstdint>
 #include <random>
 
-namespace skylane::traffic {
+#include "skylane/traffic/splitmix.hpp"
 
-// SplitMix64 step: derives well-mixed seeds for independent streams from one scenario seed.
-constexpr std::uint64_t splitmix64(std::uint64_t x) {
-  x += 0x9E3779B97F4A7C15ull;
-  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
-  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
-  return x ^ (x >> 31);
-}
+namespace skylane::traffic {
 
 class RandomStream {
  public:
   explicit RandomStream(std::uint64_t seed) : gen_(splitmix64(seed)) {}
   std::uint64_t bits() { return gen_(); }
   // Uniform on [0, 1): the top 53 bits scaled by 2^-53 (exact, no rounding to 1).
-  double uniform() { return static_cast<double>(gen_() >> 11) * 0x1.0p-53; }
+  double uniform() { return unit_double(gen_()); }
   // Uniform on [lo, hi).
   double uniform(double lo, double hi) { return lo + (hi - lo) * uniform(); }
   // Exponential with the given mean (> 0), by inversion; 1 - u is in (0, 1].
