@@ -121,7 +121,7 @@ void Controller::update(World& w, std::span<const std::vector<Eigen::Vector3d>> 
     }
 
     Eigen::Vector3d v_want;
-    if (w.phase[s] == Phase::kAvoiding) {
+    if (w.phase[s] == Phase::kAvoiding || (w.flags[s] & kFlagApproach)) {
       v_want =
           clamp_velocity(w.cmd_vel_mps[s], std::max(cruise, w.cmd_vel_mps[s].head<2>().norm()));
     } else {

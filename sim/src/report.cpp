@@ -174,6 +174,19 @@ std::string to_json(const RunReport& r) {
     ej["where_m"] = {e.where_m.x(), e.where_m.y(), e.where_m.z()};
     j["events"].push_back(std::move(ej));
   }
+  if (!r.target_landings.empty()) {
+    j["target_landings"] = ordered_json::array();
+    for (const TargetLanding& l : r.target_landings) {
+      ordered_json lj;
+      lj["id"] = l.id;
+      lj["target"] = l.target;
+      lj["landed"] = l.landed;
+      lj["t_s"] = l.t_s;
+      lj["miss_m"] = l.miss_m;
+      lj["replans"] = l.replans;
+      j["target_landings"].push_back(std::move(lj));
+    }
+  }
   return j.dump(2) + "\n";
 }
 
@@ -233,6 +246,18 @@ Result<RunReport> parse_report(const std::string& text) {
       const auto& w = ej.at("where_m");
       e.where_m = {w.at(0).get<double>(), w.at(1).get<double>(), w.at(2).get<double>()};
       r.events.push_back(std::move(e));
+    }
+    if (j.contains("target_landings")) {
+      for (const auto& lj : j.at("target_landings")) {
+        TargetLanding l;
+        l.id = lj.at("id").get<std::uint32_t>();
+        l.target = lj.at("target").get<std::string>();
+        l.landed = lj.at("landed").get<bool>();
+        l.t_s = lj.at("t_s").get<double>();
+        l.miss_m = lj.at("miss_m").get<double>();
+        l.replans = lj.at("replans").get<std::uint32_t>();
+        r.target_landings.push_back(std::move(l));
+      }
     }
     return r;
   } catch (const std::exception& ex) {

@@ -22,6 +22,7 @@
 #include "skylane/planner/polygon.hpp"
 #include "skylane/planner/route_planner.hpp"
 #include "skylane/sim/dds_publisher.hpp"
+#include "skylane/sim/moving_target_hook.hpp"
 #include "skylane/sim/simulation.hpp"
 #include "skylane/traffic/avoidance.hpp"
 #include "skylane/traffic/conflict_detector.hpp"
@@ -853,6 +854,19 @@ Result<RunReport> run_scenario(const Scenario& scenario_in, const RunOptions& op
   else
     draw = traffic::generate_fleet(sc.fleet, spec.area, ground_free);
   if (!draw) return Error{sc.file.string() + ": " + draw.error()};
+  // Moving destinations: flight i of the fleet lands on fleet_targets[i % k]; each is planned to
+  // where its target will be when it gets there.
+  if (!options.intents && !sc.fleet_targets.empty())
+    for (auto& f : draw->flights)
+      f.target = static_cast<std::int32_t>(sc.fleet_targets[f.index % sc.fleet_targets.size()]);
+  for (auto& f : draw->flights) {
+    if (f.target < 0) continue;
+    if (static_cast<std::size_t>(f.target) >= sc.targets.size())
+      return Error{"flight " + std::to_string(f.index) + ": no target " + std::to_string(f.target)};
+    const double climb_s = spec.echelons.front().floor_m / sc.uav.max_climb_mps;
+    f.destination_m = initial_destination(sc.targets[static_cast<std::size_t>(f.target)],
+                                          f.origin_m, f.departure_s, f.cruise_speed_mps, climb_s);
+  }
   std::vector<traffic::EchelonInput> inputs;
   inputs.reserve(draw->flights.size());
   for (const auto& f : draw->flights) {
@@ -921,6 +935,7 @@ Result<RunReport> run_scenario(const Scenario& scenario_in, const RunOptions& op
   for (const auto& f : draw->failures)
     ++unplanned[f.reason == traffic::DrawFailure::kNoOrigin ? "no-origin" : "no-destination"];
   std::vector<double> cruise_by_id;
+  std::vector<std::pair<UavId, std::int32_t>> target_by_id;  // flights with a moving destination
   std::uint64_t planned = 0;
   for (std::size_t i = 0; i < jobs.size(); ++i) {
     if (!outcomes[i].failure.empty()) {
@@ -943,6 +958,7 @@ Result<RunReport> run_scenario(const Scenario& scenario_in, const RunOptions& op
                     r.echelon, r.waypoints_m.size(), w);
     }
     cruise_by_id.push_back(fs.cruise_speed_mps);
+    if (jobs[i].intent.target >= 0) target_by_id.emplace_back(id, jobs[i].intent.target);
     ++planned;
   }
   spdlog::info("{}: {} flights planned, {} not, on {} threads in {:.2f} s", sc.name, planned,
@@ -965,6 +981,21 @@ Result<RunReport> run_scenario(const Scenario& scenario_in, const RunOptions& op
   traffic_hook.set_zone_schedule(air_all.get(), changes);
   SafetyMonitor safety(*air, sim.flight_count());
   sim.add_hook(HookStage::kTraffic, &traffic_hook);
+  std::unique_ptr<MovingTargetHook> target_hook;
+  if (!target_by_id.empty()) {
+    MovingTargetConfig mc;
+    mc.tracking = sc.target_tracking;
+    mc.approach.max_speed_mps = sc.uav.max_speed_mps;
+    mc.approach.max_accel_mps2 = sc.uav.max_accel_mps2;
+    mc.approach.max_descent_mps = sc.uav.max_descent_mps;
+    mc.approach.acceptance_radius_m = sc.uav.acceptance_radius_m;
+    mc.planner_name = sc.fleet.planner;
+    mc.planner_options = ropt;
+    target_hook = std::make_unique<MovingTargetHook>(*air, sc.targets, mc);
+    for (const auto& [id, t] : target_by_id)
+      target_hook->bind(id, static_cast<std::size_t>(t), cruise_by_id[id]);
+    sim.add_hook(HookStage::kTraffic, target_hook.get());
+  }
   sim.add_hook(HookStage::kSafety, &safety);
 
   std::unique_ptr<std::FILE, int (*)(std::FILE*)> traj(nullptr, &std::fclose);
@@ -1024,6 +1055,7 @@ Result<RunReport> run_scenario(const Scenario& scenario_in, const RunOptions& op
     rep.events.push_back(std::move(r));
   }
   rep.events.insert(rep.events.end(), safety.events().begin(), safety.events().end());
+  if (target_hook) rep.target_landings = target_hook->landings(sim);
   if (options.timings) *options.timings = timings;
   return rep;
 }

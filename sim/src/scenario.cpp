@@ -16,6 +16,7 @@
 #include "skylane/planner/polygon.hpp"
 #include "skylane/sim/osm_buildings.hpp"
 #include "skylane/traffic/names.hpp"
+#include "skylane/traffic/splitmix.hpp"
 
 namespace skylane::sim {
 
@@ -25,11 +26,7 @@ std::uint64_t derive_seed(std::uint64_t scenario_seed, std::string_view stream) 
     h ^= c;
     h *= 0x100000001b3ull;
   }
-  std::uint64_t z = scenario_seed ^ h;  // splitmix64 finaliser
-  z += 0x9e3779b97f4a7c15ull;
-  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
-  z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
-  return z ^ (z >> 31);
+  return traffic::splitmix64(scenario_seed ^ h);
 }
 
 namespace {
@@ -528,6 +525,8 @@ class Loader {
   void read_policy(const Map& top);
   void read_obstacles(const Map& top);
   void read_sim(const Map& top);
+  void read_targets(const Map& top);
+  std::optional<std::string> track_problem(const traffic::MovingTargetSpec& t) const;
   void read_outputs(const Map& top);
   void read_dds(const Map& top);
   std::optional<planner::TimeWindow> read_window(const Map& m, const std::string& key);
@@ -600,10 +599,12 @@ std::optional<std::filesystem::path> Loader::input_file(const Map& m,
 }
 
 std::optional<Scenario> Loader::load(const YAML::Node& root) {
-  const Map top(ctx(), root, "",
-                {"name", "seed", "origin", "area", "city", "zones", "zone_files", "zone_buffer_m",
-                 "echelons", "resolution_m", "fleet", "uav", "separation", "echelon_policy",
-                 "avoidance", "obstacles", "sim", "outputs", "dds"});
+  const Map top(
+      ctx(), root, "",
+      {"name",       "seed",           "origin",    "area",         "city",    "zones",
+       "zone_files", "zone_buffer_m",  "echelons",  "resolution_m", "fleet",   "uav",
+       "separation", "echelon_policy", "avoidance", "obstacles",    "targets", "target_tracking",
+       "sim",        "outputs",        "dds"});
   if (!root.IsDefined() || root.IsNull()) {
     diag_.add(file_.string(), YAML::Mark::null_mark(), "(top level)", "the scenario is empty");
     return std::nullopt;
@@ -645,6 +646,7 @@ std::optional<Scenario> Loader::load(const YAML::Node& root) {
   read_policy(top);
   read_obstacles(top);
   read_sim(top);
+  read_targets(top);
   read_outputs(top);
   read_dds(top);
   if (diag_.total > 0) return std::nullopt;
@@ -1323,7 +1325,7 @@ std::optional<traffic::Region> Loader::read_region(const Map& m, const std::stri
 void Loader::read_fleet(const Map& top) {
   const Map m(ctx(), top["fleet"], "fleet",
               {"count", "seed", "spawn_region", "destination_region", "departure_window_s",
-               "departures", "cruise_speed_mps", "min_trip_m", "planner"});
+               "departures", "cruise_speed_mps", "min_trip_m", "planner", "destination_targets"});
   if (!m.ok()) return;
   auto& f = s_.fleet;
   m.integer("count", f.count, 0, 10'000'000);
@@ -1510,6 +1512,169 @@ void Loader::read_obstacles(const Map& top) {
       continue;
     }
     s_.obstacles.push_back(std::move(o));
+  }
+}
+
+// Why a target's track leaves free ground during the run, or nullopt. Sampled so that the target
+// moves at most 0.5 m between samples (a circle over one turn at most): inside the area by the
+// clearance, clearance_m from every building footprint, outside every zone and its buffer (every
+// zone whatever its window or floor: the UAV descends onto the target through all heights).
+std::optional<std::string> Loader::track_problem(const traffic::MovingTargetSpec& t) const {
+  const double clear = s_.target_tracking.clearance_m;
+  const double buffer = s_.airspace.zone_buffer_m;
+  double end_s = std::min(s_.sim.duration_s, t.stop_s);
+  const double speed =
+      t.circular() ? t.circle_radius_m * std::abs(t.angular_rate_rps) : t.velocity_mps.norm();
+  if (t.circular()) end_s = std::min(end_s, 6.283185307179586 / std::abs(t.angular_rate_rps));
+  const double step = speed > 0 ? std::min(1.0, 0.5 / speed) : end_s + 1;
+  const auto& a = s_.airspace.area;
+  const auto& bs = s_.airspace.buildings;
+  std::vector<Box> boxes;
+  boxes.reserve(bs.size());
+  for (const auto& b : bs) boxes.push_back(box_of(b.footprint.outer));
+  const auto where = [](double time_s, const Eigen::Vector2d& p) {
+    return "at t = " + fmt(time_s) + " s the target is at [" + fmt(p.x()) + ", " + fmt(p.y()) + "]";
+  };
+  const auto n_steps = static_cast<std::int64_t>(std::floor(end_s / step));
+  for (std::int64_t i = 0; i <= n_steps + 1; ++i) {
+    const double time_s = std::min(end_s, static_cast<double>(i) * step);
+    const Eigen::Vector2d p = t.position(time_s);
+    if (p.x() < a.min_e_m + clear || p.x() > a.max_e_m - clear || p.y() < a.min_n_m + clear ||
+        p.y() > a.max_n_m - clear) {
+      return where(time_s, p) +
+             ", outside the area (less than target_tracking.clearance_m = " + fmt(clear) +
+             " m from its edge)";
+    }
+    for (std::size_t k = 0; k < bs.size(); ++k) {
+      const Box& bb = boxes[k];
+      if (p.x() < bb.min_e - clear || p.x() > bb.max_e + clear || p.y() < bb.min_n - clear ||
+          p.y() > bb.max_n + clear)
+        continue;
+      const double d = planner::distance_to_polygon(bs[k].footprint, p);
+      if (d < clear) {
+        return where(time_s, p) + ", " + fmt(d) + " m from building '" + bs[k].id +
+               "' (target_tracking.clearance_m = " + fmt(clear) + " m)";
+      }
+    }
+    for (const auto& z : s_.airspace.zones) {
+      const double d = z.shape == planner::NoFlyZone::Shape::kCircle
+                           ? std::max(0.0, (p - z.center_m).norm() - z.radius_m)
+                           : planner::distance_to_polygon(z.polygon, p);
+      if (d < buffer || (buffer == 0 && d == 0)) {
+        return where(time_s, p) + ", inside no-fly zone '" + z.id + "' or its " + fmt(buffer) +
+               " m buffer";
+      }
+    }
+    if (time_s >= end_s) break;
+  }
+  return std::nullopt;
+}
+
+void Loader::read_targets(const Map& top) {
+  {
+    const Map m(ctx(), top["target_tracking"], "target_tracking",
+                {"replan_interval_s", "replan_distance_m", "clearance_m"});
+    auto& tt = s_.target_tracking;
+    m.number("replan_interval_s", tt.replan_interval_s, Range{0, 3600, true, false});
+    m.number("replan_distance_m", tt.replan_distance_m, Range{0, 1e6, true, false});
+    m.number("clearance_m", tt.clearance_m, between(0, 1000));
+  }
+  std::map<std::string, std::size_t> ids;
+  if (top.has("targets")) {
+    const YAML::Node ts = top["targets"];
+    if (!ts.IsSequence()) {
+      top.error("targets", "expected a list of moving targets, got " + describe(ts));
+    } else {
+      for (std::size_t i = 0; i < ts.size(); ++i) {
+        const std::string f = index("targets", i);
+        const Map m(ctx(), ts[i], f,
+                    {"id", "start_m", "velocity_mps", "circle_radius_m", "angular_rate_dps",
+                     "phase_deg", "stop_s"});
+        if (!m.ok()) continue;
+        const std::size_t before = diag_.total;
+        traffic::MovingTargetSpec t;
+        t.id = "target-" + std::to_string(i);
+        m.string("id", t.id);
+        m.required("start_m");
+        auto vec2 = [&](const char* key, Eigen::Vector2d& out, Range r) {
+          if (!m.has(key)) return;
+          if (auto v = as_numbers(m.ctx(), m[key], m.path(key), 2, r)) out = {(*v)[0], (*v)[1]};
+        };
+        vec2("start_m", t.start_m, between(-1e6, 1e6));
+        vec2("velocity_mps", t.velocity_mps, between(-100, 100));
+        m.number("circle_radius_m", t.circle_radius_m, between(0, 1e5));
+        double rate_dps = 0, phase_deg = 0;
+        m.number("angular_rate_dps", rate_dps, between(-3600, 3600));
+        m.number("phase_deg", phase_deg, between(-360, 360));
+        t.angular_rate_rps = rate_dps * kDegToRad;
+        t.phase_rad = phase_deg * kDegToRad;
+        m.number("stop_s", t.stop_s, kNonNegative);
+        if (diag_.total != before) continue;
+        if (t.circle_radius_m > 0 && t.velocity_mps.squaredNorm() > 0) {
+          m.error("velocity_mps",
+                  "give either velocity_mps (straight track) or circle_radius_m and "
+                  "angular_rate_dps (circular track), not both");
+          continue;
+        }
+        if (t.circle_radius_m > 0 && rate_dps == 0) {
+          m.error("angular_rate_dps", "a circular track needs a non-zero angular_rate_dps");
+          continue;
+        }
+        if (t.circle_radius_m == 0 && (rate_dps != 0 || phase_deg != 0)) {
+          m.error(rate_dps != 0 ? "angular_rate_dps" : "phase_deg",
+                  "only for a circular track (set circle_radius_m > 0)");
+          continue;
+        }
+        if (ids.count(t.id) > 0) {
+          m.error("id", "duplicate target id '" + t.id + "'");
+          continue;
+        }
+        if (area_ok_) {
+          if (auto why = track_problem(t)) {
+            ctx().error(ts[i], f, "the track leaves free ground: " + *why);
+            continue;
+          }
+        }
+        ids.emplace(t.id, s_.targets.size());
+        s_.targets.push_back(std::move(t));
+      }
+    }
+  }
+  // fleet.destination_targets: read here, once the targets are known.
+  const YAML::Node fleet = top["fleet"];
+  if (!fleet.IsDefined() || !fleet.IsMap() || !fleet["destination_targets"].IsDefined() ||
+      fleet["destination_targets"].IsNull())
+    return;
+  const YAML::Node dt = fleet["destination_targets"];
+  const std::string f = "fleet.destination_targets";
+  if (!dt.IsSequence() || dt.size() == 0) {
+    ctx().error(dt, f, "expected a non-empty list of target ids, got " + describe(dt));
+    return;
+  }
+  for (std::size_t i = 0; i < dt.size(); ++i) {
+    auto id = as_string(ctx(), dt[i], index(f, i));
+    if (!id) continue;
+    const auto it = ids.find(*id);
+    if (it == ids.end()) {
+      std::string known;
+      for (const auto& [k, v] : ids) known += (known.empty() ? "" : ", ") + k;
+      ctx().error(
+          dt[i], index(f, i),
+          "unknown target '" + *id + "' (targets: " + (known.empty() ? "none" : known) + ")");
+      continue;
+    }
+    const auto& t = s_.targets[it->second];
+    const double v_max =
+        t.circular() ? t.circle_radius_m * std::abs(t.angular_rate_rps) : t.velocity_mps.norm();
+    if (v_max >= s_.fleet.cruise_speed_min_mps) {
+      ctx().error(
+          dt[i], index(f, i),
+          "target '" + *id + "' moves at " + fmt(v_max) +
+              " m/s, not slower than the slowest cruise speed (fleet.cruise_speed_mps min " +
+              fmt(s_.fleet.cruise_speed_min_mps) + " m/s): a flight could never catch it");
+      continue;
+    }
+    s_.fleet_targets.push_back(it->second);
   }
 }
 

@@ -164,6 +164,7 @@ void Simulation::apply_commands() {
         if (c.route.empty()) break;
         routes_[c.id] = std::move(c.route);
         world_.waypoint[s] = 0;
+        world_.flags[s] &= static_cast<std::uint8_t>(~kFlagApproach);
         if (world_.phase[s] != Phase::kAvoiding)
           world_.phase[s] = Controller::route_phase(0, routes_[c.id].size());
         // A new route is flown from its first waypoint: skip the climb semantics of index 0/1.
@@ -177,6 +178,14 @@ void Simulation::apply_commands() {
         world_.pos_m[s] = c.vec;
         world_.vel_mps[s] = c.vec2;
         dynamics_->set_state(s, c.vec, c.vec2);
+        break;
+      case CommandKind::kApproach:
+        if (routes_[c.id].empty()) break;
+        routes_[c.id].back() = c.vec;
+        world_.waypoint[s] = static_cast<std::uint32_t>(routes_[c.id].size() - 1);
+        if (world_.phase[s] != Phase::kAvoiding) world_.phase[s] = Phase::kLanding;
+        world_.cmd_vel_mps[s] = c.vec2;
+        world_.flags[s] |= kFlagApproach;
         break;
       case CommandKind::kLand:
         leave(s, Phase::kLanded, AbortReason::kNone, time_s());

@@ -568,3 +568,87 @@ TEST(ZoneProblem, SameRulesOutsideTheFile) {
 }
 
 }  // namespace
+
+// ------------------------------------------------------------------------------------------
+// Moving targets.
+
+TEST(ScenarioTargets, LoadsStraightAndCircularTracks) {
+  auto r = load_scenario_text(kBase +
+                                  "sim: {duration_s: 100}\n"
+                                  "targets:\n"
+                                  "  - {id: a, start_m: [0, 0], velocity_mps: [3, 4], stop_s: 50}\n"
+                                  "  - {start_m: [100, 100], circle_radius_m: 50,\n"
+                                  "     angular_rate_dps: 9, phase_deg: 90}\n"
+                                  "fleet: {destination_targets: [target-1, a]}\n"
+                                  "target_tracking: {replan_interval_s: 5, replan_distance_m: 8,\n"
+                                  "                  clearance_m: 3}\n",
+                              "t.yaml");
+  ASSERT_TRUE(r.ok()) << r.error();
+  ASSERT_EQ(r->targets.size(), 2u);
+  EXPECT_EQ(r->targets[0].id, "a");
+  EXPECT_EQ(r->targets[0].velocity_mps, Eigen::Vector2d(3, 4));
+  EXPECT_EQ(r->targets[0].stop_s, 50);
+  EXPECT_EQ(r->targets[1].id, "target-1");
+  EXPECT_NEAR(r->targets[1].angular_rate_rps, 9 * kPi / 180, 1e-15);
+  EXPECT_NEAR(r->targets[1].phase_rad, kPi / 2, 1e-15);
+  EXPECT_EQ(r->fleet_targets, (std::vector<std::size_t>{1, 0}));
+  EXPECT_EQ(r->target_tracking.replan_interval_s, 5);
+  EXPECT_EQ(r->target_tracking.replan_distance_m, 8);
+  EXPECT_EQ(r->target_tracking.clearance_m, 3);
+}
+
+TEST(ScenarioTargets, Errors) {
+  const auto e =
+      errors_of(kBase +
+                "sim: {duration_s: 100}\n"                                                  // 3
+                "targets:\n"                                                                // 4
+                "  - {id: a, start_m: [0, 0], velocity_mps: [3, 4], circle_radius_m: 5}\n"  // 5
+                "  - {id: b, start_m: [0, 0], circle_radius_m: 20}\n"                       // 6
+                "  - {id: c, start_m: [0, 0], angular_rate_dps: 3}\n"                       // 7
+                "  - {id: d, velocity_mps: [1, 0]}\n"                                       // 8
+                "  - {id: e, start_m: [0, 0], velocity_mps: [9, 0]}\n"                      // 9
+                "  - {id: e, start_m: [10, 10]}\n"                                          // 10
+                "  - {id: f, start_m: [900, 0], velocity_mps: [5, 0]}\n"                    // 11
+                "  - {id: g, start_m: [0, 0], speeed: 3}\n"                                 // 12
+                "  - {id: h, start_m: [0, 0], circle_radius_m: -1, angular_rate_dps: 2}\n"  // 13
+                "fleet: {destination_targets: [e, nope]}\n"                                 // 14
+                "target_tracking: {replan_interval_s: 0}\n");                               // 15
+  EXPECT_HAS(e, "t.yaml:5:44: targets[0].velocity_mps: give either velocity_mps");
+  EXPECT_HAS(e, "targets[1].angular_rate_dps: a circular track needs a non-zero angular_rate_dps");
+  EXPECT_HAS(e, "t.yaml:7:48: targets[2].angular_rate_dps: only for a circular track");
+  EXPECT_HAS(e, "t.yaml:8:5: targets[3].start_m: required key is missing");
+  EXPECT_HAS(e, "t.yaml:10:10: targets[5].id: duplicate target id 'e'");
+  EXPECT_HAS(e, "t.yaml:11:5: targets[6]: the track leaves free ground: at t = 19");
+  EXPECT_HAS(e, "outside the area");
+  EXPECT_HAS(e, "t.yaml:12:30: targets[7].speeed: unknown key");
+  EXPECT_HAS(e, "t.yaml:13:47: targets[8].circle_radius_m: must be [0, 100000], got -1");
+  EXPECT_HAS(e,
+             "t.yaml:14:31: fleet.destination_targets[0]: target 'e' moves at 9 m/s, not slower "
+             "than the slowest cruise speed");
+  EXPECT_HAS(e, "t.yaml:14:34: fleet.destination_targets[1]: unknown target 'nope' (targets: ");
+  EXPECT_HAS(e, "t.yaml:15:38: target_tracking.replan_interval_s: must be");
+}
+
+TEST(ScenarioTargets, TrackMustStayOnFreeGround) {
+  // Procedural city, fully built: blocks of 80 m between 20 m streets centred on x, y = 100 k.
+  const std::string city =
+      kBase +
+      "city: {procedural: {block_m: 80, street_m: 20, fill: 1, setback_m: 2, lots_per_side: 2}}\n"
+      "zones: [{id: z, center_m: [300, 300], radius_m: 30}]\n"
+      "sim: {duration_s: 100}\n";
+  // Along the street x = 0 northwards: free.
+  auto ok = load_scenario_text(city + "targets: [{start_m: [0, -400], velocity_mps: [0, 5]}]\n",
+                               "t.yaml");
+  EXPECT_TRUE(ok.ok()) << ok.error();
+  // Inside the building of the south-west lot of block (0, 0).
+  auto e = errors_of(city + "targets: [{id: in, start_m: [-970, -970]}]\n");
+  EXPECT_HAS(e,
+             "t.yaml:6:11: targets[0]: the track leaves free ground: at t = 0 s the target is "
+             "at [-970, -970], 0 m from building");
+  // Crossing the street into the buildings after 2 s (street half width 10 m, clearance 4 m).
+  e = errors_of(city + "targets: [{id: x, start_m: [0, 30], velocity_mps: [3, 0]}]\n");
+  EXPECT_HAS(e, "the track leaves free ground: at t = 2");
+  // Into the zone's 20 m buffer (circle of 30 m at [300, 300]).
+  e = errors_of(city + "targets: [{id: zz, start_m: [300, 245], velocity_mps: [0, 1]}]\n");
+  EXPECT_HAS(e, "inside no-fly zone 'z' or its 20 m buffer");
+}

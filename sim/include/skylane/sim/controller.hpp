@@ -5,7 +5,9 @@
 //   TAKEOFF (next waypoint index <= 1: the vertical climb) -> CRUISE -> LANDING (the last
 //   waypoint is next) -> LANDED (within the acceptance radius horizontally and less than one
 //   UAV radius above the destination);
-// AVOIDING flies the externally commanded velocity instead of the route until released.
+// AVOIDING flies the externally commanded velocity instead of the route until released; so does a
+// UAV on the final approach onto a moving destination (kFlagApproach), whose route's last
+// waypoint the approach moves with the target every tick.
 //
 // Limits: the wanted velocity never exceeds the max speed (3D), the cruise speed (horizontal),
 // the climb and descent rates; each tick the velocity loop moves the horizontal velocity along a

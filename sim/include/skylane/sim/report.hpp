@@ -17,7 +17,9 @@
 //               "mean_delay_s": .., "max_delay_s": .., "avoidance_time_s": ..},
 //   "events": [{"type": "collision-building", "start_s": .., "end_s": .., "a": 3, "b": 17,
 //               "min_h_m": .., "min_v_m": .., "phase_a": "cruise", "phase_b": "",
-//               "where_m": [e, n, u]}, ...]
+//               "where_m": [e, n, u]}, ...],
+//   "target_landings": [{"id": 4, "target": "van-1", "landed": true, "t_s": 131.4,
+//                        "miss_m": 0.62, "replans": 7}, ...]   (only with moving targets)
 // }
 #include <Eigen/Core>
 #include <cstdint>
@@ -32,6 +34,16 @@ namespace skylane::sim {
 
 class Simulation;
 struct RunOutcome;
+
+// A flight bound for a moving destination (scenario `targets`): its landing on the target.
+struct TargetLanding {
+  std::uint32_t id = 0;  // flight id
+  std::string target;    // the target's id
+  bool landed = false;   // LANDED (within the acceptance radius of the moving target)
+  double t_s = -1;       // touchdown time (s); < 0 not landed
+  double miss_m = -1;    // horizontal distance from the target at touchdown (m); < 0 not landed
+  std::uint32_t replans = 0;  // routes replanned towards the target's predicted position
+};
 
 struct ReportEvent {
   std::string type;  // "collision-building", "collision-uav", "collision-ground", "conflict",
@@ -77,6 +89,7 @@ struct RunReport {
   double avoidance_time_s = 0;  // total time spent AVOIDING
 
   std::vector<ReportEvent> events;  // collisions first (by time), then whatever callers append
+  std::vector<TargetLanding> target_landings;  // by flight id; empty without moving targets
 };
 
 // Everything the engine knows: counts, collisions as events, flight statistics, checksum, time.

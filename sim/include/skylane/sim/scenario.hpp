@@ -13,6 +13,7 @@
 #include "skylane/planner/airspace_spec.hpp"
 #include "skylane/planner/result.hpp"
 #include "skylane/sim/procedural_city.hpp"
+#include "skylane/traffic/moving_target.hpp"
 #include "skylane/traffic/traffic_spec.hpp"
 
 namespace skylane::sim {
@@ -56,6 +57,12 @@ struct Scenario {
   traffic::EchelonPolicy echelon_policy = traffic::EchelonPolicy::kConflictAware;
   traffic::AvoidanceSpec avoidance;
   std::vector<traffic::MovingObstacleSpec> obstacles;
+  // Moving landing targets (`targets`), how flights track them (`target_tracking`), and the
+  // targets the fleet's flights land on (`fleet.destination_targets`, indices into `targets`;
+  // flight i lands on fleet_targets[i % size]; empty: static destinations).
+  std::vector<traffic::MovingTargetSpec> targets;
+  traffic::TargetTrackingSpec target_tracking;
+  std::vector<std::size_t> fleet_targets;
   SimSpec sim;
   OutputSpec outputs;
   DdsSpec dds;

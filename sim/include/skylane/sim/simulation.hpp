@@ -89,6 +89,10 @@ enum class CommandKind : std::uint8_t {
   kLand,      // external UAV: LANDED
   kCrash,     // CRASHED by a contact the engine does not model (a moving obstacle): recorded as a
               // collision event of kind `contact` with `other`, at position `vec`
+  kApproach,  // final approach onto a moving destination: the route's last waypoint moves to
+              // `vec` and becomes the next one (phase LANDING unless AVOIDING), the UAV flies
+              // velocity `vec2` (m/s, ENU) and lands (LANDED) only within the acceptance radius
+              // of that waypoint; kSetRoute ends it
 };
 
 struct Command {

@@ -44,6 +44,8 @@ inline bool is_final(Phase p) {
 inline constexpr std::uint8_t kFlagExternal = 1u << 0;  // state supplied from outside (telemetry),
                                                         // not flown by the controller
 inline constexpr std::uint8_t kFlagGpsError = 1u << 1;  // the controller sees a perturbed position
+inline constexpr std::uint8_t kFlagApproach = 1u << 2;  // final approach onto a moving destination:
+                                                        // fly cmd_vel_mps, land on the route's end
 
 // Constant parameters, shared by every UAV of a run (the "model").
 struct UavParams {

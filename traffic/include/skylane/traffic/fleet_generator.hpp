@@ -22,6 +22,9 @@ struct FlightIntent {
   Eigen::Vector2d destination_m{0, 0};  // ENU, on free ground, >= min_trip_m from the origin
   double departure_s = 0;
   double cruise_speed_mps = 0;
+  // A moving destination: index into the scenario's `targets` (the destination above is then
+  // replaced by the target's predicted position); < 0: the destination is fixed.
+  std::int32_t target = -1;
 };
 
 enum class DrawFailure : std::uint8_t {

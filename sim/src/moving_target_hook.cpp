@@ -1,0 +1,142 @@
+#include "skylane/sim/moving_target_hook.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace skylane::sim {
+
+Eigen::Vector2d initial_destination(const traffic::MovingTargetSpec& target,
+                                    const Eigen::Vector2d& origin_m, double departure_s,
+                                    double cruise_mps, double climb_s) {
+  const double t = traffic::intercept_time(target, origin_m, departure_s, cruise_mps, climb_s);
+  return target.position(departure_s + climb_s + t);
+}
+
+MovingTargetHook::MovingTargetHook(const planner::Airspace& air,
+                                   std::span<const traffic::MovingTargetSpec> targets,
+                                   const MovingTargetConfig& config)
+    : targets_(targets),
+      cfg_(config),
+      planner_(air, config.planner_options),
+      pos_m_(targets.size(), Eigen::Vector2d::Zero()) {
+  for (std::size_t k = 0; k < targets_.size(); ++k) pos_m_[k] = targets_[k].position(0);
+}
+
+void MovingTargetHook::bind(UavId id, std::size_t target, double cruise_mps) {
+  if (tracks_.size() <= id) tracks_.resize(id + 1);
+  tracks_[id].target = static_cast<int>(target);
+  tracks_[id].cruise_mps = cruise_mps;
+}
+
+void MovingTargetHook::replan(const TickView& v, std::size_t s, Simulation& sim, Track& tr) {
+  const UavId id = v.ids[s];
+  const auto& tgt = targets_[static_cast<std::size_t>(tr.target)];
+  const Eigen::Vector2d here = v.pos_m[s].head<2>();
+  tr.last_replan_s = v.t_s;
+  const double t_fly = traffic::intercept_time(tgt, here, v.t_s, tr.cruise_mps / tr.detour);
+  planner::RouteRequest req;
+  req.origin_m = here;
+  req.destination_m = tgt.position(v.t_s + t_fly);
+  req.echelon = v.echelon[s];
+  req.planner = cfg_.planner_name;
+  req.t_s = v.t_s;
+  req.cruise_speed_mps = tr.cruise_mps;
+  const planner::Route r = planner_.plan(req);
+  if (r.status != planner::PlanStatus::kOk || r.waypoints_m.size() < 3) return;
+  // The detour of this route (horizontal length over the straight distance) scales the next
+  // prediction: the UAV reaches the target later than a straight flight would.
+  double h_len = 0;
+  for (std::size_t i = 1; i < r.waypoints_m.size(); ++i)
+    h_len += (r.waypoints_m[i] - r.waypoints_m[i - 1]).head<2>().norm();
+  const double straight = (req.destination_m - here).norm();
+  tr.detour = straight > 1 ? std::clamp(h_len / straight, 1.0, 3.0) : 1.0;
+  Command c;
+  c.tick = v.tick + 1;
+  c.id = id;
+  c.kind = CommandKind::kSetRoute;
+  c.route = {v.pos_m[s], v.pos_m[s]};
+  c.route.insert(c.route.end(), r.waypoints_m.begin() + 1, r.waypoints_m.end());
+  sim.queue(std::move(c));
+  ++tr.replans;
+  ++replans_;
+}
+
+void MovingTargetHook::begin_approach(const TickView& v, std::size_t s, Simulation& sim,
+                                      Track& tr) {
+  const auto& route = sim.route(v.ids[s]);
+  tr.mode = Mode::kApproach;
+  // Track at the cruise altitude (the top of the route's descent), descend onto the target.
+  tr.hold_alt_m =
+      route.size() >= 2 ? std::max(route[route.size() - 2].z(), v.pos_m[s].z()) : v.pos_m[s].z();
+  tr.ground_z_m = route.empty() ? 0.0 : route.back().z();
+}
+
+void MovingTargetHook::on_tick(const TickView& v, Simulation& sim) {
+  for (std::size_t k = 0; k < targets_.size(); ++k) pos_m_[k] = targets_[k].position(v.t_s);
+  const double accel = cfg_.approach.max_accel_mps2;
+  for (std::size_t s = 0; s < v.ids.size(); ++s) {
+    const UavId id = v.ids[s];
+    if (id >= tracks_.size() || tracks_[id].target < 0) continue;
+    Track& tr = tracks_[id];
+    const Phase ph = v.phase[s];
+    if (ph == Phase::kAvoiding) continue;  // the avoidance flies it; the approach resumes after
+    if (ph == Phase::kTakeoff && tr.mode == Mode::kRoute) continue;  // still climbing
+    const auto ti = static_cast<std::size_t>(tr.target);
+    const traffic::MovingTargetSpec& tgt = targets_[ti];
+    const Eigen::Vector3d& p = v.pos_m[s];
+    const double e = (pos_m_[ti] - p.head<2>()).norm();
+    const double r_turn = traffic::turn_radius_m(tr.cruise_mps, accel);
+    const auto& route = sim.route(id);
+    const bool at_end = v.waypoint[s] + 1 >= route.size();
+    if (tr.mode == Mode::kRoute) {
+      if (e <= r_turn || at_end) {
+        begin_approach(v, s, sim, tr);
+      } else {
+        if (ph != Phase::kCruise || v.t_s < tr.next_check_s) continue;
+        tr.next_check_s = v.t_s + 1.0;
+        const double t_fly =
+            traffic::intercept_time(tgt, p.head<2>(), v.t_s, tr.cruise_mps / tr.detour);
+        const double moved = (tgt.position(v.t_s + t_fly) - route.back().head<2>()).norm();
+        if (v.t_s - tr.last_replan_s >= cfg_.tracking.replan_interval_s ||
+            moved > cfg_.tracking.replan_distance_m)
+          replan(v, s, sim, tr);
+        continue;
+      }
+    } else if (e > 2 * r_turn && v.t_s - tr.last_replan_s >= cfg_.tracking.replan_interval_s) {
+      // The target got away (it turned off a straight line, say): back to a planned route.
+      tr.mode = Mode::kRoute;
+      replan(v, s, sim, tr);
+      continue;
+    }
+    const Eigen::Vector3d goal(pos_m_[ti].x(), pos_m_[ti].y(), tr.ground_z_m);
+    traffic::ApproachParams ap = cfg_.approach;
+    ap.cruise_mps = tr.cruise_mps;
+    const Eigen::Vector3d vel =
+        traffic::approach_velocity(p, tgt, v.t_s, tr.hold_alt_m, tr.ground_z_m, ap);
+    sim.queue(make_command(v.tick + 1, id, CommandKind::kApproach, goal, vel));
+  }
+}
+
+std::vector<TargetLanding> MovingTargetHook::landings(const Simulation& sim) const {
+  std::vector<TargetLanding> out;
+  const auto& recs = sim.records();
+  for (std::size_t id = 0; id < tracks_.size() && id < recs.size(); ++id) {
+    const Track& tr = tracks_[id];
+    if (tr.target < 0) continue;
+    const auto& tgt = targets_[static_cast<std::size_t>(tr.target)];
+    TargetLanding l;
+    l.id = static_cast<UavId>(id);
+    l.target = tgt.id;
+    l.replans = tr.replans;
+    const FlightRecord& r = recs[id];
+    if (r.phase == Phase::kLanded) {
+      l.landed = true;
+      l.t_s = r.end_s;
+      l.miss_m = (r.end_pos_m.head<2>() - tgt.position(r.end_s)).norm();
+    }
+    out.push_back(std::move(l));
+  }
+  return out;
+}
+
+}  // namespace skylane::sim

@@ -1,0 +1,110 @@
+// Landing on a moving target, end to end (run_scenario with crafted flights): a target on a
+// straight line (hand-computed interception time), one on a circle, and the landing rule.
+#include "skylane/sim/moving_target_hook.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <string>
+
+#include "skylane/sim/run_pipeline.hpp"
+
+namespace {
+
+using skylane::sim::run_scenario;
+using skylane::sim::RunOptions;
+using skylane::sim::Scenario;
+using skylane::traffic::FlightIntent;
+
+// No buildings: the straight-line figures are then hand-computable. One echelon [40, 50].
+const char* kOpen = R"(
+name: target-open
+seed: 5
+origin: {lat_deg: 52.0116, lon_deg: 4.3571, ground_height_m: 45}
+area: {size_m: [2000, 800], max_alt_m: 80}
+resolution_m: 2
+echelons: [[40, 50]]
+fleet: {count: 0, cruise_speed_mps: [8, 15]}
+uav: {max_speed_mps: 20, max_accel_mps2: 4, max_climb_mps: 5, max_descent_mps: 3,
+      acceptance_radius_m: 1.5}
+targets:
+  - {id: van, start_m: [-200, 0], velocity_mps: [4, 0]}
+  - {id: carousel, start_m: [300, 0], circle_radius_m: 60, angular_rate_dps: 4, phase_deg: 90}
+avoidance: {mode: circular}
+sim: {dt_s: 0.1, duration_s: 280}
+dds: {enabled: false}
+)";
+
+Scenario load() {
+  auto s = skylane::sim::load_scenario_text(kOpen, "target-open.yaml");
+  EXPECT_TRUE(s.ok()) << s.error();
+  return *s;
+}
+
+FlightIntent flight(Eigen::Vector2d origin, int target, double cruise_mps) {
+  FlightIntent f;
+  f.index = 0;
+  f.origin_m = origin;
+  f.destination_m = origin;  // replaced by the target's predicted position
+  f.departure_s = 0;
+  f.cruise_speed_mps = cruise_mps;
+  f.target = target;
+  return f;
+}
+
+TEST(MovingTargetHook, LandsOnATargetOnAStraightLine) {
+  const Scenario sc = load();
+  RunOptions o;
+  o.intents = std::vector<FlightIntent>{flight({-700, 0}, 0, 12)};
+  auto r = run_scenario(sc, o);
+  ASSERT_TRUE(r.ok()) << r.error();
+  ASSERT_EQ(r->target_landings.size(), 1u);
+  const auto& l = r->target_landings[0];
+  EXPECT_EQ(l.target, "van");
+  ASSERT_TRUE(l.landed);
+  EXPECT_EQ(r->landed, 1u);
+  EXPECT_EQ(r->collisions, 0u);
+  // Landed on the target: within the acceptance radius of where the van is then.
+  EXPECT_GE(l.miss_m, 0.0);
+  EXPECT_LT(l.miss_m, 1.5);
+  // Interception by hand. The cruise altitude h is the middle of the echelon or above its floor
+  // (40-50 m); the UAV climbs at <= 5 m/s, chases at <= 12 m/s a van 500 + 4 t m ahead, and
+  // descends at <= 3 m/s while tracking it. Fastest possible: climb h/5, then
+  // 12 T = 500 + 4 (h/5 + T), then h/3. With h = 40 that is a lower bound; the slack covers
+  // acceleration (4 m/s^2), the corner slow-downs and the approach's braking.
+  const double h = 40;
+  const double t_climb = h / 5, t_chase = (500 + 4 * t_climb) / 8, t_descent = h / 3;
+  const double t_min = t_climb + t_chase + t_descent;  // 8 + 66.5 + 13.3 = 87.8 s
+  EXPECT_GE(l.t_s, t_min);
+  EXPECT_LE(l.t_s, t_min + 30);
+  EXPECT_GT(l.replans, 0u);
+}
+
+TEST(MovingTargetHook, LandsOnATargetOnACircle) {
+  const Scenario sc = load();
+  RunOptions o;
+  o.intents = std::vector<FlightIntent>{flight({-500, 100}, 1, 12)};
+  auto r = run_scenario(sc, o);
+  ASSERT_TRUE(r.ok()) << r.error();
+  ASSERT_EQ(r->target_landings.size(), 1u);
+  const auto& l = r->target_landings[0];
+  EXPECT_EQ(l.target, "carousel");
+  ASSERT_TRUE(l.landed);
+  EXPECT_LT(l.miss_m, 1.5);
+  EXPECT_EQ(r->collisions, 0u);
+  // 800 m at <= 12 m/s after a climb: not before 40 / 5 + 740 / 12 + 40 / 3 s.
+  EXPECT_GE(l.t_s, 8 + 740.0 / 12 + 40.0 / 3);
+  EXPECT_LE(l.t_s, 200);
+}
+
+TEST(MovingTargetHook, InitialDestinationIsTheInterception) {
+  skylane::traffic::MovingTargetSpec t;
+  t.start_m = {1000, 0};
+  t.velocity_mps = {5, 0};
+  // Climb 10 s, then 15 T = 1000 + 5 (10 + T): T = 105 s, the van is then at 1000 + 5 * 115.
+  const Eigen::Vector2d d = skylane::sim::initial_destination(t, {0, 0}, 0, 15, 10);
+  EXPECT_NEAR(d.x(), 1575, 1e-3);
+  EXPECT_NEAR(d.y(), 0, 1e-9);
+}
+
+}  // namespace

@@ -1,0 +1,105 @@
+// Moving targets: the tracks, the interception time and the approach law against hand
+// computations.
+#include "skylane/traffic/moving_target.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+namespace {
+
+using skylane::traffic::approach_velocity;
+using skylane::traffic::ApproachParams;
+using skylane::traffic::intercept_time;
+using skylane::traffic::MovingTargetSpec;
+using skylane::traffic::turn_radius_m;
+
+constexpr double kPi = 3.141592653589793;
+
+MovingTargetSpec line(Eigen::Vector2d start, Eigen::Vector2d v) {
+  MovingTargetSpec t;
+  t.id = "line";
+  t.start_m = start;
+  t.velocity_mps = v;
+  return t;
+}
+
+TEST(MovingTarget, StraightTrackAndStop) {
+  MovingTargetSpec t = line({10, 20}, {3, -4});
+  EXPECT_NEAR((t.position(5) - Eigen::Vector2d(25, 0)).norm(), 0, 1e-12);
+  EXPECT_NEAR((t.velocity(5) - Eigen::Vector2d(3, -4)).norm(), 0, 1e-12);
+  EXPECT_DOUBLE_EQ(t.speed_mps(1), 5.0);
+  t.stop_s = 2;  // parks at (16, 12)
+  EXPECT_NEAR((t.position(5) - Eigen::Vector2d(16, 12)).norm(), 0, 1e-12);
+  EXPECT_EQ(t.velocity(5), Eigen::Vector2d::Zero());
+}
+
+TEST(MovingTarget, CircularTrack) {
+  MovingTargetSpec t;
+  t.start_m = {100, 50};
+  t.circle_radius_m = 30;
+  t.angular_rate_rps = 0.1;
+  t.phase_rad = kPi / 2;
+  EXPECT_NEAR((t.position(0) - Eigen::Vector2d(100, 80)).norm(), 0, 1e-9);
+  // A quarter turn later (5 pi s at 0.1 rad/s) it is due west of the centre, heading south.
+  EXPECT_NEAR((t.position(5 * kPi) - Eigen::Vector2d(70, 50)).norm(), 0, 1e-9);
+  EXPECT_NEAR((t.velocity(5 * kPi) - Eigen::Vector2d(0, -3)).norm(), 0, 1e-9);
+  EXPECT_NEAR(t.speed_mps(1.234), 3.0, 1e-12);  // r * omega
+}
+
+TEST(MovingTarget, InterceptTimeOnAStraightLine) {
+  const Eigen::Vector2d uav(0, 0);
+  // Running away at 5 m/s from 1000 m, chased at 15 m/s: 1000 + 5 T = 15 T, T = 100 s.
+  EXPECT_NEAR(intercept_time(line({1000, 0}, {5, 0}), uav, 0, 15), 100, 1e-5);
+  // Coming head-on: 1000 - 5 T = 15 T, T = 50 s.
+  EXPECT_NEAR(intercept_time(line({1000, 0}, {-5, 0}), uav, 0, 15), 50, 1e-5);
+  // 10 s of climb first: 1000 + 5 (10 + T) = 15 T, T = 105 s; starting at t = 20 s adds 100 m.
+  EXPECT_NEAR(intercept_time(line({1000, 0}, {5, 0}), uav, 0, 15, 10), 105, 1e-5);
+  EXPECT_NEAR(intercept_time(line({1000, 0}, {5, 0}), uav, 20, 15, 10), 115, 1e-5);
+  // Crossing: from (0, 600) moving east at 8 m/s, chased from the origin at 10 m/s:
+  // 600^2 + (8T)^2 = (10T)^2, T = 100 s.
+  EXPECT_NEAR(intercept_time(line({0, 600}, {8, 0}), uav, 0, 10), 100, 1e-5);
+  // A faster target is never caught: the horizon comes back.
+  EXPECT_DOUBLE_EQ(intercept_time(line({100, 0}, {20, 0}), uav, 0, 10, 0, 500), 500);
+  // Already there.
+  EXPECT_DOUBLE_EQ(intercept_time(line({0, 0}, {5, 0}), uav, 0, 10), 0);
+}
+
+TEST(MovingTarget, InterceptTimeOnACircleFromItsCentre) {
+  MovingTargetSpec t;
+  t.start_m = {50, -20};
+  t.circle_radius_m = 120;
+  t.angular_rate_rps = 0.05;
+  // From the centre every point of the circle is 120 m away: T = 120 / 12 = 10 s.
+  EXPECT_NEAR(intercept_time(t, {50, -20}, 33, 12), 10, 1e-5);
+}
+
+TEST(MovingTarget, TurnRadius) { EXPECT_DOUBLE_EQ(turn_radius_m(12, 4), 36); }
+
+TEST(MovingTarget, ApproachFollowsThenDescends) {
+  const MovingTargetSpec t = line({0, 0}, {5, 0});
+  ApproachParams p;
+  p.max_speed_mps = 20;
+  p.max_accel_mps2 = 4;
+  p.max_descent_mps = 3;
+  p.acceptance_radius_m = 1.5;
+  p.lag_s = 0.5;
+  // Right above it at 60 m: match its velocity, descend at the full rate (sqrt(2*2*60) > 3).
+  Eigen::Vector3d v = approach_velocity({50, 0, 60}, t, 10, 60, 0, p);
+  EXPECT_NEAR((v - Eigen::Vector3d(5, 0, -3)).norm(), 0, 1e-12);
+  // 0.5 m above the ground: brake the descent, sqrt(2 * 2 * 0.5) = 1.414 m/s.
+  v = approach_velocity({50, 0, 0.5}, t, 10, 60, 0, p);
+  EXPECT_NEAR(v.z(), -std::sqrt(2.0), 1e-12);
+  // 50 m behind it at the cruise altitude: its velocity plus min(0.6 * 50, sqrt(2 * 2 * 50)),
+  // altitude held.
+  v = approach_velocity({0, 0, 60}, t, 10, 60, 0, p);
+  EXPECT_NEAR(v.x(), 5 + std::sqrt(200.0), 1e-12);
+  EXPECT_NEAR(v.y(), 0, 1e-12);
+  EXPECT_NEAR(v.z(), 0, 1e-12);
+  // 200 m behind: the closing speed would exceed the limit; clamped to 20 m/s.
+  v = approach_velocity({-150, 0, 55}, t, 10, 60, 0, p);
+  EXPECT_NEAR(v.head<2>().norm(), 20, 1e-12);
+  EXPECT_NEAR(v.z(), 3, 1e-12);  // 0.6 * 5 m below the hold altitude
+}
+
+}  // namespace

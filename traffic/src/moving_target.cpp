@@ -1,0 +1,72 @@
+#include "skylane/traffic/moving_target.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace skylane::traffic {
+
+Eigen::Vector2d MovingTargetSpec::position(double t_s) const {
+  const double t = std::min(std::max(t_s, 0.0), stop_s);
+  if (circular()) {
+    const double a = phase_rad + angular_rate_rps * t;
+    return start_m + circle_radius_m * Eigen::Vector2d(std::cos(a), std::sin(a));
+  }
+  return start_m + velocity_mps * t;
+}
+
+Eigen::Vector2d MovingTargetSpec::velocity(double t_s) const {
+  if (t_s >= stop_s) return Eigen::Vector2d::Zero();
+  if (circular()) {
+    const double a = phase_rad + angular_rate_rps * std::max(t_s, 0.0);
+    return circle_radius_m * angular_rate_rps * Eigen::Vector2d(-std::sin(a), std::cos(a));
+  }
+  return velocity_mps;
+}
+
+double intercept_time(const MovingTargetSpec& target, const Eigen::Vector2d& from_m, double t_s,
+                      double speed_mps, double delay_s, double horizon_s) {
+  // gap(T) > 0 while the UAV, flying T seconds, has not yet covered the distance to where the
+  // target is then; the first sign change is the interception.
+  auto gap = [&](double T) {
+    return (target.position(t_s + delay_s + T) - from_m).norm() - speed_mps * T;
+  };
+  if (!(speed_mps > 0) || gap(0) <= 0) return 0;
+  const double step = 1.0;  // s; a target cannot cross the UAV's reach twice within a second
+  double lo = 0;
+  for (double hi = step; lo < horizon_s; lo = hi, hi += step) {
+    hi = std::min(hi, horizon_s);
+    if (gap(hi) <= 0) {
+      for (int i = 0; i < 60 && hi - lo > 1e-6; ++i) {
+        const double mid = 0.5 * (lo + hi);
+        (gap(mid) <= 0 ? hi : lo) = mid;
+      }
+      return hi;
+    }
+  }
+  return horizon_s;
+}
+
+Eigen::Vector3d approach_velocity(const Eigen::Vector3d& pos_m, const MovingTargetSpec& target,
+                                  double t_s, double hold_alt_m, double ground_alt_m,
+                                  const ApproachParams& p) {
+  constexpr double kCloseGain = 0.6;  // 1/s; well below the velocity loop's 2/s: no overshoot
+  const Eigen::Vector2d rel = target.position(t_s) - pos_m.head<2>();
+  const double e = rel.norm();
+  const double brake = 0.5 * p.max_accel_mps2;
+  Eigen::Vector2d v = target.velocity(t_s + p.lag_s);
+  if (e > 1e-9) v += rel / e * std::min(kCloseGain * e, std::sqrt(2 * brake * e));
+  const double vh = v.norm();
+  if (vh > p.max_speed_mps) v *= p.max_speed_mps / vh;
+  double vz;
+  if (e > 4 * p.acceptance_radius_m) {
+    vz = std::clamp(kCloseGain * (hold_alt_m - pos_m.z()), -p.max_descent_mps, p.max_descent_mps);
+  } else if (e > 2 * p.acceptance_radius_m) {
+    vz = 0;  // slipped off the target mid-descent: hover at this height until back over it
+  } else {
+    const double h = std::max(0.0, pos_m.z() - ground_alt_m);
+    vz = -std::min(p.max_descent_mps, std::sqrt(2 * brake * h));
+  }
+  return {v.x(), v.y(), vz};
+}
+
+}  // namespace skylane::traffic
