@@ -93,6 +93,15 @@ void print_summary(const skylane::sim::Scenario& s) {
             << num(s.separation.hpz_m, 2) << " m, look-ahead " << num(s.separation.lookahead_s)
             << " s; avoidance " << skylane::traffic::to_string(s.avoidance.mode) << "; "
             << s.obstacles.size() << " moving obstacles\n";
+  if (!s.targets.empty()) {
+    std::size_t circles = 0;
+    for (const auto& t : s.targets) circles += t.circular() ? 1 : 0;
+    std::cout << "targets    " << s.targets.size() << " moving (" << s.targets.size() - circles
+              << " straight, " << circles << " circular); the fleet lands on "
+              << s.fleet_targets.size() << " of them; replan every "
+              << num(s.target_tracking.replan_interval_s) << " s or after "
+              << num(s.target_tracking.replan_distance_m) << " m\n";
+  }
   std::cout << "sim        dt " << num(s.sim.dt_s, 3) << " s, duration " << num(s.sim.duration_s, 0)
             << " s; dds " << (s.dds.enabled ? "on, domain " + std::to_string(s.dds.domain) : "off")
             << "; report " << s.outputs.report.string() << "\n";

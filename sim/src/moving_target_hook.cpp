@@ -50,13 +50,7 @@ void MovingTargetHook::replan(const TickView& v, std::size_t s, Simulation& sim,
     h_len += (r.waypoints_m[i] - r.waypoints_m[i - 1]).head<2>().norm();
   const double straight = (req.destination_m - here).norm();
   tr.detour = straight > 1 ? std::clamp(h_len / straight, 1.0, 3.0) : 1.0;
-  Command c;
-  c.tick = v.tick + 1;
-  c.id = id;
-  c.kind = CommandKind::kSetRoute;
-  c.route = {v.pos_m[s], v.pos_m[s]};
-  c.route.insert(c.route.end(), r.waypoints_m.begin() + 1, r.waypoints_m.end());
-  sim.queue(std::move(c));
+  sim.queue(make_replan_command(v.tick + 1, id, v.pos_m[s], r.waypoints_m));
   ++tr.replans;
   ++replans_;
 }

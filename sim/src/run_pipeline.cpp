@@ -697,13 +697,7 @@ class TrafficHook final : public TickHook {
     req.cruise_speed_mps = id < cruise_mps_.size() ? cruise_mps_[id] : 10.0;
     planner::Route r = replanner_.plan(req);
     if (r.status != planner::PlanStatus::kOk || r.waypoints_m.size() < 3) return false;
-    Command c;
-    c.tick = v.tick + 1;
-    c.id = id;
-    c.kind = CommandKind::kSetRoute;
-    c.route = {v.pos_m[s], v.pos_m[s]};
-    c.route.insert(c.route.end(), r.waypoints_m.begin() + 1, r.waypoints_m.end());
-    sim.queue(std::move(c));
+    sim.queue(make_replan_command(v.tick + 1, id, v.pos_m[s], r.waypoints_m));
     sim.queue(make_command(v.tick + 1, id, CommandKind::kRelease));
     st.active = false;
     st.holding = false;

@@ -121,6 +121,20 @@ inline Command make_command(std::int64_t tick, UavId id, CommandKind kind,
   return c;
 }
 
+// A kSetRoute replanning a flying UAV at `from_m` onto `planned_m`, a route the planner made from
+// the ground point below it: the UAV flies from where it is onto the new cruise (planned_m[1]
+// on), so the planned climb column is skipped.
+inline Command make_replan_command(std::int64_t tick, UavId id, const Eigen::Vector3d& from_m,
+                                   std::span<const Eigen::Vector3d> planned_m) {
+  Command c;
+  c.tick = tick;
+  c.id = id;
+  c.kind = CommandKind::kSetRoute;
+  c.route = {from_m, from_m};
+  if (planned_m.size() > 1) c.route.insert(c.route.end(), planned_m.begin() + 1, planned_m.end());
+  return c;
+}
+
 struct CollisionEvent {
   std::int64_t tick = 0;
   double t_s = 0;
