@@ -22,6 +22,7 @@
 #include "skylane/planner/polygon.hpp"
 #include "skylane/planner/route_planner.hpp"
 #include "skylane/sim/dds_publisher.hpp"
+#include "skylane/sim/moving_target_hook.hpp"
 #include "skylane/sim/simulation.hpp"
 #include "skylane/sim/traffic_layer.hpp"
 #include "skylane/sim/zone_watch.hpp"
@@ -808,13 +809,7 @@ class TrafficHook final : public TrafficLayer {
     if (replanner_all_) r = replanner_all_->plan(req);
     if (r.status != planner::PlanStatus::kOk) r = replanner_.plan(req);
     if (r.status != planner::PlanStatus::kOk || r.waypoints_m.size() < 3) return false;
-    Command c;
-    c.tick = v.tick + 1;
-    c.id = id;
-    c.kind = CommandKind::kSetRoute;
-    c.route = {v.pos_m[s], v.pos_m[s]};
-    c.route.insert(c.route.end(), r.waypoints_m.begin() + 1, r.waypoints_m.end());
-    sim.queue(std::move(c));
+    sim.queue(make_replan_command(v.tick + 1, id, v.pos_m[s], r.waypoints_m));
     sim.queue(make_command(v.tick + 1, id, CommandKind::kRelease));
     st.active = false;
     st.holding = false;
@@ -985,6 +980,19 @@ Result<RunReport> run_scenario(const Scenario& scenario_in, const RunOptions& op
   else
     draw = traffic::generate_fleet(sc.fleet, spec.area, ground_free);
   if (!draw) return Error{sc.file.string() + ": " + draw.error()};
+  // Moving destinations: flight i of the fleet lands on fleet_targets[i % k]; each is planned to
+  // where its target will be when it gets there.
+  if (!options.intents && !sc.fleet_targets.empty())
+    for (auto& f : draw->flights)
+      f.target = static_cast<std::int32_t>(sc.fleet_targets[f.index % sc.fleet_targets.size()]);
+  for (auto& f : draw->flights) {
+    if (f.target < 0) continue;
+    if (static_cast<std::size_t>(f.target) >= sc.targets.size())
+      return Error{"flight " + std::to_string(f.index) + ": no target " + std::to_string(f.target)};
+    const double climb_s = spec.echelons.front().floor_m / sc.uav.max_climb_mps;
+    f.destination_m = initial_destination(sc.targets[static_cast<std::size_t>(f.target)],
+                                          f.origin_m, f.departure_s, f.cruise_speed_mps, climb_s);
+  }
   std::vector<traffic::EchelonInput> inputs;
   inputs.reserve(draw->flights.size());
   for (const auto& f : draw->flights) {
@@ -1056,6 +1064,7 @@ Result<RunReport> run_scenario(const Scenario& scenario_in, const RunOptions& op
     ++unplanned[f.reason == traffic::DrawFailure::kNoOrigin ? "no-origin" : "no-destination"];
   std::vector<double> cruise_by_id;
   std::vector<WatchedFlight> watched_by_id;
+  std::vector<std::pair<UavId, std::int32_t>> target_by_id;  // flights with a moving destination
   std::uint64_t planned = 0;
   for (std::size_t i = 0; i < jobs.size(); ++i) {
     if (!outcomes[i].failure.empty()) {
@@ -1079,6 +1088,7 @@ Result<RunReport> run_scenario(const Scenario& scenario_in, const RunOptions& op
     }
     cruise_by_id.push_back(fs.cruise_speed_mps);
     watched_by_id.push_back({jobs[i].intent.destination_m, r.echelon, fs.cruise_speed_mps});
+    if (jobs[i].intent.target >= 0) target_by_id.emplace_back(id, jobs[i].intent.target);
     ++planned;
   }
   spdlog::info("{}: {} flights planned, {} not, on {} threads in {:.2f} s", sc.name, planned,
@@ -1098,6 +1108,21 @@ Result<RunReport> run_scenario(const Scenario& scenario_in, const RunOptions& op
     zc.options = ropt;
     zone_watch = std::make_unique<ZoneWatch>(*air, air_all.get(), std::move(watched_by_id), zc);
     sim.add_hook(HookStage::kTraffic, zone_watch.get());
+  }
+  std::unique_ptr<MovingTargetHook> target_hook;
+  if (!target_by_id.empty()) {
+    MovingTargetConfig mc;
+    mc.tracking = sc.target_tracking;
+    mc.approach.max_speed_mps = sc.uav.max_speed_mps;
+    mc.approach.max_accel_mps2 = sc.uav.max_accel_mps2;
+    mc.approach.max_descent_mps = sc.uav.max_descent_mps;
+    mc.approach.acceptance_radius_m = sc.uav.acceptance_radius_m;
+    mc.planner_name = sc.fleet.planner;
+    mc.planner_options = ropt;
+    target_hook = std::make_unique<MovingTargetHook>(*air, sc.targets, mc);
+    for (const auto& [id, t] : target_by_id)
+      target_hook->bind(id, static_cast<std::size_t>(t), cruise_by_id[id]);
+    sim.add_hook(HookStage::kTraffic, target_hook.get());
   }
   sim.add_hook(HookStage::kSafety, &safety);
 
@@ -1158,6 +1183,7 @@ Result<RunReport> run_scenario(const Scenario& scenario_in, const RunOptions& op
     rep.events.push_back(std::move(r));
   }
   rep.events.insert(rep.events.end(), safety.events().begin(), safety.events().end());
+  if (target_hook) rep.target_landings = target_hook->landings(sim);
   if (options.timings) *options.timings = timings;
   return rep;
 }

@@ -93,6 +93,10 @@ enum class CommandKind : std::uint8_t {
   kLand,      // external UAV: LANDED
   kCrash,     // CRASHED by a contact the engine does not model (a moving obstacle): recorded as a
               // collision event of kind `contact` with `other`, at position `vec`
+  kApproach,  // final approach onto a moving destination: the route's last waypoint moves to
+              // `vec` and becomes the next one (phase LANDING unless AVOIDING), the UAV flies
+              // velocity `vec2` (m/s, ENU) and lands (LANDED) only within the acceptance radius
+              // of that waypoint; kSetRoute ends it
 };
 
 struct Command {
@@ -118,6 +122,20 @@ inline Command make_command(std::int64_t tick, UavId id, CommandKind kind,
   c.kind = kind;
   c.vec = vec;
   c.vec2 = vec2;
+  return c;
+}
+
+// A kSetRoute replanning a flying UAV at `from_m` onto `planned_m`, a route the planner made from
+// the ground point below it: the UAV flies from where it is onto the new cruise (planned_m[1]
+// on), so the planned climb column is skipped.
+inline Command make_replan_command(std::int64_t tick, UavId id, const Eigen::Vector3d& from_m,
+                                   std::span<const Eigen::Vector3d> planned_m) {
+  Command c;
+  c.tick = tick;
+  c.id = id;
+  c.kind = CommandKind::kSetRoute;
+  c.route = {from_m, from_m};
+  if (planned_m.size() > 1) c.route.insert(c.route.end(), planned_m.begin() + 1, planned_m.end());
   return c;
 }
 
