@@ -36,13 +36,12 @@ struct Move {
 };
 
 struct Node {
-  double g;              // cost from the search's root (m)
-  std::uint32_t stamp;   // == Space::gen when this node belongs to the current search
-  std::uint32_t pos;     // index in the heap while open
-  std::uint32_t parent;  // lazy Theta*: the any-angle parent cell
-  std::uint8_t dir;      // index of the move that reached it (kNoDir at the root)
+  double g;             // cost from the search's root (m)
+  std::uint32_t stamp;  // == Space::gen when this node belongs to the current search
+  std::uint8_t dir;     // index of the move that reached it (kNoDir at the root)
   std::uint8_t closed;
 };
+static_assert(sizeof(Node) == 16, "two nodes per 32-byte half cache line");
 
 struct Entry {
   double f, g;
@@ -56,21 +55,25 @@ inline bool before(const Entry& a, const Entry& b) {
   return a.idx < b.idx;
 }
 
-// Scratch memory of one search direction, kept across searches: the dense nodes and an
-// indexed 4-ary heap of the open nodes (decrease-key in place, so the heap holds each open node
-// once and no stale entries).
+// Scratch memory of one search direction, kept across searches: the dense nodes (16 B each),
+// their heap positions, and an indexed 4-ary heap of the open nodes (decrease-key in place, so
+// the heap holds each open node once and no stale entries).
 struct Space {
-  std::vector<Node> nodes;           // (cells)
-  std::vector<std::uint32_t> depth;  // (cells) moves from the root; improved only
+  std::vector<Node> nodes;            // (cells)
+  std::vector<std::uint32_t> pos;     // (cells) index in the heap while open
+  std::vector<std::uint32_t> depth;   // (cells) moves from the root; improved only
+  std::vector<std::uint32_t> parent;  // (cells) lazy Theta*: the any-angle parent cell
   std::vector<Entry> heap;
   std::uint32_t gen = 0;
 
-  void begin(std::size_t n, bool want_depth) {
+  void begin(std::size_t n, bool want_depth, bool want_parent) {
     if (nodes.size() < n) {
-      nodes.assign(n, Node{0, 0, 0, 0, kNoDir, 0});
+      nodes.assign(n, Node{0, 0, kNoDir, 0});
+      pos.assign(n, 0);
       gen = 0;
     }
     if (want_depth && depth.size() < n) depth.assign(n, 0);
+    if (want_parent && parent.size() < n) parent.assign(n, 0);
     if (++gen == 0) {  // the stamp wrapped: clear once every 2^32 searches
       for (auto& nd : nodes) nd.stamp = 0;
       gen = 1;
@@ -98,33 +101,34 @@ struct Space {
     nv.g = ng;
     return true;
   }
-  bool empty() const { return heap.empty(); }
+  bool settle() const { return !heap.empty(); }
+  std::size_t size() const { return heap.size(); }
   const Entry& top() const { return heap.front(); }
 
-  void place(std::size_t i, const Entry& e) {
-    heap[i] = e;
-    nodes[e.idx].pos = static_cast<std::uint32_t>(i);
-  }
-  void sift_up(std::size_t i, Entry e) {
+  void sift_up(std::size_t i, const Entry& e) {
+    Entry* h = heap.data();
     while (i > 0) {
-      const std::size_t parent = (i - 1) / 4;
-      if (!before(e, heap[parent])) break;
-      place(i, heap[parent]);
-      i = parent;
+      const std::size_t up = (i - 1) / 4;
+      if (!before(e, h[up])) break;
+      h[i] = h[up];
+      pos[h[i].idx] = static_cast<std::uint32_t>(i);
+      i = up;
     }
-    place(i, e);
+    h[i] = e;
+    pos[e.idx] = static_cast<std::uint32_t>(i);
   }
   // Inserts a node that is not in the heap, or lowers the key of one that is (open == true).
-  void push_or_decrease(const Entry& e, bool open) {
+  void push(const Entry& e, bool open) {
     if (open) {
-      sift_up(nodes[e.idx].pos, e);
+      sift_up(pos[e.idx], e);
     } else {
       heap.emplace_back();
       sift_up(heap.size() - 1, e);
     }
   }
-  Entry pop() {
-    const Entry top_e = heap.front();
+  Entry pop_raw() {
+    Entry* h = heap.data();
+    const Entry top_e = h[0];
     const Entry last = heap.back();
     heap.pop_back();
     const std::size_t n = heap.size();
@@ -136,12 +140,14 @@ struct Space {
         std::size_t best = c0;
         const std::size_t c_end = std::min(c0 + 4, n);
         for (std::size_t c = c0 + 1; c < c_end; ++c)
-          if (before(heap[c], heap[best])) best = c;
-        if (!before(heap[best], last)) break;
-        place(i, heap[best]);
+          if (before(h[c], h[best])) best = c;
+        if (!before(h[best], last)) break;
+        h[i] = h[best];
+        pos[h[i].idx] = static_cast<std::uint32_t>(i);
         i = best;
       }
-      place(i, last);
+      h[i] = last;
+      pos[last.idx] = static_cast<std::uint32_t>(i);
     }
     return top_e;
   }
@@ -151,11 +157,11 @@ struct Octile {
   int gx, gy, gz;
   double res;
   double operator()(int x, int y, int z) const {
-    int a = std::abs(x - gx), b = std::abs(y - gy), c = std::abs(z - gz);
-    if (a < b) std::swap(a, b);
-    if (b < c) std::swap(b, c);
-    if (a < b) std::swap(a, b);
-    return res * (c * kSqrt3 + (b - c) * kSqrt2 + (a - b));
+    // Sorted |d| (hi >= mid >= lo) without branches: the same value as the textbook form.
+    const int a = std::abs(x - gx), b = std::abs(y - gy), c = std::abs(z - gz);
+    const int hi = std::max(std::max(a, b), c), lo = std::min(std::min(a, b), c);
+    const int mid = a + b + c - hi - lo;
+    return res * (lo * kSqrt3 + (mid - lo) * kSqrt2 + (hi - mid));
   }
 };
 
@@ -174,11 +180,29 @@ struct Context {
   std::vector<std::pair<std::uint32_t, std::ptrdiff_t>> probes;  // (bit, index delta)
   bool flat;  // 8-connected: only the z = 0 layer of the neighbourhood matters
   std::size_t n;
+  std::uint32_t nx, nxy;
+  double inv_nx, inv_nxy;  // 1 / nx, 1 / (nx * ny): division by multiplication
 
+  // q = i / d for i < 2^32: the double product is within one of the quotient, then corrected
+  // (a hardware division costs 25-90 cycles, and every expansion needs two).
+  static std::uint32_t div(std::uint32_t i, std::uint32_t d, double inv_d, std::uint32_t& rem) {
+    auto q = static_cast<std::int64_t>(static_cast<double>(i) * inv_d);
+    std::int64_t r = static_cast<std::int64_t>(i) - q * d;
+    if (r < 0) {
+      --q;
+      r += d;
+    } else if (r >= static_cast<std::int64_t>(d)) {
+      ++q;
+      r -= d;
+    }
+    rem = static_cast<std::uint32_t>(r);
+    return static_cast<std::uint32_t>(q);
+  }
   Cell cell_of(std::uint32_t i) const {
-    const std::size_t nx = grid->nx, nxy = nx * grid->ny;
-    return Cell{static_cast<int>(i % nx), static_cast<int>((i / nx) % grid->ny),
-                static_cast<int>(i / nxy)};
+    std::uint32_t in_layer = 0, x = 0;
+    const std::uint32_t z = div(i, nxy, inv_nxy, in_layer);
+    const std::uint32_t y = div(in_layer, nx, inv_nx, x);
+    return Cell{static_cast<int>(x), static_cast<int>(y), static_cast<int>(z)};
   }
   std::uint32_t index_of(const Cell& c) const {
     return static_cast<std::uint32_t>(grid->index(c.x, c.y, c.z));
@@ -208,6 +232,10 @@ Context make_context(const SearchProblem& p) {
   c.grid = p.grid;
   c.flat = p.connectivity == Connectivity::k8;
   c.n = p.grid->size();
+  c.nx = static_cast<std::uint32_t>(p.grid->nx);
+  c.nxy = c.nx * static_cast<std::uint32_t>(p.grid->ny);
+  c.inv_nx = 1.0 / c.nx;
+  c.inv_nxy = 1.0 / c.nxy;
   const std::ptrdiff_t sx = 1, sy = p.grid->nx,
                        sz = static_cast<std::ptrdiff_t>(p.grid->nx) * p.grid->ny;
   for (int dz = -1; dz <= 1; ++dz)
@@ -236,13 +264,13 @@ struct SearchOptions {
   std::uint64_t limit = 0;
 };
 
-// Pops the best open node, closes it, and offers each allowed neighbour its cost through it;
-// on_improved(popped, v, ng, open, move) runs for every neighbour whose g dropped (after its
-// move was recorded) and must push it.
+// Pops the best open node (s.settle() must have returned true), closes it, and offers each
+// allowed neighbour its cost through it; on_improved(uc, v, ng, move) runs for every neighbour
+// whose g dropped (after its move was recorded) and must push it.
 template <class F>
 void expand_top(const Context& c, Space& s, bool reopen, std::uint64_t& expansions,
                 F&& on_improved) {
-  const Entry e = s.pop();
+  const Entry e = s.pop_raw();
   s.nodes[e.idx].closed = 1;
   ++expansions;
   const Cell uc = c.cell_of(e.idx);
@@ -255,7 +283,7 @@ void expand_top(const Context& c, Space& s, bool reopen, std::uint64_t& expansio
     bool open = false;
     if (!s.offer(v, ng, reopen, open)) continue;
     s.nodes[v].dir = static_cast<std::uint8_t>(mi);
-    on_improved(e, uc, v, ng, open, m);
+    on_improved(uc, v, ng, open, m);
   }
 }
 
@@ -264,7 +292,7 @@ template <class H>
 SearchStatus search_one(const Context& c, Space& s, std::uint32_t root, std::uint32_t target,
                         const H& h, const SearchOptions& o, std::uint64_t& expansions) {
   const bool dyn = o.weighting == Weighting::kDynamic;
-  s.begin(c.n, dyn);
+  s.begin(c.n, dyn, false);
   const double w_const = o.weighting == Weighting::kConstant ? 1 + o.epsilon : 1.0;
   auto weight = [&](std::uint32_t depth) {
     if (!dyn) return w_const;
@@ -273,20 +301,19 @@ SearchStatus search_one(const Context& c, Space& s, std::uint32_t root, std::uin
   };
   {
     const Cell rc = c.cell_of(root);
-    s.nodes[root] = Node{0, s.gen, 0, root, kNoDir, 0};
+    s.nodes[root] = Node{0, s.gen, kNoDir, 0};
     if (dyn) s.depth[root] = 0;
-    s.push_or_decrease(Entry{weight(0) * h(rc.x, rc.y, rc.z), 0, root}, false);
+    s.push(Entry{weight(0) * h(rc.x, rc.y, rc.z), 0, root}, false);
   }
-  while (!s.empty()) {
+  while (s.settle()) {
     if (s.top().idx == target) return SearchStatus::kFound;
     if (expansions >= o.limit) return SearchStatus::kLimit;
     const std::uint32_t du = dyn ? s.depth[s.top().idx] + 1 : 0;
     expand_top(
         c, s, o.reopen, expansions,
-        [&](const Entry&, const Cell& uc, std::uint32_t v, double ng, bool open, const Move& m) {
+        [&](const Cell& uc, std::uint32_t v, double ng, bool open, const Move& m) {
           if (dyn) s.depth[v] = du;
-          s.push_or_decrease(
-              Entry{ng + weight(du) * h(uc.x + m.dx, uc.y + m.dy, uc.z + m.dz), ng, v}, open);
+          s.push(Entry{ng + weight(du) * h(uc.x + m.dx, uc.y + m.dy, uc.z + m.dz), ng, v}, open);
         });
   }
   return SearchStatus::kUnreachable;
@@ -301,7 +328,7 @@ SearchStatus search_one(const Context& c, Space& s, std::uint32_t root, std::uin
 SearchStatus search_theta(const Context& c, Space& s, std::uint32_t root, std::uint32_t target,
                           double max_pitch_rad, std::uint64_t limit, std::uint64_t& expansions) {
   const VoxelGrid& grid = *c.grid;
-  s.begin(c.n, false);
+  s.begin(c.n, false, true);
   const Cell tc = c.cell_of(target);
   auto centre = [&](std::uint32_t i) {
     const Cell q = c.cell_of(i);
@@ -316,14 +343,16 @@ SearchStatus search_theta(const Context& c, Space& s, std::uint32_t root, std::u
     const Eigen::Vector3d pa = centre(a), pb = centre(b);
     return segment_pitch_rad(pa, pb) <= max_pitch_rad + 1e-12 && segment_free_in_grid(grid, pa, pb);
   };
-  s.nodes[root] = Node{0, s.gen, 0, root, kNoDir, 0};
-  s.push_or_decrease(Entry{h(c.cell_of(root)), 0, root}, false);
-  while (!s.empty()) {
-    const Entry e = s.pop();
+  s.nodes[root] = Node{0, s.gen, kNoDir, 0};
+  s.parent[root] = root;
+  s.push(Entry{h(c.cell_of(root)), 0, root}, false);
+  while (s.settle()) {
+    const Entry e = s.pop_raw();
     Node& u = s.nodes[e.idx];
+    std::uint32_t& u_parent = s.parent[e.idx];
     const Cell uc = c.cell_of(e.idx);
     const std::uint32_t mask = c.free_mask(e.idx, uc);
-    if (u.parent != e.idx && !visible(u.parent, e.idx)) {
+    if (u_parent != e.idx && !visible(u_parent, e.idx)) {
       double best = kInf;
       for (std::size_t mi = 0; mi < c.moves.size(); ++mi) {
         const Move& m = c.moves[mi];
@@ -333,7 +362,7 @@ SearchStatus search_theta(const Context& c, Space& s, std::uint32_t root, std::u
         if (nw.stamp != s.gen || !nw.closed) continue;
         if (nw.g + m.cost_m < best) {
           best = nw.g + m.cost_m;
-          u.parent = w;
+          u_parent = w;
         }
       }
       u.g = best;
@@ -342,7 +371,7 @@ SearchStatus search_theta(const Context& c, Space& s, std::uint32_t root, std::u
     if (expansions >= limit) return SearchStatus::kLimit;
     u.closed = 1;
     ++expansions;
-    const std::uint32_t pu = u.parent;
+    const std::uint32_t pu = u_parent;
     const Eigen::Vector3d pp = centre(pu);
     const double gp = s.nodes[pu].g;
     for (std::size_t mi = 0; mi < c.moves.size(); ++mi) {
@@ -353,8 +382,8 @@ SearchStatus search_theta(const Context& c, Space& s, std::uint32_t root, std::u
       const double ng = gp + (grid.center(vc.x, vc.y, vc.z) - pp).norm();
       bool open = false;
       if (!s.offer(v, ng, false, open)) continue;
-      s.nodes[v].parent = pu;
-      s.push_or_decrease(Entry{ng + h(vc), ng, v}, open);
+      s.parent[v] = pu;
+      s.push(Entry{ng + h(vc), ng, v}, open);
     }
   }
   return SearchStatus::kUnreachable;
@@ -378,33 +407,32 @@ template <class HF, class HB>
 SearchStatus search_bidir(const Context& c, Space& sf, Space& sb, std::uint32_t start,
                           std::uint32_t goal, const HF& hf, const HB& hb, std::uint64_t limit,
                           std::uint64_t& expansions, std::uint32_t& meet, double& mu) {
-  sf.begin(c.n, false);
-  sb.begin(c.n, false);
+  sf.begin(c.n, false, false);
+  sb.begin(c.n, false, false);
   const Cell s0 = c.cell_of(start), g0 = c.cell_of(goal);
-  sf.nodes[start] = Node{0, sf.gen, 0, start, kNoDir, 0};
-  sb.nodes[goal] = Node{0, sb.gen, 0, goal, kNoDir, 0};
-  sf.push_or_decrease(Entry{hf(s0.x, s0.y, s0.z), 0, start}, false);
-  sb.push_or_decrease(Entry{hb(g0.x, g0.y, g0.z), 0, goal}, false);
+  sf.nodes[start] = Node{0, sf.gen, kNoDir, 0};
+  sb.nodes[goal] = Node{0, sb.gen, kNoDir, 0};
+  sf.push(Entry{hf(s0.x, s0.y, s0.z), 0, start}, false);
+  sb.push(Entry{hb(g0.x, g0.y, g0.z), 0, goal}, false);
   mu = kInf;
   auto expand = [&](Space& s, Space& other, auto& h) {
-    expand_top(
-        c, s, false, expansions,
-        [&](const Entry&, const Cell& uc, std::uint32_t v, double ng, bool open, const Move& m) {
-          if (other.seen(v)) {
-            const double cand = ng + other.nodes[v].g;
-            if (cand < mu) {
-              mu = cand;
-              meet = v;
-            }
-          }
-          s.push_or_decrease(Entry{ng + h(uc.x + m.dx, uc.y + m.dy, uc.z + m.dz), ng, v}, open);
-        });
+    expand_top(c, s, false, expansions,
+               [&](const Cell& uc, std::uint32_t v, double ng, bool open, const Move& m) {
+                 if (other.seen(v)) {
+                   const double cand = ng + other.nodes[v].g;
+                   if (cand < mu) {
+                     mu = cand;
+                     meet = v;
+                   }
+                 }
+                 s.push(Entry{ng + h(uc.x + m.dx, uc.y + m.dy, uc.z + m.dz), ng, v}, open);
+               });
   };
   for (;;) {
-    if (sf.empty() || sb.empty()) break;
+    if (!sf.settle() || !sb.settle()) break;
     if (sf.top().f >= mu || sb.top().f >= mu) break;
     if (expansions >= limit) return SearchStatus::kLimit;
-    if (sf.heap.size() <= sb.heap.size()) {
+    if (sf.size() <= sb.size()) {
       expand(sf, sb, hf);
     } else {
       expand(sb, sf, hb);
@@ -470,7 +498,7 @@ class SearchPlanner final : public GridPlanner {
     } else if (kind_ == Kind::kLining || kind_ == Kind::kSmoothed) {
       r.status = search_theta(c, fwd_, si, gi, p.max_pitch_rad, limit, r.expansions);
       if (r.status != SearchStatus::kFound) return r;
-      for (std::uint32_t i = gi;; i = fwd_.nodes[i].parent) {
+      for (std::uint32_t i = gi;; i = fwd_.parent[i]) {
         r.cells.push_back(c.cell_of(i));
         if (i == si) break;
       }
