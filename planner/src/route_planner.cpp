@@ -5,6 +5,7 @@
 #include <cmath>
 #include <map>
 
+#include "skylane/planner/column_heuristic.hpp"
 #include "skylane/planner/geodesy.hpp"
 #include "skylane/planner/grid_search.hpp"
 #include "skylane/planner/line_of_sight.hpp"
@@ -14,20 +15,6 @@ namespace skylane::planner {
 namespace {
 
 constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
-
-// The grid's (x, y) columns as geodetic coordinates: every echelon grid of one airspace shares
-// the same horizontal lattice, so one table serves them all.
-struct ColumnTable {
-  int nx = 0, ny = 0;
-  double res_m = 0;
-  Eigen::Vector3d origin_m{0, 0, 0};
-  std::vector<geo::LatLon> lat_lon;  // (ny x nx), x fastest
-
-  bool matches(const VoxelGrid& g) const {
-    return g.nx == nx && g.ny == ny && g.res_m == res_m && g.origin_m.x() == origin_m.x() &&
-           g.origin_m.y() == origin_m.y();
-  }
-};
 
 Cell cell_of(const VoxelGrid& g, const Eigen::Vector3d& p) {
   const Eigen::Vector3d q = (p - g.origin_m) / g.res_m;
@@ -67,7 +54,7 @@ struct RoutePlanner::Impl {
   LocalFrame frame;
   RouteValidator validator;
   std::map<std::string, std::unique_ptr<GridPlanner>, std::less<>> planners;
-  ColumnTable columns;
+  ColumnHeuristic columns;
 
   Impl(const Airspace& a, RoutePlannerOptions o)
       : airspace(&a), opt(o), frame(a.spec().origin), validator(a) {}
@@ -80,20 +67,9 @@ struct RoutePlanner::Impl {
     return planners.emplace(std::string(name), std::move(p)).first->second.get();
   }
 
-  const ColumnTable& columns_for(const VoxelGrid& g) {
-    if (columns.matches(g)) return columns;
-    columns.nx = g.nx;
-    columns.ny = g.ny;
-    columns.res_m = g.res_m;
-    columns.origin_m = g.origin_m;
-    columns.lat_lon.resize(static_cast<std::size_t>(g.nx) * g.ny);
-    for (int y = 0; y < g.ny; ++y) {
-      for (int x = 0; x < g.nx; ++x) {
-        const Eigen::Vector3d c = g.center(x, y, 0);
-        const Geodetic geo = frame.to_geodetic({c.x(), c.y(), 0.0});
-        columns.lat_lon[static_cast<std::size_t>(y) * g.nx + x] = {geo.lat_deg, geo.lon_deg};
-      }
-    }
+  // Every echelon grid of one airspace shares the same horizontal lattice: one table serves all.
+  const ColumnHeuristic& columns_for(const VoxelGrid& g) {
+    if (!columns.matches(g)) columns = ColumnHeuristic(frame, g);
     return columns;
   }
 };
@@ -182,20 +158,15 @@ Route RoutePlanner::plan(const RouteRequest& req) {
     prob.max_pitch_rad = im.opt.max_pitch_rad;
     prob.smoothing.turn_radius_m = turn_radius_m(req.cruise_speed_mps, im.opt.bank_rad);
     if (im.opt.heuristic == HeuristicKind::kHaversine) {
-      // The admissible Haversine bound of the ground track, combined with the height change.
-      // x 0.999999: the ENU move cost is a chord in the tangent plane and the bound a geodesic on
-      // the ellipsoid; over the few km of a city the two differ by < 1e-7 relative (s^2 / 24R^2),
-      // so the scaled bound stays a lower bound of every move's cost (admissible and consistent).
-      const ColumnTable& cols = im.columns_for(grid);
+      // The admissible Haversine bound of the ground track (column_heuristic.hpp: a lower bound
+      // of the ENU horizontal distance, consistent), combined with the height change: a lower
+      // bound of every move's 3D length, and 1-Lipschitz, so admissible and consistent.
+      const ColumnHeuristic& cols = im.columns_for(grid);
       const double res = grid.res_m;
-      const int nx = grid.nx;
-      prob.heuristic = [&cols, res, nx](const Cell& a, const Cell& b) {
-        const auto& pa = cols.lat_lon[static_cast<std::size_t>(a.y) * nx + a.x];
-        const auto& pb = cols.lat_lon[static_cast<std::size_t>(b.y) * nx + b.x];
-        const double h =
-            0.999999 * geo::geodesic_lower_bound_m(pa.lat_deg, pa.lon_deg, pb.lat_deg, pb.lon_deg);
+      prob.heuristic = [&cols, res](const Cell& a, const Cell& b) {
+        const double h = cols.ground_m(a.x, a.y, b.x, b.y);
         const double dz = (a.z - b.z) * res;
-        return std::sqrt(h * h + dz * dz);
+        return dz == 0 ? h : std::sqrt(h * h + dz * dz);
       };
     }
     SearchResult res = planner->solve(prob);
