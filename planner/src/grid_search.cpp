@@ -8,7 +8,9 @@
 #include <array>
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
 #include <limits>
+#include <new>
 
 #include "skylane/planner/grid_line_of_sight.hpp"
 #include "skylane/planner/grid_lining.hpp"
@@ -55,27 +57,51 @@ inline bool before(const Entry& a, const Entry& b) {
   return a.idx < b.idx;
 }
 
+// A zero-filled per-cell array that costs only the pages a search touches: calloc of a large
+// block maps fresh zero pages on demand, where std::vector::assign would write (and fault in)
+// every byte of the grid-sized array up front (Complex: 125 MB; the default city's echelon
+// grids: 80-160 MB per planner), most of which a search never visits.
+template <class T>
+class CellArray {
+ public:
+  std::size_t size() const { return n_; }
+  void reset(std::size_t n) {
+    data_.reset(static_cast<T*>(std::calloc(n, sizeof(T))));
+    if (!data_) throw std::bad_alloc();
+    n_ = n;
+  }
+  T& operator[](std::size_t i) { return data_.get()[i]; }
+  const T& operator[](std::size_t i) const { return data_.get()[i]; }
+
+ private:
+  struct Free {
+    void operator()(T* p) const { std::free(p); }
+  };
+  std::unique_ptr<T, Free> data_;
+  std::size_t n_ = 0;
+};
+
 // Scratch memory of one search direction, kept across searches: the dense nodes (16 B each),
 // their heap positions, and an indexed 4-ary heap of the open nodes (decrease-key in place, so
 // the heap holds each open node once and no stale entries).
 struct Space {
-  std::vector<Node> nodes;            // (cells)
-  std::vector<std::uint32_t> pos;     // (cells) index in the heap while open
-  std::vector<std::uint32_t> depth;   // (cells) moves from the root; improved only
-  std::vector<std::uint32_t> parent;  // (cells) lazy Theta*: the any-angle parent cell
+  CellArray<Node> nodes;            // (cells) all zero = unseen (gen starts at 1)
+  CellArray<std::uint32_t> pos;     // (cells) index in the heap while open
+  CellArray<std::uint32_t> depth;   // (cells) moves from the root; improved only
+  CellArray<std::uint32_t> parent;  // (cells) lazy Theta*: the any-angle parent cell
   std::vector<Entry> heap;
   std::uint32_t gen = 0;
 
   void begin(std::size_t n, bool want_depth, bool want_parent) {
     if (nodes.size() < n) {
-      nodes.assign(n, Node{0, 0, kNoDir, 0});
-      pos.assign(n, 0);
+      nodes.reset(n);
+      pos.reset(n);
       gen = 0;
     }
-    if (want_depth && depth.size() < n) depth.assign(n, 0);
-    if (want_parent && parent.size() < n) parent.assign(n, 0);
+    if (want_depth && depth.size() < n) depth.reset(n);
+    if (want_parent && parent.size() < n) parent.reset(n);
     if (++gen == 0) {  // the stamp wrapped: clear once every 2^32 searches
-      for (auto& nd : nodes) nd.stamp = 0;
+      for (std::size_t i = 0; i < nodes.size(); ++i) nodes[i].stamp = 0;
       gen = 1;
     }
     heap.clear();
