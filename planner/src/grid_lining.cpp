@@ -132,11 +132,45 @@ std::vector<Eigen::Vector3d> line_path(const VoxelGrid& grid,
   return path;
 }
 
+namespace {
+
+// Samples the arc of centre c and radius r from angle th0 to th1 (th1 > th0, counter-clockwise
+// in the plane basis (e1, e2)) into out, every <= step metres of arc; the start point is not
+// appended, the end point is.
+void sample_arc(const Eigen::Vector3d& c, double r, const Eigen::Vector3d& e1,
+                const Eigen::Vector3d& e2, double th0, double th1, double step,
+                std::vector<Eigen::Vector3d>& out) {
+  const int k = std::max(1, static_cast<int>(std::ceil(r * (th1 - th0) / step)));
+  for (int j = 1; j <= k; ++j) {
+    const double th = th0 + (th1 - th0) * j / k;
+    out.push_back(c + r * (std::cos(th) * e1 + std::sin(th) * e2));
+  }
+}
+
+// Tangent point on the circle (centre c, radius r; plane basis e1, e2, counter-clockwise travel)
+// of the line through the outside point p: the one where travel from p joins the circle
+// (arrive = true) or where travel leaves it towards p (arrive = false). Returns the angle of the
+// tangent point; false when p is not outside the circle.
+bool tangent_angle(const Eigen::Vector2d& p, double r, bool arrive, double& th) {
+  const double d = p.norm();
+  if (d <= r * (1 + 1e-9)) return false;
+  const double alpha = std::acos(r / d);  // angle at the centre between p and the tangent point
+  const double base = std::atan2(p.y(), p.x());
+  // At angle t the counter-clockwise velocity is (-sin t, cos t): travel from p reaches the
+  // circle tangentially at base + alpha, and leaves it towards p at base - alpha.
+  th = arrive ? base + alpha : base - alpha;
+  return true;
+}
+
+}  // namespace
+
 std::vector<Eigen::Vector3d> round_corners(const VoxelGrid& grid,
                                            const std::vector<Eigen::Vector3d>& pts,
                                            const SmoothingSpec& spec, double max_pitch_rad,
-                                           double* min_radius_used_m) {
+                                           double* min_radius_used_m, RoundingStats* stats) {
   double min_used = std::numeric_limits<double>::infinity();
+  double detour_left = spec.max_detour_m;
+  if (stats) *stats = RoundingStats{pts.size() > 2 ? pts.size() - 2 : 0, 0};
   if (pts.size() < 3 || spec.turn_radius_m <= 0) {
     if (min_radius_used_m) *min_radius_used_m = min_used;
     return pts;
@@ -152,6 +186,7 @@ std::vector<Eigen::Vector3d> round_corners(const VoxelGrid& grid,
     const Eigen::Vector3d u1 = (v - p) / l1, u2 = (q - v) / l2;
     const double phi = std::acos(std::clamp(u1.dot(u2), -1.0, 1.0));  // turn angle
     if (phi < 1e-9 || phi > M_PI - 1e-6) {
+      if (stats && phi < 1e-9) --stats->corners;  // not a corner
       out.push_back(v);
       continue;
     }
@@ -164,7 +199,9 @@ std::vector<Eigen::Vector3d> round_corners(const VoxelGrid& grid,
     Eigen::Vector3d n = u2 - u2.dot(u1) * u1;  // towards the inside of the turn
     n.normalize();
     std::vector<Eigen::Vector3d> arc;
-    for (; radius >= spec.min_radius_m; radius *= 0.5) {
+    bool done = false;
+    for (; radius >= spec.min_radius_m && !done; radius *= 0.5) {
+      // 1. The fillet: tangent to both legs, inside the corner (shortens the path).
       const double tl = radius * tan_half;
       const Eigen::Vector3d t1 = v - tl * u1;
       const Eigen::Vector3d centre = t1 + radius * n;
@@ -181,11 +218,53 @@ std::vector<Eigen::Vector3d> round_corners(const VoxelGrid& grid,
         ok = vis(arc.back(), pt);
         arc.push_back(pt);
       }
-      if (ok) break;
+      if (ok) {
+        done = true;
+        break;
+      }
+      // 2. The arc through the corner: same radius, its apex at v (centre on the inner
+      // bisector), joined by tangents from the previous path point and from the next vertex.
+      // It runs outside both legs near v, where a taut path touches the inflated obstacles, so
+      // it is usually clear where the fillet is not; it lengthens the path, within the budget.
+      if (detour_left <= 0) continue;
+      const Eigen::Vector3d w = (u2 - u1).normalized();  // inner bisector
+      const Eigen::Vector3d c = v + radius * w;
+      // Plane basis: e1 from the centre to the apex v, e2 = the travel direction at v.
+      const Eigen::Vector3d e1 = -w;
+      const Eigen::Vector3d e2 = (u1 + u2).normalized();
+      const Eigen::Vector3d& from = out.back();
+      const Eigen::Vector2d pf((from - c).dot(e1), (from - c).dot(e2));
+      const Eigen::Vector2d pq((q - c).dot(e1), (q - c).dot(e2));
+      double th_in = 0, th_out = 0;
+      if (!tangent_angle(pf, radius, true, th_in) || !tangent_angle(pq, radius, false, th_out))
+        continue;
+      // Travel is counter-clockwise in (e1, e2) (e2 is the velocity at angle 0): the arc runs
+      // from th_in < 0 through the apex (0) to th_out > 0.
+      th_in = std::remainder(th_in, 2 * M_PI);
+      th_out = std::remainder(th_out, 2 * M_PI);
+      if (!(th_in < 0 && th_out > 0)) continue;
+      const Eigen::Vector3d a_in = c + radius * (std::cos(th_in) * e1 + std::sin(th_in) * e2);
+      arc.clear();
+      arc.push_back(a_in);
+      sample_arc(c, radius, e1, e2, th_in, 0.0, step, arc);
+      arc.back() = v;  // the apex exactly
+      sample_arc(c, radius, e1, e2, 0.0, th_out, step, arc);
+      const double added = (a_in - from).norm() + radius * (th_out - th_in) +
+                           (q - arc.back()).norm() - (v - from).norm() - l2;
+      if (added > detour_left) continue;
+      ok = vis(from, a_in);
+      for (std::size_t j = 1; j < arc.size() && ok; ++j) ok = vis(arc[j - 1], arc[j]);
+      ok = ok && vis(arc.back(), q);
+      if (ok) {
+        detour_left -= std::max(0.0, added);
+        done = true;
+        break;
+      }
     }
-    if (radius >= spec.min_radius_m) {
+    if (done) {
       out.insert(out.end(), arc.begin(), arc.end());
       min_used = std::min(min_used, radius);
+      if (stats) ++stats->rounded;
     } else {
       out.push_back(v);
     }

@@ -123,6 +123,7 @@ TEST(GridLining, WithinFifteenMetresOfTheExactOracleAndTwentyMetresClear) {
   auto astar = make_planner("astar");
   Excess ex;
   int layouts = 0, skipped = 0;
+  RoundingStats total;
   while (layouts < kLayouts) {
     test::oracle::Layout l = test::oracle::random_layout(rng, 1000, 1500, kClearance_m);
     for (const auto& z : l.zones) ASSERT_FALSE(ring_problem(z).has_value()) << *ring_problem(z);
@@ -154,12 +155,26 @@ TEST(GridLining, WithinFifteenMetresOfTheExactOracleAndTwentyMetresClear) {
       EXPECT_GE(route_clearance(r.waypoints_m, l), kClearance_m)
           << p->name() << " layout " << layouts;
       (p == lining.get() ? ex.lining : ex.smoothed).push_back(excess);
+      if (p == lining.get()) {
+        // lining-smoothed is round_corners of lining's path: count its rounded corners.
+        RoundingStats st;
+        const auto rounded =
+            round_corners(ras.grid, r.waypoints_m, sp.smoothing, sp.max_pitch_rad, nullptr, &st);
+        EXPECT_LE(polyline_length_m(rounded), r.length_m + sp.smoothing.max_detour_m + 1e-9);
+        total.corners += st.corners;
+        total.rounded += st.rounded;
+      }
     }
   }
   summarise("lining", ex.lining);
   summarise("lining-smoothed", ex.smoothed);
   summarise("astar (grid)", ex.astar);
-  std::printf("[oracle] %d layouts, %d closed-off layouts skipped\n", layouts, skipped);
+  std::printf("[oracle] %d layouts, %d closed-off layouts skipped, %zu of %zu corners rounded\n",
+              layouts, skipped, total.rounded, total.corners);
+  // Taut corners touch the inflated zones, so fillets fail there; the arcs through the corners
+  // must round most of them (measured 127 of 182; the rest are the close vertex pairs of corner
+  // tightening, whose legs leave no room for a 0.25 m arc).
+  EXPECT_GE(total.rounded * 5, total.corners * 3) << total.rounded << " of " << total.corners;
 }
 
 }  // namespace
