@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <Eigen/Geometry>
 #include <map>
 
 #include "skylane/planner/column_heuristic.hpp"
@@ -201,13 +202,29 @@ Route RoutePlanner::plan(const RouteRequest& req) {
   route.waypoints_m.reserve(cruise.size() + 2);
   route.waypoints_m.push_back(o_ground);
   for (const auto& p : cruise) {
-    if (route.waypoints_m.back() != p) route.waypoints_m.push_back(p);
+    if (route.waypoints_m.back() == p) continue;
+    // A grid path is a staircase of cell centres with long straight runs: a waypoint in the
+    // middle of a straight run (same direction in and out) adds nothing to the polyline.
+    const std::size_t n = route.waypoints_m.size();
+    if (n >= 2) {
+      const Eigen::Vector3d d1 = route.waypoints_m[n - 1] - route.waypoints_m[n - 2];
+      const Eigen::Vector3d d2 = p - route.waypoints_m[n - 1];
+      if (d1.dot(d2) > 0 && d1.cross(d2).norm() <= 1e-12 * d1.norm() * d2.norm()) {
+        route.waypoints_m.back() = p;
+        continue;
+      }
+    }
+    route.waypoints_m.push_back(p);
   }
   route.waypoints_m.push_back(d_ground);
   measure_route(im.frame, route);
 
   if (im.opt.validate) {
-    if (auto v = im.validator.check(route.waypoints_m, req.t_s)) {
+    const auto tv = std::chrono::steady_clock::now();
+    const auto v = im.validator.check(route.waypoints_m, req.t_s);
+    route.validate_time_s =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - tv).count();
+    if (v) {
       return finish(PlanStatus::kInvalid, "route failed the clearance check: " + v->what);
     }
   }

@@ -2,7 +2,10 @@
 // trips of the scenario's city; prints the paper's Table III (method, computation time median
 // and p95, mean path length, max and min pitch) plus expansions and the mean length ratio to
 // astar, as Markdown and as CSV. Trips whose straight cruise leg is clear are skipped (no planner
-// searches them), so the table compares searches.
+// searches them), so the table compares searches. The computation time is the planner's (search,
+// any-angle post-processing, route assembly and measurement); the FCL + exact check that every
+// route then passes is reported beside it ("check ms"), as it does not depend on the planner
+// but on the route's length (one FCL probe every half voxel).
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -25,7 +28,7 @@ double percentile(std::vector<double> v, double q) {
 }
 
 struct Row {
-  std::vector<double> time_ms;
+  std::vector<double> time_ms, check_ms;
   double length_sum = 0, ratio_sum = 0;
   double max_pitch = -90, min_pitch = 90;
   double expansions = 0;
@@ -83,7 +86,8 @@ int run_bench_planners(const BenchPlannersArgs& args) {
       }
       if (name == "astar") astar_len[i] = r.length_m;
       ++row.solved;
-      row.time_ms.push_back(r.plan_time_s * 1e3);
+      row.time_ms.push_back((r.plan_time_s - r.validate_time_s) * 1e3);
+      row.check_ms.push_back(r.validate_time_s * 1e3);
       row.length_sum += r.length_m;
       if (astar_len[i] > 0) row.ratio_sum += r.length_m / astar_len[i];
       row.max_pitch = std::max(row.max_pitch, r.max_pitch_deg);
@@ -97,26 +101,26 @@ int run_bench_planners(const BenchPlannersArgs& args) {
       static_cast<unsigned long long>(args.seed));
   std::printf(
       "| method | median ms | p95 ms | mean length m | max pitch deg | min pitch deg | "
-      "mean expansions | length / astar | failed |\n");
-  std::printf("|---|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+      "mean expansions | length / astar | failed | check ms (median) |\n");
+  std::printf("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
   for (const auto& name : names) {
     const Row& r = rows[name];
     const double n = std::max(1, r.solved);
-    std::printf("| %s | %.2f | %.2f | %.1f | %.2f | %.2f | %.0f | %.4f | %d |\n", name.c_str(),
-                percentile(r.time_ms, 0.5), percentile(r.time_ms, 0.95), r.length_sum / n,
-                r.solved ? r.max_pitch : 0.0, r.solved ? r.min_pitch : 0.0, r.expansions / n,
-                r.ratio_sum / n, r.failed);
+    std::printf("| %s | %.2f | %.2f | %.1f | %.2f | %.2f | %.0f | %.4f | %d | %.2f |\n",
+                name.c_str(), percentile(r.time_ms, 0.5), percentile(r.time_ms, 0.95),
+                r.length_sum / n, r.solved ? r.max_pitch : 0.0, r.solved ? r.min_pitch : 0.0,
+                r.expansions / n, r.ratio_sum / n, r.failed, percentile(r.check_ms, 0.5));
   }
   std::printf(
       "\nmethod,median_ms,p95_ms,mean_length_m,max_pitch_deg,min_pitch_deg,mean_expansions,"
-      "length_ratio_astar,solved,failed\n");
+      "length_ratio_astar,solved,failed,check_median_ms\n");
   for (const auto& name : names) {
     const Row& r = rows[name];
     const double n = std::max(1, r.solved);
-    std::printf("%s,%.4f,%.4f,%.3f,%.4f,%.4f,%.1f,%.6f,%d,%d\n", name.c_str(),
+    std::printf("%s,%.4f,%.4f,%.3f,%.4f,%.4f,%.1f,%.6f,%d,%d,%.4f\n", name.c_str(),
                 percentile(r.time_ms, 0.5), percentile(r.time_ms, 0.95), r.length_sum / n,
                 r.solved ? r.max_pitch : 0.0, r.solved ? r.min_pitch : 0.0, r.expansions / n,
-                r.ratio_sum / n, r.solved, r.failed);
+                r.ratio_sum / n, r.solved, r.failed, percentile(r.check_ms, 0.5));
   }
   return trips.empty() ? kExitFailed : kExitOk;
 }

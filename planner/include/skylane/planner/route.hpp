@@ -33,6 +33,7 @@ struct Route {
   double min_pitch_deg = 0;
   std::uint64_t expansions = 0;  // search nodes expanded (0 when the straight leg was clear)
   double plan_time_s = 0;        // wall time spent planning (not part of any deterministic output)
+  double validate_time_s = 0;    // the part of plan_time_s spent in the FCL + exact route check
   bool straight = false;         // the straight cruise leg was clear (no search)
   std::string detail;            // why, when status != kOk
 };
