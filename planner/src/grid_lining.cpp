@@ -195,28 +195,33 @@ std::vector<Eigen::Vector3d> round_corners(const VoxelGrid& grid,
     const double avail1 = std::min(i == 1 ? l1 : 0.5 * l1, (v - out.back()).norm());
     const double avail2 = i + 2 == pts.size() ? l2 : 0.5 * l2;
     const double tan_half = std::tan(0.5 * phi);
-    double radius = std::min(spec.turn_radius_m, std::min(avail1, avail2) / tan_half);
+    // The fillet must fit the legs; the arc through the corner only needs the neighbours
+    // outside its circle, so it may start from the full turn radius.
+    const double fillet_max_m = std::min(avail1, avail2) / tan_half;
+    double radius = spec.turn_radius_m;
     Eigen::Vector3d n = u2 - u2.dot(u1) * u1;  // towards the inside of the turn
     n.normalize();
     std::vector<Eigen::Vector3d> arc;
     bool done = false;
     for (; radius >= spec.min_radius_m && !done; radius *= 0.5) {
       // 1. The fillet: tangent to both legs, inside the corner (shortens the path).
-      const double tl = radius * tan_half;
-      const Eigen::Vector3d t1 = v - tl * u1;
-      const Eigen::Vector3d centre = t1 + radius * n;
-      const int k = std::max(1, static_cast<int>(std::ceil(radius * phi / step)));
-      arc.clear();
-      arc.push_back(t1);
-      bool ok = vis(out.back(), t1);
-      for (int j = 1; j <= k && ok; ++j) {
-        const double th = phi * j / k;
-        const Eigen::Vector3d pt =
-            j == k
-                ? Eigen::Vector3d(v + tl * u2)
-                : Eigen::Vector3d(centre - radius * std::cos(th) * n + radius * std::sin(th) * u1);
-        ok = vis(arc.back(), pt);
-        arc.push_back(pt);
+      bool ok = false;
+      if (radius <= fillet_max_m) {
+        const double tl = radius * tan_half;
+        const Eigen::Vector3d t1 = v - tl * u1;
+        const Eigen::Vector3d centre = t1 + radius * n;
+        const int k = std::max(1, static_cast<int>(std::ceil(radius * phi / step)));
+        arc.clear();
+        arc.push_back(t1);
+        ok = vis(out.back(), t1);
+        for (int j = 1; j <= k && ok; ++j) {
+          const double th = phi * j / k;
+          const Eigen::Vector3d pt = j == k ? Eigen::Vector3d(v + tl * u2)
+                                            : Eigen::Vector3d(centre - radius * std::cos(th) * n +
+                                                              radius * std::sin(th) * u1);
+          ok = vis(arc.back(), pt);
+          arc.push_back(pt);
+        }
       }
       if (ok) {
         done = true;

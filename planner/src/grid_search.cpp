@@ -522,13 +522,29 @@ class SearchPlanner final : public GridPlanner {
       chain_to_root(c, bwd_, meet, back);
       r.cells.insert(r.cells.end(), back.begin() + 1, back.end());
     } else if (kind_ == Kind::kLining || kind_ == Kind::kSmoothed) {
-      r.status = search_theta(c, fwd_, si, gi, p.max_pitch_rad, limit, r.expansions);
-      if (r.status != SearchStatus::kFound) return r;
-      for (std::uint32_t i = gi;; i = fwd_.parent[i]) {
-        r.cells.push_back(c.cell_of(i));
-        if (i == si) break;
+      std::vector<Eigen::Vector3d> coarse_pts;
+      const SearchStatus cs = coarse_theta(p, limit, r.expansions, coarse_pts);
+      if (cs == SearchStatus::kLimit) {
+        r.status = cs;
+        return r;
       }
-      std::reverse(r.cells.begin(), r.cells.end());
+      if (cs == SearchStatus::kFound) {
+        r.status = cs;
+        r.waypoints_m = std::move(coarse_pts);
+        for (const auto& q : r.waypoints_m) {
+          const Eigen::Vector3d f = ((q - grid.origin_m) / grid.res_m).array().floor();
+          r.cells.push_back(
+              Cell{static_cast<int>(f.x()), static_cast<int>(f.y()), static_cast<int>(f.z())});
+        }
+      } else {
+        r.status = search_theta(c, fwd_, si, gi, p.max_pitch_rad, limit, r.expansions);
+        if (r.status != SearchStatus::kFound) return r;
+        for (std::uint32_t i = gi;; i = fwd_.parent[i]) {
+          r.cells.push_back(c.cell_of(i));
+          if (i == si) break;
+        }
+        std::reverse(r.cells.begin(), r.cells.end());
+      }
     } else {
       SearchOptions o;
       o.limit = limit;
@@ -550,8 +566,10 @@ class SearchPlanner final : public GridPlanner {
       chain_to_root(c, fwd_, gi, r.cells);
       std::reverse(r.cells.begin(), r.cells.end());
     }
-    r.waypoints_m.reserve(r.cells.size());
-    for (const Cell& cl : r.cells) r.waypoints_m.push_back(grid.center(cl.x, cl.y, cl.z));
+    if (r.waypoints_m.empty()) {
+      r.waypoints_m.reserve(r.cells.size());
+      for (const Cell& cl : r.cells) r.waypoints_m.push_back(grid.center(cl.x, cl.y, cl.z));
+    }
     r.grid_length_m = kind_ == Kind::kLining || kind_ == Kind::kSmoothed
                           ? polyline_length_m(r.waypoints_m)
                           : path_cost_m(r.cells, grid.res_m);
@@ -567,9 +585,69 @@ class SearchPlanner final : public GridPlanner {
     return r;
   }
 
+  // lining's search on a grid coarsened 2 x 2 in the plane (a coarse cell is blocked when any
+  // of its fine cells is, or lies outside): a quarter of the cells and half the line-of-sight
+  // walk per expansion. Only for planar problems (k8, or one layer with no climbing move under
+  // the pitch limit: cubic grids climb at >= 35.26 deg), where the search stays in the start
+  // layer. A coarse free segment is free on the fine grid (each fine cell it touches lies in a
+  // coarse cell it touches), and the fine start / goal centres join their coarse cells' centres
+  // inside those free cells, so the points returned are a fine line-of-sight path that
+  // line_path then pulls taut on the fine grid. kUnreachable when the coarse grid cannot do it
+  // (start or goal coarse cell blocked, a gap closed by coarsening, not planar): the caller
+  // then searches the fine grid.
+  SearchStatus coarse_theta(const SearchProblem& p, std::uint64_t limit, std::uint64_t& expansions,
+                            std::vector<Eigen::Vector3d>& pts) {
+    const VoxelGrid& g = *p.grid;
+    const bool planar = p.connectivity == Connectivity::k8 ||
+                        (p.start.z == p.goal.z && p.max_pitch_rad < std::atan2(1.0, kSqrt2) - 1e-9);
+    if (!planar || g.nx < 4 || g.ny < 4) return SearchStatus::kUnreachable;
+    const int k = p.start.z;
+    const Eigen::Vector3d fine_c = g.center(0, 0, k);
+    coarse_ = VoxelGrid();
+    coarse_.nx = (g.nx + 1) / 2;
+    coarse_.ny = (g.ny + 1) / 2;
+    coarse_.nz = 1;
+    coarse_.res_m = 2 * g.res_m;
+    // One layer whose centres sit at the fine layer's centre height.
+    coarse_.origin_m = {g.origin_m.x(), g.origin_m.y(), fine_c.z() - g.res_m};
+    coarse_.blocked.assign(static_cast<std::size_t>(coarse_.nx) * coarse_.ny, 0);
+    for (int y = 0; y < g.ny; ++y) {
+      const std::uint8_t* row = g.blocked.data() + g.index(0, y, k);
+      std::uint8_t* crow = coarse_.blocked.data() + static_cast<std::size_t>(y / 2) * coarse_.nx;
+      for (int x = 0; x < g.nx; ++x) crow[x / 2] |= row[x];
+    }
+    if (g.nx % 2)
+      for (int y = 0; y < coarse_.ny; ++y) coarse_.set_blocked(coarse_.nx - 1, y, 0);
+    if (g.ny % 2)
+      for (int x = 0; x < coarse_.nx; ++x) coarse_.set_blocked(x, coarse_.ny - 1, 0);
+    const Cell cs{p.start.x / 2, p.start.y / 2, 0}, cg{p.goal.x / 2, p.goal.y / 2, 0};
+    if (coarse_.is_blocked(cs.x, cs.y, 0) || coarse_.is_blocked(cg.x, cg.y, 0) || cs == cg)
+      return SearchStatus::kUnreachable;
+    SearchProblem cp = p;
+    cp.grid = &coarse_;
+    cp.start = cs;
+    cp.goal = cg;
+    cp.connectivity = Connectivity::k8;
+    const Context cc = make_context(cp);
+    const std::uint32_t si = cc.index_of(cs), gi = cc.index_of(cg);
+    const SearchStatus st = search_theta(cc, fwd_, si, gi, p.max_pitch_rad, limit, expansions);
+    if (st != SearchStatus::kFound) return st;
+    std::vector<Eigen::Vector3d> rev;
+    rev.push_back(g.center(p.goal.x, p.goal.y, p.goal.z));
+    for (std::uint32_t i = gi;; i = fwd_.parent[i]) {
+      const Cell q = cc.cell_of(i);
+      rev.push_back(coarse_.center(q.x, q.y, 0));
+      if (i == si) break;
+    }
+    rev.push_back(g.center(p.start.x, p.start.y, p.start.z));
+    pts.assign(rev.rbegin(), rev.rend());
+    return SearchStatus::kFound;
+  }
+
   std::string name_;
   Kind kind_;
   Space fwd_, bwd_;
+  VoxelGrid coarse_;
 };
 
 }  // namespace

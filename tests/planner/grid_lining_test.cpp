@@ -172,7 +172,7 @@ TEST(GridLining, WithinFifteenMetresOfTheExactOracleAndTwentyMetresClear) {
   std::printf("[oracle] %d layouts, %d closed-off layouts skipped, %zu of %zu corners rounded\n",
               layouts, skipped, total.rounded, total.corners);
   // Taut corners touch the inflated zones, so fillets fail there; the arcs through the corners
-  // must round most of them (measured 127 of 182; the rest are the close vertex pairs of corner
+  // must round most of them (measured 115 of 187; the rest are the close vertex pairs of corner
   // tightening, whose legs leave no room for a 0.25 m arc).
   EXPECT_GE(total.rounded * 5, total.corners * 3) << total.rounded << " of " << total.corners;
 }
