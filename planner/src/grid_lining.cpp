@@ -1,5 +1,5 @@
 // Any-angle post-processing: line-of-sight pruning, corner tightening and arc rounding. Every
-// segment is accepted only after segment_free_in_grid and the pitch limit, so the output keeps
+// segment is accepted only after segment_free and the pitch limit, so the output keeps
 // whatever clearance the inflated grid encodes.
 #include "skylane/planner/grid_lining.hpp"
 
@@ -7,7 +7,7 @@
 #include <cmath>
 #include <limits>
 
-#include "skylane/planner/grid_line_of_sight.hpp"
+#include "skylane/planner/line_of_sight.hpp"
 
 namespace skylane::planner {
 namespace {
@@ -18,7 +18,7 @@ struct Visible {
   const VoxelGrid& grid;
   double max_pitch_rad;
   bool operator()(const Eigen::Vector3d& a, const Eigen::Vector3d& b) const {
-    return segment_pitch_rad(a, b) <= max_pitch_rad + 1e-12 && segment_free_in_grid(grid, a, b);
+    return segment_pitch_rad(a, b) <= max_pitch_rad + 1e-12 && segment_free(grid, a, b);
   }
 };
 

@@ -12,8 +12,8 @@
 #include <limits>
 #include <new>
 
-#include "skylane/planner/grid_line_of_sight.hpp"
 #include "skylane/planner/grid_lining.hpp"
+#include "skylane/planner/line_of_sight.hpp"
 
 namespace skylane::planner {
 namespace {
@@ -367,7 +367,7 @@ SearchStatus search_theta(const Context& c, Space& s, std::uint32_t root, std::u
   };
   auto visible = [&](std::uint32_t a, std::uint32_t b) {
     const Eigen::Vector3d pa = centre(a), pb = centre(b);
-    return segment_pitch_rad(pa, pb) <= max_pitch_rad + 1e-12 && segment_free_in_grid(grid, pa, pb);
+    return segment_pitch_rad(pa, pb) <= max_pitch_rad + 1e-12 && segment_free(grid, pa, pb);
   };
   s.nodes[root] = Node{0, s.gen, kNoDir, 0};
   s.parent[root] = root;

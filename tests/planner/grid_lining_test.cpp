@@ -12,8 +12,8 @@
 #include <vector>
 
 #include "plane_oracle.hpp"
-#include "skylane/planner/grid_line_of_sight.hpp"
 #include "skylane/planner/grid_search.hpp"
+#include "skylane/planner/line_of_sight.hpp"
 #include "skylane/planner/polygon.hpp"
 
 namespace skylane::planner {
@@ -53,7 +53,7 @@ TEST(GridLining, StraightInFreeSpaceAndAroundABlock) {
   EXPECT_LE(r.length_m, exact + 0.05);
   EXPECT_LE(r.length_m, r.grid_length_m + 1e-9);
   for (std::size_t i = 1; i < r.waypoints_m.size(); ++i)
-    EXPECT_TRUE(segment_free_in_grid(g, r.waypoints_m[i - 1], r.waypoints_m[i]));
+    EXPECT_TRUE(segment_free(g, r.waypoints_m[i - 1], r.waypoints_m[i]));
 }
 
 TEST(GridLining, RoundedCornersUseTheTurnRadiusWhereThereIsRoom) {
@@ -82,7 +82,7 @@ TEST(GridLining, RoundedCornersUseTheTurnRadiusWhereThereIsRoom) {
   const auto tight = round_corners(g, pts, spec, M_PI / 2, &rmin);
   EXPECT_LT(rmin, 30);
   for (std::size_t i = 1; i < tight.size(); ++i)
-    EXPECT_TRUE(segment_free_in_grid(g, tight[i - 1], tight[i]));
+    EXPECT_TRUE(segment_free(g, tight[i - 1], tight[i]));
 }
 
 struct Excess {

@@ -1,8 +1,8 @@
 #include "skylane/planner/local_frame.hpp"
 
-#include <GeographicLib/Geodesic.hpp>
 #include <gtest/gtest.h>
 
+#include <GeographicLib/Geodesic.hpp>
 #include <cmath>
 
 using skylane::planner::GeoOrigin;

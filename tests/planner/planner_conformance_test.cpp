@@ -7,8 +7,8 @@
 #include <random>
 #include <string>
 
-#include "skylane/planner/grid_line_of_sight.hpp"
 #include "skylane/planner/grid_search.hpp"
+#include "skylane/planner/line_of_sight.hpp"
 
 namespace skylane::planner {
 namespace {
@@ -37,7 +37,7 @@ class Conformance : public ::testing::TestWithParam<std::string> {
     for (std::size_t i = 1; i < r.waypoints_m.size(); ++i) {
       const auto& a = r.waypoints_m[i - 1];
       const auto& b = r.waypoints_m[i];
-      EXPECT_TRUE(segment_free_in_grid(g, a, b)) << GetParam() << " segment " << i;
+      EXPECT_TRUE(segment_free(g, a, b)) << GetParam() << " segment " << i;
       EXPECT_LE(segment_pitch_rad(a, b), sp.max_pitch_rad + 1e-9) << GetParam() << " segment " << i;
       if (sp.connectivity == Connectivity::k8) EXPECT_EQ(a.z(), b.z());
       len += (b - a).norm();

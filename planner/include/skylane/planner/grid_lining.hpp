@@ -1,6 +1,6 @@
 #pragma once
 // Any-angle post-processing of a grid path, all checks by conservative voxel line of sight
-// (grid_line_of_sight.hpp) on the same inflated grid, so clearance is kept by construction.
+// (line_of_sight.hpp) on the same inflated grid, so clearance is kept by construction.
 //   line_path     greedy line-of-sight pruning of the cell-centre polyline, then corner
 //                 tightening passes (each corner v between a and c is replaced by the points
 //                 v + t (a - v), v + t (c - v) for the largest t whose chord is free), then a
