@@ -1,6 +1,6 @@
 // The A* family on a dense VoxelGrid. One engine: dense per-cell nodes with generation stamps
-// (a new search bumps the stamp instead of clearing memory), a binary heap with lazy deletion
-// and deterministic ties (lower f, then higher g, then lower cell index), moves pre-expanded
+// (a new search bumps the stamp instead of clearing memory), an indexed 4-ary heap with
+// decrease-key and deterministic ties (lower f, then higher g, then lower cell index), moves pre-expanded
 // into index deltas and 27-bit "must be free" masks so the no-corner-cutting rule costs one AND.
 #include "skylane/planner/grid_search.hpp"
 

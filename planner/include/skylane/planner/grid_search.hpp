@@ -14,10 +14,14 @@
 //   weighted       f = g + (1 + e) * h; with re-opening: cost <= (1 + e) * optimal.
 //   bidirectional  bidirectional A*; optimal (stops when either frontier's min f >= best meet).
 //   lining         lazy Theta* (any-angle A* on the same moves, parents kept by line of sight,
-//                  Euclidean costs), then pruned and its corners tightened by line of sight:
-//                  an any-angle path whose every segment is line-of-sight free.
-//   lining-smoothed lining with its corners rounded into arcs of the turn radius (tighter only
-//                  where clearance forbids it), sampled into waypoints, every chord LoS-checked.
+//                  Euclidean costs; on a 2 x 2 coarsened layer for planar problems, the fine
+//                  grid otherwise or when the coarse one has no path), then pruned and its
+//                  corners tightened by line of sight on the fine grid: an any-angle path whose
+//                  every segment is line-of-sight free.
+//   lining-smoothed lining with its corners rounded into arcs of the turn radius (fillets, or
+//                  arcs through the corner where a fillet would cut the inflated obstacles;
+//                  tighter only where clearance forbids it), sampled into waypoints, every
+//                  chord LoS-checked.
 #include <Eigen/Core>
 #include <cstdint>
 #include <functional>
