@@ -55,11 +55,13 @@ void BM_LiningOracle(benchmark::State& state) {
       sp.connectivity = planner::Connectivity::k8;
       sp.start = {ras.sx, ras.sy, 0};
       sp.goal = {ras.gx, ras.gy, 0};
+      sp.coarse_lining = true;  // the planner CLI's setting (docs/planners.md)
       const auto r = lining->solve(sp);
       const auto ra = astar->solve(sp);
       if (r.status != planner::SearchStatus::kFound) continue;
       planner::SmoothingSpec spec;
       spec.turn_radius_m = planner::turn_radius_m(15, 25 * M_PI / 180);
+      spec.max_detour_m = planner::kRoundedDetour_m;
       const auto sm = planner::round_corners(ras.grid, r.waypoints_m, spec, M_PI / 2);
       ex_lin.push_back(r.length_m - truth);
       ex_sm.push_back(planner::polyline_length_m(sm) - truth);

@@ -600,7 +600,7 @@ class SearchPlanner final : public GridPlanner {
     const VoxelGrid& g = *p.grid;
     const bool planar = p.connectivity == Connectivity::k8 ||
                         (p.start.z == p.goal.z && p.max_pitch_rad < std::atan2(1.0, kSqrt2) - 1e-9);
-    if (!planar || g.nx < 4 || g.ny < 4) return SearchStatus::kUnreachable;
+    if (!p.coarse_lining || !planar || g.nx < 4 || g.ny < 4) return SearchStatus::kUnreachable;
     const int k = p.start.z;
     const Eigen::Vector3d fine_c = g.center(0, 0, k);
     coarse_ = VoxelGrid();

@@ -1,9 +1,9 @@
 #include "skylane/planner/route_planner.hpp"
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <Eigen/Geometry>
 #include <map>
 
 #include "skylane/planner/column_heuristic.hpp"
@@ -158,6 +158,8 @@ Route RoutePlanner::plan(const RouteRequest& req) {
     prob.reopen = im.opt.reopen;
     prob.max_pitch_rad = im.opt.max_pitch_rad;
     prob.smoothing.turn_radius_m = turn_radius_m(req.cruise_speed_mps, im.opt.bank_rad);
+    prob.smoothing.max_detour_m = im.opt.max_detour_m;
+    prob.coarse_lining = im.opt.coarse_lining;
     if (im.opt.heuristic == HeuristicKind::kHaversine) {
       // The admissible Haversine bound of the ground track (column_heuristic.hpp: a lower bound
       // of the ENU horizontal distance, consistent), combined with the height change: a lower

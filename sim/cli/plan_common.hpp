@@ -7,6 +7,7 @@
 
 #include "command.hpp"
 #include "skylane/planner/airspace.hpp"
+#include "skylane/planner/grid_lining.hpp"
 #include "skylane/planner/route_planner.hpp"
 #include "skylane/sim/scenario.hpp"
 
@@ -35,6 +36,10 @@ inline std::optional<LoadedAirspace> load_airspace(const std::string& file) {
 inline planner::RoutePlannerOptions planner_options(const sim::Scenario& s) {
   planner::RoutePlannerOptions o;
   o.max_pitch_rad = s.uav.max_path_pitch_rad;
+  // The planner CLI uses the session-2 lining: coarse-layer search and rounded taut corners
+  // (the simulator keeps the library defaults its golden runs were recorded with).
+  o.coarse_lining = true;
+  o.max_detour_m = planner::kRoundedDetour_m;
   return o;
 }
 

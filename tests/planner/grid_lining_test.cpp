@@ -136,6 +136,10 @@ TEST(GridLining, WithinFifteenMetresOfTheExactOracleAndTwentyMetresClear) {
     sp.start = {ras.sx, ras.sy, 0};
     sp.goal = {ras.gx, ras.gy, 0};
     sp.smoothing.turn_radius_m = turn_radius_m(15, 25 * M_PI / 180);  // 49 m
+    // The planner CLI's settings: coarse-layer search, arcs through corners (5 m budget). The
+    // conformance suite covers the library defaults (fine search, fillets only).
+    sp.smoothing.max_detour_m = kRoundedDetour_m;
+    sp.coarse_lining = true;
     const auto ra = astar->solve(sp);
     if (!std::isfinite(truth)) {
       // Closed off by zones: the grid (more conservative) must agree.

@@ -2,13 +2,12 @@
 // What the airspace is made of, as plain data in the scenario's local ENU frame (metres, x = east,
 // y = north, z = up above the scenario's ground). Filled by the scenario loader (sim/) and read by
 // the airspace builder (planner/). Degrees appear only in GeoOrigin, the geodetic edge.
+#include <Eigen/Core>
 #include <cstdint>
 #include <limits>
 #include <optional>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 namespace skylane::planner {
 
@@ -21,8 +20,8 @@ struct Polygon {
 };
 
 struct GeoOrigin {
-  double lat_deg = 0.0;       // WGS84 geodetic latitude of the ENU origin, [-90, 90]
-  double lon_deg = 0.0;       // WGS84 longitude, [-180, 180]
+  double lat_deg = 0.0;        // WGS84 geodetic latitude of the ENU origin, [-90, 90]
+  double lon_deg = 0.0;        // WGS84 longitude, [-180, 180]
   double ground_height_m = 0;  // ellipsoidal height of the ground at the origin
 };
 
@@ -49,11 +48,11 @@ struct NoFlyZone {
   enum class Shape : std::uint8_t { kPolygon, kCircle };
   std::string id;
   Shape shape = Shape::kPolygon;
-  Polygon polygon;                // kPolygon
-  Eigen::Vector2d center_m{0, 0};  // kCircle
-  double radius_m = 0;            // kCircle, > 0
-  double floor_m = 0;             // above ground
-  double ceiling_m = 1e4;         // above ground, > floor_m
+  Polygon polygon;                   // kPolygon
+  Eigen::Vector2d center_m{0, 0};    // kCircle
+  double radius_m = 0;               // kCircle, > 0
+  double floor_m = 0;                // above ground
+  double ceiling_m = 1e4;            // above ground, > floor_m
   std::optional<TimeWindow> active;  // absent: always active
 };
 

@@ -25,10 +25,14 @@ struct SmoothingSpec {
   double sample_step_m = 2.0;  // max arc length between consecutive arc waypoints, > 0
   double min_radius_m = 0.25;  // below this a corner is kept sharp (clearance forbids an arc)
   // Total length (m) the arcs through corners may add to the whole path (fillets only shorten
-  // it). 5 m keeps lining-smoothed inside the paper's 15 m over the shortest clear route, with
-  // lining's measured worst 6.4 m.
-  double max_detour_m = 5.0;
+  // it); 0 = fillets only (session 1's behaviour, the library default, which the simulator's
+  // golden runs hold). 5 m (`kRoundedDetour_m`, used by `skylane plan` / `bench planners`) keeps
+  // lining-smoothed inside the paper's 15 m over the shortest clear route (lining's measured
+  // worst: 8.2 m) and rounds most corners of taut paths.
+  double max_detour_m = 0.0;
 };
+
+inline constexpr double kRoundedDetour_m = 5.0;
 
 struct RoundingStats {
   std::size_t corners = 0;  // turning vertices of the input

@@ -73,6 +73,10 @@ struct SearchProblem {
   double anticipated_depth = 0;               // improved's N (moves); 0: Chebyshev cell distance
   double max_pitch_rad = 1.5707963267948966;  // |pitch| limit of every move and segment
   SmoothingSpec smoothing;                    // lining-smoothed only
+  // lining / lining-smoothed: search a 2 x 2 coarsened layer first on planar problems (4-10x
+  // faster on the default city; docs/planners.md). Off by default: the simulator's golden runs
+  // were recorded with the fine search; `skylane plan` and `bench planners` turn it on.
+  bool coarse_lining = false;
 };
 
 struct SearchResult {

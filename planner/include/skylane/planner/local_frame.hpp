@@ -3,9 +3,8 @@
 // (GeographicLib LocalCartesian: exact, not a flat-earth approximation). Metres; degrees only in
 // the geodetic arguments. alt_m is the height above the scenario's ground (the ellipsoidal height
 // minus the origin's ground height), which is what the scenario and DDS call altitude.
-#include <memory>
-
 #include <Eigen/Core>
+#include <memory>
 
 #include "skylane/planner/airspace_spec.hpp"
 

@@ -33,6 +33,8 @@ struct RoutePlannerOptions {
   bool validate = true;  // FCL + exact check of every finished route
   HeuristicKind heuristic = HeuristicKind::kHaversine;
   double bank_rad = 0.4363323129985824;  // 25 degrees: lining-smoothed turn radius v^2/(g tan)
+  bool coarse_lining = false;  // lining: coarse-layer search first (SearchProblem::coarse_lining)
+  double max_detour_m = 0.0;  // lining-smoothed: SmoothingSpec::max_detour_m (arcs through corners)
 };
 
 struct RouteRequest {

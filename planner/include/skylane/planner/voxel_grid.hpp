@@ -2,11 +2,10 @@
 // A dense, pre-inflated occupancy grid: what every search runs on (a lookup is one load).
 // Cells are cubes of edge res_m; cell (x, y, z) spans origin + [x, x+1) * res_m, etc.
 // Anything outside the box is blocked.
+#include <Eigen/Core>
 #include <cstddef>
 #include <cstdint>
 #include <vector>
-
-#include <Eigen/Core>
 
 namespace skylane::planner {
 
@@ -18,7 +17,11 @@ struct VoxelGrid {
 
   VoxelGrid() = default;
   VoxelGrid(int x, int y, int z, double res, Eigen::Vector3d origin = {0, 0, 0})
-      : nx(x), ny(y), nz(z), res_m(res), origin_m(origin),
+      : nx(x),
+        ny(y),
+        nz(z),
+        res_m(res),
+        origin_m(origin),
         blocked(static_cast<std::size_t>(x) * y * z, 0) {}
 
   bool in_bounds(int x, int y, int z) const {
