@@ -12,8 +12,8 @@
 #include <vector>
 
 #include "plane_oracle.hpp"
-#include "skylane/planner/grid_line_of_sight.hpp"
 #include "skylane/planner/grid_search.hpp"
+#include "skylane/planner/line_of_sight.hpp"
 #include "skylane/planner/polygon.hpp"
 
 namespace skylane::planner {
@@ -53,7 +53,7 @@ TEST(GridLining, StraightInFreeSpaceAndAroundABlock) {
   EXPECT_LE(r.length_m, exact + 0.05);
   EXPECT_LE(r.length_m, r.grid_length_m + 1e-9);
   for (std::size_t i = 1; i < r.waypoints_m.size(); ++i)
-    EXPECT_TRUE(segment_free_in_grid(g, r.waypoints_m[i - 1], r.waypoints_m[i]));
+    EXPECT_TRUE(segment_free(g, r.waypoints_m[i - 1], r.waypoints_m[i]));
 }
 
 TEST(GridLining, RoundedCornersUseTheTurnRadiusWhereThereIsRoom) {
@@ -82,7 +82,7 @@ TEST(GridLining, RoundedCornersUseTheTurnRadiusWhereThereIsRoom) {
   const auto tight = round_corners(g, pts, spec, M_PI / 2, &rmin);
   EXPECT_LT(rmin, 30);
   for (std::size_t i = 1; i < tight.size(); ++i)
-    EXPECT_TRUE(segment_free_in_grid(g, tight[i - 1], tight[i]));
+    EXPECT_TRUE(segment_free(g, tight[i - 1], tight[i]));
 }
 
 struct Excess {
@@ -123,6 +123,7 @@ TEST(GridLining, WithinFifteenMetresOfTheExactOracleAndTwentyMetresClear) {
   auto astar = make_planner("astar");
   Excess ex;
   int layouts = 0, skipped = 0;
+  RoundingStats total;
   while (layouts < kLayouts) {
     test::oracle::Layout l = test::oracle::random_layout(rng, 1000, 1500, kClearance_m);
     for (const auto& z : l.zones) ASSERT_FALSE(ring_problem(z).has_value()) << *ring_problem(z);
@@ -135,6 +136,10 @@ TEST(GridLining, WithinFifteenMetresOfTheExactOracleAndTwentyMetresClear) {
     sp.start = {ras.sx, ras.sy, 0};
     sp.goal = {ras.gx, ras.gy, 0};
     sp.smoothing.turn_radius_m = turn_radius_m(15, 25 * M_PI / 180);  // 49 m
+    // The planner CLI's settings: coarse-layer search, arcs through corners (5 m budget). The
+    // conformance suite covers the library defaults (fine search, fillets only).
+    sp.smoothing.max_detour_m = kRoundedDetour_m;
+    sp.coarse_lining = true;
     const auto ra = astar->solve(sp);
     if (!std::isfinite(truth)) {
       // Closed off by zones: the grid (more conservative) must agree.
@@ -154,12 +159,26 @@ TEST(GridLining, WithinFifteenMetresOfTheExactOracleAndTwentyMetresClear) {
       EXPECT_GE(route_clearance(r.waypoints_m, l), kClearance_m)
           << p->name() << " layout " << layouts;
       (p == lining.get() ? ex.lining : ex.smoothed).push_back(excess);
+      if (p == lining.get()) {
+        // lining-smoothed is round_corners of lining's path: count its rounded corners.
+        RoundingStats st;
+        const auto rounded =
+            round_corners(ras.grid, r.waypoints_m, sp.smoothing, sp.max_pitch_rad, nullptr, &st);
+        EXPECT_LE(polyline_length_m(rounded), r.length_m + sp.smoothing.max_detour_m + 1e-9);
+        total.corners += st.corners;
+        total.rounded += st.rounded;
+      }
     }
   }
   summarise("lining", ex.lining);
   summarise("lining-smoothed", ex.smoothed);
   summarise("astar (grid)", ex.astar);
-  std::printf("[oracle] %d layouts, %d closed-off layouts skipped\n", layouts, skipped);
+  std::printf("[oracle] %d layouts, %d closed-off layouts skipped, %zu of %zu corners rounded\n",
+              layouts, skipped, total.rounded, total.corners);
+  // Taut corners touch the inflated zones, so fillets fail there; the arcs through the corners
+  // must round most of them (measured 115 of 187; the rest are the close vertex pairs of corner
+  // tightening, whose legs leave no room for a 0.25 m arc).
+  EXPECT_GE(total.rounded * 5, total.corners * 3) << total.rounded << " of " << total.corners;
 }
 
 }  // namespace

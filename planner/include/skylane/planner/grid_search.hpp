@@ -14,10 +14,14 @@
 //   weighted       f = g + (1 + e) * h; with re-opening: cost <= (1 + e) * optimal.
 //   bidirectional  bidirectional A*; optimal (stops when either frontier's min f >= best meet).
 //   lining         lazy Theta* (any-angle A* on the same moves, parents kept by line of sight,
-//                  Euclidean costs), then pruned and its corners tightened by line of sight:
-//                  an any-angle path whose every segment is line-of-sight free.
-//   lining-smoothed lining with its corners rounded into arcs of the turn radius (tighter only
-//                  where clearance forbids it), sampled into waypoints, every chord LoS-checked.
+//                  Euclidean costs; on a 2 x 2 coarsened layer for planar problems, the fine
+//                  grid otherwise or when the coarse one has no path), then pruned and its
+//                  corners tightened by line of sight on the fine grid: an any-angle path whose
+//                  every segment is line-of-sight free.
+//   lining-smoothed lining with its corners rounded into arcs of the turn radius (fillets, or
+//                  arcs through the corner where a fillet would cut the inflated obstacles;
+//                  tighter only where clearance forbids it), sampled into waypoints, every
+//                  chord LoS-checked.
 #include <Eigen/Core>
 #include <cstdint>
 #include <functional>
@@ -69,6 +73,10 @@ struct SearchProblem {
   double anticipated_depth = 0;               // improved's N (moves); 0: Chebyshev cell distance
   double max_pitch_rad = 1.5707963267948966;  // |pitch| limit of every move and segment
   SmoothingSpec smoothing;                    // lining-smoothed only
+  // lining / lining-smoothed: search a 2 x 2 coarsened layer first on planar problems (4-10x
+  // faster on the default city; docs/planners.md). Off by default: the simulator's golden runs
+  // were recorded with the fine search; `skylane plan` and `bench planners` turn it on.
+  bool coarse_lining = false;
 };
 
 struct SearchResult {
