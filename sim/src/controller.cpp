@@ -208,6 +208,19 @@ void Controller::update_slots(World& w, std::span<const std::vector<Eigen::Vecto
         events.popped.push_back(w.id[s]);
       }
     }
+    // The descent is the vertical column the fleet generator checked (with a ring of two
+    // acceptance radii round it). A UAV whose next waypoint is the ground point while it is still
+    // at the column top's height but not over the column (it passed the top while circling an
+    // obstacle, or a manoeuvre ended there) flies back to the top first: descending on the
+    // diagonal from there crosses air nobody checked and has hit buildings beside the column.
+    if (k + 1 == n && n >= 2 && !(w.flags[s] & kFlagApproach)) {
+      const Eigen::Vector3d& top = route[n - 2];
+      const Eigen::Vector3d& ground = route[n - 1];
+      const bool column = std::hypot(top.x() - ground.x(), top.y() - ground.y()) <= 1e-6;
+      if (column && std::hypot(p.x() - top.x(), p.y() - top.y()) > 2 * acc_r &&
+          p.z() > top.z() - 2 * acc_r)
+        k = static_cast<std::uint32_t>(n - 2);
+    }
     if (w.phase[s] != Phase::kAvoiding) w.phase[s] = route_phase(k, n);
     if (w.phase[s] == Phase::kLanding && n > 0) {
       const Eigen::Vector3d d = route[n - 1] - p;

@@ -127,6 +127,39 @@ TEST(Controller, HoverThrustBalancesGravityAndPopsWithinTheAcceptanceRadius) {
   EXPECT_GT(w.accel_cmd_mps2[s].x(), 3.9);
 }
 
+TEST(Controller, NeverDescendsOnTheDiagonalFromOffTheColumn) {
+  // A UAV left at cruise height 30 m from its descent column with the ground point as its next
+  // waypoint (a manoeuvre ended past the column top): it goes back to the top, level, and only
+  // descends once over the column.
+  UavParams p;
+  ControllerConfig cfg;
+  Controller c(p, cfg);
+  World w;
+  const std::uint32_t s = w.add(0);
+  w.pos_m[s] = {70, 0, 40};
+  w.cruise_speed_mps[s] = 10;
+  w.waypoint[s] = 3;
+  std::vector<std::vector<Eigen::Vector3d>> routes = {
+      {{0, 0, 0}, {0, 0, 40}, {100, 0, 40}, {100, 0, 0}}};
+  ControllerEvents ev;
+  c.update(w, routes, 0, ev);
+  EXPECT_EQ(w.waypoint[s], 2u);
+  EXPECT_EQ(w.phase[s], Phase::kCruise);
+  EXPECT_NEAR(w.accel_cmd_mps2[s].z(), 0.0, 1e-9);  // level: towards the top at 40 m
+  EXPECT_GT(w.accel_cmd_mps2[s].x(), 3.9);          // along +x, to the column
+  // Over the column (within the acceptance radius of its top): the descent goes on.
+  w.pos_m[s] = {99.5, 0.5, 40};
+  w.vel_mps[s].setZero();
+  c.update(w, routes, 1, ev);
+  EXPECT_EQ(w.waypoint[s], 3u);
+  EXPECT_EQ(w.phase[s], Phase::kLanding);
+  // Already descending and drifted 4 m off: the descent is not undone (no climb back).
+  w.pos_m[s] = {104, 0, 20};
+  c.update(w, routes, 2, ev);
+  EXPECT_EQ(w.waypoint[s], 3u);
+  EXPECT_EQ(w.phase[s], Phase::kLanding);
+}
+
 TEST(Controller, GpsErrorHasTheGivenSigmaAndIsSeeded) {
   UavParams p;
   ControllerConfig cfg;
