@@ -2,6 +2,7 @@
 // DDS only through wire::Link (dds_wire.hpp).
 #include "skylane/sim/server.hpp"
 
+#include <spdlog/spdlog.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -279,6 +280,33 @@ void Server::replan_for_zone(const std::string& zone_id) {
       sim_.queue(make_command(sim_.tick(), id, CommandKind::kHold));
     }
   }
+  // Flights not yet departed whose route crosses it: planned again from their origin (they
+  // would otherwise take off into it); none possible: aborted before departure, with the reason
+  // logged.
+  for (UavId id = 0; id < flights_.size() && id < sim_.flight_count(); ++id) {
+    FlightInfo& f = flights_[id];
+    if (f.external || sim_.phase(id) != Phase::kWaiting) continue;
+    const std::vector<Eigen::Vector3d>& route = sim_.route(id);
+    if (route.size() < 2 || !remaining_path_enters(route, 0, route.front(), step, hits_zone))
+      continue;
+    planner::Route r =
+        planner_.plan(route.front().head<2>(), f.destination_m, f.echelon, t, f.speed_mps);
+    if (r.status == planner::PlanStatus::kOk && r.waypoints_m.size() >= 2) {
+      Command c;
+      c.tick = sim_.tick();
+      c.id = id;
+      c.kind = CommandKind::kSetRoute;
+      c.route = r.waypoints_m;
+      sim_.queue(std::move(c));
+      pub_->note_route(id, r.planner, r.length_m);
+      f.last_replan_s = t;
+      ++summary_.replans;
+    } else {
+      spdlog::warn("zone {}: uav {} (not departed) has no route round it: {}; cancelled", zone_id,
+                   id, r.detail);
+      sim_.queue(make_command(sim_.tick(), id, CommandKind::kAbort));
+    }
+  }
 }
 
 std::string Server::check_and_apply(const Request& r, CommandLogEntry& log) {
@@ -292,8 +320,6 @@ std::string Server::check_and_apply(const Request& r, CommandLogEntry& log) {
       const Phase p = sim_.phase(r.uav_id);
       if (is_final(p))
         return "cancel: uav " + std::to_string(r.uav_id) + " already " + std::string(to_string(p));
-      if (p == Phase::kWaiting)
-        return "cancel: uav " + std::to_string(r.uav_id) + " has not departed yet";
       sim_.queue(make_command(sim_.tick(), r.uav_id, CommandKind::kAbort));
       return {};
     }

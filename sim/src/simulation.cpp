@@ -150,7 +150,12 @@ void Simulation::apply_commands() {
   });
   for (Command& c : due_) {
     const std::uint32_t s = world_.slot(c.id);
-    if (s == kNoSlot) continue;  // not airborne (waiting or final): nothing to steer
+    if (s == kNoSlot) {
+      // Not airborne. A flight still waiting takes a new route (a zone added before it departs)
+      // or an abort (cancelled before departure); a final one ignores everything.
+      if (c.id < records_.size() && records_[c.id].phase == Phase::kWaiting) apply_to_waiting(c);
+      continue;
+    }
     switch (c.kind) {
       case CommandKind::kAvoid:
       case CommandKind::kHold:
@@ -205,6 +210,31 @@ void Simulation::apply_commands() {
         break;
       }
     }
+  }
+}
+
+void Simulation::apply_to_waiting(Command& c) {
+  FlightRecord& r = records_[c.id];
+  if (c.kind == CommandKind::kSetRoute && c.route.size() >= 2) {
+    // The plan it is measured against becomes the new one (the old crossed the zone).
+    double len = 0, nominal = 0;
+    for (std::size_t i = 1; i < c.route.size(); ++i) {
+      const Eigen::Vector3d d = c.route[i] - c.route[i - 1];
+      const double l = d.norm();
+      len += l;
+      if (l > 0) nominal += l / controller_.speed_limit(d / l, spec_speed_[c.id]);
+    }
+    r.planned_length_m = len;
+    r.nominal_time_s = nominal;
+    routes_[c.id] = std::move(c.route);
+  } else if (c.kind == CommandKind::kAbort) {
+    r.phase = Phase::kAborted;
+    r.reason = c.reason;
+    r.end_s = time_s();
+    r.end_pos_m = routes_[c.id].empty() ? Eigen::Vector3d::Zero() : routes_[c.id].front();
+    pending_.erase(std::remove_if(pending_.begin(), pending_.end(),
+                                  [&](const auto& p) { return p.second == c.id; }),
+                   pending_.end());
   }
 }
 

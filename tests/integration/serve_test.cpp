@@ -307,6 +307,65 @@ TEST_F(Serve, ZoneAddedMidFlightReplansAroundIt) {
   EXPECT_GE(rep.at("serve").at("replans"), 1);
 }
 
+TEST_F(Serve, ZoneAddedBeforeDepartureReplansTheWaitingFlight) {
+  start(kScenario, {"--realtime", "--rate", "10"});
+  CommandMsg sp = spawn({-250, 0}, {250, 0});
+  sp.departure_s = 20;  // sim seconds: the zone comes first
+  ASSERT_TRUE(send(sp).accepted);
+  ASSERT_TRUE(wait_until([&] { return !routes_.empty(); }));
+  CommandMsg z;
+  z.kind = CommandKind::kZoneAdd;
+  z.zone.zone_id = "closure";
+  z.zone.shape = ZoneShape::kCircle;
+  const auto c = frame_->to_geodetic({0, 0, 0});
+  z.zone.center_lat_deg = c.lat_deg;
+  z.zone.center_lon_deg = c.lon_deg;
+  z.zone.radius_m = 40;
+  z.zone.floor_m = 0;
+  z.zone.ceiling_m = 80;
+  z.zone.buffer_m = 10;
+  const ReplyMsg zr = send(z);
+  ASSERT_TRUE(zr.accepted) << zr.reason;
+  auto landed = [&] {
+    for (const auto& s : states_)
+      if (s.phase == Phase::kLanded) return true;
+    return false;
+  };
+  ASSERT_TRUE(wait_until(landed, 40.0));
+  const RouteMsg* rev1 = nullptr;
+  for (const auto& r : routes_)
+    if (r.revision >= 1) rev1 = &r;
+  ASSERT_NE(rev1, nullptr) << "the waiting flight kept its route through the new zone";
+  for (const auto& p : enu(*rev1)) EXPECT_GT(p.head<2>().norm(), 40.0 + 10.0 - 1e-6);
+  double closest = std::numeric_limits<double>::infinity();
+  for (const auto& s : states_) closest = std::min(closest, enu(s).head<2>().norm());
+  EXPECT_GT(closest, 40.0 + 10.0 - 3.0) << "the flight flew into the zone or deep in its buffer";
+  const auto rep = shutdown();
+  EXPECT_EQ(rep.at("counts").at("landed"), 1);
+}
+
+TEST_F(Serve, CancelBeforeDepartureAbortsTheFlight) {
+  start(kScenario, {"--realtime", "--rate", "10"});
+  CommandMsg sp = spawn({-250, 0}, {250, 0});
+  sp.departure_s = 30;
+  const ReplyMsg sr = send(sp);
+  ASSERT_TRUE(sr.accepted) << sr.reason;
+  CommandMsg cancel;
+  cancel.kind = CommandKind::kCancel;
+  cancel.uav_id = sr.uav_id;
+  const ReplyMsg cr = send(cancel);
+  ASSERT_TRUE(cr.accepted) << cr.reason;
+  // A second cancel is rejected: the flight is final (aborted) by then.
+  ASSERT_TRUE(wait_until([&] {
+    const ReplyMsg again = send(cancel);
+    return !again.accepted && again.reason.find("already") != std::string::npos;
+  }));
+  for (const auto& s : states_) EXPECT_NE(s.uav_id, sr.uav_id) << "a cancelled flight took off";
+  const auto rep = shutdown();
+  EXPECT_EQ(rep.at("counts").at("aborted"), 1);
+  EXPECT_EQ(rep.at("counts").at("landed"), 0);
+}
+
 TEST_F(Serve, MalformedCommandsAreAllRejectedAndChangeNothing) {
   start(kScenario, {"--fast"});
   std::mt19937_64 rng(20261213);

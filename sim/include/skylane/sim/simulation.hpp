@@ -221,6 +221,7 @@ class Simulation {
 
  private:
   void apply_commands();
+  void apply_to_waiting(Command& c);
   void depart();
   void leave(std::uint32_t slot, Phase final_phase, AbortReason reason, double t_s);
   void leave_ids(std::vector<UavId>& ids, Phase final_phase, AbortReason reason, double t_s);
