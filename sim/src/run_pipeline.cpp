@@ -1069,6 +1069,8 @@ Result<RunReport> run_scenario(const Scenario& scenario_in, const RunOptions& op
   for (std::size_t i = 0; i < jobs.size(); ++i) {
     if (!outcomes[i].failure.empty()) {
       ++unplanned[outcomes[i].failure];
+      spdlog::debug("flight {} not planned ({}): {}", i, outcomes[i].failure,
+                    outcomes[i].route.detail);
       continue;
     }
     const auto& r = outcomes[i].route;
