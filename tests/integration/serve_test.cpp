@@ -149,6 +149,22 @@ class Serve : public ::testing::Test {
     c.external = external;
     return c;
   }
+  // Zone "closure": a circle of 40 m (buffer 10 m, up to 80 m) on the ENU origin, across the
+  // (-250, 0) -> (250, 0) test flight.
+  CommandMsg closure_zone() const {
+    CommandMsg z;
+    z.kind = CommandKind::kZoneAdd;
+    z.zone.zone_id = "closure";
+    z.zone.shape = ZoneShape::kCircle;
+    const auto c = frame_->to_geodetic({0, 0, 0});
+    z.zone.center_lat_deg = c.lat_deg;
+    z.zone.center_lon_deg = c.lon_deg;
+    z.zone.radius_m = 40;
+    z.zone.floor_m = 0;
+    z.zone.ceiling_m = 80;
+    z.zone.buffer_m = 10;
+    return z;
+  }
   Eigen::Vector3d enu(const StateMsg& s) const {
     return frame_->to_enu(s.lat_deg, s.lon_deg, s.alt_m);
   }
@@ -272,18 +288,7 @@ TEST_F(Serve, ZoneAddedMidFlightReplansAroundIt) {
       if (s.phase == Phase::kCruise && enu(s).x() > -220) return true;
     return false;
   }));
-  CommandMsg z;
-  z.kind = CommandKind::kZoneAdd;
-  z.zone.zone_id = "closure";
-  z.zone.shape = ZoneShape::kCircle;
-  const auto c = frame_->to_geodetic({0, 0, 0});
-  z.zone.center_lat_deg = c.lat_deg;
-  z.zone.center_lon_deg = c.lon_deg;
-  z.zone.radius_m = 40;
-  z.zone.floor_m = 0;
-  z.zone.ceiling_m = 80;
-  z.zone.buffer_m = 10;
-  const ReplyMsg zr = send(z);
+  const ReplyMsg zr = send(closure_zone());
   ASSERT_TRUE(zr.accepted) << zr.reason;
   const std::size_t from_state = states_.size();
   auto landed = [&] {
@@ -313,18 +318,7 @@ TEST_F(Serve, ZoneAddedBeforeDepartureReplansTheWaitingFlight) {
   sp.departure_s = 20;  // sim seconds: the zone comes first
   ASSERT_TRUE(send(sp).accepted);
   ASSERT_TRUE(wait_until([&] { return !routes_.empty(); }));
-  CommandMsg z;
-  z.kind = CommandKind::kZoneAdd;
-  z.zone.zone_id = "closure";
-  z.zone.shape = ZoneShape::kCircle;
-  const auto c = frame_->to_geodetic({0, 0, 0});
-  z.zone.center_lat_deg = c.lat_deg;
-  z.zone.center_lon_deg = c.lon_deg;
-  z.zone.radius_m = 40;
-  z.zone.floor_m = 0;
-  z.zone.ceiling_m = 80;
-  z.zone.buffer_m = 10;
-  const ReplyMsg zr = send(z);
+  const ReplyMsg zr = send(closure_zone());
   ASSERT_TRUE(zr.accepted) << zr.reason;
   auto landed = [&] {
     for (const auto& s : states_)
