@@ -124,6 +124,7 @@ class Server {
   std::string zone_remove(const Request& r, CommandLogEntry& log);
   void replan_for_zone(const std::string& zone_id);
   bool replan_from(UavId id, const Eigen::Vector3d& pos_m, bool allow_escape);
+  void set_route(UavId id, std::vector<Eigen::Vector3d> route, const std::string& planner);
   void handle_telemetry();
   void update_status_extras();
   void pace();
@@ -237,6 +238,22 @@ std::string Server::zone_remove(const Request& r, CommandLogEntry& log) {
   return {};
 }
 
+// Flight `id` flies `route` from the next tick boundary (a new revision is published then, with
+// the planner's name and the route's ENU length); counted as a replan.
+void Server::set_route(UavId id, std::vector<Eigen::Vector3d> route, const std::string& planner) {
+  Command c;
+  c.tick = sim_.tick();
+  c.id = id;
+  c.kind = CommandKind::kSetRoute;
+  c.route = std::move(route);
+  double len = 0;
+  for (std::size_t i = 1; i < c.route.size(); ++i) len += (c.route[i] - c.route[i - 1]).norm();
+  sim_.queue(std::move(c));
+  pub_->note_route(id, planner, len);
+  flights_[id].last_replan_s = sim_.time_s();
+  ++summary_.replans;
+}
+
 // Replans flight `id` from pos_m to its destination. When the position is blocked (inside the
 // zone or its buffer) and allow_escape, it first leaves by the shortest horizontal way out.
 bool Server::replan_from(UavId id, const Eigen::Vector3d& pos_m, bool allow_escape) {
@@ -249,17 +266,7 @@ bool Server::replan_from(UavId id, const Eigen::Vector3d& pos_m, bool allow_esca
   };
   std::vector<Eigen::Vector3d> wps = replan_waypoints(air_, pos_m, t, plan, allow_escape);
   if (wps.empty()) return false;
-  Command c;
-  c.tick = sim_.tick();
-  c.id = id;
-  c.kind = CommandKind::kSetRoute;
-  c.route = std::move(wps);
-  double len = 0;
-  for (std::size_t i = 1; i < c.route.size(); ++i) len += (c.route[i] - c.route[i - 1]).norm();
-  sim_.queue(std::move(c));
-  pub_->note_route(id, last.planner, len);
-  f.last_replan_s = t;
-  ++summary_.replans;
+  set_route(id, std::move(wps), last.planner);
   return true;
 }
 
@@ -292,15 +299,7 @@ void Server::replan_for_zone(const std::string& zone_id) {
     planner::Route r =
         planner_.plan(route.front().head<2>(), f.destination_m, f.echelon, t, f.speed_mps);
     if (r.status == planner::PlanStatus::kOk && r.waypoints_m.size() >= 2) {
-      Command c;
-      c.tick = sim_.tick();
-      c.id = id;
-      c.kind = CommandKind::kSetRoute;
-      c.route = r.waypoints_m;
-      sim_.queue(std::move(c));
-      pub_->note_route(id, r.planner, r.length_m);
-      f.last_replan_s = t;
-      ++summary_.replans;
+      set_route(id, std::move(r.waypoints_m), r.planner);
     } else {
       spdlog::warn("zone {}: uav {} (not departed) has no route round it: {}; cancelled", zone_id,
                    id, r.detail);

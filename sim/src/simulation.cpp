@@ -61,18 +61,26 @@ Simulation::Simulation(const SimConfig& config, std::span<const planner::Buildin
 
 Simulation::~Simulation() = default;
 
+// A route's ENU length (m) and its nominal time (s): every leg flown at the controller's speed
+// limit for its direction at `cruise_mps`, no waiting.
+std::pair<double, double> Simulation::measure(std::span<const Eigen::Vector3d> route,
+                                              double cruise_mps) const {
+  double len = 0, nominal = 0;
+  for (std::size_t i = 1; i < route.size(); ++i) {
+    const Eigen::Vector3d d = route[i] - route[i - 1];
+    const double l = d.norm();
+    len += l;
+    if (l > 0) nominal += l / controller_.speed_limit(d / l, cruise_mps);
+  }
+  return {len, nominal};
+}
+
 UavId Simulation::add_flight(const FlightSpec& f) {
   const auto id = static_cast<UavId>(records_.size());
   FlightRecord r;
   r.echelon = f.echelon;
   r.scheduled_departure_s = f.departure_s;
-  double len = 0, nominal = 0;
-  for (std::size_t i = 1; i < f.waypoints_m.size(); ++i) {
-    const Eigen::Vector3d d = f.waypoints_m[i] - f.waypoints_m[i - 1];
-    const double l = d.norm();
-    len += l;
-    if (l > 0) nominal += l / controller_.speed_limit(d / l, f.cruise_speed_mps);
-  }
+  const auto [len, nominal] = measure(f.waypoints_m, f.cruise_speed_mps);
   r.planned_length_m = f.planned_length_m >= 0 ? f.planned_length_m : len;
   r.nominal_time_s = nominal;
   routes_.push_back(f.waypoints_m);
@@ -217,13 +225,7 @@ void Simulation::apply_to_waiting(Command& c) {
   FlightRecord& r = records_[c.id];
   if (c.kind == CommandKind::kSetRoute && c.route.size() >= 2) {
     // The plan it is measured against becomes the new one (the old crossed the zone).
-    double len = 0, nominal = 0;
-    for (std::size_t i = 1; i < c.route.size(); ++i) {
-      const Eigen::Vector3d d = c.route[i] - c.route[i - 1];
-      const double l = d.norm();
-      len += l;
-      if (l > 0) nominal += l / controller_.speed_limit(d / l, spec_speed_[c.id]);
-    }
+    const auto [len, nominal] = measure(c.route, spec_speed_[c.id]);
     r.planned_length_m = len;
     r.nominal_time_s = nominal;
     routes_[c.id] = std::move(c.route);

@@ -26,6 +26,7 @@
 #include <optional>
 #include <span>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "skylane/planner/airspace_spec.hpp"
@@ -222,6 +223,8 @@ class Simulation {
  private:
   void apply_commands();
   void apply_to_waiting(Command& c);
+  std::pair<double, double> measure(std::span<const Eigen::Vector3d> route,
+                                    double cruise_mps) const;
   void depart();
   void leave(std::uint32_t slot, Phase final_phase, AbortReason reason, double t_s);
   void leave_ids(std::vector<UavId>& ids, Phase final_phase, AbortReason reason, double t_s);
