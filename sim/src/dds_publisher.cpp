@@ -6,6 +6,7 @@
 #include <cmath>
 
 #include "dds_wire.hpp"
+#include "skylane/sim/safety_monitor.hpp"
 #include "skylane/sim/scenario.hpp"
 #include "skylane/traffic/event_tracker.hpp"
 
@@ -110,6 +111,29 @@ std::uint64_t DdsPublisher::publish_event(msg::EventKind kind, UavId a, std::uin
   return e.event_id;
 }
 
+void DdsPublisher::publish_intrusions() {
+  if (safety_ == nullptr) return;
+  const auto& changes = safety_->changes();
+  for (; safety_seen_ < changes.size(); ++safety_seen_) {
+    const IntrusionChange& c = changes[safety_seen_];
+    if (intrusion_event_.size() <= c.episode) intrusion_event_.resize(c.episode + 1, 0);
+    std::uint64_t& id = intrusion_event_[c.episode];
+    if (id == 0) id = next_event_id_++;
+    wire::Event e;
+    e.event_id = id;
+    e.kind = msg::EventKind::kIntrusion;
+    e.uav_a = c.uav;
+    e.other_id = c.zone_id;
+    e.start_s = c.start_s;
+    e.end_s = c.onset ? -1 : c.end_s;
+    e.ongoing = c.onset;
+    // Horizontal distance to the raw zone (its floor-ceiling band holds the UAV): 0 in the volume.
+    e.min_distance_m = e.min_horizontal_m = c.min_distance_m;
+    e.where_m = c.where_m;
+    link_->publish_event(static_cast<std::uint64_t>(last_tick_), e);
+  }
+}
+
 void DdsPublisher::publish_tracker_events(std::int64_t tick) {
   const auto& c = tracker_->counters();
   const auto closed = tracker_->closed_events();
@@ -208,7 +232,10 @@ void DdsPublisher::publish_status(const Simulation& sim, double wall_s, double r
     s.losses_of_separation = static_cast<std::uint32_t>(tracker_->counters().los);
   }
   s.collisions = static_cast<std::uint32_t>(sim.collisions().size());
-  s.intrusions = extras_.intrusions;
+  s.intrusions =
+      safety_
+          ? static_cast<std::uint32_t>(safety_->zone_intrusions() + safety_->buffer_intrusions())
+          : extras_.intrusions;
   s.replans = extras_.replans;
   s.zones = 0;
   s.commands_accepted = extras_.commands_accepted;
@@ -237,6 +264,7 @@ void DdsPublisher::on_tick(const TickView& view, Simulation& sim) {
     link_->publish_event(static_cast<std::uint64_t>(view.tick), e);
   }
   if (tracker_) publish_tracker_events(view.tick);
+  publish_intrusions();
   const World& w = sim.world();
   auto& out = scratch_->states;
   out.clear();

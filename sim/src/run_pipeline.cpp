@@ -19,10 +19,10 @@
 #include "skylane/planner/airspace.hpp"
 #include "skylane/planner/line_of_sight.hpp"
 #include "skylane/planner/local_frame.hpp"
-#include "skylane/planner/polygon.hpp"
 #include "skylane/planner/route_planner.hpp"
 #include "skylane/sim/dds_publisher.hpp"
 #include "skylane/sim/moving_target_hook.hpp"
+#include "skylane/sim/safety_monitor.hpp"
 #include "skylane/sim/simulation.hpp"
 #include "skylane/sim/traffic_hook.hpp"
 #include "skylane/sim/zone_watch.hpp"
@@ -118,163 +118,6 @@ PlanOutcome plan_job(const PlanJob& job, const std::string& planner_name, const 
     out.failure = planner::to_string(out.route.status);
   return out;
 }
-
-// --- the safety monitor -------------------------------------------------------------------------
-
-// Zone and buffer intrusions, every tick, exact: a coarse 2D bucket grid lists, per bucket, the
-// zones whose buffered bounding box meets it, so a UAV far from every zone costs one lookup; the
-// exact horizontal distance to the raw zone is computed only in buckets that hold a zone.
-class SafetyMonitor final : public TickHook {
- public:
-  SafetyMonitor(const Airspace& air, std::size_t flights) : air_(air), state_(flights) {
-    const auto& spec = air.spec();
-    const auto& a = spec.area;
-    buffer_m_ = spec.zone_buffer_m;
-    bucket_m_ = 50.0;
-    x0_ = a.min_e_m;
-    y0_ = a.min_n_m;
-    nx_ = std::max(1, static_cast<int>(std::ceil((a.max_e_m - a.min_e_m) / bucket_m_)));
-    ny_ = std::max(1, static_cast<int>(std::ceil((a.max_n_m - a.min_n_m) / bucket_m_)));
-    begin_.assign(static_cast<std::size_t>(nx_) * ny_ + 1, 0);
-    std::vector<std::vector<int>> lists(static_cast<std::size_t>(nx_) * ny_);
-    for (int zi = 0; zi < static_cast<int>(spec.zones.size()); ++zi) {
-      const auto& z = spec.zones[zi];
-      Eigen::Vector2d lo, hi;
-      if (z.shape == planner::NoFlyZone::Shape::kCircle) {
-        lo = z.center_m.array() - z.radius_m;
-        hi = z.center_m.array() + z.radius_m;
-      } else {
-        lo = hi = z.polygon.outer.front();
-        for (const auto& p : z.polygon.outer) {
-          lo = lo.cwiseMin(p);
-          hi = hi.cwiseMax(p);
-        }
-      }
-      lo.array() -= buffer_m_ + 1e-6;
-      hi.array() += buffer_m_ + 1e-6;
-      const int ix0 =
-          std::clamp(static_cast<int>(std::floor((lo.x() - x0_) / bucket_m_)), 0, nx_ - 1);
-      const int ix1 =
-          std::clamp(static_cast<int>(std::floor((hi.x() - x0_) / bucket_m_)), 0, nx_ - 1);
-      const int iy0 =
-          std::clamp(static_cast<int>(std::floor((lo.y() - y0_) / bucket_m_)), 0, ny_ - 1);
-      const int iy1 =
-          std::clamp(static_cast<int>(std::floor((hi.y() - y0_) / bucket_m_)), 0, ny_ - 1);
-      for (int iy = iy0; iy <= iy1; ++iy)
-        for (int ix = ix0; ix <= ix1; ++ix)
-          lists[static_cast<std::size_t>(iy) * nx_ + ix].push_back(zi);
-    }
-    for (std::size_t b = 0; b < lists.size(); ++b) {
-      begin_[b + 1] = begin_[b] + static_cast<std::uint32_t>(lists[b].size());
-      zones_.insert(zones_.end(), lists[b].begin(), lists[b].end());
-    }
-  }
-
-  void on_tick(const TickView& v, Simulation&) override {
-    const auto& spec = air_.spec();
-    ++serial_;
-    for (std::size_t s = 0; s < v.ids.size(); ++s) {
-      const Eigen::Vector3d& p = v.pos_m[s];
-      const int ix = static_cast<int>(std::floor((p.x() - x0_) / bucket_m_));
-      const int iy = static_cast<int>(std::floor((p.y() - y0_) / bucket_m_));
-      if (ix < 0 || iy < 0 || ix >= nx_ || iy >= ny_) continue;  // outside: the engine aborts it
-      const std::size_t b = static_cast<std::size_t>(iy) * nx_ + ix;
-      for (std::uint32_t k = begin_[b]; k < begin_[b + 1]; ++k) {
-        const int zi = zones_[k];
-        const auto& z = spec.zones[zi];
-        if (p.z() < z.floor_m || p.z() > z.ceiling_m || !air_.zone_active(zi, v.t_s)) continue;
-        const Eigen::Vector2d en = p.head<2>();
-        const double d = z.shape == planner::NoFlyZone::Shape::kCircle
-                             ? std::max(0.0, (en - z.center_m).norm() - z.radius_m)
-                             : planner::distance_to_polygon(z.polygon, en);
-        if (d > buffer_m_) continue;
-        observe(v.ids[s], zi, d <= 0.0 ? kZone : kBuffer, d, p, v.phase[s], v.t_s);
-      }
-    }
-    // Close the episodes not seen this tick.
-    for (auto it = open_.begin(); it != open_.end();) {
-      Episode& e = state_[it->uav].ep[it->kind];
-      if (e.seen != serial_) {
-        close(e, it->uav, it->kind, v.t_s);
-        it = open_.erase(it);
-      } else {
-        ++it;
-      }
-    }
-  }
-
-  // Closes every open episode at t_s (end of run).
-  void finish(double t_s) {
-    for (const auto& o : open_) close(state_[o.uav].ep[o.kind], o.uav, o.kind, t_s);
-    open_.clear();
-    std::stable_sort(events_.begin(), events_.end(),
-                     [](const ReportEvent& a, const ReportEvent& b) {
-                       return a.start_s != b.start_s ? a.start_s < b.start_s : a.a < b.a;
-                     });
-  }
-
-  std::uint64_t zone_intrusions() const { return count_[kZone]; }
-  std::uint64_t buffer_intrusions() const { return count_[kBuffer]; }
-  const std::vector<ReportEvent>& events() const { return events_; }
-
- private:
-  enum Kind { kZone = 0, kBuffer = 1 };
-  struct Episode {
-    bool open = false;
-    std::uint64_t seen = 0;
-    int zone = -1;
-    double start_s = 0, min_d_m = 0;
-    Eigen::Vector3d where_m{0, 0, 0};
-    Phase phase = Phase::kCruise;
-  };
-  struct UavState {
-    Episode ep[2];
-  };
-  struct OpenRef {
-    UavId uav;
-    int kind;
-  };
-
-  void observe(UavId id, int zone, Kind kind, double d, const Eigen::Vector3d& p, Phase ph,
-               double t_s) {
-    Episode& e = state_[id].ep[kind];
-    if (!e.open) {
-      e = Episode{true, serial_, zone, t_s, d, p, ph};
-      ++count_[kind];
-      open_.push_back({id, kind});
-      spdlog::warn("{} intrusion: UAV {} in zone {} at t {:.1f} s, ENU ({:.1f}, {:.1f}, {:.1f})",
-                   kind == kZone ? "zone" : "buffer", id, air_.spec().zones[zone].id, t_s, p.x(),
-                   p.y(), p.z());
-    }
-    e.seen = serial_;
-    e.min_d_m = std::min(e.min_d_m, d);
-  }
-
-  void close(Episode& e, UavId id, int kind, double t_s) {
-    ReportEvent r;
-    r.type = kind == kZone ? "zone-intrusion" : "buffer-intrusion";
-    r.start_s = e.start_s;
-    r.end_s = t_s;
-    r.a = id;
-    r.b = static_cast<std::uint32_t>(e.zone);
-    r.min_h_m = e.min_d_m;
-    r.phase_a = to_string(e.phase);
-    r.where_m = e.where_m;
-    events_.push_back(std::move(r));
-    e.open = false;
-  }
-
-  const Airspace& air_;
-  double buffer_m_ = 20, bucket_m_ = 50, x0_ = 0, y0_ = 0;
-  int nx_ = 1, ny_ = 1;
-  std::vector<std::uint32_t> begin_;  // (buckets + 1) CSR into zones_
-  std::vector<int> zones_;
-  std::vector<UavState> state_;  // by id
-  std::vector<OpenRef> open_;    // in opening order (deterministic)
-  std::uint64_t serial_ = 0;
-  std::uint64_t count_[2] = {0, 0};
-  std::vector<ReportEvent> events_;
-};
 
 // --- trajectories and progress ------------------------------------------------------------------
 
@@ -564,6 +407,7 @@ Result<RunReport> run_scenario(const Scenario& scenario_in, const RunOptions& op
     if (!pub) return Error{"dds: " + pub.error()};
     dds_pub = std::move(*pub);
     dds_pub->watch(&traffic_hook.tracker());
+    dds_pub->watch_safety(&safety);
     sim.add_hook(HookStage::kMetrics, dds_pub.get());
   }
 

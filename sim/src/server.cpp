@@ -25,6 +25,7 @@
 #include "skylane/sim/build_info.hpp"
 #include "skylane/sim/dds_publisher.hpp"
 #include "skylane/sim/report.hpp"
+#include "skylane/sim/safety_monitor.hpp"
 #include "skylane/sim/simulation.hpp"
 #include "skylane/sim/traffic_layer.hpp"
 #include "skylane/sim/zone_replan.hpp"
@@ -101,12 +102,16 @@ class Server {
         sim_(make_sim_config(sc), sc.airspace.buildings),
         pub_(std::move(pub)),
         planner_(air_, sc.fleet.planner),
-        traffic_(make_traffic_layer(sc, air_, {})) {
+        traffic_(make_traffic_layer(sc, air_, {})),
+        safety_(air_) {
     // The same traffic layer as `skylane run`: conflicts and events over every UAV in the air,
-    // and circular avoidance of the others, external and LOST ones included (traffic_layer.hpp).
+    // and circular avoidance of the others, external and LOST ones included (traffic_layer.hpp);
+    // and the same safety monitor (zone and buffer intrusions, external UAVs included).
     sim_.add_hook(HookStage::kTraffic, traffic_.get());
+    sim_.add_hook(HookStage::kSafety, &safety_);
     sim_.add_hook(HookStage::kMetrics, pub_.get());
     pub_->watch(&traffic_->tracker());
+    pub_->watch_safety(&safety_);
     pub_->publish_zones(air_.spec());
     pub_->set_zones_in_force(static_cast<std::uint32_t>(air_.spec().zones.size()));
     rate_ = opt.realtime ? opt.rate : 0.0;
@@ -115,6 +120,10 @@ class Server {
   ServeSummary run();
   Simulation& sim() { return sim_; }
   TrafficLayer& traffic() { return *traffic_; }
+  SafetyMonitor& safety() { return safety_; }
+  // Ends the run: flights still airborne are aborted, open events and intrusions end now (the
+  // intrusions' ends are published).
+  void finish();
   double wall_s() const { return seconds_since(start_); }
 
  private:
@@ -137,6 +146,7 @@ class Server {
   std::unique_ptr<DdsPublisher> pub_;
   ServerPlanner planner_;
   std::unique_ptr<TrafficLayer> traffic_;
+  SafetyMonitor safety_;
   std::vector<FlightInfo> flights_;               // by id
   std::map<std::uint32_t, UavId> telemetry_ids_;  // telemetry uav_id -> flight id
   ServeSummary summary_;
@@ -220,6 +230,9 @@ std::string Server::zone_add(const Request& r, CommandLogEntry& log) {
     return "zone-add: zone id '" + r.zone.id + "' is already in use";
   auto added = air_.try_add_zone(r.zone);
   if (!added.ok()) return "zone-add: " + added.error();
+  // UAVs already inside it are intrusions from now (published at once, even while paused).
+  safety_.zones_changed(sim_.world(), sim_.time_s());
+  pub_->publish_intrusions();
   pub_->zone_added(r.zone, air_.spec().zone_buffer_m);
   pub_->set_zones_in_force(static_cast<std::uint32_t>(air_.spec().zones.size()));
   log.detail = "zone " + r.zone.id + " (buffer " + std::to_string(air_.spec().zone_buffer_m) +
@@ -232,6 +245,8 @@ std::string Server::zone_remove(const Request& r, CommandLogEntry& log) {
   const int i = zone_index(air_, r.zone_id);
   if (i < 0) return "zone-remove: no zone with id '" + r.zone_id + "'";
   air_.remove_zone(i);
+  safety_.zones_changed(sim_.world(), sim_.time_s());  // its intrusions end now
+  pub_->publish_intrusions();
   pub_->zone_removed(r.zone_id);
   pub_->set_zones_in_force(static_cast<std::uint32_t>(air_.spec().zones.size()));
   log.detail = "zone " + r.zone_id;
@@ -491,6 +506,13 @@ ServeSummary Server::run() {
   return summary_;
 }
 
+void Server::finish() {
+  sim_.finish();
+  traffic_->finish(sim_.time_s());
+  safety_.finish(sim_.time_s());
+  pub_->publish_intrusions();
+}
+
 }  // namespace
 
 Result<ServeSummary> serve(const Scenario& scenario, const ServeOptions& options) {
@@ -511,18 +533,23 @@ Result<ServeSummary> serve(const Scenario& scenario, const ServeOptions& options
   ServeSummary summary = server->run();
   // The report: what the engine knows, plus the command log and the server's figures.
   Simulation& sim = server->sim();
-  sim.finish();
+  server->finish();
   RunOutcome outcome;
   outcome.ticks = summary.ticks;
   outcome.interrupted = summary.interrupted;
   outcome.finished = sim.all_final();
   outcome.wall_s = server->wall_s();
   RunReport report = make_report(sim, outcome, scenario.name, scenario.seed);
-  server->traffic().finish(sim.time_s());
   const auto& counts = server->traffic().tracker().counters();
   report.conflicts = counts.conflicts;
   report.los = counts.los;
   report.severe_los = counts.severe_los;
+  // Intrusions as `run` reports them (counts, and one event per UAV and zone episode; `b` is the
+  // zone's index when the episode began).
+  const SafetyMonitor& safety = server->safety();
+  report.zone_intrusions = safety.zone_intrusions();
+  report.buffer_intrusions = safety.buffer_intrusions();
+  report.events.insert(report.events.end(), safety.events().begin(), safety.events().end());
   nlohmann::ordered_json j = nlohmann::ordered_json::parse(to_json(report));
   nlohmann::ordered_json cmds = nlohmann::ordered_json::array();
   for (const CommandLogEntry& c : summary.commands)

@@ -329,6 +329,109 @@ TEST_F(Serve, ZoneAddedMidFlightReplansAroundIt) {
   const auto rep = shutdown();
   EXPECT_EQ(rep.at("counts").at("landed"), 1);
   EXPECT_GE(rep.at("serve").at("replans"), 1);
+  EXPECT_EQ(rep.at("counts").at("zone_intrusions"), 0);
+}
+
+// The safety monitor of `run`, in serve: a zone added over a UAV (an external one, which stays
+// where it is) is an intrusion from the tick boundary the zone-add applied at, with the zone's id
+// and where; removing the zone ends it then. Published on skylane/event, counted in the status
+// and in the report.
+TEST_F(Serve, ZoneAddedOverAUavIsAnIntrusionUntilTheZoneGoes) {
+  start(kScenario, {"--fast"});
+  const ReplyMsg sr = send(spawn({100, 100}, {200, 100}, true));
+  ASSERT_TRUE(sr.accepted) << sr.reason;
+  Eigen::Vector3d where{0, 0, -1};
+  ASSERT_TRUE(wait_until([&] {
+    for (const auto& s : states_)
+      if (s.uav_id == sr.uav_id && s.phase == Phase::kExternal) where = enu(s);
+    return where.z() >= 0;
+  })) << "the external UAV never appeared";
+  CommandMsg z = closure_zone();
+  z.zone.zone_id = "cover";
+  const auto c = frame_->to_geodetic({where.x() + 10, where.y(), 0});  // 10 m off its centre
+  z.zone.center_lat_deg = c.lat_deg;
+  z.zone.center_lon_deg = c.lon_deg;
+  z.zone.radius_m = 30;
+  const ReplyMsg zr = send(z);
+  ASSERT_TRUE(zr.accepted) << zr.reason;
+  const double dt_s = 0.1;
+  auto intrusion = [&](bool ongoing) -> const EventMsg* {
+    for (const auto& e : events_)
+      if (e.kind == EventKind::kIntrusion && e.uav_a == sr.uav_id && e.ongoing == ongoing)
+        return &e;
+    return nullptr;
+  };
+  ASSERT_TRUE(wait_until([&] { return intrusion(true) != nullptr; }))
+      << events_.size() << " events";
+  const EventMsg onset = *intrusion(true);
+  EXPECT_EQ(onset.other_id, "cover");
+  EXPECT_EQ(onset.uav_b, kNoUav);
+  EXPECT_NEAR(onset.start_time_s, static_cast<double>(zr.tick) * dt_s, 1e-9);
+  EXPECT_LT(onset.end_time_s, 0);
+  EXPECT_EQ(onset.min_horizontal_m, 0.0) << "inside the volume, not only the buffer";
+  EXPECT_LT((frame_->to_enu(onset.lat_deg, onset.lon_deg, onset.alt_m) - where).norm(), 0.01);
+  ASSERT_TRUE(wait_until([&] { return !status_.empty() && status_.back().intrusions == 1; }));
+  CommandMsg rm;
+  rm.kind = CommandKind::kZoneRemove;
+  rm.zone_id = "cover";
+  const ReplyMsg rr = send(rm);
+  ASSERT_TRUE(rr.accepted) << rr.reason;
+  ASSERT_TRUE(wait_until([&] { return intrusion(false) != nullptr; }));
+  const EventMsg end = *intrusion(false);
+  EXPECT_EQ(end.event_id, onset.event_id);
+  EXPECT_NEAR(end.start_time_s, onset.start_time_s, 1e-12);
+  EXPECT_NEAR(end.end_time_s, static_cast<double>(rr.tick) * dt_s, 1e-9);
+  const auto rep = shutdown();
+  EXPECT_EQ(rep.at("counts").at("zone_intrusions"), 1);
+  EXPECT_EQ(rep.at("counts").at("buffer_intrusions"), 0);
+  int found = 0;
+  for (const auto& e : rep.at("events")) {
+    if (e.at("type") != "zone-intrusion") continue;
+    ++found;
+    EXPECT_EQ(e.at("a"), sr.uav_id);
+    EXPECT_NEAR(e.at("start_s").get<double>(), static_cast<double>(zr.tick) * dt_s, 1e-9);
+    EXPECT_NEAR(e.at("end_s").get<double>(), static_cast<double>(rr.tick) * dt_s, 1e-9);
+  }
+  EXPECT_EQ(found, 1);
+}
+
+// A zone added on top of a flying UAV: the intrusion starts at the add, the UAV leaves the zone
+// by the shortest way out (the intrusion ends) and still lands.
+TEST_F(Serve, ZoneAddedOnAFlyingUavIsAnIntrusionThatEndsWhenItLeaves) {
+  start(kScenario, {"--realtime", "--rate", "10"});
+  ASSERT_TRUE(send(spawn({-250, 0}, {250, 0})).accepted);
+  ASSERT_TRUE(wait_until([&] {
+    for (const auto& s : states_)
+      if (s.phase == Phase::kCruise && enu(s).x() > -30) return true;
+    return false;
+  }));
+  const ReplyMsg zr = send(closure_zone());  // 40 m round the origin: the UAV is inside
+  ASSERT_TRUE(zr.accepted) << zr.reason;
+  auto zone_event = [&](bool ongoing) -> const EventMsg* {
+    for (const auto& e : events_)
+      if (e.kind == EventKind::kIntrusion && e.min_horizontal_m == 0 && e.ongoing == ongoing)
+        return &e;
+    return nullptr;
+  };
+  ASSERT_TRUE(wait_until([&] { return zone_event(false) != nullptr; }, 30.0))
+      << "the zone intrusion never ended";
+  const EventMsg end = *zone_event(false);
+  EXPECT_EQ(end.other_id, "closure");
+  EXPECT_EQ(end.uav_a, 0u);
+  EXPECT_NEAR(end.start_time_s, static_cast<double>(zr.tick) * 0.1, 1e-9);
+  EXPECT_GT(end.end_time_s, end.start_time_s);
+  EXPECT_LT(frame_->to_enu(end.lat_deg, end.lon_deg, end.alt_m).head<2>().norm(), 40.0)
+      << "where the intrusion began is inside the zone";
+  ASSERT_TRUE(wait_until(
+      [&] {
+        for (const auto& s : states_)
+          if (s.phase == Phase::kLanded) return true;
+        return false;
+      },
+      40.0));
+  const auto rep = shutdown();
+  EXPECT_EQ(rep.at("counts").at("zone_intrusions"), 1);
+  EXPECT_EQ(rep.at("counts").at("landed"), 1);
 }
 
 TEST_F(Serve, ZoneAddedBeforeDepartureReplansTheWaitingFlight) {

@@ -5,7 +5,9 @@
 //   - skylane/route: a flight's route when it is first seen and on every replacement (kSetRoute;
 //     detected by the route buffer changing, so any hook's replan is published), revision + 1;
 //   - skylane/event: collisions as they happen; conflicts and LoS from an EventTracker (watch())
-//     at onset and at clearance; intrusions and LOST through publish_event();
+//     at onset and at clearance; zone and buffer intrusions from a SafetyMonitor (watch_safety())
+//     at onset and at their end (kind INTRUSION, other_id the zone's id, min_horizontal_m the
+//     distance to the raw zone: 0 in its volume, > 0 in its buffer); LOST through publish_event();
 //   - skylane/zone: the zones in force (publish_zones / zone_added / zone_removed);
 //   - skylane/status: every `status_every_ticks` ticks.
 // Per tick the cost is one pass over the slots (states) and one over the flights (route buffer
@@ -27,6 +29,7 @@ class EventTracker;
 
 namespace skylane::sim {
 
+class SafetyMonitor;
 struct Scenario;
 namespace wire {
 class Link;
@@ -62,6 +65,10 @@ class DdsPublisher : public TickHook {
   void publish_routes(const Simulation& sim);
   // Conflict and LoS events of this tracker are published as they open and close.
   void watch(const traffic::EventTracker* tracker) { tracker_ = tracker; }
+  // Intrusions of this monitor are published as they begin and end (in on_tick, or now by
+  // publish_intrusions()); the status' `intrusions` is then its zone + buffer count.
+  void watch_safety(const SafetyMonitor* monitor) { safety_ = monitor; }
+  void publish_intrusions();
   // Every zone of the spec (with its buffer), e.g. at start.
   void publish_zones(const planner::AirspaceSpec& spec);
   void zone_added(const planner::NoFlyZone& zone, double buffer_m);
@@ -105,9 +112,12 @@ class DdsPublisher : public TickHook {
   std::unique_ptr<wire::Link> link_;
   DdsPublisherOptions options_;
   const traffic::EventTracker* tracker_ = nullptr;
-  std::vector<RouteSeen> routes_;   // by id
-  std::vector<std::uint8_t> lost_;  // by id
-  std::vector<UavId> prev_ids_;     // airborne at the last tick: a final state when they leave
+  const SafetyMonitor* safety_ = nullptr;
+  std::size_t safety_seen_ = 0;                 // changes() already published
+  std::vector<std::uint64_t> intrusion_event_;  // by episode: its event id
+  std::vector<RouteSeen> routes_;               // by id
+  std::vector<std::uint8_t> lost_;              // by id
+  std::vector<UavId> prev_ids_;  // airborne at the last tick: a final state when they leave
   std::uint64_t routes_published_ = 0;
   std::uint64_t next_event_id_ = 1;
   // Tracker bookkeeping: closed events already published, and ids of the open ones by
