@@ -172,7 +172,7 @@ void BM_StateToGeodetic(benchmark::State& st) {
   st.SetItemsProcessed(static_cast<std::int64_t>(st.iterations() * n));
 }
 
-BENCHMARK(BM_StateToGeodetic)->Arg(10000)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_StateToGeodetic)->Arg(1000)->Arg(10000)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_StateTick)->Arg(1000)->Arg(10000)->Iterations(30)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_StateTickPaced)
     ->Args({10000, 100})

@@ -453,15 +453,20 @@ std::string dds_config_xml(const DdsOptions& o) {
   return xml;
 }
 
-// skylane/uav_state is written on a thread of its own: publish_states() converts the batch into
-// the IDL type in the pending buffer and hands it over, so the caller (the tick thread) pays that
-// copy only, while this thread writes and flushes the batch. Two buffers swap, so nothing is
-// allocated per tick once they have grown. At most one batch waits: when the thread is a whole
-// batch behind, publish_states() waits for it, so no sample is ever dropped.
+// skylane/uav_state is written on a thread of its own: publish_states() copies the batch (core
+// messages, and for publish_local_states() the local positions) into the pending buffers and
+// hands it over, so the caller (the tick thread) pays that copy only, while this thread converts
+// local positions to geodetic ones (the owner's geodesy function), converts the batch into the
+// IDL type, writes and flushes it. Two sets of buffers swap, so nothing is allocated per tick once
+// they have grown. At most one batch waits: when the thread is a whole batch behind,
+// publish_states() waits for it, so no sample is ever dropped.
 struct StateWriter {
   std::mutex mutex;
   std::condition_variable cv;
-  std::vector<skylane_UavState> pending, writing;
+  std::vector<StateMsg> pending, writing;
+  std::vector<double> pending_local, writing_local;  // (3 per state) or empty: already geodetic
+  std::vector<skylane_UavState> samples;             // the thread's only
+  DdsBridge::StateGeodesy geodesy;                   // called on the thread only
   bool has_pending = false, busy = false, stop = false;
   std::uint64_t errors = 0;  // write failures not yet reported to the bridge
   std::string last_error;
@@ -473,13 +478,17 @@ struct StateWriter {
       cv.wait(lock, [&] { return has_pending || stop; });
       if (!has_pending) return;  // stopped with nothing left to write
       std::swap(pending, writing);
+      std::swap(pending_local, writing_local);
       has_pending = false;
       busy = true;
       lock.unlock();
       cv.notify_all();
+      if (!writing_local.empty()) geodesy(writing_local, writing);
+      samples.resize(writing.size());
+      for (std::size_t i = 0; i < writing.size(); ++i) samples[i] = to_dds(writing[i]);
       std::uint64_t failed = 0;
       dds_return_t bad = 0;
-      for (const skylane_UavState& sample : writing) {
+      for (const skylane_UavState& sample : samples) {
         const dds_return_t rc = dds_write(writer, &sample);
         if (rc < 0) {
           ++failed;
@@ -522,7 +531,6 @@ struct DdsBridge::Impl {
   std::array<dds_entity_t, kTopicCount> writers{};
   std::array<dds_entity_t, kTopicCount> readers{};
   dds_entity_t waitset = 0;
-  std::vector<skylane_UavState> state_scratch;
   std::vector<skylane_Waypoint> waypoint_scratch;
   std::vector<skylane_LatLon> vertex_scratch;
   StateWriter state_writer;
@@ -681,13 +689,30 @@ bool DdsBridge::dispose_flush(int writer, const void* key_sample, Topic t) {
 }
 
 bool DdsBridge::publish_states(std::span<const StateMsg> states) {
+  return publish_local_states(states, {});
+}
+
+void DdsBridge::set_state_geodesy(StateGeodesy geodesy) {
+  StateWriter& w = impl_->state_writer;
+  std::lock_guard<std::mutex> lock(w.mutex);
+  w.geodesy = std::move(geodesy);
+}
+
+bool DdsBridge::publish_local_states(std::span<const StateMsg> states,
+                                     std::span<const double> local_m) {
   SKYLANE_REQUIRE_WRITER(Topic::kUavState);
   StateWriter& w = impl_->state_writer;
   std::unique_lock<std::mutex> lock(w.mutex);
+  if (!local_m.empty() && (!w.geodesy || local_m.size() != 3 * states.size())) {
+    lock.unlock();
+    return fail(w.geodesy ? "publish_local_states (3 local coordinates per state needed)"
+                          : "publish_local_states (no geodesy function set)",
+                Topic::kUavState, DDS_RETCODE_BAD_PARAMETER);
+  }
   if (!w.thread.joinable()) w.thread = std::thread([&w, wr] { w.run(wr); });
   w.cv.wait(lock, [&] { return !w.has_pending; });
-  w.pending.resize(states.size());
-  for (std::size_t i = 0; i < states.size(); ++i) w.pending[i] = to_dds(states[i]);
+  w.pending.assign(states.begin(), states.end());
+  w.pending_local.assign(local_m.begin(), local_m.end());
   w.has_pending = true;
   // Failures of earlier batches (the thread's) are reported here, on the caller's thread.
   bool ok = true;

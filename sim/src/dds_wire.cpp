@@ -21,6 +21,7 @@ struct Link::Impl {
   std::unique_ptr<DdsBridge> bridge;
   planner::LocalFrame frame;
   std::vector<StateMsg> states;  // reused every tick
+  std::vector<double> local_m;   // (3 per state) ENU positions of `states`, reused every tick
   RouteMsg route;
   Impl(std::unique_ptr<DdsBridge> b, const planner::GeoOrigin& origin)
       : bridge(std::move(b)), frame(origin) {}
@@ -50,19 +51,37 @@ Result<std::unique_ptr<Link>> Link::open(const LinkOptions& options,
   o.partition = options.partition;
   auto bridge = DdsBridge::open(o);
   if (!bridge.ok()) return Error{bridge.error()};
+  // The states' ENU -> WGS84 conversion runs on the bridge's writer thread, off the tick: the
+  // same LocalFrame::to_geodetic (a copy of the frame owned by that thread), so the samples are
+  // the ones the tick thread would have made.
+  (*bridge)->set_state_geodesy([frame = planner::LocalFrame(origin)](
+                                   std::span<const double> local_m, std::span<StateMsg> out) {
+    for (std::size_t i = 0; i < out.size(); ++i) {
+      const planner::Geodetic g =
+          frame.to_geodetic({local_m[3 * i], local_m[3 * i + 1], local_m[3 * i + 2]});
+      out[i].lat_deg = g.lat_deg;
+      out[i].lon_deg = g.lon_deg;
+      out[i].alt_m = g.alt_m;
+    }
+  });
   return std::unique_ptr<Link>(new Link(std::make_unique<Impl>(std::move(*bridge), origin)));
 }
 
 bool Link::publish_states(std::uint64_t tick, double t_s, std::span<const State> states) {
   auto& out = impl_->states;
+  auto& local = impl_->local_m;
   out.resize(states.size());
+  local.resize(3 * states.size());
   for (std::size_t i = 0; i < states.size(); ++i) {
     const State& s = states[i];
     StateMsg& m = out[i];
     m.uav_id = s.id;
     m.tick = tick;
     m.sim_time_s = t_s;
-    impl_->to_latlon(s.pos_m, m.lat_deg, m.lon_deg, m.alt_m);
+    // lat/lon/alt: filled on the bridge's writer thread from these (Impl::geodesy).
+    local[3 * i] = s.pos_m.x();
+    local[3 * i + 1] = s.pos_m.y();
+    local[3 * i + 2] = s.pos_m.z();
     // Course over ground: clockwise from north, [0, 360).
     double course = std::atan2(s.vel_mps.x(), s.vel_mps.y()) * kDegPerRad;
     if (course < 0) course += 360.0;
@@ -76,7 +95,7 @@ bool Link::publish_states(std::uint64_t tick, double t_s, std::span<const State>
     m.waypoint_index = s.waypoint_index;
     m.waypoint_count = s.waypoint_count;
   }
-  return impl_->bridge->publish_states(out);
+  return impl_->bridge->publish_local_states(out, local);
 }
 
 bool Link::publish_route(std::uint32_t id, std::uint32_t revision, std::uint64_t tick, double t_s,

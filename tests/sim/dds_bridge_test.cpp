@@ -367,6 +367,45 @@ TEST(DdsBridge, StateBatchOfThousandsArrivesComplete) {
   EXPECT_EQ(std::count(seen.begin(), seen.end(), true), static_cast<long>(batch.size()));
 }
 
+// Local states: the writer thread fills the positions with the owner's geodesy function (here a
+// hand-checkable one: lat = e / 1000, lon = n / 1000, alt = u + 1) before writing; a local batch
+// without that function, or without three coordinates a state, is refused and counted.
+TEST(DdsBridge, LocalStatesAreConvertedByTheGeodesyFunctionOrRefused) {
+  const int domain = test::private_dds_domain();
+  auto server = open_or_die(DdsOptions::server(domain));
+  auto view = open_or_die(viewer(domain));
+  ASSERT_TRUE(server && view);
+  ASSERT_TRUE(server->wait_for_match(Topic::kUavState, 1, kWait));
+  std::vector<StateMsg> batch(300);
+  std::vector<double> local;
+  for (std::uint32_t i = 0; i < batch.size(); ++i) {
+    batch[i].uav_id = i;
+    batch[i].tick = 7;
+    local.insert(local.end(), {1.0 * i, 2.0 * i, 3.0 * i});
+  }
+  EXPECT_FALSE(server->publish_local_states(batch, local));
+  EXPECT_NE(server->last_error().find("no geodesy"), std::string::npos) << server->last_error();
+  server->set_state_geodesy([](std::span<const double> l, std::span<StateMsg> out) {
+    for (std::size_t i = 0; i < out.size(); ++i) {
+      out[i].lat_deg = l[3 * i] / 1000;
+      out[i].lon_deg = l[3 * i + 1] / 1000;
+      out[i].alt_m = l[3 * i + 2] + 1;
+    }
+  });
+  EXPECT_FALSE(server->publish_local_states(batch, std::span<const double>(local).first(5)));
+  EXPECT_EQ(server->error_count(), 2u);
+  ASSERT_TRUE(server->publish_local_states(batch, local)) << server->last_error();
+  const auto got = collect(*view, batch.size(), [&] { return view->take_states(); });
+  ASSERT_EQ(got.size(), batch.size());
+  for (const auto& s : got) {
+    ASSERT_LT(s.uav_id, batch.size());
+    EXPECT_EQ(s.lat_deg, s.uav_id / 1000.0);
+    EXPECT_EQ(s.lon_deg, 2.0 * s.uav_id / 1000.0);
+    EXPECT_EQ(s.alt_m, 3.0 * s.uav_id + 1);
+    EXPECT_EQ(s.tick, 7u);
+  }
+}
+
 TEST(DdsBridge, PartitionsKeepParticipantsOfOneDomainApart) {
   const int domain = test::private_dds_domain();
   auto server = open_or_die(DdsOptions::server(domain));  // the private partition

@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <GeographicLib/LocalCartesian.hpp>
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
@@ -15,6 +16,7 @@
 
 #include "dds_test_util.hpp"
 #include "integration/child_process.hpp"
+#include "skylane/sim/dds_bridge.hpp"
 #include "skylane/sim/scenario.hpp"
 
 namespace skylane::sim {
@@ -110,6 +112,58 @@ TEST_F(Publisher, StatesEveryNTicksMatchTheWorldInDegrees) {
     EXPECT_EQ(j.at("waypoint_count"), 4);
     EXPECT_EQ(j.at("echelon"), 0);
   }
+}
+
+// The states' ENU -> WGS84 conversion runs on the bridge's writer thread, not the tick's: every
+// sample a reader (another participant, loopback) receives carries exactly, bit for bit, what
+// GeographicLib's LocalCartesian gives for that UAV's true position at that tick, over many UAVs
+// and ticks (the writer thread a batch behind at times, its buffers swapping).
+TEST_F(Publisher, StatesConvertedOffTheTickAreGeographicLibsBitForBit) {
+  DdsOptions o;
+  o.domain = std::stoi(dom_);
+  o.partition = test::private_dds_partition();
+  o.readers = {Topic::kUavState};
+  auto reader = DdsBridge::open(o);
+  ASSERT_TRUE(reader.ok()) << reader.error();
+  ASSERT_TRUE((*reader)->wait_for_match(Topic::kUavState, 1, 15));
+  Simulation sim(make_sim_config(sc_), {});
+  sim.add_hook(HookStage::kMetrics, pub_.get());
+  const int n = 400;
+  for (int k = 0; k < n; ++k) {
+    FlightSpec f = straight_flight();
+    const double y = -200.0 + k;
+    for (auto& w : f.waypoints_m) w.y() = y;
+    f.departure_s = 0.1 * (k % 7);
+    sim.add_flight(f);
+  }
+  std::map<std::pair<std::uint64_t, std::uint32_t>, Eigen::Vector3d> truth;  // (tick, id) -> ENU
+  std::vector<msg::StateMsg> got;
+  for (int i = 0; i < 150; ++i) {
+    const std::uint64_t tick = static_cast<std::uint64_t>(sim.tick());
+    sim.step();
+    const World& w = sim.world();
+    if (tick % 5 == 0)
+      for (std::size_t s = 0; s < w.size(); ++s) truth[{tick, w.id[s]}] = w.pos_m[s];
+    for (auto& m : (*reader)->take_states()) got.push_back(m);
+  }
+  const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+  while (std::chrono::steady_clock::now() < end && (*reader)->wait_for_data(0.5))
+    for (auto& m : (*reader)->take_states()) got.push_back(m);
+  ASSERT_GT(got.size(), static_cast<std::size_t>(n));
+  const auto& origin = sc_.airspace.origin;
+  const GeographicLib::LocalCartesian lc(origin.lat_deg, origin.lon_deg, origin.ground_height_m);
+  std::size_t checked = 0;
+  for (const auto& m : got) {
+    auto it = truth.find({m.tick, m.uav_id});
+    if (it == truth.end()) continue;  // a final state (where it ended), not a tick's
+    double lat = 0, lon = 0, h = 0;
+    lc.Reverse(it->second.x(), it->second.y(), it->second.z(), lat, lon, h);
+    ASSERT_EQ(m.lat_deg, lat) << "uav " << m.uav_id << " tick " << m.tick;
+    ASSERT_EQ(m.lon_deg, lon) << "uav " << m.uav_id << " tick " << m.tick;
+    ASSERT_EQ(m.alt_m, h - origin.ground_height_m) << "uav " << m.uav_id << " tick " << m.tick;
+    ++checked;
+  }
+  EXPECT_GT(checked, static_cast<std::size_t>(n));
 }
 
 TEST_F(Publisher, ReplacedRouteIsANewRevisionAndZonesAreInForce) {

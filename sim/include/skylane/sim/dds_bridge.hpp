@@ -15,6 +15,7 @@
 // Threading: one thread uses a bridge at a time (Cyclone itself is thread-safe; the bridge's
 // scratch buffers and error counters are not).
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <span>
@@ -103,6 +104,17 @@ class DdsBridge {
   // whole batch behind (no sample is dropped). A write failure of the thread is returned (false)
   // by the next call; wait_for_acks(kUavState) first waits for the thread.
   bool publish_states(std::span<const msg::StateMsg> states);
+  // The same for states whose positions are still in the owner's local frame: local_m holds 3
+  // numbers per state (east, north, up in m), and the writer thread fills each state's lat_deg,
+  // lon_deg and alt_m from them with the function given to set_state_geodesy() before writing.
+  // So the caller (the tick thread) pays a copy of the batch only, not the conversion. False
+  // (counted) without a geodesy function or when local_m.size() != 3 * states.size().
+  bool publish_local_states(std::span<const msg::StateMsg> states, std::span<const double> local_m);
+  // Fills out[i]'s lat_deg, lon_deg, alt_m from local_m[3i .. 3i+2]; runs on the writer thread
+  // only (it must not share mutable state with the caller). Set before the first publish.
+  using StateGeodesy =
+      std::function<void(std::span<const double> local_m, std::span<msg::StateMsg> out)>;
+  void set_state_geodesy(StateGeodesy geodesy);
   bool publish(const msg::StateMsg& state);
   bool publish(const msg::RouteMsg& route);
   bool remove_route(std::uint32_t uav_id);  // disposes the instance (flight gone from the run)
