@@ -3,8 +3,12 @@
 //   BM_StateTick/N            ticks back to back: publish cost per tick, samples/s offered
 //   BM_StateTickPaced/N/ms    ticks paced at a real-time tick period (serve at rate 1)
 //   BM_StateTickDeadReader/N  the subscriber was SIGKILLed: does the writer stall?
-//   BM_StateToGeodetic/N      what the tick thread pays before the hand-over in run / serve: the
-//                             ENU -> WGS84 conversion of every state (dds_wire.cpp, LocalFrame)
+//   BM_StateToGeodetic/N      the ENU -> WGS84 conversion of every state (LocalFrame), alone
+//   BM_TickThreadStates/N/L   what the tick thread pays to publish N states from ENU positions,
+//                             paced at 100 ms: L = 0 converts them on the tick thread, then
+//                             publish_states() (the path before); L = 1 hands the ENU batch over
+//                             with publish_local_states() and the writer thread converts it (the
+//                             path run / serve take now, dds_wire.cpp)
 // Counters: delivered = fraction of published samples the subscriber took, delivered_per_s,
 // cost_per_tick_ms (wall time of publish_states on the tick thread), cpu_per_tick_ms (the whole
 // process: Cyclone's and the bridge's writer threads included), tick_ms (the tick period as
@@ -145,6 +149,51 @@ void run_ticks(benchmark::State& st, double period_ms) {
   st.SetItemsProcessed(static_cast<std::int64_t>(published));
 }
 
+const skylane::planner::LocalFrame g_frame({48.85, 2.35, 35});
+
+void BM_TickThreadStates(benchmark::State& st) {
+  const auto n = static_cast<std::size_t>(st.range(0));
+  const bool local = st.range(1) != 0;
+  auto states = fleet(n);
+  std::vector<double> enu(3 * n);
+  for (std::size_t i = 0; i < n; ++i) {
+    enu[3 * i] = static_cast<double>(i % 1000);
+    enu[3 * i + 1] = static_cast<double>(i / 1000) * 3.0;
+    enu[3 * i + 2] = 60;
+  }
+  const std::uint64_t before = settle(0);
+  std::uint64_t tick = 0;
+  double publish_s = 0;
+  for (auto _ : st) {
+    ++tick;
+    const auto start = std::chrono::steady_clock::now();
+    for (auto& s : states) s.tick = tick;
+    bool ok;
+    if (local) {
+      ok = g_server->publish_local_states(states, enu);
+    } else {
+      for (std::size_t i = 0; i < n; ++i) {
+        const auto g = g_frame.to_geodetic({enu[3 * i], enu[3 * i + 1], enu[3 * i + 2]});
+        states[i].lat_deg = g.lat_deg;
+        states[i].lon_deg = g.lon_deg;
+        states[i].alt_m = g.alt_m;
+      }
+      ok = g_server->publish_states(states);
+    }
+    if (!ok) st.SkipWithError(g_server->last_error().c_str());
+    const double dt =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    publish_s += dt;
+    st.SetIterationTime(dt);
+    std::this_thread::sleep_until(start + std::chrono::milliseconds(100));
+  }
+  const std::uint64_t published = tick * n;
+  const std::uint64_t delivered = settle(before + published) - before;
+  st.counters["delivered"] = static_cast<double>(delivered) / static_cast<double>(published);
+  st.counters["cost_per_tick_ms"] = 1e3 * publish_s / static_cast<double>(tick);
+  st.SetItemsProcessed(static_cast<std::int64_t>(published));
+}
+
 void BM_StateTick(benchmark::State& st) { run_ticks(st, 0); }
 void BM_StateTickPaced(benchmark::State& st) { run_ticks(st, static_cast<double>(st.range(1))); }
 void BM_StateTickDeadReader(benchmark::State& st) {
@@ -173,6 +222,11 @@ void BM_StateToGeodetic(benchmark::State& st) {
 }
 
 BENCHMARK(BM_StateToGeodetic)->Arg(1000)->Arg(10000)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_TickThreadStates)
+    ->ArgsProduct({{1000, 10000}, {0, 1}})
+    ->Iterations(30)
+    ->UseManualTime()
+    ->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_StateTick)->Arg(1000)->Arg(10000)->Iterations(30)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_StateTickPaced)
     ->Args({10000, 100})
@@ -207,6 +261,16 @@ int main(int argc, char** argv) {
     return 1;
   }
   g_server = std::move(*b);
+  // What wire::Link installs: the states' conversion on the writer thread.
+  g_server->set_state_geodesy(
+      [frame = g_frame](std::span<const double> l, std::span<StateMsg> out) {
+        for (std::size_t i = 0; i < out.size(); ++i) {
+          const auto g = frame.to_geodetic({l[3 * i], l[3 * i + 1], l[3 * i + 2]});
+          out[i].lat_deg = g.lat_deg;
+          out[i].lon_deg = g.lon_deg;
+          out[i].alt_m = g.alt_m;
+        }
+      });
   if (!g_server->wait_for_match(Topic::kUavState, 1, 10)) {
     std::fprintf(stderr, "the subscriber process never matched\n");
     return 1;
