@@ -133,7 +133,8 @@ class Server {
   std::string zone_remove(const Request& r, CommandLogEntry& log);
   void replan_for_zone(const std::string& zone_id);
   bool replan_from(UavId id, const Eigen::Vector3d& pos_m, bool allow_escape);
-  void set_route(UavId id, std::vector<Eigen::Vector3d> route, const std::string& planner);
+  void set_route(UavId id, std::vector<Eigen::Vector3d> route, const std::string& planner,
+                 double length_m = -1);
   void handle_telemetry();
   void update_status_extras();
   void pace();
@@ -255,18 +256,29 @@ std::string Server::zone_remove(const Request& r, CommandLogEntry& log) {
 
 // Flight `id` flies `route` from the next tick boundary (a new revision is published then, with
 // the planner's name and the route's Vincenty length, as for a spawned flight's first route);
-// counted as a replan.
-void Server::set_route(UavId id, std::vector<Eigen::Vector3d> route, const std::string& planner) {
-  planner::Route measured;
-  measured.waypoints_m = route;
-  planner::measure_route(frame_, measured);
+// counted as a replan. length_m: that length when the caller has it (the planner's own route,
+// unchanged), else < 0 and it is measured here.
+//
+// The engine measures the route again when it applies it (Simulation::measure: ENU length and the
+// nominal time at the controller's speed limits, for the delay figures). The two passes are kept
+// apart on purpose: one is WGS84 geodesy for the wire, the other the engine's own model, which
+// only the engine knows; one pass would put geodesy into the step or the controller's limits
+// into the server. Both are a few microseconds per replan.
+void Server::set_route(UavId id, std::vector<Eigen::Vector3d> route, const std::string& planner,
+                       double length_m) {
+  if (length_m < 0) {
+    planner::Route measured;
+    measured.waypoints_m = route;
+    planner::measure_route(frame_, measured);
+    length_m = measured.length_m;
+  }
   Command c;
   c.tick = sim_.tick();
   c.id = id;
   c.kind = CommandKind::kSetRoute;
   c.route = std::move(route);
   sim_.queue(std::move(c));
-  pub_->note_route(id, planner, measured.length_m);
+  pub_->note_route(id, planner, length_m);
   flights_[id].last_replan_s = sim_.time_s();
   ++summary_.replans;
 }
@@ -316,7 +328,7 @@ void Server::replan_for_zone(const std::string& zone_id) {
     planner::Route r =
         planner_.plan(route.front().head<2>(), f.destination_m, f.echelon, t, f.speed_mps);
     if (r.status == planner::PlanStatus::kOk && r.waypoints_m.size() >= 2) {
-      set_route(id, std::move(r.waypoints_m), r.planner);
+      set_route(id, std::move(r.waypoints_m), r.planner, r.length_m);  // measured by the planner
     } else {
       spdlog::warn("zone {}: uav {} (not departed) has no route round it: {}; cancelled", zone_id,
                    id, r.detail);

@@ -453,6 +453,8 @@ TEST_F(Serve, ZoneAddedBeforeDepartureReplansTheWaitingFlight) {
     if (r.revision >= 1) rev1 = &r;
   ASSERT_NE(rev1, nullptr) << "the waiting flight kept its route through the new zone";
   for (const auto& p : enu(*rev1)) EXPECT_GT(p.head<2>().norm(), 40.0 + 10.0 - 1e-6);
+  // The planner's own route, published with the length the planner measured: the geodesic one.
+  EXPECT_NEAR(rev1->length_m, geodesic_length_m(*rev1), 1e-3);
   double closest = std::numeric_limits<double>::infinity();
   for (const auto& s : states_) closest = std::min(closest, enu(s).head<2>().norm());
   EXPECT_GT(closest, 40.0 + 10.0 - 3.0) << "the flight flew into the zone or deep in its buffer";

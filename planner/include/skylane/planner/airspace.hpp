@@ -56,8 +56,10 @@ enum class GridRule : std::uint8_t {
   // map of record touches a free cell (routes pass the validator's FCL check; the default).
   kRecord,
   // The closed cell itself is tested: one cell less margin, but not consistent with the map of
-  // record (a free cell may share a face with an occupied voxel). For manoeuvre vetoes checked
-  // against the exact volumes only (the simulator's avoidance).
+  // record (a free cell may share a face with an occupied voxel). A diagnostic, used by no
+  // product code (routes and the avoidance veto both use kRecord): it shows what kRecord's margin
+  // costs (the cells only kRecord blocks) and reproduces the grids before kRecord. Its grids are
+  // built and cached only when asked for. See docs/airspace.md.
   kExact,
 };
 
