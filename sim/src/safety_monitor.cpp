@@ -141,18 +141,7 @@ void SafetyMonitor::observe(UavId id, int zone, IntrusionKind kind, double d,
     e = Episode{true, serial_, episodes_++, zone, zone_id, t_s, d, p, ph};
     ++count_[k];
     open_.push_back({id, k});
-    IntrusionChange c;
-    c.onset = true;
-    c.episode = e.serial;
-    c.kind = kind;
-    c.uav = id;
-    c.zone = zone;
-    c.zone_id = zone_id;
-    c.start_s = t_s;
-    c.min_distance_m = d;
-    c.where_m = p;
-    c.phase = ph;
-    changes_.push_back(std::move(c));
+    log_change(e, id, k, true, -1);
     spdlog::warn("{} intrusion: UAV {} in zone {} at t {:.1f} s, ENU ({:.1f}, {:.1f}, {:.1f})",
                  kind == IntrusionKind::kZone ? "zone" : "buffer", id, zone_id, t_s, p.x(), p.y(),
                  p.z());
@@ -172,20 +161,24 @@ void SafetyMonitor::close(Episode& e, UavId id, int kind, double t_s) {
   r.phase_a = to_string(e.phase);
   r.where_m = e.where_m;
   events_.push_back(std::move(r));
+  log_change(e, id, kind, false, t_s);
+  e.open = false;
+}
+
+void SafetyMonitor::log_change(const Episode& e, UavId id, int kind, bool onset, double end_s) {
   IntrusionChange c;
-  c.onset = false;
+  c.onset = onset;
   c.episode = e.serial;
   c.kind = static_cast<IntrusionKind>(kind);
   c.uav = id;
   c.zone = e.zone;
   c.zone_id = e.zone_id;
   c.start_s = e.start_s;
-  c.end_s = t_s;
+  c.end_s = end_s;
   c.min_distance_m = e.min_d_m;
   c.where_m = e.where_m;
   c.phase = e.phase;
   changes_.push_back(std::move(c));
-  e.open = false;
 }
 
 }  // namespace skylane::sim

@@ -231,11 +231,11 @@ std::string Server::zone_add(const Request& r, CommandLogEntry& log) {
     return "zone-add: zone id '" + r.zone.id + "' is already in use";
   auto added = air_.try_add_zone(r.zone);
   if (!added.ok()) return "zone-add: " + added.error();
+  pub_->zone_added(r.zone, air_.spec().zone_buffer_m);
+  pub_->set_zones_in_force(static_cast<std::uint32_t>(air_.spec().zones.size()));
   // UAVs already inside it are intrusions from now (published at once, even while paused).
   safety_.zones_changed(sim_.world(), sim_.time_s());
   pub_->publish_intrusions();
-  pub_->zone_added(r.zone, air_.spec().zone_buffer_m);
-  pub_->set_zones_in_force(static_cast<std::uint32_t>(air_.spec().zones.size()));
   log.detail = "zone " + r.zone.id + " (buffer " + std::to_string(air_.spec().zone_buffer_m) +
                " m, the scenario's)";
   replan_for_zone(r.zone.id);

@@ -96,6 +96,7 @@ class SafetyMonitor final : public TickHook {
   void observe(UavId id, int zone, IntrusionKind kind, double d, const Eigen::Vector3d& p, Phase ph,
                double t_s);
   void close(Episode& e, UavId id, int kind, double t_s);
+  void log_change(const Episode& e, UavId id, int kind, bool onset, double end_s);
 
   const planner::Airspace& air_;
   std::uint64_t revision_ = 0;  // of the airspace when the zones were indexed
