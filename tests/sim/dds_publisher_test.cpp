@@ -6,17 +6,21 @@
 #include <gtest/gtest.h>
 
 #include <GeographicLib/LocalCartesian.hpp>
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <numbers>
+#include <set>
 #include <thread>
 
 #include "dds_test_util.hpp"
 #include "integration/child_process.hpp"
+#include "skylane/planner/airspace.hpp"
 #include "skylane/sim/dds_bridge.hpp"
+#include "skylane/sim/safety_monitor.hpp"
 #include "skylane/sim/scenario.hpp"
 
 namespace skylane::sim {
@@ -164,6 +168,88 @@ TEST_F(Publisher, StatesConvertedOffTheTickAreGeographicLibsBitForBit) {
     ++checked;
   }
   EXPECT_GT(checked, static_cast<std::size_t>(n));
+}
+
+// A watched safety monitor's intrusions go out on skylane/event as they begin and end: a flight
+// straight through the scenario's zone "pad" (radius 30 m round (150, 150), buffer 10 m) is a
+// buffer intrusion (in), a zone intrusion, a buffer intrusion (out), each an onset (ongoing) and
+// an end with the same id, the times and distances the monitor recorded; the status counts all.
+TEST_F(Publisher, WatchedIntrusionsArePublishedAtOnsetAndEnd) {
+  DdsOptions o;
+  o.domain = std::stoi(dom_);
+  o.partition = test::private_dds_partition();
+  o.readers = {Topic::kEvent, Topic::kStatus};
+  auto reader = DdsBridge::open(o);
+  ASSERT_TRUE(reader.ok()) << reader.error();
+  ASSERT_TRUE((*reader)->wait_for_match(Topic::kEvent, 1, 15));
+  auto air = planner::Airspace::build(sc_.airspace);
+  ASSERT_TRUE(air.ok()) << air.error();
+  SafetyMonitor safety(*air);
+  Simulation sim(make_sim_config(sc_), {});
+  sim.add_hook(HookStage::kSafety, &safety);
+  sim.add_hook(HookStage::kMetrics, pub_.get());
+  pub_->watch_safety(&safety);
+  FlightSpec f;
+  f.waypoints_m = {{60, 150, 0}, {60, 150, 35}, {240, 150, 35}, {240, 150, 0}};
+  f.cruise_speed_mps = 10;
+  f.echelon = 0;
+  sim.add_flight(f);
+  sim.run(60);
+  ASSERT_EQ(safety.zone_intrusions(), 1u);
+  ASSERT_EQ(safety.buffer_intrusions(), 2u);
+  std::vector<msg::EventMsg> events;
+  std::vector<msg::StatusMsg> status;
+  const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+  while (events.size() < 6 && std::chrono::steady_clock::now() < end) {
+    (*reader)->wait_for_data(0.2);
+    for (auto& e : (*reader)->take_events())
+      if (e.kind == msg::EventKind::kIntrusion) events.push_back(e);
+    for (auto& st : (*reader)->take_status()) status.push_back(st);
+  }
+  ASSERT_EQ(events.size(), 6u);
+  std::vector<IntrusionChange> log = safety.changes();
+  ASSERT_EQ(log.size(), 6u);
+  // A reader takes samples instance by instance (event ids are given in onset order): both sides
+  // in (episode, onset before end) order.
+  std::sort(events.begin(), events.end(), [](const auto& a, const auto& b) {
+    return a.event_id != b.event_id ? a.event_id < b.event_id : a.ongoing > b.ongoing;
+  });
+  std::stable_sort(log.begin(), log.end(), [](const auto& a, const auto& b) {
+    return a.episode != b.episode ? a.episode < b.episode : a.onset > b.onset;
+  });
+  std::vector<double> onset_x;  // east coordinate of each onset
+  for (std::size_t i = 0; i < log.size(); ++i) {
+    const msg::EventMsg& e = events[i];
+    EXPECT_EQ(e.other_id, "pad");
+    EXPECT_EQ(e.uav_a, 0u);
+    EXPECT_EQ(e.uav_b, msg::kNoUav);
+    EXPECT_EQ(e.ongoing, log[i].onset);
+    EXPECT_EQ(e.start_time_s, log[i].start_s);
+    EXPECT_EQ(e.end_time_s, log[i].onset ? -1.0 : log[i].end_s);
+    EXPECT_EQ(e.min_horizontal_m, log[i].min_distance_m);
+    EXPECT_EQ(e.min_horizontal_m == 0, log[i].kind == IntrusionKind::kZone);
+    const Eigen::Vector3d at = frame_->to_enu(e.lat_deg, e.lon_deg, e.alt_m);
+    EXPECT_LT((at - log[i].where_m).norm(), 1e-6);
+    if (e.ongoing) onset_x.push_back(at.x());
+  }
+  // The buffer 10 m out from the rim (x = 110), the rim (x = 120), the buffer on the way out
+  // (x = 180); 10 m/s at dt 0.1 s: within a metre.
+  ASSERT_EQ(onset_x.size(), 3u);
+  EXPECT_NEAR(onset_x[0], 110, 1.0);
+  EXPECT_NEAR(onset_x[1], 120, 1.0);
+  EXPECT_NEAR(onset_x[2], 180, 1.0);
+  std::set<std::uint64_t> ids;
+  for (const auto& e : events) ids.insert(e.event_id);
+  EXPECT_EQ(ids.size(), 3u) << "an onset and its end share an event id";
+  pub_->publish_status(sim, 0, 0);
+  const auto end2 = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+  while ((status.empty() || status.back().intrusions != 3) &&
+         std::chrono::steady_clock::now() < end2) {
+    (*reader)->wait_for_data(0.2);
+    for (auto& st : (*reader)->take_status()) status.push_back(st);
+  }
+  ASSERT_FALSE(status.empty());
+  EXPECT_EQ(status.back().intrusions, 3u);
 }
 
 TEST_F(Publisher, ReplacedRouteIsANewRevisionAndZonesAreInForce) {
