@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <bit>
 #include <cmath>
 #include <limits>
 #include <vector>
@@ -145,8 +146,15 @@ void expect_same(std::span<const Conflict> a, std::span<const Conflict> b) {
     ASSERT_EQ(a[k].slot_b, b[k].slot_b) << k;
     ASSERT_EQ(a[k].id_a, b[k].id_a);
     ASSERT_EQ(a[k].id_b, b[k].id_b);
-    ASSERT_EQ(a[k].geo.t_in_s, b[k].geo.t_in_s);
-    ASSERT_EQ(a[k].geo.dcpa_m, b[k].geo.dcpa_m);
+    // Every field bit for bit (signed zeros included): the grid's batched geometry must be the
+    // all-pairs detector's scalar one exactly.
+    const auto bits = [](double x) { return std::bit_cast<std::uint64_t>(x); };
+    ASSERT_EQ(bits(a[k].geo.t_in_s), bits(b[k].geo.t_in_s)) << k;
+    ASSERT_EQ(bits(a[k].geo.t_out_s), bits(b[k].geo.t_out_s)) << k;
+    ASSERT_EQ(bits(a[k].geo.tcpa_s), bits(b[k].geo.tcpa_s)) << k;
+    ASSERT_EQ(bits(a[k].geo.dcpa_m), bits(b[k].geo.dcpa_m)) << k;
+    ASSERT_EQ(bits(a[k].geo.dist_h_m), bits(b[k].geo.dist_h_m)) << k;
+    ASSERT_EQ(bits(a[k].geo.dist_v_m), bits(b[k].geo.dist_v_m)) << k;
     ASSERT_EQ(a[k].geo.los, b[k].geo.los);
   }
 }

@@ -173,6 +173,90 @@ inline void pair_geometry(double dx, double dy, double dz, double dvx, double dv
   g.dcpa_m = std::sqrt(cx * cx + cy * cy);
 }
 
+// pair_geometry() over a batch of accepted pairs (rows as in accept_batch(), room for n + 1),
+// written into out[q].geo. Branch-free with SSE2, two pairs per instruction: the same operations
+// in the same order as pair_geometry() (no FMA: -ffp-contract=off), with the operands of min and
+// max placed so that ties and signed zeros resolve as std::min, std::max and std::clamp do
+// (std::max(a, b) is _mm_max_pd(b, a)), so every field is bit-identical to the scalar path.
+void geometry_batch(double* const (&rel)[6], std::uint32_t n, const SeparationSpec& sep,
+                    Conflict* __restrict out) {
+  if (n == 0) return;
+#if defined(__SSE2__)
+  if (n % 2 != 0)
+    for (int c = 0; c < 6; ++c) rel[c][n] = rel[c][n - 1];
+  const __m128d zero = _mm_setzero_pd(), one = _mm_set1_pd(1.0);
+  const __m128d sign = _mm_set1_pd(-0.0);
+  const __m128d inf = _mm_set1_pd(kInf), minus_inf = _mm_set1_pd(-kInf);
+  const __m128d rpz2 = _mm_set1_pd(sep.rpz_m * sep.rpz_m);
+  const __m128d hpz = _mm_set1_pd(sep.hpz_m), minus_hpz = _mm_set1_pd(-sep.hpz_m);
+  const __m128d horizon = _mm_set1_pd(sep.lookahead_s);
+  const auto blend = [](__m128d m, __m128d yes, __m128d no) {
+    return _mm_or_pd(_mm_and_pd(m, yes), _mm_andnot_pd(m, no));
+  };
+  for (std::uint32_t q = 0; q < n; q += 2) {
+    const __m128d dx = _mm_loadu_pd(rel[0] + q), dy = _mm_loadu_pd(rel[1] + q);
+    const __m128d dz = _mm_loadu_pd(rel[2] + q), dvx = _mm_loadu_pd(rel[3] + q);
+    const __m128d dvy = _mm_loadu_pd(rel[4] + q), dvz = _mm_loadu_pd(rel[5] + q);
+    const __m128d h2 = _mm_add_pd(_mm_mul_pd(dx, dx), _mm_mul_pd(dy, dy));
+    const __m128d dist_v = _mm_andnot_pd(sign, dz);
+    const __m128d in_v = _mm_cmplt_pd(dist_v, hpz);
+    const int los = _mm_movemask_pd(_mm_and_pd(_mm_cmplt_pd(h2, rpz2), in_v));
+    const __m128d dist_h = _mm_sqrt_pd(h2);
+    // intrusion_core(), its early returns folded into `core`.
+    const __m128d a = _mm_add_pd(_mm_mul_pd(dvx, dvx), _mm_mul_pd(dvy, dvy));
+    const __m128d b = _mm_add_pd(_mm_mul_pd(dx, dvx), _mm_mul_pd(dy, dvy));
+    const __m128d c = _mm_sub_pd(h2, rpz2);
+    const __m128d disc = _mm_sub_pd(_mm_mul_pd(b, b), _mm_mul_pd(a, c));
+    const __m128d moving_h = _mm_cmpgt_pd(a, zero);
+    const __m128d sq = _mm_sqrt_pd(_mm_max_pd(disc, zero));
+    const __m128d a_safe = blend(moving_h, a, one);
+    const __m128d minus_b = _mm_xor_pd(b, sign);
+    const __m128d h_in = blend(moving_h, _mm_div_pd(_mm_sub_pd(minus_b, sq), a_safe), minus_inf);
+    const __m128d h_out = blend(moving_h, _mm_div_pd(_mm_add_pd(minus_b, sq), a_safe), inf);
+    const __m128d h_ok = blend(moving_h, _mm_cmpgt_pd(disc, zero), _mm_cmplt_pd(c, zero));
+    const __m128d moving_v = _mm_cmpneq_pd(dvz, zero);
+    const __m128d dvz_safe = blend(moving_v, dvz, one);
+    const __m128d t1 = _mm_div_pd(_mm_sub_pd(minus_hpz, dz), dvz_safe);
+    const __m128d t2 = _mm_div_pd(_mm_sub_pd(hpz, dz), dvz_safe);
+    const __m128d v_in = blend(moving_v, _mm_min_pd(t2, t1), minus_inf);  // std::min(t1, t2)
+    const __m128d v_out = blend(moving_v, _mm_max_pd(t2, t1), inf);       // std::max(t1, t2)
+    const __m128d t_in = _mm_max_pd(v_in, h_in), t_out = _mm_min_pd(v_out, h_out);
+    const __m128d core =
+        _mm_and_pd(_mm_and_pd(h_ok, _mm_or_pd(moving_v, in_v)), _mm_cmplt_pd(t_in, t_out));
+    // Not an intrusion by the quadratic (LoS by the direct test at the boundary): 0, 0.
+    const __m128d g_in = _mm_and_pd(core, t_in), g_out = _mm_and_pd(core, t_out);
+    // std::clamp(-b / a, 0, lookahead) = min(lookahead, max(0, x)) in this operand order.
+    const __m128d tcpa =
+        _mm_and_pd(moving_h, _mm_min_pd(horizon, _mm_max_pd(zero, _mm_div_pd(minus_b, a_safe))));
+    const __m128d cx = _mm_add_pd(dx, _mm_mul_pd(dvx, tcpa));
+    const __m128d cy = _mm_add_pd(dy, _mm_mul_pd(dvy, tcpa));
+    const __m128d dcpa = _mm_sqrt_pd(_mm_add_pd(_mm_mul_pd(cx, cx), _mm_mul_pd(cy, cy)));
+    PairGeometry& g0 = out[q].geo;
+    _mm_storel_pd(&g0.t_in_s, g_in);
+    _mm_storel_pd(&g0.t_out_s, g_out);
+    _mm_storel_pd(&g0.tcpa_s, tcpa);
+    _mm_storel_pd(&g0.dcpa_m, dcpa);
+    _mm_storel_pd(&g0.dist_h_m, dist_h);
+    _mm_storel_pd(&g0.dist_v_m, dist_v);
+    g0.los = (los & 1) != 0;
+    if (q + 1 < n) {
+      PairGeometry& g1 = out[q + 1].geo;
+      _mm_storeh_pd(&g1.t_in_s, g_in);
+      _mm_storeh_pd(&g1.t_out_s, g_out);
+      _mm_storeh_pd(&g1.tcpa_s, tcpa);
+      _mm_storeh_pd(&g1.dcpa_m, dcpa);
+      _mm_storeh_pd(&g1.dist_h_m, dist_h);
+      _mm_storeh_pd(&g1.dist_v_m, dist_v);
+      g1.los = (los & 2) != 0;
+    }
+  }
+#else
+  for (std::uint32_t q = 0; q < n; ++q)
+    pair_geometry(rel[0][q], rel[1][q], rel[2][q], rel[3][q], rel[4][q], rel[5][q], sep,
+                  out[q].geo);
+#endif
+}
+
 // The conflict record of the pair (a, b) of a view, lower slot first.
 inline Conflict make_conflict(const TrafficView& t, std::uint32_t a, std::uint32_t b,
                               const SeparationSpec& sep) {
@@ -682,17 +766,48 @@ std::span<const Conflict> GridConflictDetector::detect(const TrafficView& t) {
     start = end;
   }
 
-  // Phase 4: the output, with each pair's geometry, in contiguous shares. out_ only grows (its
-  // first `total` records are this call's), so a warm detector writes each record once.
+  // Phase 4: the output, with each pair's geometry, in contiguous shares: batches of relative
+  // states, then the branch-free geometry. out_ only
+  // grows (its first `total` records are this call's), so a warm detector writes each record
+  // once.
   if (out_.size() < total) out_.resize(total);
-  WorkerPool::for_shares(workers > 1 ? pool_.get() : nullptr, total, 4096,
-                         [&](int, std::size_t b, std::size_t e) {
-                           for (std::size_t q = b; q < e; ++q) {
-                             const std::uint64_t key = sorted_[q];
-                             out_[q] = make_conflict(t, static_cast<std::uint32_t>(key >> 32),
-                                                     static_cast<std::uint32_t>(key), sep_);
-                           }
-                         });
+  WorkerPool::for_shares(
+      workers > 1 ? pool_.get() : nullptr, total, 4096, [&](int w, std::size_t b, std::size_t e) {
+        Scan& sc = scans_[static_cast<std::size_t>(w)];
+        double* const rel[6] = {sc.rel[0].data(), sc.rel[1].data(), sc.rel[2].data(),
+                                sc.rel[3].data(), sc.rel[4].data(), sc.rel[5].data()};
+        const std::uint64_t* __restrict keys = sorted_.data();
+        for (std::size_t q0 = b; q0 < e; q0 += kBatch) {
+          const auto cnt = static_cast<std::uint32_t>(std::min<std::size_t>(kBatch, e - q0));
+          // From the view in slot order: slot_a runs are sequential, only slot_b jumps.
+          for (std::uint32_t q = 0; q < cnt; ++q) {
+            const std::uint64_t key = keys[q0 + q];
+            const auto sa = static_cast<std::uint32_t>(key >> 32);
+            const auto sb = static_cast<std::uint32_t>(key);
+            const Eigen::Vector3d& pa = t.pos_m[sa];
+            const Eigen::Vector3d& pb = t.pos_m[sb];
+            const Eigen::Vector3d& va = t.vel_mps[sa];
+            const Eigen::Vector3d& vb = t.vel_mps[sb];
+            rel[0][q] = pb.x() - pa.x();
+            rel[1][q] = pb.y() - pa.y();
+            rel[2][q] = pb.z() - pa.z();
+            rel[3][q] = vb.x() - va.x();
+            rel[4][q] = vb.y() - va.y();
+            rel[5][q] = vb.z() - va.z();
+          }
+          Conflict* __restrict dst = out_.data() + q0;
+          geometry_batch(rel, cnt, sep_, dst);
+          for (std::uint32_t q = 0; q < cnt; ++q) {
+            const std::uint64_t key = keys[q0 + q];
+            const auto sa = static_cast<std::uint32_t>(key >> 32);
+            const auto sb = static_cast<std::uint32_t>(key);
+            dst[q].slot_a = sa;
+            dst[q].slot_b = sb;
+            dst[q].id_a = t.ids[sa];
+            dst[q].id_b = t.ids[sb];
+          }
+        }
+      });
   return {out_.data(), total};
 }
 
