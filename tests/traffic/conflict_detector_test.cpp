@@ -198,6 +198,22 @@ TEST(GridConflictDetector, MatchesBruteForceWithOtherOptions) {
   }
 }
 
+// Every width of the box scan (8 lanes with AVX2 where the CPU has it, 4 with SSE2, scalar)
+// finds the same pairs, on dense traffic with cells much longer than a scan step.
+TEST(GridConflictDetector, SameOutputOnEveryScanWidth) {
+  Fleet f = random_fleet(21, 3000, 500, 15);
+  BruteForceConflictDetector brute(sep_default());
+  const auto b = brute.detect(f.view());
+  ASSERT_GT(b.size(), 1000u);
+  for (int lanes : {0, 8, 4, 1}) {
+    SCOPED_TRACE(lanes);
+    GridOptions opt;
+    opt.scan_lanes = lanes;
+    GridConflictDetector grid(sep_default(), opt);
+    expect_same(grid.detect(f.view()), b);
+  }
+}
+
 TEST(GridConflictDetector, DegenerateAndInvalidSlots) {
   Fleet f;
   for (int i = 0; i < 50; ++i) f.add({10, 10, 50}, {5, 0, 0});  // all in one point

@@ -9,6 +9,9 @@
 #if defined(__SSE2__)
 #include <emmintrin.h>
 #endif
+#if defined(__x86_64__) && defined(__GNUC__)
+#include <immintrin.h>
+#endif
 
 namespace skylane::traffic {
 namespace {
@@ -340,15 +343,6 @@ std::span<const Conflict> BruteForceConflictDetector::detect(const TrafficView& 
   return out_;
 }
 
-GridConflictDetector::GridConflictDetector(SeparationSpec sep, GridOptions opt)
-    : sep_(sep), opt_(opt) {
-  opt_.time_slices = std::max(1, opt_.time_slices);
-  opt_.threads = std::max(1, opt_.threads);
-  if (opt_.threads > 1) pool_ = std::make_unique<WorkerPool>(opt_.threads);
-}
-
-GridConflictDetector::~GridConflictDetector() = default;
-
 namespace {
 
 // The class of a cell entry: bit 0/1/2 set when the box started in an earlier cell along x/y/z.
@@ -371,8 +365,132 @@ constexpr std::array<Lanes, 16> kLanes = [] {
   return t;
 }();
 
-// Spare columns at the end of a slice grid's rows (loads of the 4-wide scan past the last entry).
-constexpr std::size_t kPad = 4;
+// Spare columns at the end of a slice grid's rows (loads of the 8-wide scan past the last entry).
+constexpr std::size_t kPad = 8;
+
+// One slice's box rows and entry classes of a slice grid (SoA over the entries).
+struct BoxRows {
+  const float *lx, *ly, *lz, *hx, *hy, *hz;
+  const std::uint32_t* cls;
+};
+
+// The entries j in [jb, je) whose boxes overlap entry i's in the slice of `r` and whose class
+// has no bit in common with i's (the pair's reference point is in this cell), appended to hit in
+// ascending order (hit has room for je - jb + kPad); returns their count. Branch-free (about one
+// entry in ten is a hit, unpredictably): each step stores all lanes' indices compacted by a
+// table lookup on the hit mask. The lanes past je (the next cell's entries, or the spare
+// columns) are masked off. Exact float compares, so every variant returns the same hits.
+std::uint32_t box_hits_scalar(const BoxRows& r, std::uint32_t i, std::uint32_t jb, std::uint32_t je,
+                              std::uint32_t* __restrict hit) {
+  std::uint32_t n_hit = 0;
+  for (std::uint32_t j = jb; j < je; ++j) {
+    hit[n_hit] = j;
+    n_hit += (r.lx[j] <= r.hx[i]) & (r.hx[j] >= r.lx[i]) & (r.ly[j] <= r.hy[i]) &
+             (r.hy[j] >= r.ly[i]) & (r.lz[j] <= r.hz[i]) & (r.hz[j] >= r.lz[i]) &
+             ((r.cls[j] & r.cls[i]) == 0);
+  }
+  return n_hit;
+}
+
+#if defined(__SSE2__)
+std::uint32_t box_hits_sse2(const BoxRows& r, std::uint32_t i, std::uint32_t jb, std::uint32_t je,
+                            std::uint32_t* __restrict hit) {
+  const __m128 lox = _mm_set1_ps(r.lx[i]), loy = _mm_set1_ps(r.ly[i]), loz = _mm_set1_ps(r.lz[i]);
+  const __m128 hix = _mm_set1_ps(r.hx[i]), hiy = _mm_set1_ps(r.hy[i]), hiz = _mm_set1_ps(r.hz[i]);
+  const __m128i ci = _mm_set1_epi32(static_cast<int>(r.cls[i])), zero = _mm_setzero_si128();
+  std::uint32_t n_hit = 0;
+  for (std::uint32_t j = jb; j < je; j += 4) {
+    const __m128 mx = _mm_and_ps(_mm_cmple_ps(_mm_loadu_ps(r.lx + j), hix),
+                                 _mm_cmpge_ps(_mm_loadu_ps(r.hx + j), lox));
+    const __m128 my = _mm_and_ps(_mm_cmple_ps(_mm_loadu_ps(r.ly + j), hiy),
+                                 _mm_cmpge_ps(_mm_loadu_ps(r.hy + j), loy));
+    const __m128 mz = _mm_and_ps(_mm_cmple_ps(_mm_loadu_ps(r.lz + j), hiz),
+                                 _mm_cmpge_ps(_mm_loadu_ps(r.hz + j), loz));
+    const __m128i cj = _mm_loadu_si128(reinterpret_cast<const __m128i*>(r.cls + j));
+    const __m128 mc = _mm_castsi128_ps(_mm_cmpeq_epi32(_mm_and_si128(cj, ci), zero));
+    unsigned bits =
+        static_cast<unsigned>(_mm_movemask_ps(_mm_and_ps(_mm_and_ps(mx, my), _mm_and_ps(mz, mc))));
+    if (je - j < 4) bits &= (1u << (je - j)) - 1;
+    const Lanes& l = kLanes[bits];
+    const __m128i lanes = _mm_loadu_si128(reinterpret_cast<const __m128i*>(l.lane));
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(hit + n_hit),
+                     _mm_add_epi32(_mm_set1_epi32(static_cast<int>(j)), lanes));
+    n_hit += l.count;
+  }
+  return n_hit;
+}
+#endif
+
+#if defined(__x86_64__) && defined(__GNUC__)
+#define SKYLANE_HAVE_AVX2_SCAN 1
+// The set lanes of an 8-bit mask, one byte each, in order (the rest 0).
+constexpr std::array<std::uint64_t, 256> kLanes8 = [] {
+  std::array<std::uint64_t, 256> t{};
+  for (std::uint32_t m = 0; m < 256; ++m) {
+    int k = 0;
+    for (std::uint32_t b = 0; b < 8; ++b)
+      if (m & (1u << b)) t[m] |= std::uint64_t{b} << (8 * k++);
+  }
+  return t;
+}();
+
+// Eight lanes per step, compiled for AVX2 and chosen at run time (box_hits()).
+__attribute__((target("avx2,popcnt"))) std::uint32_t box_hits_avx2(const BoxRows& r,
+                                                                   std::uint32_t i,
+                                                                   std::uint32_t jb,
+                                                                   std::uint32_t je,
+                                                                   std::uint32_t* __restrict hit) {
+  const __m256 lox = _mm256_set1_ps(r.lx[i]), loy = _mm256_set1_ps(r.ly[i]);
+  const __m256 loz = _mm256_set1_ps(r.lz[i]), hix = _mm256_set1_ps(r.hx[i]);
+  const __m256 hiy = _mm256_set1_ps(r.hy[i]), hiz = _mm256_set1_ps(r.hz[i]);
+  const __m256i ci = _mm256_set1_epi32(static_cast<int>(r.cls[i]));
+  const __m256i zero = _mm256_setzero_si256();
+  std::uint32_t n_hit = 0;
+  for (std::uint32_t j = jb; j < je; j += 8) {
+    const __m256 mx = _mm256_and_ps(_mm256_cmp_ps(_mm256_loadu_ps(r.lx + j), hix, _CMP_LE_OQ),
+                                    _mm256_cmp_ps(_mm256_loadu_ps(r.hx + j), lox, _CMP_GE_OQ));
+    const __m256 my = _mm256_and_ps(_mm256_cmp_ps(_mm256_loadu_ps(r.ly + j), hiy, _CMP_LE_OQ),
+                                    _mm256_cmp_ps(_mm256_loadu_ps(r.hy + j), loy, _CMP_GE_OQ));
+    const __m256 mz = _mm256_and_ps(_mm256_cmp_ps(_mm256_loadu_ps(r.lz + j), hiz, _CMP_LE_OQ),
+                                    _mm256_cmp_ps(_mm256_loadu_ps(r.hz + j), loz, _CMP_GE_OQ));
+    const __m256i cj = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(r.cls + j));
+    const __m256 mc = _mm256_castsi256_ps(_mm256_cmpeq_epi32(_mm256_and_si256(cj, ci), zero));
+    unsigned bits = static_cast<unsigned>(
+        _mm256_movemask_ps(_mm256_and_ps(_mm256_and_ps(mx, my), _mm256_and_ps(mz, mc))));
+    if (je - j < 8) bits &= (1u << (je - j)) - 1;
+    const __m256i lanes =
+        _mm256_cvtepu8_epi32(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(&kLanes8[bits])));
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(hit + n_hit),
+                        _mm256_add_epi32(_mm256_set1_epi32(static_cast<int>(j)), lanes));
+    n_hit += static_cast<std::uint32_t>(__builtin_popcount(bits));
+  }
+  return n_hit;
+}
+#endif
+
+// The widest variant this CPU runs, at most `lanes` wide (GridOptions::scan_lanes; 0 = no cap).
+int scan_lanes_for(int cap) {
+  int lanes = 1;
+#if defined(__SSE2__)
+  lanes = 4;
+#endif
+#if defined(SKYLANE_HAVE_AVX2_SCAN)
+  if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("popcnt")) lanes = 8;
+#endif
+  while (cap > 0 && lanes > cap) lanes /= 2;
+  return lanes >= 4 ? lanes : 1;
+}
+
+std::uint32_t box_hits(int lanes, const BoxRows& r, std::uint32_t i, std::uint32_t jb,
+                       std::uint32_t je, std::uint32_t* __restrict hit) {
+#if defined(SKYLANE_HAVE_AVX2_SCAN)
+  if (lanes == 8) return box_hits_avx2(r, i, jb, je, hit);
+#endif
+#if defined(__SSE2__)
+  if (lanes == 4) return box_hits_sse2(r, i, jb, je, hit);
+#endif
+  return box_hits_scalar(r, i, jb, je, hit);
+}
 
 inline std::uint32_t bin_of(float x, float inv_cell, std::size_t count) {
   const float f = std::floor(x * inv_cell);
@@ -382,6 +500,16 @@ inline std::uint32_t bin_of(float x, float inv_cell, std::size_t count) {
 }
 
 }  // namespace
+
+GridConflictDetector::GridConflictDetector(SeparationSpec sep, GridOptions opt)
+    : sep_(sep), opt_(opt) {
+  opt_.time_slices = std::max(1, opt_.time_slices);
+  opt_.threads = std::max(1, opt_.threads);
+  if (opt_.threads > 1) pool_ = std::make_unique<WorkerPool>(opt_.threads);
+  lanes_ = scan_lanes_for(opt_.scan_lanes);
+}
+
+GridConflictDetector::~GridConflictDetector() = default;
 
 void GridConflictDetector::build_slice(std::size_t k) {
   const std::size_t m = slots_.size();
@@ -503,41 +631,12 @@ void GridConflictDetector::scan_cells(std::size_t k, std::size_t c0, std::size_t
   // hits are appended branch-free (about one entry in ten is a hit, unpredictably), then those
   // whose boxes overlap in an earlier slice (taken there) are dropped, branch-free as well, and
   // the rest are the narrow phase's candidates.
+  const BoxRows rows{lx, ly, lz, hx, hy, hz, cls};
   const auto test = [&](std::uint32_t i, std::uint32_t jb, std::uint32_t je) {
     out.visits += je - jb;
-    if (out.hit.size() < je - jb + 4) out.hit.resize(2 * (je - jb) + 4);
+    if (out.hit.size() < je - jb + kPad) out.hit.resize(2 * (je - jb) + kPad);
     std::uint32_t* __restrict hit = out.hit.data();
-    std::uint32_t n_hit = 0;
-    std::uint32_t j = jb;
-#if defined(__SSE2__)
-    const __m128 lox = _mm_set1_ps(lx[i]), loy = _mm_set1_ps(ly[i]), loz = _mm_set1_ps(lz[i]);
-    const __m128 hix = _mm_set1_ps(hx[i]), hiy = _mm_set1_ps(hy[i]), hiz = _mm_set1_ps(hz[i]);
-    const __m128i ci = _mm_set1_epi32(static_cast<int>(cls[i])), zero = _mm_setzero_si128();
-    // Four lanes per step; the last step's lanes past je (the next cell's entries, or the spare
-    // columns) are masked off.
-    for (; j < je; j += 4) {
-      const __m128 mx = _mm_and_ps(_mm_cmple_ps(_mm_loadu_ps(lx + j), hix),
-                                   _mm_cmpge_ps(_mm_loadu_ps(hx + j), lox));
-      const __m128 my = _mm_and_ps(_mm_cmple_ps(_mm_loadu_ps(ly + j), hiy),
-                                   _mm_cmpge_ps(_mm_loadu_ps(hy + j), loy));
-      const __m128 mz = _mm_and_ps(_mm_cmple_ps(_mm_loadu_ps(lz + j), hiz),
-                                   _mm_cmpge_ps(_mm_loadu_ps(hz + j), loz));
-      const __m128i cj = _mm_loadu_si128(reinterpret_cast<const __m128i*>(cls + j));
-      const __m128 mc = _mm_castsi128_ps(_mm_cmpeq_epi32(_mm_and_si128(cj, ci), zero));
-      unsigned bits = static_cast<unsigned>(
-          _mm_movemask_ps(_mm_and_ps(_mm_and_ps(mx, my), _mm_and_ps(mz, mc))));
-      if (je - j < 4) bits &= (1u << (je - j)) - 1;
-      const Lanes& l = kLanes[bits];
-      const __m128i lanes = _mm_loadu_si128(reinterpret_cast<const __m128i*>(l.lane));
-      _mm_storeu_si128(reinterpret_cast<__m128i*>(hit + n_hit),
-                       _mm_add_epi32(_mm_set1_epi32(static_cast<int>(j)), lanes));
-      n_hit += l.count;
-    }
-#endif
-    for (; j < je; ++j) {
-      hit[n_hit] = j;
-      n_hit += overlap(k, i, j) & ((cls[j] & cls[i]) == 0);
-    }
+    const std::uint32_t n_hit = box_hits(lanes_, rows, i, jb, je, hit);
     if (out.cand_lo.size() < out.n_cand + n_hit) {
       out.cand_lo.resize(out.n_cand + n_hit);
       out.cand_hi.resize(out.n_cand + n_hit);
@@ -740,31 +839,39 @@ std::span<const Conflict> GridConflictDetector::detect(const TrafficView& t) {
     });
   }
 
-  // Phase 3: the accepted pairs in (slot_a, slot_b) order: a counting sort on slot_a, then each
-  // short bucket sorted on the keys themselves. The pairs are unique, so the order does not
-  // depend on which worker found what.
+  // Phase 3: the accepted pairs in (slot_a, slot_b) order: a two-pass LSD counting sort (on
+  // slot_b, then stably on slot_a; no comparison sort, whose branches on short unpredictable
+  // buckets cost more). The pairs are unique, so the order does not depend on which worker found
+  // what.
   std::size_t total = 0;
-  bucket_.assign(n + 1, 0);
+  bucket_.assign(2 * (n + 1), 0);
+  std::uint32_t* __restrict count_a = bucket_.data();
+  std::uint32_t* __restrict count_b = bucket_.data() + n + 1;
   for (std::size_t w = 0; w < workers; ++w) {
     const Scan& sc = scans_[w];
     total += sc.n_keys;
     stats_.candidates += sc.candidates;
     stats_.visits += sc.visits;
-    for (std::size_t q = 0; q < sc.n_keys; ++q) ++bucket_[(sc.keys[q] >> 32) + 1];
-  }
-  for (std::size_t s = 0; s < n; ++s) bucket_[s + 1] += bucket_[s];
-  sorted_.resize(total);
-  for (std::size_t w = 0; w < workers; ++w)
-    for (std::size_t q = 0; q < scans_[w].n_keys; ++q) {
-      const std::uint64_t key = scans_[w].keys[q];
-      sorted_[bucket_[key >> 32]++] = key;
+    const std::uint64_t* __restrict keys = sc.keys.data();
+    for (std::size_t q = 0; q < sc.n_keys; ++q) {
+      ++count_a[(keys[q] >> 32) + 1];
+      ++count_b[static_cast<std::uint32_t>(keys[q]) + 1];
     }
-  std::uint32_t start = 0;
-  for (std::size_t s = 0; s < n; ++s) {
-    const std::uint32_t end = bucket_[s];
-    if (end - start > 1) std::sort(sorted_.begin() + start, sorted_.begin() + end);
-    start = end;
   }
+  for (std::size_t s = 0; s < n; ++s) {
+    count_a[s + 1] += count_a[s];
+    count_b[s + 1] += count_b[s];
+  }
+  sorted_.resize(total);
+  by_b_.resize(total);
+  std::uint64_t* __restrict by_b = by_b_.data();
+  for (std::size_t w = 0; w < workers; ++w) {
+    const std::uint64_t* __restrict keys = scans_[w].keys.data();
+    for (std::size_t q = 0; q < scans_[w].n_keys; ++q)
+      by_b[count_b[static_cast<std::uint32_t>(keys[q])]++] = keys[q];
+  }
+  std::uint64_t* __restrict sorted = sorted_.data();
+  for (std::size_t q = 0; q < total; ++q) sorted[count_a[by_b[q] >> 32]++] = by_b[q];
 
   // Phase 4: the output, with each pair's geometry, in contiguous shares: batches of relative
   // states, then the branch-free geometry. out_ only

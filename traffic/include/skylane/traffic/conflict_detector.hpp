@@ -74,6 +74,9 @@ struct GridOptions {
   double cell_v_m = 0;  // vertical cell edge; 0 = hpz
   std::size_t max_cells = std::size_t{1} << 22;  // the cell edge grows to keep the grid this small
   int threads = 1;  // worker threads for the slice scans (>= 1); the output does not depend on it
+  // Widest SIMD box scan to use: 0 = the widest this CPU runs (8 lanes with AVX2, else 4 with
+  // SSE2), 4 = at most SSE2, 1 = scalar. The output does not depend on it (tests run them all).
+  int scan_lanes = 0;
 };
 
 class BruteForceConflictDetector {
@@ -150,6 +153,7 @@ class GridConflictDetector {
 
   SeparationSpec sep_;
   GridOptions opt_;
+  int lanes_ = 1;  // the box scan's width (scan_lanes, capped by the CPU)
   Stats stats_;
   // Grid geometry of the current call.
   std::size_t nx_ = 0, ny_ = 0, nz_ = 0;
@@ -164,7 +168,8 @@ class GridConflictDetector {
   std::vector<SliceGrid> grids_;            // (K)
   std::vector<double> cost_;                // (K x volume + 1) prefix of the scan cost
   std::vector<Scan> scans_;                 // (workers)
-  std::vector<std::uint32_t> bucket_;       // (n + 1) counting sort on slot_a
+  std::vector<std::uint32_t> bucket_;       // (2 (n + 1)) counting sorts on slot_a and slot_b
+  std::vector<std::uint64_t> by_b_;         // (conflicts) keys in slot_b order
   std::vector<std::uint64_t> sorted_;       // (conflicts) keys in (slot_a, slot_b) order
   std::vector<Conflict> out_;
 };
