@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <array>
+#include <bit>
 #include <tuple>
 
 namespace skylane::traffic {
@@ -14,41 +15,56 @@ using Keyed = std::pair<std::uint64_t, std::uint32_t>;
 // entry until the table is compacted.
 constexpr std::uint64_t kDead = ~std::uint64_t{0};
 
-// Stable LSD radix sort of (key, index) pairs by key, 11 bits per pass, skipping the passes
-// whose digit is the same for every key. `count` is caller-owned scratch (no allocation here).
-void radix_sort(std::vector<Keyed>& v, std::vector<Keyed>& tmp,
-                std::array<std::uint32_t, 2048>& count) {
+// Stable LSD radix sort of (key, index) pairs by key, where key = (id_a << 32) | id_b with both
+// ids below 2^id_bits: it sorts on the packed key (id_a << id_bits) | id_b (same order, no gap
+// of always-zero bits), in as few passes as digits of up to 16 bits (11 for short inputs) allow,
+// skipping the passes whose digit is the same for every key. `count` is caller-owned scratch.
+void radix_sort(std::vector<Keyed>& v, std::vector<Keyed>& tmp, std::vector<std::uint32_t>& count,
+                int id_bits) {
   if (v.size() < 64) {
     std::stable_sort(v.begin(), v.end(),
                      [](const Keyed& x, const Keyed& y) { return x.first < y.first; });
     return;
   }
+  const auto packed = [id_bits](std::uint64_t key) {
+    return ((key >> 32) << id_bits) | (key & 0xffffffffu);
+  };
   std::uint64_t all_or = 0, all_and = ~std::uint64_t{0};
   for (const Keyed& k : v) {
-    all_or |= k.first;
-    all_and &= k.first;
+    all_or |= packed(k.first);
+    all_and &= packed(k.first);
   }
   const std::uint64_t varying = all_or ^ all_and;
+  const int top = 64 - std::countl_zero(varying);  // bits above the last varying one are equal
+  const int low = varying == 0 ? top : std::countr_zero(varying);
+  const int width = top - low;
+  if (width == 0) return;
+  const int max_digit = v.size() >= 32768 ? 16 : 11;
+  const int passes = (width + max_digit - 1) / max_digit;
+  const int bits = (width + passes - 1) / passes;
+  const std::size_t buckets = std::size_t{1} << bits;
+  const std::uint64_t mask = buckets - 1;
+  if (count.size() < buckets) count.resize(buckets);
   tmp.resize(v.size());
-  constexpr int kBits = 11;
-  constexpr std::size_t kBuckets = std::size_t{1} << kBits;
-  static_assert(kBuckets == std::tuple_size_v<std::array<std::uint32_t, 2048>>);
-  for (int shift = 0; shift < 64; shift += kBits) {
-    if (((varying >> shift) & (kBuckets - 1)) == 0) continue;
-    count.fill(0);
-    for (const Keyed& k : v) ++count[(k.first >> shift) & (kBuckets - 1)];
+  for (int shift = low; shift < top; shift += bits) {
+    std::fill(count.begin(), count.begin() + static_cast<std::ptrdiff_t>(buckets), 0u);
+    for (const Keyed& k : v) ++count[(packed(k.first) >> shift) & mask];
     std::uint32_t sum = 0;
-    for (auto& c : count) {
-      const std::uint32_t n = c;
-      c = sum;
+    for (std::size_t b = 0; b < buckets; ++b) {
+      const std::uint32_t n = count[b];
+      count[b] = sum;
       sum += n;
     }
-    for (const Keyed& k : v) tmp[count[(k.first >> shift) & (kBuckets - 1)]++] = k;
+    for (const Keyed& k : v) tmp[count[(packed(k.first) >> shift) & mask]++] = k;
     v.swap(tmp);
   }
 }
 
 }  // namespace
+
+// Marks a LoS observation in its conflict index while the observations are sorted (so that the
+// LoS subset is taken without reading the conflicts again); a span of conflicts is far shorter.
+constexpr std::uint32_t kLosBit = std::uint32_t{1} << 31;
 
 // Live entries per share of the parallel merge (below it the hand-over costs more).
 constexpr std::size_t kMinShare = 8192;
@@ -63,26 +79,25 @@ constexpr std::size_t kMinShare = 8192;
 // key range and its own closed/new lists, joined in share order (= key order): the result is the
 // same whatever the number of shares.
 void EventTracker::merge(Table& live, PairEventKind kind, double t_s,
-                         std::span<const Conflict> conflicts,
-                         std::span<const std::uint8_t> phase_by_slot, bool los_only,
-                         WorkerPool* pool) {
+                         std::span<const Conflict> conflicts, std::span<const Keyed> obs,
+                         std::span<const std::uint8_t> phase_by_slot, WorkerPool* pool) {
   const double hyst_s = sep_.hysteresis_s;
   const std::size_t n = live.size();
   if (pool != nullptr && shares_.size() < static_cast<std::size_t>(pool->size()))
     shares_.resize(static_cast<std::size_t>(pool->size()));
   if (shares_.empty()) shares_.resize(1);
 
-  // Each share's observations obs_[ob, oe) (its key range), fixed before any share writes: a
+  // Each share's observations obs[ob, oe) (its key range), fixed before any share writes: a
   // share's walk may mark its first entry dead while the share before it would read its bound.
   auto by_key = [](const Keyed& o, std::uint64_t key) { return o.first < key; };
   auto bound = [&](std::size_t i) {
-    return static_cast<std::size_t>(
-        std::lower_bound(obs_.begin(), obs_.end(), live[i].key, by_key) - obs_.begin());
+    return static_cast<std::size_t>(std::lower_bound(obs.begin(), obs.end(), live[i].key, by_key) -
+                                    obs.begin());
   };
   WorkerPool::for_shares(pool, n, kMinShare, [&](int k, std::size_t lb, std::size_t le) {
     Share& sh = shares_[static_cast<std::size_t>(k)];
     sh.ob = lb == 0 ? 0 : bound(lb);
-    sh.oe = le >= n ? obs_.size() : bound(le);
+    sh.oe = le >= n ? obs.size() : bound(le);
   });
   const int used =
       WorkerPool::for_shares(pool, n, kMinShare, [&](int k, std::size_t lb, std::size_t le) {
@@ -124,11 +139,7 @@ void EventTracker::merge(Table& live, PairEventKind kind, double t_s,
 
         std::size_t li = lb, oi = ob;
         while (oi < oe) {
-          if (los_only && !conflicts[obs_[oi].second].geo.los) {
-            ++oi;
-            continue;
-          }
-          const std::uint64_t key = obs_[oi].first;
+          const std::uint64_t key = obs[oi].first;
           for (; li < le && live[li].key < key; ++li) age(live[li]);
           Live* l = nullptr;
           if (li < le && live[li].key == key) {
@@ -137,15 +148,14 @@ void EventTracker::merge(Table& live, PairEventKind kind, double t_s,
             // place.
             if (l->cleared && t_s - l->ev.end_s > hyst_s) {
               sh.closed.push_back(l->ev);
-              open(*l, key, conflicts[obs_[oi].second]);
+              open(*l, key, conflicts[obs[oi].second]);
             }
           } else {
             l = &sh.fresh.emplace_back();
-            open(*l, key, conflicts[obs_[oi].second]);
+            open(*l, key, conflicts[obs[oi].second]);
           }
-          for (; oi < oe && obs_[oi].first == key; ++oi) {
-            const Conflict& c = conflicts[obs_[oi].second];
-            if (los_only && !c.geo.los) continue;
+          for (; oi < oe && obs[oi].first == key; ++oi) {
+            const Conflict& c = conflicts[obs[oi].second];
             PairEvent& ev = l->ev;
             l->cleared = false;  // a re-onset inside the hysteresis window continues the event
             ev.end_s = t_s;
@@ -198,17 +208,25 @@ void EventTracker::merge(Table& live, PairEventKind kind, double t_s,
 void EventTracker::update(double t_s, std::span<const Conflict> conflicts,
                           std::span<const std::uint8_t> phase_by_slot, WorkerPool* pool) {
   // This tick's observations, keyed by id pair (the smaller id is "a" whatever the slot order),
-  // in input order within a key; sorted once and read by both tables (LoS takes the LoS ones).
+  // in input order within a key; sorted once; the LoS table reads the LoS subset of them.
   obs_.clear();
+  std::uint32_t max_id = 0;
   for (std::size_t i = 0; i < conflicts.size(); ++i) {
     const Conflict& c = conflicts[i];
     const std::uint32_t ia = std::min(c.id_a, c.id_b), ib = std::max(c.id_a, c.id_b);
-    obs_.emplace_back((static_cast<std::uint64_t>(ia) << 32) | ib, static_cast<std::uint32_t>(i));
+    max_id = std::max(max_id, ib);
+    obs_.emplace_back((static_cast<std::uint64_t>(ia) << 32) | ib,
+                      static_cast<std::uint32_t>(i) | (c.geo.los ? kLosBit : 0u));
   }
-  radix_sort(obs_, tmp_, count_);
+  radix_sort(obs_, tmp_, count_, std::bit_width(max_id));
+  los_obs_.clear();
+  for (Keyed& o : obs_) {
+    if (o.second & kLosBit) los_obs_.emplace_back(o.first, o.second & ~kLosBit);
+    o.second &= ~kLosBit;
+  }
   // Conflicts first, then LoS: each table closes its expired events in key order.
-  merge(conflict_, PairEventKind::kConflict, t_s, conflicts, phase_by_slot, false, pool);
-  merge(los_, PairEventKind::kLoS, t_s, conflicts, phase_by_slot, true, pool);
+  merge(conflict_, PairEventKind::kConflict, t_s, conflicts, obs_, phase_by_slot, pool);
+  merge(los_, PairEventKind::kLoS, t_s, conflicts, los_obs_, phase_by_slot, pool);
 }
 
 void EventTracker::record_collision(double t_s, std::uint32_t id_a, std::uint32_t id_b) {

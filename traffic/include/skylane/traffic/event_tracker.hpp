@@ -79,13 +79,15 @@ class EventTracker {
   // update merges the tick's sorted observations into it in place, in one linear pass (no copy
   // of the table; new pairs are merged in from the back).
   using Table = std::vector<Live>;
+  using Keyed = std::pair<std::uint64_t, std::uint32_t>;  // (key, conflict index)
   void merge(Table& live, PairEventKind kind, double t_s, std::span<const Conflict> conflicts,
-             std::span<const std::uint8_t> phase_by_slot, bool los_only, WorkerPool* pool);
+             std::span<const Keyed> obs, std::span<const std::uint8_t> phase_by_slot,
+             WorkerPool* pool);
   // One share's output of a merge, joined in share order.
   struct Share {
     Table fresh;                    // new pairs, key order
     std::vector<PairEvent> closed;  // closed events, key order
-    std::size_t ob = 0, oe = 0;     // its observations: obs_[ob, oe)
+    std::size_t ob = 0, oe = 0;     // its observations: obs[ob, oe)
     std::size_t dead = 0;           // entries marked kDead
     std::uint64_t onsets = 0, severe = 0;
   };
@@ -93,10 +95,11 @@ class EventTracker {
   SeparationSpec sep_;
   EventCounters counters_;
   Table conflict_, los_;
-  std::vector<Share> shares_;                                 // merge scratch, one per share
-  std::vector<std::pair<std::uint64_t, std::uint32_t>> obs_;  // (key, conflict index) scratch
-  std::vector<std::pair<std::uint64_t, std::uint32_t>> tmp_;  // radix sort scratch
-  std::array<std::uint32_t, 2048> count_{};                   // radix sort digit counts
+  std::vector<Share> shares_;         // merge scratch, one per share
+  std::vector<Keyed> obs_;            // this tick's observations, key order (scratch)
+  std::vector<Keyed> los_obs_;        // the LoS ones among them, key order (scratch)
+  std::vector<Keyed> tmp_;            // radix sort scratch
+  std::vector<std::uint32_t> count_;  // radix sort digit counts
   std::vector<PairEvent> closed_;
   std::vector<CollisionRecord> collisions_;
 };
