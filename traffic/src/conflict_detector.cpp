@@ -583,14 +583,14 @@ void GridConflictDetector::flush(Scan& out) const {
   }
   double* const rel[6] = {out.rel[0].data(), out.rel[1].data(), out.rel[2].data(),
                           out.rel[3].data(), out.rel[4].data(), out.rel[5].data()};
-  const double* __restrict st[6] = {state_[0].data(), state_[1].data(), state_[2].data(),
-                                    state_[3].data(), state_[4].data(), state_[5].data()};
+  // From the per-UAV records (one cache line per UAV, not one per row).
+  const double* __restrict st = state6_.data();
   const std::uint32_t* __restrict cand_lo = out.cand_lo.data();
   const std::uint32_t* __restrict cand_hi = out.cand_hi.data();
-  for (int c = 0; c < 6; ++c) {
-    const double* __restrict row = st[c];
-    double* __restrict dst = rel[c];
-    for (std::uint32_t q = 0; q < n; ++q) dst[q] = row[cand_hi[q]] - row[cand_lo[q]];
+  for (std::uint32_t q = 0; q < n; ++q) {
+    const double* __restrict lo = st + 8 * std::size_t{cand_lo[q]};
+    const double* __restrict hi = st + 8 * std::size_t{cand_hi[q]};
+    for (int c = 0; c < 6; ++c) rel[c][q] = hi[c] - lo[c];
   }
   std::uint32_t* __restrict ok = out.accepted.data();
   accept_batch(rel, n, sep_, ok);
@@ -706,7 +706,7 @@ std::span<const Conflict> GridConflictDetector::detect(const TrafficView& t) {
   hi += inflate + Eigen::Vector3d::Constant(1.0);
 
   double cell_h = opt_.cell_h_m > 0 ? opt_.cell_h_m : sep_.rpz_m + vmax_h * dt_slice + 0.01;
-  double cell_v = opt_.cell_v_m > 0 ? opt_.cell_v_m : sep_.hpz_m;
+  double cell_v = opt_.cell_v_m > 0 ? opt_.cell_v_m : 2 * sep_.hpz_m;
   for (;;) {
     nx_ = static_cast<std::size_t>((hi.x() - lo.x()) / cell_h) + 1;
     ny_ = static_cast<std::size_t>((hi.y() - lo.y()) / cell_h) + 1;
@@ -741,6 +741,7 @@ std::span<const Conflict> GridConflictDetector::detect(const TrafficView& t) {
   }
   for (std::size_t c = 0; c < volume; ++c) order_count_[c + 1] += order_count_[c];
   for (auto& row : state_) row.resize(m);
+  state6_.resize(8 * m);
   order_.resize(m);
   for (std::size_t a = 0; a < m; ++a) {
     const std::uint32_t s = slots_[a];
@@ -753,33 +754,44 @@ std::span<const Conflict> GridConflictDetector::detect(const TrafficView& t) {
     state_[3][q] = v.x();
     state_[4][q] = v.y();
     state_[5][q] = v.z();
+    double* rec = &state6_[8 * std::size_t{q}];
+    rec[0] = p.x();
+    rec[1] = p.y();
+    rec[2] = p.z();
+    rec[3] = v.x();
+    rec[4] = v.y();
+    rec[5] = v.z();
     order_[q] = s;
   }
   slots_.swap(order_);
 
-  // Each UAV's slice boxes (float, rounded out by the slack), SoA rows (k, c).
-  box_.resize(K * 6 * m);
-  for (std::size_t k = 0; k < K; ++k) {
-    const double t0 = dt_slice * static_cast<double>(k);
-    const double t1 = dt_slice * static_cast<double>(k + 1);
-    for (int ax = 0; ax < 3; ++ax) {
-      const double* p = state_[ax].data();
-      const double* v = state_[ax + 3].data();
-      const double half = ax < 2 ? half_h : half_v;
-      const double origin = lo[ax];
-      float* blo = &box_[(k * 6 + static_cast<std::size_t>(ax)) * m];
-      float* bhi = &box_[(k * 6 + static_cast<std::size_t>(ax) + 3) * m];
-      for (std::size_t a = 0; a < m; ++a) {
-        const double q0 = p[a] + v[a] * t0, q1 = p[a] + v[a] * t1;
-        const double rmin = std::min(q0, q1) - origin, rmax = std::max(q0, q1) - origin;
-        blo[a] = static_cast<float>(rmin - half - slack(rmin));
-        bhi[a] = static_cast<float>(rmax + half + slack(rmax));
-      }
-    }
-  }
-
   const std::size_t workers =
       pool_ && m >= 1024 ? static_cast<std::size_t>(pool_->size()) : std::size_t{1};
+  // Each UAV's slice boxes (float, rounded out by the slack), SoA rows (k, c), in contiguous
+  // shares of the UAVs.
+  box_.resize(K * 6 * m);
+  WorkerPool::for_shares(
+      workers > 1 ? pool_.get() : nullptr, m, 2048, [&](int, std::size_t b, std::size_t e) {
+        for (std::size_t k = 0; k < K; ++k) {
+          const double t0 = dt_slice * static_cast<double>(k);
+          const double t1 = dt_slice * static_cast<double>(k + 1);
+          for (int ax = 0; ax < 3; ++ax) {
+            const double* p = state_[ax].data();
+            const double* v = state_[ax + 3].data();
+            const double half = ax < 2 ? half_h : half_v;
+            const double origin = lo[ax];
+            float* blo = &box_[(k * 6 + static_cast<std::size_t>(ax)) * m];
+            float* bhi = &box_[(k * 6 + static_cast<std::size_t>(ax) + 3) * m];
+            for (std::size_t a = b; a < e; ++a) {
+              const double q0 = p[a] + v[a] * t0, q1 = p[a] + v[a] * t1;
+              const double rmin = std::min(q0, q1) - origin, rmax = std::max(q0, q1) - origin;
+              blo[a] = static_cast<float>(rmin - half - slack(rmin));
+              bhi[a] = static_cast<float>(rmax + half + slack(rmax));
+            }
+          }
+        }
+      });
+
   // Phase 1: the slice grids (independent; worker w builds slices w, w + W, ...).
   grids_.resize(std::max(grids_.size(), K));
   const std::size_t builders = std::min(workers, K);

@@ -71,7 +71,7 @@ std::optional<PairGeometry> evaluate_pair(const Eigen::Vector3d& pos_a_m,
 struct GridOptions {
   int time_slices = 2;  // the look-ahead is cut into this many slices, each with its own boxes
   double cell_h_m = 0;  // horizontal cell edge; 0 = rpz + vmax * lookahead / time_slices
-  double cell_v_m = 0;  // vertical cell edge; 0 = hpz
+  double cell_v_m = 0;  // vertical cell edge; 0 = 2 hpz (fewer cells per climbing UAV's box)
   std::size_t max_cells = std::size_t{1} << 22;  // the cell edge grows to keep the grid this small
   int threads = 1;  // worker threads for the slice scans (>= 1); the output does not depend on it
   // Widest SIMD box scan to use: 0 = the widest this CPU runs (8 lanes with AVX2, else 4 with
@@ -163,6 +163,7 @@ class GridConflictDetector {
   std::vector<std::uint32_t> order_count_;  // (volume + 1) counting sort into spatial order
   std::vector<std::uint32_t> order_;        // (m) its output (the slots in spatial order)
   std::vector<double> state_[6];            // (m) px, py, pz, vx, vy, vz in spatial order
+  std::vector<double> state6_;              // (m x 8) the same per UAV (6 used), for gathers
   std::vector<float> box_;                  // (K x 6 x m) slice boxes, SoA: [(k x 6 + c) x m + a]
   std::unique_ptr<WorkerPool> pool_;        // threads > 1 only
   std::vector<SliceGrid> grids_;            // (K)
