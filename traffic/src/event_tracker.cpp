@@ -218,7 +218,11 @@ void EventTracker::update(double t_s, std::span<const Conflict> conflicts,
     obs_.emplace_back((static_cast<std::uint64_t>(ia) << 32) | ib,
                       static_cast<std::uint32_t>(i) | (c.geo.los ? kLosBit : 0u));
   }
-  radix_sort(obs_, tmp_, count_, std::bit_width(max_id));
+  // A detector's output is in slot order; where the ids grow with the slots (a fleet before
+  // its first swap-remove) it is in key order already, and sorting it is the identity.
+  const bool sorted = std::is_sorted(
+      obs_.begin(), obs_.end(), [](const Keyed& x, const Keyed& y) { return x.first < y.first; });
+  if (!sorted) radix_sort(obs_, tmp_, count_, std::bit_width(max_id));
   los_obs_.clear();
   for (Keyed& o : obs_) {
     if (o.second & kLosBit) los_obs_.emplace_back(o.first, o.second & ~kLosBit);
