@@ -3,7 +3,8 @@
 // climbing or descending between layers. SeparationSpec defaults (32 m, 7.62 m, 20 s).
 // BM_Grid/N/K/cell_h/cell_v: GridConflictDetector (0 = default cell); BM_GridThreads/N/T/H:
 // default options on T threads over a square of half-extent H m (wall time);
-// BM_GridFixedDensity/N: the area grows with N; BM_BruteForce/N: the all-pairs oracle. Counters:
+// BM_GridFixedDensity/N: the area grows with N; BM_DetectAndTrack/N/T/H: detection plus the
+// EventTracker per tick; BM_BruteForce/N: the all-pairs oracle. Counters:
 // conflicts and LoS pairs found, unique candidate pairs, (UAV, cell) entries, cell meetings
 // (visits).
 //   ./build/bench/bench_conflicts
@@ -13,6 +14,7 @@
 #include <vector>
 
 #include "skylane/traffic/conflict_detector.hpp"
+#include "skylane/traffic/event_tracker.hpp"
 #include "skylane/traffic/random_stream.hpp"
 
 using namespace skylane::traffic;
@@ -114,6 +116,37 @@ BENCHMARK(BM_GridFixedDensity)
     ->Arg(16000)
     ->Arg(64000)
     ->Unit(benchmark::kMillisecond);
+
+// Detection plus the event tracker, as the traffic hook runs them every tick: N UAVs in the 2 km
+// city, T threads (the tracker's merge runs on the detector's pool), one detection per
+// iteration at t += 0.1 s on the same traffic (so every pair stays live: the tracker's steady
+// state, every pair observed each tick). Counters: conflict pairs per tick, live events.
+void BM_DetectAndTrack(benchmark::State& st) {
+  const City c = make_city(static_cast<int>(st.range(0)), 42, static_cast<double>(st.range(2)));
+  GridOptions opt;
+  opt.threads = static_cast<int>(st.range(1));
+  GridConflictDetector det(SeparationSpec{}, opt);
+  EventTracker events(SeparationSpec{});
+  std::vector<std::uint8_t> phase(c.pos.size());
+  for (std::size_t s = 0; s < phase.size(); ++s) phase[s] = static_cast<std::uint8_t>(s % 8);
+  double t_s = 0;
+  std::size_t pairs = 0;
+  for (int k = 0; k < 2; ++k, t_s += 0.1)
+    events.update(t_s, det.detect(c.view()), phase, det.pool());
+  for (auto _ : st) {
+    const auto out = det.detect(c.view());
+    events.update(t_s, out, phase, det.pool());
+    pairs = out.size();
+    t_s += 0.1;
+  }
+  st.counters["conflicts"] = static_cast<double>(pairs);
+  st.counters["live"] = static_cast<double>(events.open_count());
+}
+BENCHMARK(BM_DetectAndTrack)
+    ->ArgsProduct({{16000}, {1, 2}, {1000}})
+    ->ArgsProduct({{100000}, {1, 2}, {2200}})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
 void BM_BruteForce(benchmark::State& st) {
   const City c = make_city(static_cast<int>(st.range(0)), 42);

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <array>
+#include <atomic>
 #include <cmath>
 #include <cstdlib>
 #include <limits>
@@ -839,15 +840,22 @@ std::span<const Conflict> GridConflictDetector::detect(const TrafficView& t) {
       }
       cost_[r + 1] = cost_[r] + c;
     }
-    const auto row_at = [&](std::size_t w) {
-      if (w == workers) return n_rows;
-      const double target = cost_[n_rows] * static_cast<double>(w) / static_cast<double>(workers);
+    // Runs of about equal estimated cost, 8 per worker, taken in turn by whichever worker is
+    // free: the estimate misses the narrow phase's share (hits per cell), and a static split
+    // left one worker idle for a fifth of the phase. The keys are sorted afterwards and are
+    // unique, so which worker scans a run changes nothing in the output.
+    const std::size_t runs = 8 * workers;
+    const auto row_at = [&](std::size_t r) {
+      if (r == 0) return std::size_t{0};
+      if (r >= runs) return n_rows;
+      const double target = cost_[n_rows] * static_cast<double>(r) / static_cast<double>(runs);
       return static_cast<std::size_t>(std::lower_bound(cost_.begin(), cost_.end(), target) -
                                       cost_.begin());
     };
+    std::atomic<std::size_t> next{0};
     pool_->run([&](int w) {
-      const auto ws = static_cast<std::size_t>(w);
-      scan_rows(w == 0 ? 0 : row_at(ws), row_at(ws + 1), scans_[ws]);
+      for (std::size_t r = next.fetch_add(1); r < runs; r = next.fetch_add(1))
+        scan_rows(row_at(r), row_at(r + 1), scans_[static_cast<std::size_t>(w)]);
     });
   }
 
