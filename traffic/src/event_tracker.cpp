@@ -209,15 +209,23 @@ void EventTracker::update(double t_s, std::span<const Conflict> conflicts,
                           std::span<const std::uint8_t> phase_by_slot, WorkerPool* pool) {
   // This tick's observations, keyed by id pair (the smaller id is "a" whatever the slot order),
   // in input order within a key; sorted once; the LoS table reads the LoS subset of them.
-  obs_.clear();
-  std::uint32_t max_id = 0;
-  for (std::size_t i = 0; i < conflicts.size(); ++i) {
-    const Conflict& c = conflicts[i];
-    const std::uint32_t ia = std::min(c.id_a, c.id_b), ib = std::max(c.id_a, c.id_b);
-    max_id = std::max(max_id, ib);
-    obs_.emplace_back((static_cast<std::uint64_t>(ia) << 32) | ib,
-                      static_cast<std::uint32_t>(i) | (c.geo.los ? kLosBit : 0u));
-  }
+  // Built in contiguous shares on the pool (each writes its own range).
+  obs_.resize(conflicts.size());
+  std::array<std::uint32_t, 64> share_max{};
+  WorkerPool::for_shares(pool != nullptr && pool->size() <= 64 ? pool : nullptr, conflicts.size(),
+                         kMinShare, [&](int k, std::size_t b, std::size_t e) {
+                           std::uint32_t max_id = 0;
+                           for (std::size_t i = b; i < e; ++i) {
+                             const Conflict& c = conflicts[i];
+                             const std::uint32_t ia = std::min(c.id_a, c.id_b),
+                                                 ib = std::max(c.id_a, c.id_b);
+                             max_id = std::max(max_id, ib);
+                             obs_[i] = {(static_cast<std::uint64_t>(ia) << 32) | ib,
+                                        static_cast<std::uint32_t>(i) | (c.geo.los ? kLosBit : 0u)};
+                           }
+                           share_max[static_cast<std::size_t>(k)] = max_id;
+                         });
+  const std::uint32_t max_id = *std::max_element(share_max.begin(), share_max.end());
   // A detector's output is in slot order; where the ids grow with the slots (a fleet before
   // its first swap-remove) it is in key order already, and sorting it is the identity.
   const bool sorted = std::is_sorted(
