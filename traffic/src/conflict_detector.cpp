@@ -63,6 +63,69 @@ inline bool intrusion_core(double dx, double dy, double dz, double dvx, double d
   return t_in_s < t_out_s;
 }
 
+#if defined(__SSE2__)
+// intrusion_core() for two pairs at once, branch-free: the same operations in the same order
+// (so the same roundings), with the operands of min and max placed so that ties and signed
+// zeros resolve as std::min and std::max do (std::max(a, b) is _mm_max_pd(b, a)). The one SSE2
+// kernel behind the decision (accept_batch) and the geometry (geometry_batch).
+struct Intrusion2 {
+  __m128d h2, dist_v, in_h, in_v;     // horizontal distance squared, |dz|, inside now (masks)
+  __m128d minus_b, a_safe, moving_h;  // -b, a (1 where a = 0), a > 0 (mask)
+  __m128d ok;                         // intrusion_core() would return true (mask)
+  __m128d h_ok_v_ok;                  // both axes admit an intrusion (mask)
+  __m128d t_in, t_out;                // its interval (meaningful where ok)
+};
+struct Sse2Consts {
+  __m128d zero, one, sign, inf, minus_inf, rpz2, hpz, minus_hpz, horizon;
+  explicit Sse2Consts(const SeparationSpec& sep)
+      : zero(_mm_setzero_pd()),
+        one(_mm_set1_pd(1.0)),
+        sign(_mm_set1_pd(-0.0)),
+        inf(_mm_set1_pd(kInf)),
+        minus_inf(_mm_set1_pd(-kInf)),
+        rpz2(_mm_set1_pd(sep.rpz_m * sep.rpz_m)),
+        hpz(_mm_set1_pd(sep.hpz_m)),
+        minus_hpz(_mm_set1_pd(-sep.hpz_m)),
+        horizon(_mm_set1_pd(sep.lookahead_s)) {}
+};
+inline __m128d blend2(__m128d m, __m128d yes, __m128d no) {
+  return _mm_or_pd(_mm_and_pd(m, yes), _mm_andnot_pd(m, no));
+}
+inline Intrusion2 intrusion2(__m128d dx, __m128d dy, __m128d dz, __m128d dvx, __m128d dvy,
+                             __m128d dvz, const Sse2Consts& k) {
+  Intrusion2 r;
+  r.h2 = _mm_add_pd(_mm_mul_pd(dx, dx), _mm_mul_pd(dy, dy));
+  r.dist_v = _mm_andnot_pd(k.sign, dz);
+  r.in_h = _mm_cmplt_pd(r.h2, k.rpz2);
+  r.in_v = _mm_cmplt_pd(r.dist_v, k.hpz);
+  // Horizontal: a t^2 + 2 b t + c < 0.
+  const __m128d a = _mm_add_pd(_mm_mul_pd(dvx, dvx), _mm_mul_pd(dvy, dvy));
+  const __m128d b = _mm_add_pd(_mm_mul_pd(dx, dvx), _mm_mul_pd(dy, dvy));
+  const __m128d c = _mm_sub_pd(r.h2, k.rpz2);
+  const __m128d disc = _mm_sub_pd(_mm_mul_pd(b, b), _mm_mul_pd(a, c));
+  r.moving_h = _mm_cmpgt_pd(a, k.zero);
+  const __m128d sq = _mm_sqrt_pd(_mm_max_pd(disc, k.zero));
+  r.a_safe = blend2(r.moving_h, a, k.one);
+  r.minus_b = _mm_xor_pd(b, k.sign);
+  const __m128d h_in =
+      blend2(r.moving_h, _mm_div_pd(_mm_sub_pd(r.minus_b, sq), r.a_safe), k.minus_inf);
+  const __m128d h_out = blend2(r.moving_h, _mm_div_pd(_mm_add_pd(r.minus_b, sq), r.a_safe), k.inf);
+  const __m128d h_ok = blend2(r.moving_h, _mm_cmpgt_pd(disc, k.zero), _mm_cmplt_pd(c, k.zero));
+  // Vertical: |dz + dvz t| < hpz.
+  const __m128d moving_v = _mm_cmpneq_pd(dvz, k.zero);
+  const __m128d dvz_safe = blend2(moving_v, dvz, k.one);
+  const __m128d t1 = _mm_div_pd(_mm_sub_pd(k.minus_hpz, dz), dvz_safe);
+  const __m128d t2 = _mm_div_pd(_mm_sub_pd(k.hpz, dz), dvz_safe);
+  const __m128d v_in = blend2(moving_v, _mm_min_pd(t2, t1), k.minus_inf);  // std::min(t1, t2)
+  const __m128d v_out = blend2(moving_v, _mm_max_pd(t2, t1), k.inf);       // std::max(t1, t2)
+  r.h_ok_v_ok = _mm_and_pd(h_ok, _mm_or_pd(moving_v, r.in_v));
+  r.t_in = _mm_max_pd(v_in, h_in);     // std::max(h_in, v_in)
+  r.t_out = _mm_min_pd(v_out, h_out);  // std::min(h_out, v_out)
+  r.ok = _mm_and_pd(r.h_ok_v_ok, _mm_cmplt_pd(r.t_in, r.t_out));
+  return r;
+}
+#endif
+
 // The narrow-phase decision on relative states (d = pos_b - pos_a, dv = vel_b - vel_a; row c of
 // pair q at rel[c][q], rows dx, dy, dz, dvx, dvy, dvz): ok[q] = 1 when the pair is in LoS now, or
 // its intrusion interval meets [0, lookahead]. The one decision of both detectors and
@@ -76,50 +139,18 @@ void accept_batch(double* const (&rel)[6], std::uint32_t n, const SeparationSpec
 #if defined(__SSE2__)
   if (n % 2 != 0)
     for (int c = 0; c < 6; ++c) rel[c][n] = rel[c][n - 1];
-  const __m128d zero = _mm_setzero_pd(), one = _mm_set1_pd(1.0);
-  const __m128d sign = _mm_set1_pd(-0.0);
-  const __m128d inf = _mm_set1_pd(kInf), minus_inf = _mm_set1_pd(-kInf);
-  const __m128d rpz2 = _mm_set1_pd(sep.rpz_m * sep.rpz_m);
-  const __m128d hpz = _mm_set1_pd(sep.hpz_m), minus_hpz = _mm_set1_pd(-sep.hpz_m);
-  const __m128d horizon = _mm_set1_pd(sep.lookahead_s);
-  const auto blend = [](__m128d m, __m128d yes, __m128d no) {
-    return _mm_or_pd(_mm_and_pd(m, yes), _mm_andnot_pd(m, no));
-  };
+  const Sse2Consts k(sep);
   for (std::uint32_t q = 0; q < n; q += 2) {
-    const __m128d dx = _mm_loadu_pd(rel[0] + q), dy = _mm_loadu_pd(rel[1] + q);
-    const __m128d dz = _mm_loadu_pd(rel[2] + q), dvx = _mm_loadu_pd(rel[3] + q);
-    const __m128d dvy = _mm_loadu_pd(rel[4] + q), dvz = _mm_loadu_pd(rel[5] + q);
-    const __m128d h2 = _mm_add_pd(_mm_mul_pd(dx, dx), _mm_mul_pd(dy, dy));
-    const __m128d dist_v = _mm_andnot_pd(sign, dz);
-    const __m128d in_h = _mm_cmplt_pd(h2, rpz2), in_v = _mm_cmplt_pd(dist_v, hpz);
-    // Horizontal: a t^2 + 2 b t + c < 0.
-    const __m128d a = _mm_add_pd(_mm_mul_pd(dvx, dvx), _mm_mul_pd(dvy, dvy));
-    const __m128d b = _mm_add_pd(_mm_mul_pd(dx, dvx), _mm_mul_pd(dy, dvy));
-    const __m128d c = _mm_sub_pd(h2, rpz2);
-    const __m128d disc = _mm_sub_pd(_mm_mul_pd(b, b), _mm_mul_pd(a, c));
-    const __m128d moving_h = _mm_cmpgt_pd(a, zero);
-    const __m128d sq = _mm_sqrt_pd(_mm_max_pd(disc, zero));
-    const __m128d a_safe = blend(moving_h, a, one);
-    const __m128d minus_b = _mm_xor_pd(b, sign);
-    const __m128d h_in = blend(moving_h, _mm_div_pd(_mm_sub_pd(minus_b, sq), a_safe), minus_inf);
-    const __m128d h_out = blend(moving_h, _mm_div_pd(_mm_add_pd(minus_b, sq), a_safe), inf);
-    const __m128d h_ok = blend(moving_h, _mm_cmpgt_pd(disc, zero), _mm_cmplt_pd(c, zero));
-    // Vertical: |dz + dvz t| < hpz.
-    const __m128d moving_v = _mm_cmpneq_pd(dvz, zero);
-    const __m128d dvz_safe = blend(moving_v, dvz, one);
-    const __m128d t1 = _mm_div_pd(_mm_sub_pd(minus_hpz, dz), dvz_safe);
-    const __m128d t2 = _mm_div_pd(_mm_sub_pd(hpz, dz), dvz_safe);
-    const __m128d v_in = blend(moving_v, _mm_min_pd(t1, t2), minus_inf);
-    const __m128d v_out = blend(moving_v, _mm_max_pd(t1, t2), inf);
-    const __m128d v_ok = _mm_or_pd(moving_v, in_v);
-    const __m128d t_in = _mm_max_pd(h_in, v_in), t_out = _mm_min_pd(h_out, v_out);
+    const Intrusion2 r =
+        intrusion2(_mm_loadu_pd(rel[0] + q), _mm_loadu_pd(rel[1] + q), _mm_loadu_pd(rel[2] + q),
+                   _mm_loadu_pd(rel[3] + q), _mm_loadu_pd(rel[4] + q), _mm_loadu_pd(rel[5] + q), k);
     // Outside the horizontal zone and not closing: both roots <= 0 (its own term, so the decision
     // never rests on the roots' rounding there).
-    const __m128d closing = _mm_or_pd(in_h, _mm_cmpnge_pd(b, zero));
-    const __m128d future = _mm_and_pd(
-        _mm_and_pd(_mm_and_pd(h_ok, v_ok), _mm_and_pd(closing, _mm_cmplt_pd(t_in, t_out))),
-        _mm_and_pd(_mm_cmplt_pd(t_in, horizon), _mm_cmpgt_pd(t_out, zero)));
-    const int bits = _mm_movemask_pd(_mm_or_pd(_mm_and_pd(in_h, in_v), future));
+    const __m128d closing = _mm_or_pd(r.in_h, _mm_cmpnge_pd(_mm_xor_pd(r.minus_b, k.sign), k.zero));
+    const __m128d future =
+        _mm_and_pd(_mm_and_pd(r.ok, closing),
+                   _mm_and_pd(_mm_cmplt_pd(r.t_in, k.horizon), _mm_cmpgt_pd(r.t_out, k.zero)));
+    const int bits = _mm_movemask_pd(_mm_or_pd(_mm_and_pd(r.in_h, r.in_v), future));
     ok[q] = static_cast<std::uint32_t>(bits & 1);
     if (q + 1 < n) ok[q + 1] = static_cast<std::uint32_t>(bits >> 1);
   }
@@ -188,50 +219,19 @@ void geometry_batch(double* const (&rel)[6], std::uint32_t n, const SeparationSp
 #if defined(__SSE2__)
   if (n % 2 != 0)
     for (int c = 0; c < 6; ++c) rel[c][n] = rel[c][n - 1];
-  const __m128d zero = _mm_setzero_pd(), one = _mm_set1_pd(1.0);
-  const __m128d sign = _mm_set1_pd(-0.0);
-  const __m128d inf = _mm_set1_pd(kInf), minus_inf = _mm_set1_pd(-kInf);
-  const __m128d rpz2 = _mm_set1_pd(sep.rpz_m * sep.rpz_m);
-  const __m128d hpz = _mm_set1_pd(sep.hpz_m), minus_hpz = _mm_set1_pd(-sep.hpz_m);
-  const __m128d horizon = _mm_set1_pd(sep.lookahead_s);
-  const auto blend = [](__m128d m, __m128d yes, __m128d no) {
-    return _mm_or_pd(_mm_and_pd(m, yes), _mm_andnot_pd(m, no));
-  };
+  const Sse2Consts k(sep);
   for (std::uint32_t q = 0; q < n; q += 2) {
     const __m128d dx = _mm_loadu_pd(rel[0] + q), dy = _mm_loadu_pd(rel[1] + q);
-    const __m128d dz = _mm_loadu_pd(rel[2] + q), dvx = _mm_loadu_pd(rel[3] + q);
-    const __m128d dvy = _mm_loadu_pd(rel[4] + q), dvz = _mm_loadu_pd(rel[5] + q);
-    const __m128d h2 = _mm_add_pd(_mm_mul_pd(dx, dx), _mm_mul_pd(dy, dy));
-    const __m128d dist_v = _mm_andnot_pd(sign, dz);
-    const __m128d in_v = _mm_cmplt_pd(dist_v, hpz);
-    const int los = _mm_movemask_pd(_mm_and_pd(_mm_cmplt_pd(h2, rpz2), in_v));
-    const __m128d dist_h = _mm_sqrt_pd(h2);
-    // intrusion_core(), its early returns folded into `core`.
-    const __m128d a = _mm_add_pd(_mm_mul_pd(dvx, dvx), _mm_mul_pd(dvy, dvy));
-    const __m128d b = _mm_add_pd(_mm_mul_pd(dx, dvx), _mm_mul_pd(dy, dvy));
-    const __m128d c = _mm_sub_pd(h2, rpz2);
-    const __m128d disc = _mm_sub_pd(_mm_mul_pd(b, b), _mm_mul_pd(a, c));
-    const __m128d moving_h = _mm_cmpgt_pd(a, zero);
-    const __m128d sq = _mm_sqrt_pd(_mm_max_pd(disc, zero));
-    const __m128d a_safe = blend(moving_h, a, one);
-    const __m128d minus_b = _mm_xor_pd(b, sign);
-    const __m128d h_in = blend(moving_h, _mm_div_pd(_mm_sub_pd(minus_b, sq), a_safe), minus_inf);
-    const __m128d h_out = blend(moving_h, _mm_div_pd(_mm_add_pd(minus_b, sq), a_safe), inf);
-    const __m128d h_ok = blend(moving_h, _mm_cmpgt_pd(disc, zero), _mm_cmplt_pd(c, zero));
-    const __m128d moving_v = _mm_cmpneq_pd(dvz, zero);
-    const __m128d dvz_safe = blend(moving_v, dvz, one);
-    const __m128d t1 = _mm_div_pd(_mm_sub_pd(minus_hpz, dz), dvz_safe);
-    const __m128d t2 = _mm_div_pd(_mm_sub_pd(hpz, dz), dvz_safe);
-    const __m128d v_in = blend(moving_v, _mm_min_pd(t2, t1), minus_inf);  // std::min(t1, t2)
-    const __m128d v_out = blend(moving_v, _mm_max_pd(t2, t1), inf);       // std::max(t1, t2)
-    const __m128d t_in = _mm_max_pd(v_in, h_in), t_out = _mm_min_pd(v_out, h_out);
-    const __m128d core =
-        _mm_and_pd(_mm_and_pd(h_ok, _mm_or_pd(moving_v, in_v)), _mm_cmplt_pd(t_in, t_out));
+    const __m128d dvx = _mm_loadu_pd(rel[3] + q), dvy = _mm_loadu_pd(rel[4] + q);
+    const Intrusion2 r =
+        intrusion2(dx, dy, _mm_loadu_pd(rel[2] + q), dvx, dvy, _mm_loadu_pd(rel[5] + q), k);
+    const int los = _mm_movemask_pd(_mm_and_pd(r.in_h, r.in_v));
+    const __m128d dist_h = _mm_sqrt_pd(r.h2);
     // Not an intrusion by the quadratic (LoS by the direct test at the boundary): 0, 0.
-    const __m128d g_in = _mm_and_pd(core, t_in), g_out = _mm_and_pd(core, t_out);
+    const __m128d g_in = _mm_and_pd(r.ok, r.t_in), g_out = _mm_and_pd(r.ok, r.t_out);
     // std::clamp(-b / a, 0, lookahead) = min(lookahead, max(0, x)) in this operand order.
-    const __m128d tcpa =
-        _mm_and_pd(moving_h, _mm_min_pd(horizon, _mm_max_pd(zero, _mm_div_pd(minus_b, a_safe))));
+    const __m128d tcpa = _mm_and_pd(
+        r.moving_h, _mm_min_pd(k.horizon, _mm_max_pd(k.zero, _mm_div_pd(r.minus_b, r.a_safe))));
     const __m128d cx = _mm_add_pd(dx, _mm_mul_pd(dvx, tcpa));
     const __m128d cy = _mm_add_pd(dy, _mm_mul_pd(dvy, tcpa));
     const __m128d dcpa = _mm_sqrt_pd(_mm_add_pd(_mm_mul_pd(cx, cx), _mm_mul_pd(cy, cy)));
@@ -241,7 +241,7 @@ void geometry_batch(double* const (&rel)[6], std::uint32_t n, const SeparationSp
     _mm_storel_pd(&g0.tcpa_s, tcpa);
     _mm_storel_pd(&g0.dcpa_m, dcpa);
     _mm_storel_pd(&g0.dist_h_m, dist_h);
-    _mm_storel_pd(&g0.dist_v_m, dist_v);
+    _mm_storel_pd(&g0.dist_v_m, r.dist_v);
     g0.los = (los & 1) != 0;
     if (q + 1 < n) {
       PairGeometry& g1 = out[q + 1].geo;
@@ -250,7 +250,7 @@ void geometry_batch(double* const (&rel)[6], std::uint32_t n, const SeparationSp
       _mm_storeh_pd(&g1.tcpa_s, tcpa);
       _mm_storeh_pd(&g1.dcpa_m, dcpa);
       _mm_storeh_pd(&g1.dist_h_m, dist_h);
-      _mm_storeh_pd(&g1.dist_v_m, dist_v);
+      _mm_storeh_pd(&g1.dist_v_m, r.dist_v);
       g1.los = (los & 2) != 0;
     }
   }
