@@ -261,6 +261,21 @@ void geometry_batch(double* const (&rel)[6], std::uint32_t n, const SeparationSp
 #endif
 }
 
+// Column q of a batch's relative-state rows: slot b relative to slot a of the view.
+inline void put_relative(double* const (&rel)[6], std::uint32_t q, const TrafficView& t,
+                         std::size_t a, std::size_t b) {
+  const Eigen::Vector3d& pa = t.pos_m[a];
+  const Eigen::Vector3d& pb = t.pos_m[b];
+  const Eigen::Vector3d& va = t.vel_mps[a];
+  const Eigen::Vector3d& vb = t.vel_mps[b];
+  rel[0][q] = pb.x() - pa.x();
+  rel[1][q] = pb.y() - pa.y();
+  rel[2][q] = pb.z() - pa.z();
+  rel[3][q] = vb.x() - va.x();
+  rel[4][q] = vb.y() - va.y();
+  rel[5][q] = vb.z() - va.z();
+}
+
 // The conflict record of the pair (a, b) of a view, lower slot first.
 inline Conflict make_conflict(const TrafficView& t, std::uint32_t a, std::uint32_t b,
                               const SeparationSpec& sep) {
@@ -316,8 +331,6 @@ std::span<const Conflict> BruteForceConflictDetector::detect(const TrafficView& 
   const std::size_t n = t.size();
   for (std::size_t i = 0; i < n; ++i) {
     if (!slot_active(t, i)) continue;
-    const Eigen::Vector3d& pa = t.pos_m[i];
-    const Eigen::Vector3d& va = t.vel_mps[i];
     std::uint32_t count = 0;
     const auto flush = [&] {
       accept_batch(rel, count, sep_, accepted_.data());
@@ -328,14 +341,7 @@ std::span<const Conflict> BruteForceConflictDetector::detect(const TrafficView& 
     };
     for (std::size_t j = i + 1; j < n; ++j) {
       if (!slot_active(t, j)) continue;
-      const Eigen::Vector3d& pb = t.pos_m[j];
-      const Eigen::Vector3d& vb = t.vel_mps[j];
-      rel[0][count] = pb.x() - pa.x();
-      rel[1][count] = pb.y() - pa.y();
-      rel[2][count] = pb.z() - pa.z();
-      rel[3][count] = vb.x() - va.x();
-      rel[4][count] = vb.y() - va.y();
-      rel[5][count] = vb.z() - va.z();
+      put_relative(rel, count, t, i, j);
       other_[count] = static_cast<std::uint32_t>(j);
       if (++count == kRows) flush();
     }
@@ -909,18 +915,7 @@ std::span<const Conflict> GridConflictDetector::detect(const TrafficView& t) {
           // From the view in slot order: slot_a runs are sequential, only slot_b jumps.
           for (std::uint32_t q = 0; q < cnt; ++q) {
             const std::uint64_t key = keys[q0 + q];
-            const auto sa = static_cast<std::uint32_t>(key >> 32);
-            const auto sb = static_cast<std::uint32_t>(key);
-            const Eigen::Vector3d& pa = t.pos_m[sa];
-            const Eigen::Vector3d& pb = t.pos_m[sb];
-            const Eigen::Vector3d& va = t.vel_mps[sa];
-            const Eigen::Vector3d& vb = t.vel_mps[sb];
-            rel[0][q] = pb.x() - pa.x();
-            rel[1][q] = pb.y() - pa.y();
-            rel[2][q] = pb.z() - pa.z();
-            rel[3][q] = vb.x() - va.x();
-            rel[4][q] = vb.y() - va.y();
-            rel[5][q] = vb.z() - va.z();
+            put_relative(rel, q, t, key >> 32, static_cast<std::uint32_t>(key));
           }
           Conflict* __restrict dst = out_.data() + q0;
           geometry_batch(rel, cnt, sep_, dst);
