@@ -88,6 +88,12 @@ struct Sse2Consts {
         minus_hpz(_mm_set1_pd(-sep.hpz_m)),
         horizon(_mm_set1_pd(sep.lookahead_s)) {}
 };
+// An odd batch gets a copy of its last pair in column n (the rows have room), so the last
+// two-pair step reads defined values.
+inline void pad_odd_batch(double* const (&rel)[6], std::uint32_t n) {
+  if (n % 2 != 0)
+    for (int c = 0; c < 6; ++c) rel[c][n] = rel[c][n - 1];
+}
 inline __m128d blend2(__m128d m, __m128d yes, __m128d no) {
   return _mm_or_pd(_mm_and_pd(m, yes), _mm_andnot_pd(m, no));
 }
@@ -137,8 +143,7 @@ void accept_batch(double* const (&rel)[6], std::uint32_t n, const SeparationSpec
                   std::uint32_t* __restrict ok) {
   if (n == 0) return;
 #if defined(__SSE2__)
-  if (n % 2 != 0)
-    for (int c = 0; c < 6; ++c) rel[c][n] = rel[c][n - 1];
+  pad_odd_batch(rel, n);
   const Sse2Consts k(sep);
   for (std::uint32_t q = 0; q < n; q += 2) {
     const Intrusion2 r =
@@ -217,8 +222,7 @@ void geometry_batch(double* const (&rel)[6], std::uint32_t n, const SeparationSp
                     Conflict* __restrict out) {
   if (n == 0) return;
 #if defined(__SSE2__)
-  if (n % 2 != 0)
-    for (int c = 0; c < 6; ++c) rel[c][n] = rel[c][n - 1];
+  pad_odd_batch(rel, n);
   const Sse2Consts k(sep);
   for (std::uint32_t q = 0; q < n; q += 2) {
     const __m128d dx = _mm_loadu_pd(rel[0] + q), dy = _mm_loadu_pd(rel[1] + q);
@@ -235,23 +239,22 @@ void geometry_batch(double* const (&rel)[6], std::uint32_t n, const SeparationSp
     const __m128d cx = _mm_add_pd(dx, _mm_mul_pd(dvx, tcpa));
     const __m128d cy = _mm_add_pd(dy, _mm_mul_pd(dvy, tcpa));
     const __m128d dcpa = _mm_sqrt_pd(_mm_add_pd(_mm_mul_pd(cx, cx), _mm_mul_pd(cy, cy)));
-    PairGeometry& g0 = out[q].geo;
-    _mm_storel_pd(&g0.t_in_s, g_in);
-    _mm_storel_pd(&g0.t_out_s, g_out);
-    _mm_storel_pd(&g0.tcpa_s, tcpa);
-    _mm_storel_pd(&g0.dcpa_m, dcpa);
-    _mm_storel_pd(&g0.dist_h_m, dist_h);
-    _mm_storel_pd(&g0.dist_v_m, r.dist_v);
-    g0.los = (los & 1) != 0;
-    if (q + 1 < n) {
-      PairGeometry& g1 = out[q + 1].geo;
-      _mm_storeh_pd(&g1.t_in_s, g_in);
-      _mm_storeh_pd(&g1.t_out_s, g_out);
-      _mm_storeh_pd(&g1.tcpa_s, tcpa);
-      _mm_storeh_pd(&g1.dcpa_m, dcpa);
-      _mm_storeh_pd(&g1.dist_h_m, dist_h);
-      _mm_storeh_pd(&g1.dist_v_m, r.dist_v);
-      g1.los = (los & 2) != 0;
+    alignas(16) double lane[6][2];
+    _mm_store_pd(lane[0], g_in);
+    _mm_store_pd(lane[1], g_out);
+    _mm_store_pd(lane[2], tcpa);
+    _mm_store_pd(lane[3], dcpa);
+    _mm_store_pd(lane[4], dist_h);
+    _mm_store_pd(lane[5], r.dist_v);
+    for (std::uint32_t l = 0; l < 2 && q + l < n; ++l) {
+      PairGeometry& g = out[q + l].geo;
+      g.t_in_s = lane[0][l];
+      g.t_out_s = lane[1][l];
+      g.tcpa_s = lane[2][l];
+      g.dcpa_m = lane[3][l];
+      g.dist_h_m = lane[4][l];
+      g.dist_v_m = lane[5][l];
+      g.los = ((los >> l) & 1) != 0;
     }
   }
 #else
