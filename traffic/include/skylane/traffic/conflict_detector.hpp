@@ -101,12 +101,14 @@ class BruteForceConflictDetector {
 // each entry records the axes on which its box starts in an earlier cell, and only entries with
 // no such axis in common are paired). Every entry carries its UAV's boxes of
 // the earlier slices too, so the box tests (this slice overlaps, no earlier slice does) are one
-// vectorised pass over a group's struct-of-arrays. The pairs the exact narrow phase accepts are
-// kept as (slot_a, slot_b) keys, sorted, and only then written out with their geometry, so the
-// output is in (slot_a, slot_b) order whatever the thread count. With threads > 1 the slice
-// grids are built in parallel, the (slice, cell) scans are split into contiguous runs of about
-// equal cost, and the output is written in contiguous shares. Buffers only grow: no allocation
-// once warmed up.
+// vectorised pass over a group's struct-of-arrays (8 lanes with AVX2, chosen at run time). The
+// pairs the exact narrow phase accepts are kept as (slot_a, slot_b) keys, sorted (LSD counting
+// sort), and only then written out with their geometry (branch-free batches), so the output is
+// in (slot_a, slot_b) order whatever the thread count. With threads > 1 the slice boxes and
+// grids are built in parallel, the (slice, cell-row) scans are cut into runs of about equal
+// estimated cost that the workers take in turn (the sorted unique keys make the output
+// independent of who scanned what), and the output is written in contiguous shares. Buffers only
+// grow: no allocation once warmed up.
 class GridConflictDetector {
  public:
   explicit GridConflictDetector(SeparationSpec sep, GridOptions opt = {});
