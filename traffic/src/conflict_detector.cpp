@@ -2,12 +2,16 @@
 
 #include <algorithm>
 #include <array>
+#include <atomic>
 #include <cmath>
 #include <cstdlib>
 #include <limits>
 
 #if defined(__SSE2__)
 #include <emmintrin.h>
+#endif
+#if defined(__x86_64__) && defined(__GNUC__)
+#include <immintrin.h>
 #endif
 
 namespace skylane::traffic {
@@ -59,6 +63,75 @@ inline bool intrusion_core(double dx, double dy, double dz, double dvx, double d
   return t_in_s < t_out_s;
 }
 
+#if defined(__SSE2__)
+// intrusion_core() for two pairs at once, branch-free: the same operations in the same order
+// (so the same roundings), with the operands of min and max placed so that ties and signed
+// zeros resolve as std::min and std::max do (std::max(a, b) is _mm_max_pd(b, a)). The one SSE2
+// kernel behind the decision (accept_batch) and the geometry (geometry_batch).
+struct Intrusion2 {
+  __m128d h2, dist_v, in_h, in_v;     // horizontal distance squared, |dz|, inside now (masks)
+  __m128d minus_b, a_safe, moving_h;  // -b, a (1 where a = 0), a > 0 (mask)
+  __m128d ok;                         // intrusion_core() would return true (mask)
+  __m128d h_ok_v_ok;                  // both axes admit an intrusion (mask)
+  __m128d t_in, t_out;                // its interval (meaningful where ok)
+};
+struct Sse2Consts {
+  __m128d zero, one, sign, inf, minus_inf, rpz2, hpz, minus_hpz, horizon;
+  explicit Sse2Consts(const SeparationSpec& sep)
+      : zero(_mm_setzero_pd()),
+        one(_mm_set1_pd(1.0)),
+        sign(_mm_set1_pd(-0.0)),
+        inf(_mm_set1_pd(kInf)),
+        minus_inf(_mm_set1_pd(-kInf)),
+        rpz2(_mm_set1_pd(sep.rpz_m * sep.rpz_m)),
+        hpz(_mm_set1_pd(sep.hpz_m)),
+        minus_hpz(_mm_set1_pd(-sep.hpz_m)),
+        horizon(_mm_set1_pd(sep.lookahead_s)) {}
+};
+// An odd batch gets a copy of its last pair in column n (the rows have room), so the last
+// two-pair step reads defined values.
+inline void pad_odd_batch(double* const (&rel)[6], std::uint32_t n) {
+  if (n % 2 != 0)
+    for (int c = 0; c < 6; ++c) rel[c][n] = rel[c][n - 1];
+}
+inline __m128d blend2(__m128d m, __m128d yes, __m128d no) {
+  return _mm_or_pd(_mm_and_pd(m, yes), _mm_andnot_pd(m, no));
+}
+inline Intrusion2 intrusion2(__m128d dx, __m128d dy, __m128d dz, __m128d dvx, __m128d dvy,
+                             __m128d dvz, const Sse2Consts& k) {
+  Intrusion2 r;
+  r.h2 = _mm_add_pd(_mm_mul_pd(dx, dx), _mm_mul_pd(dy, dy));
+  r.dist_v = _mm_andnot_pd(k.sign, dz);
+  r.in_h = _mm_cmplt_pd(r.h2, k.rpz2);
+  r.in_v = _mm_cmplt_pd(r.dist_v, k.hpz);
+  // Horizontal: a t^2 + 2 b t + c < 0.
+  const __m128d a = _mm_add_pd(_mm_mul_pd(dvx, dvx), _mm_mul_pd(dvy, dvy));
+  const __m128d b = _mm_add_pd(_mm_mul_pd(dx, dvx), _mm_mul_pd(dy, dvy));
+  const __m128d c = _mm_sub_pd(r.h2, k.rpz2);
+  const __m128d disc = _mm_sub_pd(_mm_mul_pd(b, b), _mm_mul_pd(a, c));
+  r.moving_h = _mm_cmpgt_pd(a, k.zero);
+  const __m128d sq = _mm_sqrt_pd(_mm_max_pd(disc, k.zero));
+  r.a_safe = blend2(r.moving_h, a, k.one);
+  r.minus_b = _mm_xor_pd(b, k.sign);
+  const __m128d h_in =
+      blend2(r.moving_h, _mm_div_pd(_mm_sub_pd(r.minus_b, sq), r.a_safe), k.minus_inf);
+  const __m128d h_out = blend2(r.moving_h, _mm_div_pd(_mm_add_pd(r.minus_b, sq), r.a_safe), k.inf);
+  const __m128d h_ok = blend2(r.moving_h, _mm_cmpgt_pd(disc, k.zero), _mm_cmplt_pd(c, k.zero));
+  // Vertical: |dz + dvz t| < hpz.
+  const __m128d moving_v = _mm_cmpneq_pd(dvz, k.zero);
+  const __m128d dvz_safe = blend2(moving_v, dvz, k.one);
+  const __m128d t1 = _mm_div_pd(_mm_sub_pd(k.minus_hpz, dz), dvz_safe);
+  const __m128d t2 = _mm_div_pd(_mm_sub_pd(k.hpz, dz), dvz_safe);
+  const __m128d v_in = blend2(moving_v, _mm_min_pd(t2, t1), k.minus_inf);  // std::min(t1, t2)
+  const __m128d v_out = blend2(moving_v, _mm_max_pd(t2, t1), k.inf);       // std::max(t1, t2)
+  r.h_ok_v_ok = _mm_and_pd(h_ok, _mm_or_pd(moving_v, r.in_v));
+  r.t_in = _mm_max_pd(v_in, h_in);     // std::max(h_in, v_in)
+  r.t_out = _mm_min_pd(v_out, h_out);  // std::min(h_out, v_out)
+  r.ok = _mm_and_pd(r.h_ok_v_ok, _mm_cmplt_pd(r.t_in, r.t_out));
+  return r;
+}
+#endif
+
 // The narrow-phase decision on relative states (d = pos_b - pos_a, dv = vel_b - vel_a; row c of
 // pair q at rel[c][q], rows dx, dy, dz, dvx, dvy, dvz): ok[q] = 1 when the pair is in LoS now, or
 // its intrusion interval meets [0, lookahead]. The one decision of both detectors and
@@ -70,52 +143,19 @@ void accept_batch(double* const (&rel)[6], std::uint32_t n, const SeparationSpec
                   std::uint32_t* __restrict ok) {
   if (n == 0) return;
 #if defined(__SSE2__)
-  if (n % 2 != 0)
-    for (int c = 0; c < 6; ++c) rel[c][n] = rel[c][n - 1];
-  const __m128d zero = _mm_setzero_pd(), one = _mm_set1_pd(1.0);
-  const __m128d sign = _mm_set1_pd(-0.0);
-  const __m128d inf = _mm_set1_pd(kInf), minus_inf = _mm_set1_pd(-kInf);
-  const __m128d rpz2 = _mm_set1_pd(sep.rpz_m * sep.rpz_m);
-  const __m128d hpz = _mm_set1_pd(sep.hpz_m), minus_hpz = _mm_set1_pd(-sep.hpz_m);
-  const __m128d horizon = _mm_set1_pd(sep.lookahead_s);
-  const auto blend = [](__m128d m, __m128d yes, __m128d no) {
-    return _mm_or_pd(_mm_and_pd(m, yes), _mm_andnot_pd(m, no));
-  };
+  pad_odd_batch(rel, n);
+  const Sse2Consts k(sep);
   for (std::uint32_t q = 0; q < n; q += 2) {
-    const __m128d dx = _mm_loadu_pd(rel[0] + q), dy = _mm_loadu_pd(rel[1] + q);
-    const __m128d dz = _mm_loadu_pd(rel[2] + q), dvx = _mm_loadu_pd(rel[3] + q);
-    const __m128d dvy = _mm_loadu_pd(rel[4] + q), dvz = _mm_loadu_pd(rel[5] + q);
-    const __m128d h2 = _mm_add_pd(_mm_mul_pd(dx, dx), _mm_mul_pd(dy, dy));
-    const __m128d dist_v = _mm_andnot_pd(sign, dz);
-    const __m128d in_h = _mm_cmplt_pd(h2, rpz2), in_v = _mm_cmplt_pd(dist_v, hpz);
-    // Horizontal: a t^2 + 2 b t + c < 0.
-    const __m128d a = _mm_add_pd(_mm_mul_pd(dvx, dvx), _mm_mul_pd(dvy, dvy));
-    const __m128d b = _mm_add_pd(_mm_mul_pd(dx, dvx), _mm_mul_pd(dy, dvy));
-    const __m128d c = _mm_sub_pd(h2, rpz2);
-    const __m128d disc = _mm_sub_pd(_mm_mul_pd(b, b), _mm_mul_pd(a, c));
-    const __m128d moving_h = _mm_cmpgt_pd(a, zero);
-    const __m128d sq = _mm_sqrt_pd(_mm_max_pd(disc, zero));
-    const __m128d a_safe = blend(moving_h, a, one);
-    const __m128d minus_b = _mm_xor_pd(b, sign);
-    const __m128d h_in = blend(moving_h, _mm_div_pd(_mm_sub_pd(minus_b, sq), a_safe), minus_inf);
-    const __m128d h_out = blend(moving_h, _mm_div_pd(_mm_add_pd(minus_b, sq), a_safe), inf);
-    const __m128d h_ok = blend(moving_h, _mm_cmpgt_pd(disc, zero), _mm_cmplt_pd(c, zero));
-    // Vertical: |dz + dvz t| < hpz.
-    const __m128d moving_v = _mm_cmpneq_pd(dvz, zero);
-    const __m128d dvz_safe = blend(moving_v, dvz, one);
-    const __m128d t1 = _mm_div_pd(_mm_sub_pd(minus_hpz, dz), dvz_safe);
-    const __m128d t2 = _mm_div_pd(_mm_sub_pd(hpz, dz), dvz_safe);
-    const __m128d v_in = blend(moving_v, _mm_min_pd(t1, t2), minus_inf);
-    const __m128d v_out = blend(moving_v, _mm_max_pd(t1, t2), inf);
-    const __m128d v_ok = _mm_or_pd(moving_v, in_v);
-    const __m128d t_in = _mm_max_pd(h_in, v_in), t_out = _mm_min_pd(h_out, v_out);
+    const Intrusion2 r =
+        intrusion2(_mm_loadu_pd(rel[0] + q), _mm_loadu_pd(rel[1] + q), _mm_loadu_pd(rel[2] + q),
+                   _mm_loadu_pd(rel[3] + q), _mm_loadu_pd(rel[4] + q), _mm_loadu_pd(rel[5] + q), k);
     // Outside the horizontal zone and not closing: both roots <= 0 (its own term, so the decision
     // never rests on the roots' rounding there).
-    const __m128d closing = _mm_or_pd(in_h, _mm_cmpnge_pd(b, zero));
-    const __m128d future = _mm_and_pd(
-        _mm_and_pd(_mm_and_pd(h_ok, v_ok), _mm_and_pd(closing, _mm_cmplt_pd(t_in, t_out))),
-        _mm_and_pd(_mm_cmplt_pd(t_in, horizon), _mm_cmpgt_pd(t_out, zero)));
-    const int bits = _mm_movemask_pd(_mm_or_pd(_mm_and_pd(in_h, in_v), future));
+    const __m128d closing = _mm_or_pd(r.in_h, _mm_cmpnge_pd(_mm_xor_pd(r.minus_b, k.sign), k.zero));
+    const __m128d future =
+        _mm_and_pd(_mm_and_pd(r.ok, closing),
+                   _mm_and_pd(_mm_cmplt_pd(r.t_in, k.horizon), _mm_cmpgt_pd(r.t_out, k.zero)));
+    const int bits = _mm_movemask_pd(_mm_or_pd(_mm_and_pd(r.in_h, r.in_v), future));
     ok[q] = static_cast<std::uint32_t>(bits & 1);
     if (q + 1 < n) ok[q + 1] = static_cast<std::uint32_t>(bits >> 1);
   }
@@ -173,6 +213,72 @@ inline void pair_geometry(double dx, double dy, double dz, double dvx, double dv
   g.dcpa_m = std::sqrt(cx * cx + cy * cy);
 }
 
+// pair_geometry() over a batch of accepted pairs (rows as in accept_batch(), room for n + 1),
+// written into out[q].geo. Branch-free with SSE2, two pairs per instruction: the same operations
+// in the same order as pair_geometry() (no FMA: -ffp-contract=off), with the operands of min and
+// max placed so that ties and signed zeros resolve as std::min, std::max and std::clamp do
+// (std::max(a, b) is _mm_max_pd(b, a)), so every field is bit-identical to the scalar path.
+void geometry_batch(double* const (&rel)[6], std::uint32_t n, const SeparationSpec& sep,
+                    Conflict* __restrict out) {
+  if (n == 0) return;
+#if defined(__SSE2__)
+  pad_odd_batch(rel, n);
+  const Sse2Consts k(sep);
+  for (std::uint32_t q = 0; q < n; q += 2) {
+    const __m128d dx = _mm_loadu_pd(rel[0] + q), dy = _mm_loadu_pd(rel[1] + q);
+    const __m128d dvx = _mm_loadu_pd(rel[3] + q), dvy = _mm_loadu_pd(rel[4] + q);
+    const Intrusion2 r =
+        intrusion2(dx, dy, _mm_loadu_pd(rel[2] + q), dvx, dvy, _mm_loadu_pd(rel[5] + q), k);
+    const int los = _mm_movemask_pd(_mm_and_pd(r.in_h, r.in_v));
+    const __m128d dist_h = _mm_sqrt_pd(r.h2);
+    // Not an intrusion by the quadratic (LoS by the direct test at the boundary): 0, 0.
+    const __m128d g_in = _mm_and_pd(r.ok, r.t_in), g_out = _mm_and_pd(r.ok, r.t_out);
+    // std::clamp(-b / a, 0, lookahead) = min(lookahead, max(0, x)) in this operand order.
+    const __m128d tcpa = _mm_and_pd(
+        r.moving_h, _mm_min_pd(k.horizon, _mm_max_pd(k.zero, _mm_div_pd(r.minus_b, r.a_safe))));
+    const __m128d cx = _mm_add_pd(dx, _mm_mul_pd(dvx, tcpa));
+    const __m128d cy = _mm_add_pd(dy, _mm_mul_pd(dvy, tcpa));
+    const __m128d dcpa = _mm_sqrt_pd(_mm_add_pd(_mm_mul_pd(cx, cx), _mm_mul_pd(cy, cy)));
+    alignas(16) double lane[6][2];
+    _mm_store_pd(lane[0], g_in);
+    _mm_store_pd(lane[1], g_out);
+    _mm_store_pd(lane[2], tcpa);
+    _mm_store_pd(lane[3], dcpa);
+    _mm_store_pd(lane[4], dist_h);
+    _mm_store_pd(lane[5], r.dist_v);
+    for (std::uint32_t l = 0; l < 2 && q + l < n; ++l) {
+      PairGeometry& g = out[q + l].geo;
+      g.t_in_s = lane[0][l];
+      g.t_out_s = lane[1][l];
+      g.tcpa_s = lane[2][l];
+      g.dcpa_m = lane[3][l];
+      g.dist_h_m = lane[4][l];
+      g.dist_v_m = lane[5][l];
+      g.los = ((los >> l) & 1) != 0;
+    }
+  }
+#else
+  for (std::uint32_t q = 0; q < n; ++q)
+    pair_geometry(rel[0][q], rel[1][q], rel[2][q], rel[3][q], rel[4][q], rel[5][q], sep,
+                  out[q].geo);
+#endif
+}
+
+// Column q of a batch's relative-state rows: slot b relative to slot a of the view.
+inline void put_relative(double* const (&rel)[6], std::uint32_t q, const TrafficView& t,
+                         std::size_t a, std::size_t b) {
+  const Eigen::Vector3d& pa = t.pos_m[a];
+  const Eigen::Vector3d& pb = t.pos_m[b];
+  const Eigen::Vector3d& va = t.vel_mps[a];
+  const Eigen::Vector3d& vb = t.vel_mps[b];
+  rel[0][q] = pb.x() - pa.x();
+  rel[1][q] = pb.y() - pa.y();
+  rel[2][q] = pb.z() - pa.z();
+  rel[3][q] = vb.x() - va.x();
+  rel[4][q] = vb.y() - va.y();
+  rel[5][q] = vb.z() - va.z();
+}
+
 // The conflict record of the pair (a, b) of a view, lower slot first.
 inline Conflict make_conflict(const TrafficView& t, std::uint32_t a, std::uint32_t b,
                               const SeparationSpec& sep) {
@@ -228,8 +334,6 @@ std::span<const Conflict> BruteForceConflictDetector::detect(const TrafficView& 
   const std::size_t n = t.size();
   for (std::size_t i = 0; i < n; ++i) {
     if (!slot_active(t, i)) continue;
-    const Eigen::Vector3d& pa = t.pos_m[i];
-    const Eigen::Vector3d& va = t.vel_mps[i];
     std::uint32_t count = 0;
     const auto flush = [&] {
       accept_batch(rel, count, sep_, accepted_.data());
@@ -240,14 +344,7 @@ std::span<const Conflict> BruteForceConflictDetector::detect(const TrafficView& 
     };
     for (std::size_t j = i + 1; j < n; ++j) {
       if (!slot_active(t, j)) continue;
-      const Eigen::Vector3d& pb = t.pos_m[j];
-      const Eigen::Vector3d& vb = t.vel_mps[j];
-      rel[0][count] = pb.x() - pa.x();
-      rel[1][count] = pb.y() - pa.y();
-      rel[2][count] = pb.z() - pa.z();
-      rel[3][count] = vb.x() - va.x();
-      rel[4][count] = vb.y() - va.y();
-      rel[5][count] = vb.z() - va.z();
+      put_relative(rel, count, t, i, j);
       other_[count] = static_cast<std::uint32_t>(j);
       if (++count == kRows) flush();
     }
@@ -255,15 +352,6 @@ std::span<const Conflict> BruteForceConflictDetector::detect(const TrafficView& 
   }
   return out_;
 }
-
-GridConflictDetector::GridConflictDetector(SeparationSpec sep, GridOptions opt)
-    : sep_(sep), opt_(opt) {
-  opt_.time_slices = std::max(1, opt_.time_slices);
-  opt_.threads = std::max(1, opt_.threads);
-  if (opt_.threads > 1) pool_ = std::make_unique<WorkerPool>(opt_.threads);
-}
-
-GridConflictDetector::~GridConflictDetector() = default;
 
 namespace {
 
@@ -287,8 +375,132 @@ constexpr std::array<Lanes, 16> kLanes = [] {
   return t;
 }();
 
-// Spare columns at the end of a slice grid's rows (loads of the 4-wide scan past the last entry).
-constexpr std::size_t kPad = 4;
+// Spare columns at the end of a slice grid's rows (loads of the 8-wide scan past the last entry).
+constexpr std::size_t kPad = 8;
+
+// One slice's box rows and entry classes of a slice grid (SoA over the entries).
+struct BoxRows {
+  const float *lx, *ly, *lz, *hx, *hy, *hz;
+  const std::uint32_t* cls;
+};
+
+// The entries j in [jb, je) whose boxes overlap entry i's in the slice of `r` and whose class
+// has no bit in common with i's (the pair's reference point is in this cell), appended to hit in
+// ascending order (hit has room for je - jb + kPad); returns their count. Branch-free (about one
+// entry in ten is a hit, unpredictably): each step stores all lanes' indices compacted by a
+// table lookup on the hit mask. The lanes past je (the next cell's entries, or the spare
+// columns) are masked off. Exact float compares, so every variant returns the same hits.
+std::uint32_t box_hits_scalar(const BoxRows& r, std::uint32_t i, std::uint32_t jb, std::uint32_t je,
+                              std::uint32_t* __restrict hit) {
+  std::uint32_t n_hit = 0;
+  for (std::uint32_t j = jb; j < je; ++j) {
+    hit[n_hit] = j;
+    n_hit += (r.lx[j] <= r.hx[i]) & (r.hx[j] >= r.lx[i]) & (r.ly[j] <= r.hy[i]) &
+             (r.hy[j] >= r.ly[i]) & (r.lz[j] <= r.hz[i]) & (r.hz[j] >= r.lz[i]) &
+             ((r.cls[j] & r.cls[i]) == 0);
+  }
+  return n_hit;
+}
+
+#if defined(__SSE2__)
+std::uint32_t box_hits_sse2(const BoxRows& r, std::uint32_t i, std::uint32_t jb, std::uint32_t je,
+                            std::uint32_t* __restrict hit) {
+  const __m128 lox = _mm_set1_ps(r.lx[i]), loy = _mm_set1_ps(r.ly[i]), loz = _mm_set1_ps(r.lz[i]);
+  const __m128 hix = _mm_set1_ps(r.hx[i]), hiy = _mm_set1_ps(r.hy[i]), hiz = _mm_set1_ps(r.hz[i]);
+  const __m128i ci = _mm_set1_epi32(static_cast<int>(r.cls[i])), zero = _mm_setzero_si128();
+  std::uint32_t n_hit = 0;
+  for (std::uint32_t j = jb; j < je; j += 4) {
+    const __m128 mx = _mm_and_ps(_mm_cmple_ps(_mm_loadu_ps(r.lx + j), hix),
+                                 _mm_cmpge_ps(_mm_loadu_ps(r.hx + j), lox));
+    const __m128 my = _mm_and_ps(_mm_cmple_ps(_mm_loadu_ps(r.ly + j), hiy),
+                                 _mm_cmpge_ps(_mm_loadu_ps(r.hy + j), loy));
+    const __m128 mz = _mm_and_ps(_mm_cmple_ps(_mm_loadu_ps(r.lz + j), hiz),
+                                 _mm_cmpge_ps(_mm_loadu_ps(r.hz + j), loz));
+    const __m128i cj = _mm_loadu_si128(reinterpret_cast<const __m128i*>(r.cls + j));
+    const __m128 mc = _mm_castsi128_ps(_mm_cmpeq_epi32(_mm_and_si128(cj, ci), zero));
+    unsigned bits =
+        static_cast<unsigned>(_mm_movemask_ps(_mm_and_ps(_mm_and_ps(mx, my), _mm_and_ps(mz, mc))));
+    if (je - j < 4) bits &= (1u << (je - j)) - 1;
+    const Lanes& l = kLanes[bits];
+    const __m128i lanes = _mm_loadu_si128(reinterpret_cast<const __m128i*>(l.lane));
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(hit + n_hit),
+                     _mm_add_epi32(_mm_set1_epi32(static_cast<int>(j)), lanes));
+    n_hit += l.count;
+  }
+  return n_hit;
+}
+#endif
+
+#if defined(__x86_64__) && defined(__GNUC__)
+#define SKYLANE_HAVE_AVX2_SCAN 1
+// The set lanes of an 8-bit mask, one byte each, in order (the rest 0).
+constexpr std::array<std::uint64_t, 256> kLanes8 = [] {
+  std::array<std::uint64_t, 256> t{};
+  for (std::uint32_t m = 0; m < 256; ++m) {
+    int k = 0;
+    for (std::uint32_t b = 0; b < 8; ++b)
+      if (m & (1u << b)) t[m] |= std::uint64_t{b} << (8 * k++);
+  }
+  return t;
+}();
+
+// Eight lanes per step, compiled for AVX2 and chosen at run time (box_hits()).
+__attribute__((target("avx2,popcnt"))) std::uint32_t box_hits_avx2(const BoxRows& r,
+                                                                   std::uint32_t i,
+                                                                   std::uint32_t jb,
+                                                                   std::uint32_t je,
+                                                                   std::uint32_t* __restrict hit) {
+  const __m256 lox = _mm256_set1_ps(r.lx[i]), loy = _mm256_set1_ps(r.ly[i]);
+  const __m256 loz = _mm256_set1_ps(r.lz[i]), hix = _mm256_set1_ps(r.hx[i]);
+  const __m256 hiy = _mm256_set1_ps(r.hy[i]), hiz = _mm256_set1_ps(r.hz[i]);
+  const __m256i ci = _mm256_set1_epi32(static_cast<int>(r.cls[i]));
+  const __m256i zero = _mm256_setzero_si256();
+  std::uint32_t n_hit = 0;
+  for (std::uint32_t j = jb; j < je; j += 8) {
+    const __m256 mx = _mm256_and_ps(_mm256_cmp_ps(_mm256_loadu_ps(r.lx + j), hix, _CMP_LE_OQ),
+                                    _mm256_cmp_ps(_mm256_loadu_ps(r.hx + j), lox, _CMP_GE_OQ));
+    const __m256 my = _mm256_and_ps(_mm256_cmp_ps(_mm256_loadu_ps(r.ly + j), hiy, _CMP_LE_OQ),
+                                    _mm256_cmp_ps(_mm256_loadu_ps(r.hy + j), loy, _CMP_GE_OQ));
+    const __m256 mz = _mm256_and_ps(_mm256_cmp_ps(_mm256_loadu_ps(r.lz + j), hiz, _CMP_LE_OQ),
+                                    _mm256_cmp_ps(_mm256_loadu_ps(r.hz + j), loz, _CMP_GE_OQ));
+    const __m256i cj = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(r.cls + j));
+    const __m256 mc = _mm256_castsi256_ps(_mm256_cmpeq_epi32(_mm256_and_si256(cj, ci), zero));
+    unsigned bits = static_cast<unsigned>(
+        _mm256_movemask_ps(_mm256_and_ps(_mm256_and_ps(mx, my), _mm256_and_ps(mz, mc))));
+    if (je - j < 8) bits &= (1u << (je - j)) - 1;
+    const __m256i lanes =
+        _mm256_cvtepu8_epi32(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(&kLanes8[bits])));
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(hit + n_hit),
+                        _mm256_add_epi32(_mm256_set1_epi32(static_cast<int>(j)), lanes));
+    n_hit += static_cast<std::uint32_t>(__builtin_popcount(bits));
+  }
+  return n_hit;
+}
+#endif
+
+// The widest variant this CPU runs, at most `lanes` wide (GridOptions::scan_lanes; 0 = no cap).
+int scan_lanes_for(int cap) {
+  int lanes = 1;
+#if defined(__SSE2__)
+  lanes = 4;
+#endif
+#if defined(SKYLANE_HAVE_AVX2_SCAN)
+  if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("popcnt")) lanes = 8;
+#endif
+  while (cap > 0 && lanes > cap) lanes /= 2;
+  return lanes >= 4 ? lanes : 1;
+}
+
+std::uint32_t box_hits(int lanes, const BoxRows& r, std::uint32_t i, std::uint32_t jb,
+                       std::uint32_t je, std::uint32_t* __restrict hit) {
+#if defined(SKYLANE_HAVE_AVX2_SCAN)
+  if (lanes == 8) return box_hits_avx2(r, i, jb, je, hit);
+#endif
+#if defined(__SSE2__)
+  if (lanes == 4) return box_hits_sse2(r, i, jb, je, hit);
+#endif
+  return box_hits_scalar(r, i, jb, je, hit);
+}
 
 inline std::uint32_t bin_of(float x, float inv_cell, std::size_t count) {
   const float f = std::floor(x * inv_cell);
@@ -298,6 +510,16 @@ inline std::uint32_t bin_of(float x, float inv_cell, std::size_t count) {
 }
 
 }  // namespace
+
+GridConflictDetector::GridConflictDetector(SeparationSpec sep, GridOptions opt)
+    : sep_(sep), opt_(opt) {
+  opt_.time_slices = std::max(1, opt_.time_slices);
+  opt_.threads = std::max(1, opt_.threads);
+  if (opt_.threads > 1) pool_ = std::make_unique<WorkerPool>(opt_.threads);
+  lanes_ = scan_lanes_for(opt_.scan_lanes);
+}
+
+GridConflictDetector::~GridConflictDetector() = default;
 
 void GridConflictDetector::build_slice(std::size_t k) {
   const std::size_t m = slots_.size();
@@ -371,14 +593,14 @@ void GridConflictDetector::flush(Scan& out) const {
   }
   double* const rel[6] = {out.rel[0].data(), out.rel[1].data(), out.rel[2].data(),
                           out.rel[3].data(), out.rel[4].data(), out.rel[5].data()};
-  const double* __restrict st[6] = {state_[0].data(), state_[1].data(), state_[2].data(),
-                                    state_[3].data(), state_[4].data(), state_[5].data()};
+  // From the per-UAV records (one cache line per UAV, not one per row).
+  const double* __restrict st = state6_.data();
   const std::uint32_t* __restrict cand_lo = out.cand_lo.data();
   const std::uint32_t* __restrict cand_hi = out.cand_hi.data();
-  for (int c = 0; c < 6; ++c) {
-    const double* __restrict row = st[c];
-    double* __restrict dst = rel[c];
-    for (std::uint32_t q = 0; q < n; ++q) dst[q] = row[cand_hi[q]] - row[cand_lo[q]];
+  for (std::uint32_t q = 0; q < n; ++q) {
+    const double* __restrict lo = st + 8 * std::size_t{cand_lo[q]};
+    const double* __restrict hi = st + 8 * std::size_t{cand_hi[q]};
+    for (int c = 0; c < 6; ++c) rel[c][q] = hi[c] - lo[c];
   }
   std::uint32_t* __restrict ok = out.accepted.data();
   accept_batch(rel, n, sep_, ok);
@@ -419,41 +641,12 @@ void GridConflictDetector::scan_cells(std::size_t k, std::size_t c0, std::size_t
   // hits are appended branch-free (about one entry in ten is a hit, unpredictably), then those
   // whose boxes overlap in an earlier slice (taken there) are dropped, branch-free as well, and
   // the rest are the narrow phase's candidates.
+  const BoxRows rows{lx, ly, lz, hx, hy, hz, cls};
   const auto test = [&](std::uint32_t i, std::uint32_t jb, std::uint32_t je) {
     out.visits += je - jb;
-    if (out.hit.size() < je - jb + 4) out.hit.resize(2 * (je - jb) + 4);
+    if (out.hit.size() < je - jb + kPad) out.hit.resize(2 * (je - jb) + kPad);
     std::uint32_t* __restrict hit = out.hit.data();
-    std::uint32_t n_hit = 0;
-    std::uint32_t j = jb;
-#if defined(__SSE2__)
-    const __m128 lox = _mm_set1_ps(lx[i]), loy = _mm_set1_ps(ly[i]), loz = _mm_set1_ps(lz[i]);
-    const __m128 hix = _mm_set1_ps(hx[i]), hiy = _mm_set1_ps(hy[i]), hiz = _mm_set1_ps(hz[i]);
-    const __m128i ci = _mm_set1_epi32(static_cast<int>(cls[i])), zero = _mm_setzero_si128();
-    // Four lanes per step; the last step's lanes past je (the next cell's entries, or the spare
-    // columns) are masked off.
-    for (; j < je; j += 4) {
-      const __m128 mx = _mm_and_ps(_mm_cmple_ps(_mm_loadu_ps(lx + j), hix),
-                                   _mm_cmpge_ps(_mm_loadu_ps(hx + j), lox));
-      const __m128 my = _mm_and_ps(_mm_cmple_ps(_mm_loadu_ps(ly + j), hiy),
-                                   _mm_cmpge_ps(_mm_loadu_ps(hy + j), loy));
-      const __m128 mz = _mm_and_ps(_mm_cmple_ps(_mm_loadu_ps(lz + j), hiz),
-                                   _mm_cmpge_ps(_mm_loadu_ps(hz + j), loz));
-      const __m128i cj = _mm_loadu_si128(reinterpret_cast<const __m128i*>(cls + j));
-      const __m128 mc = _mm_castsi128_ps(_mm_cmpeq_epi32(_mm_and_si128(cj, ci), zero));
-      unsigned bits = static_cast<unsigned>(
-          _mm_movemask_ps(_mm_and_ps(_mm_and_ps(mx, my), _mm_and_ps(mz, mc))));
-      if (je - j < 4) bits &= (1u << (je - j)) - 1;
-      const Lanes& l = kLanes[bits];
-      const __m128i lanes = _mm_loadu_si128(reinterpret_cast<const __m128i*>(l.lane));
-      _mm_storeu_si128(reinterpret_cast<__m128i*>(hit + n_hit),
-                       _mm_add_epi32(_mm_set1_epi32(static_cast<int>(j)), lanes));
-      n_hit += l.count;
-    }
-#endif
-    for (; j < je; ++j) {
-      hit[n_hit] = j;
-      n_hit += overlap(k, i, j) & ((cls[j] & cls[i]) == 0);
-    }
+    const std::uint32_t n_hit = box_hits(lanes_, rows, i, jb, je, hit);
     if (out.cand_lo.size() < out.n_cand + n_hit) {
       out.cand_lo.resize(out.n_cand + n_hit);
       out.cand_hi.resize(out.n_cand + n_hit);
@@ -523,7 +716,7 @@ std::span<const Conflict> GridConflictDetector::detect(const TrafficView& t) {
   hi += inflate + Eigen::Vector3d::Constant(1.0);
 
   double cell_h = opt_.cell_h_m > 0 ? opt_.cell_h_m : sep_.rpz_m + vmax_h * dt_slice + 0.01;
-  double cell_v = opt_.cell_v_m > 0 ? opt_.cell_v_m : sep_.hpz_m;
+  double cell_v = opt_.cell_v_m > 0 ? opt_.cell_v_m : 2 * sep_.hpz_m;
   for (;;) {
     nx_ = static_cast<std::size_t>((hi.x() - lo.x()) / cell_h) + 1;
     ny_ = static_cast<std::size_t>((hi.y() - lo.y()) / cell_h) + 1;
@@ -558,6 +751,7 @@ std::span<const Conflict> GridConflictDetector::detect(const TrafficView& t) {
   }
   for (std::size_t c = 0; c < volume; ++c) order_count_[c + 1] += order_count_[c];
   for (auto& row : state_) row.resize(m);
+  state6_.resize(8 * m);
   order_.resize(m);
   for (std::size_t a = 0; a < m; ++a) {
     const std::uint32_t s = slots_[a];
@@ -570,33 +764,44 @@ std::span<const Conflict> GridConflictDetector::detect(const TrafficView& t) {
     state_[3][q] = v.x();
     state_[4][q] = v.y();
     state_[5][q] = v.z();
+    double* rec = &state6_[8 * std::size_t{q}];
+    rec[0] = p.x();
+    rec[1] = p.y();
+    rec[2] = p.z();
+    rec[3] = v.x();
+    rec[4] = v.y();
+    rec[5] = v.z();
     order_[q] = s;
   }
   slots_.swap(order_);
 
-  // Each UAV's slice boxes (float, rounded out by the slack), SoA rows (k, c).
-  box_.resize(K * 6 * m);
-  for (std::size_t k = 0; k < K; ++k) {
-    const double t0 = dt_slice * static_cast<double>(k);
-    const double t1 = dt_slice * static_cast<double>(k + 1);
-    for (int ax = 0; ax < 3; ++ax) {
-      const double* p = state_[ax].data();
-      const double* v = state_[ax + 3].data();
-      const double half = ax < 2 ? half_h : half_v;
-      const double origin = lo[ax];
-      float* blo = &box_[(k * 6 + static_cast<std::size_t>(ax)) * m];
-      float* bhi = &box_[(k * 6 + static_cast<std::size_t>(ax) + 3) * m];
-      for (std::size_t a = 0; a < m; ++a) {
-        const double q0 = p[a] + v[a] * t0, q1 = p[a] + v[a] * t1;
-        const double rmin = std::min(q0, q1) - origin, rmax = std::max(q0, q1) - origin;
-        blo[a] = static_cast<float>(rmin - half - slack(rmin));
-        bhi[a] = static_cast<float>(rmax + half + slack(rmax));
-      }
-    }
-  }
-
   const std::size_t workers =
       pool_ && m >= 1024 ? static_cast<std::size_t>(pool_->size()) : std::size_t{1};
+  // Each UAV's slice boxes (float, rounded out by the slack), SoA rows (k, c), in contiguous
+  // shares of the UAVs.
+  box_.resize(K * 6 * m);
+  WorkerPool::for_shares(
+      workers > 1 ? pool_.get() : nullptr, m, 2048, [&](int, std::size_t b, std::size_t e) {
+        for (std::size_t k = 0; k < K; ++k) {
+          const double t0 = dt_slice * static_cast<double>(k);
+          const double t1 = dt_slice * static_cast<double>(k + 1);
+          for (int ax = 0; ax < 3; ++ax) {
+            const double* p = state_[ax].data();
+            const double* v = state_[ax + 3].data();
+            const double half = ax < 2 ? half_h : half_v;
+            const double origin = lo[ax];
+            float* blo = &box_[(k * 6 + static_cast<std::size_t>(ax)) * m];
+            float* bhi = &box_[(k * 6 + static_cast<std::size_t>(ax) + 3) * m];
+            for (std::size_t a = b; a < e; ++a) {
+              const double q0 = p[a] + v[a] * t0, q1 = p[a] + v[a] * t1;
+              const double rmin = std::min(q0, q1) - origin, rmax = std::max(q0, q1) - origin;
+              blo[a] = static_cast<float>(rmin - half - slack(rmin));
+              bhi[a] = static_cast<float>(rmax + half + slack(rmax));
+            }
+          }
+        }
+      });
+
   // Phase 1: the slice grids (independent; worker w builds slices w, w + W, ...).
   grids_.resize(std::max(grids_.size(), K));
   const std::size_t builders = std::min(workers, K);
@@ -644,55 +849,90 @@ std::span<const Conflict> GridConflictDetector::detect(const TrafficView& t) {
       }
       cost_[r + 1] = cost_[r] + c;
     }
-    const auto row_at = [&](std::size_t w) {
-      if (w == workers) return n_rows;
-      const double target = cost_[n_rows] * static_cast<double>(w) / static_cast<double>(workers);
+    // Runs of about equal estimated cost, 8 per worker, taken in turn by whichever worker is
+    // free: the estimate misses the narrow phase's share (hits per cell), and a static split
+    // left one worker idle for a fifth of the phase. The keys are sorted afterwards and are
+    // unique, so which worker scans a run changes nothing in the output.
+    const std::size_t runs = 8 * workers;
+    const auto row_at = [&](std::size_t r) {
+      if (r == 0) return std::size_t{0};
+      if (r >= runs) return n_rows;
+      const double target = cost_[n_rows] * static_cast<double>(r) / static_cast<double>(runs);
       return static_cast<std::size_t>(std::lower_bound(cost_.begin(), cost_.end(), target) -
                                       cost_.begin());
     };
+    std::atomic<std::size_t> next{0};
     pool_->run([&](int w) {
-      const auto ws = static_cast<std::size_t>(w);
-      scan_rows(w == 0 ? 0 : row_at(ws), row_at(ws + 1), scans_[ws]);
+      for (std::size_t r = next.fetch_add(1); r < runs; r = next.fetch_add(1))
+        scan_rows(row_at(r), row_at(r + 1), scans_[static_cast<std::size_t>(w)]);
     });
   }
 
-  // Phase 3: the accepted pairs in (slot_a, slot_b) order: a counting sort on slot_a, then each
-  // short bucket sorted on the keys themselves. The pairs are unique, so the order does not
-  // depend on which worker found what.
+  // Phase 3: the accepted pairs in (slot_a, slot_b) order: a two-pass LSD counting sort (on
+  // slot_b, then stably on slot_a; no comparison sort, whose branches on short unpredictable
+  // buckets cost more). The pairs are unique, so the order does not depend on which worker found
+  // what.
   std::size_t total = 0;
-  bucket_.assign(n + 1, 0);
+  bucket_.assign(2 * (n + 1), 0);
+  std::uint32_t* __restrict count_a = bucket_.data();
+  std::uint32_t* __restrict count_b = bucket_.data() + n + 1;
   for (std::size_t w = 0; w < workers; ++w) {
     const Scan& sc = scans_[w];
     total += sc.n_keys;
     stats_.candidates += sc.candidates;
     stats_.visits += sc.visits;
-    for (std::size_t q = 0; q < sc.n_keys; ++q) ++bucket_[(sc.keys[q] >> 32) + 1];
-  }
-  for (std::size_t s = 0; s < n; ++s) bucket_[s + 1] += bucket_[s];
-  sorted_.resize(total);
-  for (std::size_t w = 0; w < workers; ++w)
-    for (std::size_t q = 0; q < scans_[w].n_keys; ++q) {
-      const std::uint64_t key = scans_[w].keys[q];
-      sorted_[bucket_[key >> 32]++] = key;
+    const std::uint64_t* __restrict keys = sc.keys.data();
+    for (std::size_t q = 0; q < sc.n_keys; ++q) {
+      ++count_a[(keys[q] >> 32) + 1];
+      ++count_b[static_cast<std::uint32_t>(keys[q]) + 1];
     }
-  std::uint32_t start = 0;
-  for (std::size_t s = 0; s < n; ++s) {
-    const std::uint32_t end = bucket_[s];
-    if (end - start > 1) std::sort(sorted_.begin() + start, sorted_.begin() + end);
-    start = end;
   }
+  for (std::size_t s = 0; s < n; ++s) {
+    count_a[s + 1] += count_a[s];
+    count_b[s + 1] += count_b[s];
+  }
+  sorted_.resize(total);
+  by_b_.resize(total);
+  std::uint64_t* __restrict by_b = by_b_.data();
+  for (std::size_t w = 0; w < workers; ++w) {
+    const std::uint64_t* __restrict keys = scans_[w].keys.data();
+    for (std::size_t q = 0; q < scans_[w].n_keys; ++q)
+      by_b[count_b[static_cast<std::uint32_t>(keys[q])]++] = keys[q];
+  }
+  std::uint64_t* __restrict sorted = sorted_.data();
+  for (std::size_t q = 0; q < total; ++q) sorted[count_a[by_b[q] >> 32]++] = by_b[q];
 
-  // Phase 4: the output, with each pair's geometry, in contiguous shares. out_ only grows (its
-  // first `total` records are this call's), so a warm detector writes each record once.
+  // Phase 4: the output, with each pair's geometry, in contiguous shares: batches of relative
+  // states, then the branch-free geometry. out_ only
+  // grows (its first `total` records are this call's), so a warm detector writes each record
+  // once.
   if (out_.size() < total) out_.resize(total);
-  WorkerPool::for_shares(workers > 1 ? pool_.get() : nullptr, total, 4096,
-                         [&](int, std::size_t b, std::size_t e) {
-                           for (std::size_t q = b; q < e; ++q) {
-                             const std::uint64_t key = sorted_[q];
-                             out_[q] = make_conflict(t, static_cast<std::uint32_t>(key >> 32),
-                                                     static_cast<std::uint32_t>(key), sep_);
-                           }
-                         });
+  WorkerPool::for_shares(
+      workers > 1 ? pool_.get() : nullptr, total, 4096, [&](int w, std::size_t b, std::size_t e) {
+        Scan& sc = scans_[static_cast<std::size_t>(w)];
+        double* const rel[6] = {sc.rel[0].data(), sc.rel[1].data(), sc.rel[2].data(),
+                                sc.rel[3].data(), sc.rel[4].data(), sc.rel[5].data()};
+        const std::uint64_t* __restrict keys = sorted_.data();
+        for (std::size_t q0 = b; q0 < e; q0 += kBatch) {
+          const auto cnt = static_cast<std::uint32_t>(std::min<std::size_t>(kBatch, e - q0));
+          // From the view in slot order: slot_a runs are sequential, only slot_b jumps.
+          for (std::uint32_t q = 0; q < cnt; ++q) {
+            const std::uint64_t key = keys[q0 + q];
+            put_relative(rel, q, t, key >> 32, static_cast<std::uint32_t>(key));
+          }
+          Conflict* __restrict dst = out_.data() + q0;
+          geometry_batch(rel, cnt, sep_, dst);
+          for (std::uint32_t q = 0; q < cnt; ++q) {
+            const std::uint64_t key = keys[q0 + q];
+            const auto sa = static_cast<std::uint32_t>(key >> 32);
+            const auto sb = static_cast<std::uint32_t>(key);
+            dst[q].slot_a = sa;
+            dst[q].slot_b = sb;
+            dst[q].id_a = t.ids[sa];
+            dst[q].id_b = t.ids[sb];
+          }
+        }
+      });
   return {out_.data(), total};
 }
 

@@ -71,9 +71,12 @@ std::optional<PairGeometry> evaluate_pair(const Eigen::Vector3d& pos_a_m,
 struct GridOptions {
   int time_slices = 2;  // the look-ahead is cut into this many slices, each with its own boxes
   double cell_h_m = 0;  // horizontal cell edge; 0 = rpz + vmax * lookahead / time_slices
-  double cell_v_m = 0;  // vertical cell edge; 0 = hpz
+  double cell_v_m = 0;  // vertical cell edge; 0 = 2 hpz (fewer cells per climbing UAV's box)
   std::size_t max_cells = std::size_t{1} << 22;  // the cell edge grows to keep the grid this small
   int threads = 1;  // worker threads for the slice scans (>= 1); the output does not depend on it
+  // Widest SIMD box scan to use: 0 = the widest this CPU runs (8 lanes with AVX2, else 4 with
+  // SSE2), 4 = at most SSE2, 1 = scalar. The output does not depend on it (tests run them all).
+  int scan_lanes = 0;
 };
 
 class BruteForceConflictDetector {
@@ -98,12 +101,14 @@ class BruteForceConflictDetector {
 // each entry records the axes on which its box starts in an earlier cell, and only entries with
 // no such axis in common are paired). Every entry carries its UAV's boxes of
 // the earlier slices too, so the box tests (this slice overlaps, no earlier slice does) are one
-// vectorised pass over a group's struct-of-arrays. The pairs the exact narrow phase accepts are
-// kept as (slot_a, slot_b) keys, sorted, and only then written out with their geometry, so the
-// output is in (slot_a, slot_b) order whatever the thread count. With threads > 1 the slice
-// grids are built in parallel, the (slice, cell) scans are split into contiguous runs of about
-// equal cost, and the output is written in contiguous shares. Buffers only grow: no allocation
-// once warmed up.
+// vectorised pass over a group's struct-of-arrays (8 lanes with AVX2, chosen at run time). The
+// pairs the exact narrow phase accepts are kept as (slot_a, slot_b) keys, sorted (LSD counting
+// sort), and only then written out with their geometry (branch-free batches), so the output is
+// in (slot_a, slot_b) order whatever the thread count. With threads > 1 the slice boxes and
+// grids are built in parallel, the (slice, cell-row) scans are cut into runs of about equal
+// estimated cost that the workers take in turn (the sorted unique keys make the output
+// independent of who scanned what), and the output is written in contiguous shares. Buffers only
+// grow: no allocation once warmed up.
 class GridConflictDetector {
  public:
   explicit GridConflictDetector(SeparationSpec sep, GridOptions opt = {});
@@ -150,6 +155,7 @@ class GridConflictDetector {
 
   SeparationSpec sep_;
   GridOptions opt_;
+  int lanes_ = 1;  // the box scan's width (scan_lanes, capped by the CPU)
   Stats stats_;
   // Grid geometry of the current call.
   std::size_t nx_ = 0, ny_ = 0, nz_ = 0;
@@ -159,12 +165,14 @@ class GridConflictDetector {
   std::vector<std::uint32_t> order_count_;  // (volume + 1) counting sort into spatial order
   std::vector<std::uint32_t> order_;        // (m) its output (the slots in spatial order)
   std::vector<double> state_[6];            // (m) px, py, pz, vx, vy, vz in spatial order
+  std::vector<double> state6_;              // (m x 8) the same per UAV (6 used), for gathers
   std::vector<float> box_;                  // (K x 6 x m) slice boxes, SoA: [(k x 6 + c) x m + a]
   std::unique_ptr<WorkerPool> pool_;        // threads > 1 only
   std::vector<SliceGrid> grids_;            // (K)
   std::vector<double> cost_;                // (K x volume + 1) prefix of the scan cost
   std::vector<Scan> scans_;                 // (workers)
-  std::vector<std::uint32_t> bucket_;       // (n + 1) counting sort on slot_a
+  std::vector<std::uint32_t> bucket_;       // (2 (n + 1)) counting sorts on slot_a and slot_b
+  std::vector<std::uint64_t> by_b_;         // (conflicts) keys in slot_b order
   std::vector<std::uint64_t> sorted_;       // (conflicts) keys in (slot_a, slot_b) order
   std::vector<Conflict> out_;
 };
