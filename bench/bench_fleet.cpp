@@ -126,18 +126,19 @@ BENCHMARK(BM_PlanRoutes)
 // Conflict detection every tick, as run_scenario's traffic hook does it.
 class DetectHook final : public sim::TickHook {
  public:
-  DetectHook(const traffic::SeparationSpec& sep, int threads)
-      : det_(sep, grid_options(threads)), events_(sep) {}
+  // pool: the simulation's workers (null on one thread), shared by detection and the merge.
+  DetectHook(const traffic::SeparationSpec& sep, traffic::WorkerPool* pool)
+      : det_(sep, grid_options(pool)), events_(sep) {}
   void on_tick(const sim::TickView& v, sim::Simulation&) override {
     phase_.resize(v.ids.size());
     for (std::size_t s = 0; s < v.ids.size(); ++s)
       phase_[s] = static_cast<std::uint8_t>(v.phase[s]);
     const auto c = det_.detect({v.pos_m, v.vel_mps, v.ids, {}});
-    events_.update(v.t_s, c, phase_, det_.pool());  // one pool for both stages
+    events_.update(v.t_s, c, phase_, det_.pool());
   }
-  static traffic::GridOptions grid_options(int threads) {
+  static traffic::GridOptions grid_options(traffic::WorkerPool* pool) {
     traffic::GridOptions o;
-    o.threads = threads;  // threads
+    o.pool = pool;
     return o;
   }
   traffic::GridConflictDetector det_;
@@ -230,42 +231,60 @@ std::vector<double> route_lifts(const std::vector<planner::Route>& routes) {
   return lift;
 }
 
-void BM_FleetStep(benchmark::State& state) {
-  const auto n = static_cast<std::size_t>(state.range(0));
-  const int threads = static_cast<int>(state.range(1));
+// The fleet of BM_FleetStep, placed and warmed up (kWarmupSteps) for a window of `window_s`;
+// null (and the state marked skipped) when the routes are too short for it.
+std::unique_ptr<sim::Simulation> warm_fleet(benchmark::State& state, std::size_t n, int threads,
+                                            double window_s) {
   static const std::vector<planner::Route> routes = plan_all(2, kRoutes);
   static const std::vector<double> lifts = route_lifts(routes);
   City& c = city();
-  const double window_s = 0.1 * static_cast<double>(state.max_iterations);
   const double vmax = c.scenario.uav.max_speed_mps;
   const auto place = place_fleet(routes, n, vmax * (0.1 * kWarmupSteps + window_s) + 100.0);
   if (place.size() < n) {
     state.SkipWithError("not enough route length for the fleet");
-    return;
+    return nullptr;
   }
   sim::SimConfig cfg = sim::make_sim_config(c.scenario);
   cfg.threads = threads;  // threads
-  sim::Simulation simu(cfg, c.scenario.airspace.buildings);
+  auto simu = std::make_unique<sim::Simulation>(cfg, c.scenario.airspace.buildings);
   for (const Placement& p : place) {
     const auto& r = routes[p.route];
     const auto& f = c.intents[p.route % c.intents.size()];
     std::vector<Eigen::Vector3d> wp = route_from(r.waypoints_m, p.s_m);
     for (std::size_t i = 0; i + 1 < wp.size(); ++i) wp[i].z() += lifts[p.route];
-    simu.add_flight({std::move(wp), 0.0, f.cruise_speed_mps, r.echelon, r.length_m, false});
+    simu->add_flight({std::move(wp), 0.0, f.cruise_speed_mps, r.echelon, r.length_m, false});
   }
   // The warm-up needs no detection (nothing here steers on it).
-  for (int k = 0; k < kWarmupSteps; ++k) simu.step();
-  DetectHook hook(c.scenario.separation, threads);
-  simu.add_hook(sim::HookStage::kTraffic, &hook);
-  const auto airborne_start = static_cast<double>(simu.airborne());
-  for (auto _ : state) simu.step();
+  for (int k = 0; k < kWarmupSteps; ++k) simu->step();
+  return simu;
+}
+
+// Steps the warmed-up fleet once per iteration; with detection, DetectHook runs every tick.
+void fleet_step(benchmark::State& state, bool detection) {
+  const auto n = static_cast<std::size_t>(state.range(0));
+  const int threads = static_cast<int>(state.range(1));
+  auto simu = warm_fleet(state, n, threads, 0.1 * static_cast<double>(state.max_iterations));
+  if (!simu) return;
+  std::unique_ptr<DetectHook> hook;
+  if (detection) {
+    hook = std::make_unique<DetectHook>(city().scenario.separation, simu->pool());
+    simu->add_hook(sim::HookStage::kTraffic, hook.get());
+  }
+  const auto airborne_start = static_cast<double>(simu->airborne());
+  for (auto _ : state) simu->step();
   const double steps = static_cast<double>(state.iterations());
   state.counters["airborne_start"] = airborne_start;
-  state.counters["airborne_end"] = static_cast<double>(simu.airborne());
+  state.counters["airborne_end"] = static_cast<double>(simu->airborne());
   state.counters["steps_per_s"] = benchmark::Counter(steps, benchmark::Counter::kIsRate);
-  state.counters["rtf"] = benchmark::Counter(steps * cfg.dt_s, benchmark::Counter::kIsRate);
-  state.counters["conflicts"] = static_cast<double>(hook.events_.counters().conflicts);
+  state.counters["rtf"] =
+      benchmark::Counter(steps * simu->config().dt_s, benchmark::Counter::kIsRate);
+  if (hook) state.counters["conflicts"] = static_cast<double>(hook->events_.counters().conflicts);
 }
+
+void BM_FleetStep(benchmark::State& state) { fleet_step(state, true); }
+// The same step without the DetectHook: the controller, Bullet and the contact tests only (the
+// part of BM_FleetStep that is not conflict detection and events).
+void BM_FleetPhysics(benchmark::State& state) { fleet_step(state, false); }
 // Fixed windows (so the route reserve is known): 30 s at 1,000, 10 s at 10,000, 1 s at 100,000.
 BENCHMARK(BM_FleetStep)
     ->Args({1000, 1})
@@ -280,6 +299,18 @@ BENCHMARK(BM_FleetStep)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 BENCHMARK(BM_FleetStep)
+    ->Args({100000, 1})
+    ->Args({100000, 2})
+    ->Iterations(10)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK(BM_FleetPhysics)
+    ->Args({10000, 1})
+    ->Args({10000, 2})
+    ->Iterations(100)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK(BM_FleetPhysics)
     ->Args({100000, 1})
     ->Args({100000, 2})
     ->Iterations(10)

@@ -512,6 +512,7 @@ Result<RunReport> run_scenario(const Scenario& scenario_in, const RunOptions& op
 
   TrafficConfig tc = traffic_config(sc);
   tc.threads = threads;
+  tc.pool = sim.pool();  // one pool for the step, the detection and the event merge
   TrafficHook traffic_hook(tc, *air, sc.obstacles, sim.flight_count(), cruise_by_id);
   traffic_hook.set_zone_schedule(air_all.get(), changes);
   SafetyMonitor safety(*air, sim.flight_count());

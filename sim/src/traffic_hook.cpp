@@ -35,7 +35,7 @@ class TrafficHook::Impl {
       : cfg_(cfg),
         air_(air),
         obstacles_(obstacles),
-        detector_(cfg.sep, detector_options(cfg.threads)),
+        detector_(cfg.sep, detector_options(cfg)),
         tracker_(cfg.sep),
         state_(flights),
         cruise_mps_(cruise_mps.begin(), cruise_mps.end()),
@@ -61,9 +61,10 @@ class TrafficHook::Impl {
     }
   }
 
-  static traffic::GridOptions detector_options(int threads) {
+  static traffic::GridOptions detector_options(const TrafficConfig& cfg) {
     traffic::GridOptions o;
-    o.threads = threads;
+    o.threads = cfg.threads;
+    o.pool = cfg.pool;
     return o;
   }
   void finish(double t_s) {

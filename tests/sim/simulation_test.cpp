@@ -147,6 +147,17 @@ TEST(Simulation, ThreadCountDoesNotChangeTheRun) {
   EXPECT_GT(one.second, 0u);
 }
 
+// One pool per run: the step's workers are offered to the hooks (null on one thread).
+TEST(Simulation, PoolIsSharedWithTheHooksOnlyWithThreads) {
+  SimConfig cfg;
+  Simulation one(cfg, {});
+  EXPECT_EQ(one.pool(), nullptr);
+  cfg.threads = 2;
+  Simulation two(cfg, {});
+  ASSERT_NE(two.pool(), nullptr);
+  EXPECT_EQ(two.pool()->size(), 2);
+}
+
 TEST(Simulation, WindIsCompensatedAndTheUavStillLands) {
   // A 4 m/s crosswind from the south on the east leg (y = 0) and 3 m/s along it. Uncompensated
   // it would push the UAV north at up to 4 m/s; the observer holds the track within 1 m.

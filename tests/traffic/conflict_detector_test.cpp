@@ -332,3 +332,26 @@ TEST(GridConflictDetector, SameOutputOnAnyThreadCount) {
     expect_same(grid.detect(f.view()), expected);  // warm buffers
   }
 }
+
+// A pool shared through GridOptions::pool is used (and reported by pool()) instead of one of the
+// detector's own, and the output is the same as on one thread; the pool outlives the detector.
+TEST(GridConflictDetector, SharedPoolGivesTheSameOutput) {
+  Fleet f = random_fleet(13, 6000, 700, 15);
+  GridConflictDetector one(sep_default());
+  const auto ref = one.detect(f.view());
+  const std::vector<Conflict> expected(ref.begin(), ref.end());
+  WorkerPool shared(2);
+  {
+    GridOptions opt;
+    opt.threads = 7;  // ignored: the shared pool's size counts
+    opt.pool = &shared;
+    GridConflictDetector grid(sep_default(), opt);
+    EXPECT_EQ(grid.pool(), &shared);
+    expect_same(grid.detect(f.view()), expected);
+  }
+  int calls = 0;  // still alive and usable after the detector is gone
+  shared.run([&](int k) {
+    if (k == 0) ++calls;
+  });
+  EXPECT_EQ(calls, 1);
+}

@@ -260,7 +260,10 @@ GridConflictDetector::GridConflictDetector(SeparationSpec sep, GridOptions opt)
     : sep_(sep), opt_(opt) {
   opt_.time_slices = std::max(1, opt_.time_slices);
   opt_.threads = std::max(1, opt_.threads);
-  if (opt_.threads > 1) pool_ = std::make_unique<WorkerPool>(opt_.threads);
+  if (opt_.pool)  // shared: a pointer that owns nothing
+    pool_ = std::shared_ptr<WorkerPool>(std::shared_ptr<WorkerPool>(), opt_.pool);
+  else if (opt_.threads > 1)
+    pool_ = std::make_unique<WorkerPool>(opt_.threads);
 }
 
 GridConflictDetector::~GridConflictDetector() = default;

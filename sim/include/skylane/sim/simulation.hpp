@@ -222,6 +222,10 @@ class Simulation {
   std::size_t flight_count() const { return records_.size(); }
   Phase phase(UavId id) const;
   const Dynamics& dynamics() const { return *dynamics_; }
+  // The step's workers (null with SimConfig::threads <= 1), for the hooks' own parallel stages
+  // (GridOptions::pool, TrafficConfig::pool): one pool per run. Hooks run on the stepping thread
+  // after the step's own parallel loops, so the pool is never used by two stages at once.
+  traffic::WorkerPool* pool() const { return pool_.get(); }
 
  private:
   void apply_commands();

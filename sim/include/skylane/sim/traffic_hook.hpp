@@ -11,6 +11,7 @@
 #include "skylane/sim/traffic_layer.hpp"
 #include "skylane/traffic/avoidance.hpp"
 #include "skylane/traffic/traffic_spec.hpp"
+#include "skylane/traffic/worker_pool.hpp"
 
 namespace skylane::sim {
 
@@ -20,7 +21,9 @@ struct TrafficConfig {
   traffic::AvoidanceParams params;
   double uav_radius_m = 0.5;
   std::int64_t detect_every_ticks = 1;
-  int threads = 1;              // conflict detection workers (the output does not depend on it)
+  int threads = 1;  // conflict detection workers (the output does not depend on it)
+  // Workers to share instead (Simulation::pool(), not owned; `threads` is then ignored).
+  traffic::WorkerPool* pool = nullptr;
   double hold_replan_s = 10.0;  // a UAV holding this long gets a new route from where it is
   double max_avoid_s = 60.0;    // a manoeuvre lasting longer is abandoned: back to the route
   double max_accel_mps2 = 4.0;  // UavModel::max_accel_mps2

@@ -74,6 +74,9 @@ struct GridOptions {
   double cell_v_m = 0;  // vertical cell edge; 0 = hpz
   std::size_t max_cells = std::size_t{1} << 22;  // the cell edge grows to keep the grid this small
   int threads = 1;  // worker threads for the slice scans (>= 1); the output does not depend on it
+  // Workers shared with the caller's other stages (e.g. sim::Simulation::pool()), not owned, to
+  // outlive the detector; when set, `threads` is ignored and no pool of its own is started.
+  WorkerPool* pool = nullptr;
 };
 
 class BruteForceConflictDetector {
@@ -160,7 +163,7 @@ class GridConflictDetector {
   std::vector<std::uint32_t> order_;        // (m) its output (the slots in spatial order)
   std::vector<double> state_[6];            // (m) px, py, pz, vx, vy, vz in spatial order
   std::vector<float> box_;                  // (K x 6 x m) slice boxes, SoA: [(k x 6 + c) x m + a]
-  std::unique_ptr<WorkerPool> pool_;        // threads > 1 only
+  std::shared_ptr<WorkerPool> pool_;        // threads > 1 or GridOptions::pool only
   std::vector<SliceGrid> grids_;            // (K)
   std::vector<double> cost_;                // (K x volume + 1) prefix of the scan cost
   std::vector<Scan> scans_;                 // (workers)
