@@ -56,6 +56,42 @@ double first_touch_fraction(const Eigen::Vector3d& d0, const Eigen::Vector3d& dd
 // Bodies per share of the parallel per-body loops (below it the hand-over costs more).
 constexpr std::size_t kMinShare = 2048;
 
+// User index 3 of a body that left (removed at the start of the next step, with the others).
+constexpr int kLeft = 1;
+bool has_left(const btBroadphaseProxy* p) {
+  return static_cast<const btCollisionObject*>(p->m_clientObject)->getUserIndex3() == kLeft;
+}
+
+// Bullet's hashed pair cache, whose two per-proxy scans can be skipped. Bullet removes a body's
+// pairs by scanning every pair of the cache, twice (cleanProxyFromPairs, then
+// removeOverlappingPairsContainingProxy from destroyProxy): a batch of k leaving bodies costs
+// O(k x pairs), and the world's destructor O(bodies x pairs). Measured with 100,000 cruising UAVs
+// (~300 crashes per step): the scans were most of a step and minutes of teardown. With `skip`
+// set, the caller has already dropped those pairs in one pass (drop_pairs_of_left).
+class FlightPairCache : public btHashedOverlappingPairCache {
+ public:
+  bool skip = false;
+  void cleanProxyFromPairs(btBroadphaseProxy* proxy, btDispatcher* dispatcher) override {
+    if (!skip) btHashedOverlappingPairCache::cleanProxyFromPairs(proxy, dispatcher);
+  }
+  void removeOverlappingPairsContainingProxy(btBroadphaseProxy* proxy,
+                                             btDispatcher* dispatcher) override {
+    if (!skip)
+      btHashedOverlappingPairCache::removeOverlappingPairsContainingProxy(proxy, dispatcher);
+  }
+  // One pass: every pair with a body marked kLeft (all pairs when `all`).
+  void drop_pairs_of_left(btDispatcher* dispatcher, bool all = false) {
+    struct Left : btOverlapCallback {
+      bool all = false;
+      bool processOverlap(btBroadphasePair& p) override {
+        return all || has_left(p.m_pProxy0) || has_left(p.m_pProxy1);
+      }
+    } cb;
+    cb.all = all;
+    processAllOverlappingPairs(&cb, dispatcher);
+  }
+};
+
 // Bullet's world without the parts a touch-is-a-crash world never needs: no constraint solver
 // pass (there are no constraints and no contact manifolds), no islands, no sleeping, no
 // narrowphase dispatch, no kinematic or motion-state bookkeeping. Measured: these were ~15% of a
@@ -156,6 +192,19 @@ class FlightWorld : public btDiscreteDynamicsWorld {
   void saveKinematicState(btScalar) override {}
   void synchronizeMotionStates() override {}
 
+ public:
+  // Removes the bodies (each marked kLeft, their pairs already dropped from the cache, the
+  // cache's scans skipped): btCollisionWorld's O(1) removal per object, then one pass that
+  // compacts the rigid-body list (Bullet's removeRigidBody searches it linearly per body).
+  void remove_left(std::span<const std::unique_ptr<btRigidBody>> bodies) {
+    for (const auto& b : bodies) btCollisionWorld::removeCollisionObject(b.get());
+    int k = 0;
+    for (int i = 0; i < m_nonStaticRigidBodies.size(); ++i)
+      if (m_nonStaticRigidBodies[i]->getUserIndex3() != kLeft)
+        m_nonStaticRigidBodies[k++] = m_nonStaticRigidBodies[i];
+    m_nonStaticRigidBodies.resize(k);
+  }
+
  private:
   std::vector<std::pair<btVector3, btVector3>> aabb_;  // (objects) scratch of updateAabbs
 };
@@ -167,7 +216,8 @@ struct Dynamics::Impl {
   // proxies of the objects still in it (no O(n^2) removal one by one), then the objects go.
   btDefaultCollisionConfiguration collision_config;
   btCollisionDispatcher dispatcher{&collision_config};
-  btDbvtBroadphase broadphase;
+  FlightPairCache pairs;
+  btDbvtBroadphase broadphase{&pairs};
   btSequentialImpulseConstraintSolver solver;
   btSphereShape sphere;
 
@@ -178,6 +228,7 @@ struct Dynamics::Impl {
   };
   std::vector<BuildingBody> buildings;
   std::vector<std::unique_ptr<btRigidBody>> bodies;  // (n) parallel to World's slots
+  std::vector<std::unique_ptr<btRigidBody>> left;    // removed from the slots, still in the world
   std::vector<Eigen::Vector3d> start_m;              // (n) scratch: positions before the step
   FlightWorld world{&dispatcher, &broadphase, &solver, &collision_config};
 
@@ -187,6 +238,21 @@ struct Dynamics::Impl {
     // steps instead of every step (the pairs stay a superset; the exact tests sort them out).
     // Measured 10,000 / 100,000 cruising UAVs: 4 -> 10 saves 4% / 15% of a step.
     broadphase.setVelocityPrediction(10);
+  }
+  // The world's destructor releases every object's proxy: with the cache emptied in one pass
+  // first, without the two scans of all pairs per object.
+  ~Impl() {
+    pairs.drop_pairs_of_left(&dispatcher, true);
+    pairs.skip = true;
+  }
+  // The bodies that left since the last step leave Bullet's world, all at once.
+  void flush_left() {
+    if (left.empty()) return;
+    pairs.drop_pairs_of_left(&dispatcher);
+    pairs.skip = true;
+    world.remove_left(left);
+    pairs.skip = false;
+    left.clear();
   }
 };
 
@@ -251,7 +317,10 @@ void Dynamics::add_body(std::uint32_t slot, UavId id, const Eigen::Vector3d& pos
 
 void Dynamics::remove_body(std::uint32_t slot) {
   auto& bodies = impl_->bodies;
-  impl_->world.removeRigidBody(bodies[slot].get());
+  // Leaves Bullet's world at the start of the next step (flush_left), with every other body that
+  // left by then: one pass over the pairs for all of them.
+  bodies[slot]->setUserIndex3(kLeft);
+  impl_->left.push_back(std::move(bodies[slot]));
   if (slot + 1 != bodies.size()) bodies[slot] = std::move(bodies.back());
   bodies.pop_back();
 }
@@ -270,6 +339,7 @@ void Dynamics::set_state(std::uint32_t slot, const Eigen::Vector3d& pos_m,
 
 void Dynamics::step(World& w, std::vector<Contact>& contacts, traffic::WorkerPool* pool) {
   auto& I = *impl_;
+  I.flush_left();
   const std::size_t n = w.size();
   I.start_m.resize(n);
   const double dt = config_.dt_s;
