@@ -140,6 +140,33 @@ TEST(Dynamics, HeadOnUavsCollideBetweenTicks) {
   EXPECT_NEAR(c.where_m.x(), 5.25, 1e-3);
 }
 
+// Bodies leave in a batch (every other one of a column 1.2 m apart, whose fattened broadphase
+// leaves overlap, so the pair cache holds pairs of kept and of removed bodies): the kept ones
+// still meet on time, no removed one appears in a contact, and a world with bodies that left
+// since its last step is destroyed cleanly.
+TEST(Dynamics, BodiesThatLeaveDropTheirPairsAndTheOthersStillCollide) {
+  Rig rig;
+  for (UavId i = 0; i < 40; ++i) rig.add(10 + i, {0, 1.2 * i, 30}, {15, 0, 0});
+  rig.add(5, {10.5, 0, 30}, {-15, 0, 0});  // head-on with id 10: gaps 10.5, 7.5, 4.5, 1.5, -1.5
+  EXPECT_EQ(rig.run(1), -1);               // gap 7.5
+  for (UavId id = 11; id < 50; id += 2) {
+    const std::uint32_t s = rig.world.slot(id);
+    rig.dyn->remove_body(s);
+    rig.world.remove(s);
+  }
+  EXPECT_EQ(rig.dyn->body_count(), 21u);
+  EXPECT_EQ(rig.run(5), 2);  // touch between gaps 1.5 and -1.5
+  ASSERT_EQ(rig.contacts.size(), 1u);
+  EXPECT_EQ(rig.contacts[0].uav, 5u);
+  EXPECT_EQ(rig.contacts[0].other, 10u);
+  for (UavId id : {10u, 12u, 14u}) {  // left with no step after: released by the destructor
+    const std::uint32_t s = rig.world.slot(id);
+    rig.dyn->remove_body(s);
+    rig.world.remove(s);
+  }
+  EXPECT_EQ(rig.dyn->body_count(), 18u);
+}
+
 TEST(Dynamics, NearMissIsNotACollision) {
   Rig rig;
   rig.add(0, {0, 0, 30}, {15, 0, 0});
