@@ -26,11 +26,10 @@
 
 #include "skylane/planner/airspace.hpp"
 #include "skylane/planner/route_planner.hpp"
+#include "skylane/sim/conflict_stage.hpp"
 #include "skylane/sim/scenario.hpp"
 #include "skylane/sim/simulation.hpp"
-#include "skylane/traffic/conflict_detector.hpp"
 #include "skylane/traffic/echelon_policy.hpp"
-#include "skylane/traffic/event_tracker.hpp"
 #include "skylane/traffic/fleet_generator.hpp"
 
 namespace {
@@ -123,27 +122,17 @@ BENCHMARK(BM_PlanRoutes)
     ->UseRealTime()
     ->Iterations(2);
 
-// Conflict detection every tick, as run_scenario's traffic hook does it.
+// Conflict detection and events every tick: the traffic hook's detection stage, no avoidance.
 class DetectHook final : public sim::TickHook {
  public:
   // pool: the simulation's workers (null on one thread), shared by detection and the merge.
   DetectHook(const traffic::SeparationSpec& sep, traffic::WorkerPool* pool)
-      : det_(sep, grid_options(pool)), events_(sep) {}
-  void on_tick(const sim::TickView& v, sim::Simulation&) override {
-    phase_.resize(v.ids.size());
-    for (std::size_t s = 0; s < v.ids.size(); ++s)
-      phase_[s] = static_cast<std::uint8_t>(v.phase[s]);
-    const auto c = det_.detect({v.pos_m, v.vel_mps, v.ids, {}});
-    events_.update(v.t_s, c, phase_, det_.pool());
-  }
-  static traffic::GridOptions grid_options(traffic::WorkerPool* pool) {
-    traffic::GridOptions o;
-    o.pool = pool;
-    return o;
-  }
-  traffic::GridConflictDetector det_;
-  traffic::EventTracker events_;
-  std::vector<std::uint8_t> phase_;
+      : stage_(sep, 1, pool) {}
+  void on_tick(const sim::TickView& v, sim::Simulation&) override { stage_.run(v); }
+  const traffic::EventTracker& events() const { return stage_.tracker(); }
+
+ private:
+  sim::ConflictStage stage_;
 };
 
 // One UAV to place: a cruise start point on a route and the rest of that route.
@@ -278,7 +267,7 @@ void fleet_step(benchmark::State& state, bool detection) {
   state.counters["steps_per_s"] = benchmark::Counter(steps, benchmark::Counter::kIsRate);
   state.counters["rtf"] =
       benchmark::Counter(steps * simu->config().dt_s, benchmark::Counter::kIsRate);
-  if (hook) state.counters["conflicts"] = static_cast<double>(hook->events_.counters().conflicts);
+  if (hook) state.counters["conflicts"] = static_cast<double>(hook->events().counters().conflicts);
 }
 
 void BM_FleetStep(benchmark::State& state) { fleet_step(state, true); }

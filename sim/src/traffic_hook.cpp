@@ -13,6 +13,7 @@
 #include "skylane/planner/airspace.hpp"
 #include "skylane/planner/line_of_sight.hpp"
 #include "skylane/planner/route_planner.hpp"
+#include "skylane/sim/conflict_stage.hpp"
 #include "skylane/sim/scenario.hpp"
 #include "skylane/sim/simulation.hpp"
 #include "skylane/traffic/avoidance.hpp"
@@ -35,24 +36,18 @@ class TrafficHook::Impl {
       : cfg_(cfg),
         air_(air),
         obstacles_(obstacles),
-        detector_(cfg.sep, detector_options(cfg)),
-        tracker_(cfg.sep),
+        detection_(cfg.sep, cfg.threads, cfg.pool),
         state_(flights),
         cruise_mps_(cruise_mps.begin(), cruise_mps.end()),
         replanner_(air) {}
 
   void on_tick(const TickView& v, Simulation& sim) {
-    const std::size_t n = v.ids.size();
     for (const CollisionEvent& c : v.collisions)
-      tracker_.record_collision(
+      detection_.tracker().record_collision(
           c.t_s, c.uav, c.kind == ContactKind::kUav ? c.other : traffic::CollisionRecord::kNoUav);
     obstacle_contacts(v, sim);
     if (v.tick % cfg_.detect_every_ticks == 0) {
-      phase_.resize(n);
-      for (std::size_t s = 0; s < n; ++s) phase_[s] = static_cast<std::uint8_t>(v.phase[s]);
-      traffic::TrafficView tv{v.pos_m, v.vel_mps, v.ids, {}};
-      const auto conflicts = detector_.detect(tv);
-      tracker_.update(v.t_s, conflicts, phase_, detector_.pool());
+      const auto conflicts = detection_.run(v);
       if (cfg_.avoid.mode == traffic::AvoidanceMode::kCircular) collect_threats(v, sim, conflicts);
     }
     if (cfg_.avoid.mode == traffic::AvoidanceMode::kCircular) {
@@ -61,14 +56,8 @@ class TrafficHook::Impl {
     }
   }
 
-  static traffic::GridOptions detector_options(const TrafficConfig& cfg) {
-    traffic::GridOptions o;
-    o.threads = cfg.threads;
-    o.pool = cfg.pool;
-    return o;
-  }
   void finish(double t_s) {
-    tracker_.finish(t_s);
+    detection_.tracker().finish(t_s);
     if (cfg_.avoid.mode == traffic::AvoidanceMode::kCircular)
       spdlog::info(
           "traffic: {} replans, {} layer changes, {} hold-limit aborts, {} departures held on the "
@@ -86,7 +75,7 @@ class TrafficHook::Impl {
     changes_ = std::move(changes);
     if (all != nullptr) replanner_all_ = std::make_unique<planner::RoutePlanner>(*all);
   }
-  const traffic::EventTracker& tracker() const { return tracker_; }
+  const traffic::EventTracker& tracker() const { return detection_.tracker(); }
   std::uint64_t replans() const { return replans_; }
 
  private:
@@ -167,7 +156,7 @@ class TrafficHook::Impl {
         c.contact = ContactKind::kObstacle;
         c.other = k;
         sim.queue(std::move(c));
-        tracker_.record_collision(v.t_s, v.ids[s]);
+        detection_.tracker().record_collision(v.t_s, v.ids[s]);
       }
     }
   }
@@ -858,12 +847,10 @@ class TrafficHook::Impl {
   TrafficConfig cfg_;
   const Airspace& air_;
   std::span<const traffic::MovingObstacleSpec> obstacles_;
-  traffic::GridConflictDetector detector_;
-  traffic::EventTracker tracker_;
+  ConflictStage detection_;         // the detector and the event tracker
   std::vector<AvoidState> state_;   // by id
   std::vector<double> cruise_mps_;  // by id
-  std::vector<std::uint8_t> phase_;
-  std::vector<Best> best_;  // by slot, from the last detection
+  std::vector<Best> best_;          // by slot, from the last detection
   bool fresh_ = false;
   std::vector<std::pair<int, std::shared_ptr<const planner::VoxelGrid>>> grids_;
   double grid_tick_t_ = -1;

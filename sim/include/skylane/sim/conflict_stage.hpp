@@ -1,0 +1,37 @@
+#pragma once
+// The detection stage of a tick, as the traffic hook runs it (and bench_fleet, without the
+// avoidance that follows): the grid conflict detector over the tick's true states, then the
+// event tracker's merge of its output, both on one worker pool (the simulation's: see
+// Simulation::pool()). Avoidance and the other traffic rules read the returned conflicts.
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include "skylane/sim/simulation.hpp"
+#include "skylane/traffic/conflict_detector.hpp"
+#include "skylane/traffic/event_tracker.hpp"
+#include "skylane/traffic/worker_pool.hpp"
+
+namespace skylane::sim {
+
+class ConflictStage {
+ public:
+  // pool: shared workers (not owned, outliving the stage; null: `threads` of the detector's own).
+  // The output does not depend on either.
+  ConflictStage(const traffic::SeparationSpec& sep, int threads, traffic::WorkerPool* pool);
+
+  // Detects the conflicts among every slot of the view (state-based, see GridConflictDetector)
+  // and merges them into the events at v.t_s with the slots' phases. The span is valid until the
+  // next call.
+  std::span<const traffic::Conflict> run(const TickView& v);
+
+  traffic::EventTracker& tracker() { return tracker_; }
+  const traffic::EventTracker& tracker() const { return tracker_; }
+
+ private:
+  traffic::GridConflictDetector detector_;
+  traffic::EventTracker tracker_;
+  std::vector<std::uint8_t> phase_;  // (n) scratch: the view's phases as the tracker's codes
+};
+
+}  // namespace skylane::sim
