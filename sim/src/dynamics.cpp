@@ -138,7 +138,7 @@ class FlightWorld : public btDiscreteDynamicsWorld {
     for_bodies([](btRigidBody& b) { b.setWorldTransform(b.getInterpolationWorldTransform()); });
   }
   // Bullet's updateSingleAabb, with the boxes computed in parallel and handed to the broadphase
-  // serially in object order (the same boxes and the same order as Bullet's own loop).
+  // serially in object order (the moving bodies' boxes, in the order of Bullet's own loop).
   void updateAabbs() override {
     const int n = m_collisionObjects.size();
     aabb_.resize(static_cast<std::size_t>(n));
@@ -149,6 +149,7 @@ class FlightWorld : public btDiscreteDynamicsWorld {
         pool, static_cast<std::size_t>(n), kMinShare, [&](int, std::size_t b, std::size_t e) {
           for (std::size_t i = b; i < e; ++i) {
             const btCollisionObject* o = m_collisionObjects[static_cast<int>(i)];
+            if (o->isStaticObject()) continue;
             auto& [lo, hi] = aabb_[i];
             o->getCollisionShape()->getAabb(o->getWorldTransform(), lo, hi);
             lo -= margin;
@@ -167,10 +168,13 @@ class FlightWorld : public btDiscreteDynamicsWorld {
     btBroadphaseInterface* bp = getBroadphase();
     for (int i = 0; i < n; ++i) {
       btCollisionObject* o = m_collisionObjects[i];
-      if (!(m_forceUpdateAllAabbs || o->isActive())) continue;
+      // The buildings never move: their boxes stay as added, and Bullet's broadphase moves them
+      // to its fixed tree after two steps without an update instead of re-checking each one
+      // every step.
+      if (o->isStaticObject() || !(m_forceUpdateAllAabbs || o->isActive())) continue;
       const auto& [lo, hi] = aabb_[static_cast<std::size_t>(i)];
       // Bullet drops (deactivates) absurdly large moving boxes; keep the same rule.
-      if (o->isStaticObject() || (hi - lo).length2() < btScalar(1e12))
+      if ((hi - lo).length2() < btScalar(1e12))
         bp->setAabb(o->getBroadphaseHandle(), lo, hi, m_dispatcher1);
       else
         o->setActivationState(DISABLE_SIMULATION);
