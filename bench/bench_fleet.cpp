@@ -4,7 +4,10 @@
 //   BM_FleetStep/N/T    steps/s and real-time factor of the simulation with N UAVs airborne and
 //                       conflict detection (GridConflictDetector + EventTracker) every tick,
 //                       dt 0.1 s, T threads (controller, Bullet's per-body passes, pair scan, event
-//                       merge; results do not depend on T).
+//                       merge; results do not depend on T); detection and the merge share the
+//                       simulation's worker pool (Simulation::pool()), as in `skylane run`;
+//   BM_FleetPhysics/N/T the same fleet and window without detection: controller, Bullet and the
+//                       contact tests only (the rest of the step).
 // The fleet step is honest: every UAV is airborne for the whole measured window. Routes are
 // precomputed outside the timing (kRoutes planned routes of the scenario's random fleet, in
 // their conflict-aware echelons); UAV i starts already in cruise on one of them, part-way along
