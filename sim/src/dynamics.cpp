@@ -98,9 +98,10 @@ class FlightPairCache : public btHashedOverlappingPairCache {
 // 10,000-UAV step. Bullet normally applies the forces inside the solver; here the velocities are
 // integrated (v += F/m dt, semi-implicit Euler as Bullet does) before the motion is predicted, so
 // the predicted transform, and with it each body's swept broadphase AABB, is exactly this step's
-// motion from start to end. The per-body passes (gravity, integration, AABBs, transforms, force
-// clearing) run on the pool in contiguous shares: each body's arithmetic is the same as serial,
-// so the results are bit-identical whatever the thread count; the broadphase stays serial.
+// motion from start to end. The per-body passes (integration, AABBs here; forces, gravity,
+// transforms, force clearing in Dynamics::step) run on the pool in contiguous shares: each body's
+// arithmetic is the same as serial, so the results are bit-identical whatever the thread count; the
+// broadphase stays serial.
 class FlightWorld : public btDiscreteDynamicsWorld {
  public:
   using btDiscreteDynamicsWorld::btDiscreteDynamicsWorld;
@@ -114,15 +115,13 @@ class FlightWorld : public btDiscreteDynamicsWorld {
       for (std::size_t i = b; i < e; ++i) f(*m_nonStaticRigidBodies[static_cast<int>(i)]);
     });
   }
-  // Every UAV is active (DISABLE_DEACTIVATION), as Bullet's own loop requires.
-  void applyGravity() override {
-    for_bodies([](btRigidBody& b) {
-      if (b.isActive()) b.applyGravity();
-    });
-  }
-  void clearForces() override {
-    for_bodies([](btRigidBody& b) { b.clearForces(); });
-  }
+  // Gravity, the end transforms and the force clearing are done per body in Dynamics::step's own
+  // two passes (gravity right after thrust and drag, the rest right before the state is read
+  // back): the same arithmetic per body in the same order, in 3 passes over the bodies instead of
+  // 6 (each pass one hand-over to the pool and one sweep through every body's memory).
+  void applyGravity() override {}
+  void clearForces() override {}
+  void integrateTransforms(btScalar) override {}
   // The spheres never rotate (angular factor 0), so the motion is a pure translation; that
   // skips Bullet's quaternion integration (measured 17% of a step when done twice).
   void predictUnconstraintMotion(btScalar dt) override {
@@ -132,10 +131,6 @@ class FlightWorld : public btDiscreteDynamicsWorld {
       next = b.getWorldTransform();
       next.getOrigin() += b.getLinearVelocity() * dt;
     });
-  }
-  // The end of the step is the predicted transform (no constraints moved it).
-  void integrateTransforms(btScalar) override {
-    for_bodies([](btRigidBody& b) { b.setWorldTransform(b.getInterpolationWorldTransform()); });
   }
   // Bullet's updateSingleAabb, with the boxes computed in parallel and handed to the broadphase
   // serially in object order (the moving bodies' boxes, in the order of Bullet's own loop).
@@ -356,11 +351,13 @@ void Dynamics::step(World& w, std::vector<Contact>& contacts, traffic::WorkerPoo
         // Coasting on its telemetry: gravity cancelled, no thrust, no drag.
         b.applyCentralForce(
             btVector3(0, 0, static_cast<btScalar>(params_.mass_kg * config_.gravity_mps2)));
-        continue;
+      } else {
+        const Eigen::Vector3d f =
+            w.thrust_N[s] + drag_N(params_.drag_coeff_kg_m, w.vel_mps[s], config_.wind_mps);
+        b.applyCentralForce(bt(f));
       }
-      const Eigen::Vector3d f =
-          w.thrust_N[s] + drag_N(params_.drag_coeff_kg_m, w.vel_mps[s], config_.wind_mps);
-      b.applyCentralForce(bt(f));
+      // Bullet's applyGravity pass (every UAV is active: DISABLE_DEACTIVATION).
+      if (b.isActive()) b.applyGravity();
     }
   });
   I.world.pool = pool;
@@ -368,7 +365,11 @@ void Dynamics::step(World& w, std::vector<Contact>& contacts, traffic::WorkerPoo
   I.world.pool = nullptr;
   traffic::WorkerPool::for_shares(pool, n, kMinShare, [&](int, std::size_t begin, std::size_t end) {
     for (std::size_t s = begin; s < end; ++s) {
-      const btRigidBody& b = *I.bodies[s];
+      btRigidBody& b = *I.bodies[s];
+      // Bullet's integrateTransforms (the end of the step is the predicted transform: no
+      // constraints moved it) and clearForces passes.
+      b.setWorldTransform(b.getInterpolationWorldTransform());
+      b.clearForces();
       w.pos_m[s] = eig(b.getWorldTransform().getOrigin());
       w.vel_mps[s] = eig(b.getLinearVelocity());
       w.flown_m[s] += (w.pos_m[s] - I.start_m[s]).norm();
