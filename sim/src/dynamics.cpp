@@ -56,15 +56,52 @@ double first_touch_fraction(const Eigen::Vector3d& d0, const Eigen::Vector3d& dd
 // Bodies per share of the parallel per-body loops (below it the hand-over costs more).
 constexpr std::size_t kMinShare = 2048;
 
+// User index 3 of a body that left (removed at the start of the next step, with the others).
+constexpr int kLeft = 1;
+bool has_left(const btBroadphaseProxy* p) {
+  return static_cast<const btCollisionObject*>(p->m_clientObject)->getUserIndex3() == kLeft;
+}
+
+// Bullet's hashed pair cache, whose two per-proxy scans can be skipped. Bullet removes a body's
+// pairs by scanning every pair of the cache, twice (cleanProxyFromPairs, then
+// removeOverlappingPairsContainingProxy from destroyProxy): a batch of k leaving bodies costs
+// O(k x pairs), and the world's destructor O(bodies x pairs). Measured with 100,000 cruising UAVs
+// (~300 crashes per step): the scans were most of a step and minutes of teardown. With `skip`
+// set, the caller has already dropped those pairs in one pass (drop_pairs_of_left).
+class FlightPairCache : public btHashedOverlappingPairCache {
+ public:
+  bool skip = false;
+  void cleanProxyFromPairs(btBroadphaseProxy* proxy, btDispatcher* dispatcher) override {
+    if (!skip) btHashedOverlappingPairCache::cleanProxyFromPairs(proxy, dispatcher);
+  }
+  void removeOverlappingPairsContainingProxy(btBroadphaseProxy* proxy,
+                                             btDispatcher* dispatcher) override {
+    if (!skip)
+      btHashedOverlappingPairCache::removeOverlappingPairsContainingProxy(proxy, dispatcher);
+  }
+  // One pass: every pair with a body marked kLeft (all pairs when `all`).
+  void drop_pairs_of_left(btDispatcher* dispatcher, bool all = false) {
+    struct Left : btOverlapCallback {
+      bool all = false;
+      bool processOverlap(btBroadphasePair& p) override {
+        return all || has_left(p.m_pProxy0) || has_left(p.m_pProxy1);
+      }
+    } cb;
+    cb.all = all;
+    processAllOverlappingPairs(&cb, dispatcher);
+  }
+};
+
 // Bullet's world without the parts a touch-is-a-crash world never needs: no constraint solver
 // pass (there are no constraints and no contact manifolds), no islands, no sleeping, no
 // narrowphase dispatch, no kinematic or motion-state bookkeeping. Measured: these were ~15% of a
 // 10,000-UAV step. Bullet normally applies the forces inside the solver; here the velocities are
 // integrated (v += F/m dt, semi-implicit Euler as Bullet does) before the motion is predicted, so
 // the predicted transform, and with it each body's swept broadphase AABB, is exactly this step's
-// motion from start to end. The per-body passes (gravity, integration, AABBs, transforms, force
-// clearing) run on the pool in contiguous shares: each body's arithmetic is the same as serial,
-// so the results are bit-identical whatever the thread count; the broadphase stays serial.
+// motion from start to end. The per-body passes (integration, AABBs here; forces, gravity,
+// transforms, force clearing in Dynamics::step) run on the pool in contiguous shares: each body's
+// arithmetic is the same as serial, so the results are bit-identical whatever the thread count; the
+// broadphase stays serial.
 class FlightWorld : public btDiscreteDynamicsWorld {
  public:
   using btDiscreteDynamicsWorld::btDiscreteDynamicsWorld;
@@ -78,15 +115,13 @@ class FlightWorld : public btDiscreteDynamicsWorld {
       for (std::size_t i = b; i < e; ++i) f(*m_nonStaticRigidBodies[static_cast<int>(i)]);
     });
   }
-  // Every UAV is active (DISABLE_DEACTIVATION), as Bullet's own loop requires.
-  void applyGravity() override {
-    for_bodies([](btRigidBody& b) {
-      if (b.isActive()) b.applyGravity();
-    });
-  }
-  void clearForces() override {
-    for_bodies([](btRigidBody& b) { b.clearForces(); });
-  }
+  // Gravity, the end transforms and the force clearing are done per body in Dynamics::step's own
+  // two passes (gravity right after thrust and drag, the rest right before the state is read
+  // back): the same arithmetic per body in the same order, in 3 passes over the bodies instead of
+  // 6 (each pass one hand-over to the pool and one sweep through every body's memory).
+  void applyGravity() override {}
+  void clearForces() override {}
+  void integrateTransforms(btScalar) override {}
   // The spheres never rotate (angular factor 0), so the motion is a pure translation; that
   // skips Bullet's quaternion integration (measured 17% of a step when done twice).
   void predictUnconstraintMotion(btScalar dt) override {
@@ -97,12 +132,8 @@ class FlightWorld : public btDiscreteDynamicsWorld {
       next.getOrigin() += b.getLinearVelocity() * dt;
     });
   }
-  // The end of the step is the predicted transform (no constraints moved it).
-  void integrateTransforms(btScalar) override {
-    for_bodies([](btRigidBody& b) { b.setWorldTransform(b.getInterpolationWorldTransform()); });
-  }
   // Bullet's updateSingleAabb, with the boxes computed in parallel and handed to the broadphase
-  // serially in object order (the same boxes and the same order as Bullet's own loop).
+  // serially in object order (the moving bodies' boxes, in the order of Bullet's own loop).
   void updateAabbs() override {
     const int n = m_collisionObjects.size();
     aabb_.resize(static_cast<std::size_t>(n));
@@ -113,6 +144,7 @@ class FlightWorld : public btDiscreteDynamicsWorld {
         pool, static_cast<std::size_t>(n), kMinShare, [&](int, std::size_t b, std::size_t e) {
           for (std::size_t i = b; i < e; ++i) {
             const btCollisionObject* o = m_collisionObjects[static_cast<int>(i)];
+            if (o->isStaticObject()) continue;
             auto& [lo, hi] = aabb_[i];
             o->getCollisionShape()->getAabb(o->getWorldTransform(), lo, hi);
             lo -= margin;
@@ -131,10 +163,13 @@ class FlightWorld : public btDiscreteDynamicsWorld {
     btBroadphaseInterface* bp = getBroadphase();
     for (int i = 0; i < n; ++i) {
       btCollisionObject* o = m_collisionObjects[i];
-      if (!(m_forceUpdateAllAabbs || o->isActive())) continue;
+      // The buildings never move: their boxes stay as added, and Bullet's broadphase moves them
+      // to its fixed tree after two steps without an update instead of re-checking each one
+      // every step.
+      if (o->isStaticObject() || !(m_forceUpdateAllAabbs || o->isActive())) continue;
       const auto& [lo, hi] = aabb_[static_cast<std::size_t>(i)];
       // Bullet drops (deactivates) absurdly large moving boxes; keep the same rule.
-      if (o->isStaticObject() || (hi - lo).length2() < btScalar(1e12))
+      if ((hi - lo).length2() < btScalar(1e12))
         bp->setAabb(o->getBroadphaseHandle(), lo, hi, m_dispatcher1);
       else
         o->setActivationState(DISABLE_SIMULATION);
@@ -156,6 +191,19 @@ class FlightWorld : public btDiscreteDynamicsWorld {
   void saveKinematicState(btScalar) override {}
   void synchronizeMotionStates() override {}
 
+ public:
+  // Removes the bodies (each marked kLeft, their pairs already dropped from the cache, the
+  // cache's scans skipped): btCollisionWorld's O(1) removal per object, then one pass that
+  // compacts the rigid-body list (Bullet's removeRigidBody searches it linearly per body).
+  void remove_left(std::span<const std::unique_ptr<btRigidBody>> bodies) {
+    for (const auto& b : bodies) btCollisionWorld::removeCollisionObject(b.get());
+    int k = 0;
+    for (int i = 0; i < m_nonStaticRigidBodies.size(); ++i)
+      if (m_nonStaticRigidBodies[i]->getUserIndex3() != kLeft)
+        m_nonStaticRigidBodies[k++] = m_nonStaticRigidBodies[i];
+    m_nonStaticRigidBodies.resize(k);
+  }
+
  private:
   std::vector<std::pair<btVector3, btVector3>> aabb_;  // (objects) scratch of updateAabbs
 };
@@ -167,7 +215,8 @@ struct Dynamics::Impl {
   // proxies of the objects still in it (no O(n^2) removal one by one), then the objects go.
   btDefaultCollisionConfiguration collision_config;
   btCollisionDispatcher dispatcher{&collision_config};
-  btDbvtBroadphase broadphase;
+  FlightPairCache pairs;
+  btDbvtBroadphase broadphase{&pairs};
   btSequentialImpulseConstraintSolver solver;
   btSphereShape sphere;
 
@@ -178,6 +227,7 @@ struct Dynamics::Impl {
   };
   std::vector<BuildingBody> buildings;
   std::vector<std::unique_ptr<btRigidBody>> bodies;  // (n) parallel to World's slots
+  std::vector<std::unique_ptr<btRigidBody>> left;    // removed from the slots, still in the world
   std::vector<Eigen::Vector3d> start_m;              // (n) scratch: positions before the step
   FlightWorld world{&dispatcher, &broadphase, &solver, &collision_config};
 
@@ -187,6 +237,21 @@ struct Dynamics::Impl {
     // steps instead of every step (the pairs stay a superset; the exact tests sort them out).
     // Measured 10,000 / 100,000 cruising UAVs: 4 -> 10 saves 4% / 15% of a step.
     broadphase.setVelocityPrediction(10);
+  }
+  // The world's destructor releases every object's proxy: with the cache emptied in one pass
+  // first, without the two scans of all pairs per object.
+  ~Impl() {
+    pairs.drop_pairs_of_left(&dispatcher, true);
+    pairs.skip = true;
+  }
+  // The bodies that left since the last step leave Bullet's world, all at once.
+  void flush_left() {
+    if (left.empty()) return;
+    pairs.drop_pairs_of_left(&dispatcher);
+    pairs.skip = true;
+    world.remove_left(left);
+    pairs.skip = false;
+    left.clear();
   }
 };
 
@@ -251,7 +316,10 @@ void Dynamics::add_body(std::uint32_t slot, UavId id, const Eigen::Vector3d& pos
 
 void Dynamics::remove_body(std::uint32_t slot) {
   auto& bodies = impl_->bodies;
-  impl_->world.removeRigidBody(bodies[slot].get());
+  // Leaves Bullet's world at the start of the next step (flush_left), with every other body that
+  // left by then: one pass over the pairs for all of them.
+  bodies[slot]->setUserIndex3(kLeft);
+  impl_->left.push_back(std::move(bodies[slot]));
   if (slot + 1 != bodies.size()) bodies[slot] = std::move(bodies.back());
   bodies.pop_back();
 }
@@ -270,6 +338,7 @@ void Dynamics::set_state(std::uint32_t slot, const Eigen::Vector3d& pos_m,
 
 void Dynamics::step(World& w, std::vector<Contact>& contacts, traffic::WorkerPool* pool) {
   auto& I = *impl_;
+  I.flush_left();
   const std::size_t n = w.size();
   I.start_m.resize(n);
   const double dt = config_.dt_s;
@@ -282,11 +351,13 @@ void Dynamics::step(World& w, std::vector<Contact>& contacts, traffic::WorkerPoo
         // Coasting on its telemetry: gravity cancelled, no thrust, no drag.
         b.applyCentralForce(
             btVector3(0, 0, static_cast<btScalar>(params_.mass_kg * config_.gravity_mps2)));
-        continue;
+      } else {
+        const Eigen::Vector3d f =
+            w.thrust_N[s] + drag_N(params_.drag_coeff_kg_m, w.vel_mps[s], config_.wind_mps);
+        b.applyCentralForce(bt(f));
       }
-      const Eigen::Vector3d f =
-          w.thrust_N[s] + drag_N(params_.drag_coeff_kg_m, w.vel_mps[s], config_.wind_mps);
-      b.applyCentralForce(bt(f));
+      // Bullet's applyGravity pass (every UAV is active: DISABLE_DEACTIVATION).
+      if (b.isActive()) b.applyGravity();
     }
   });
   I.world.pool = pool;
@@ -294,7 +365,11 @@ void Dynamics::step(World& w, std::vector<Contact>& contacts, traffic::WorkerPoo
   I.world.pool = nullptr;
   traffic::WorkerPool::for_shares(pool, n, kMinShare, [&](int, std::size_t begin, std::size_t end) {
     for (std::size_t s = begin; s < end; ++s) {
-      const btRigidBody& b = *I.bodies[s];
+      btRigidBody& b = *I.bodies[s];
+      // Bullet's integrateTransforms (the end of the step is the predicted transform: no
+      // constraints moved it) and clearForces passes.
+      b.setWorldTransform(b.getInterpolationWorldTransform());
+      b.clearForces();
       w.pos_m[s] = eig(b.getWorldTransform().getOrigin());
       w.vel_mps[s] = eig(b.getLinearVelocity());
       w.flown_m[s] += (w.pos_m[s] - I.start_m[s]).norm();

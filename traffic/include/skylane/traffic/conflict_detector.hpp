@@ -77,6 +77,9 @@ struct GridOptions {
   // Widest SIMD box scan to use: 0 = the widest this CPU runs (8 lanes with AVX2, else 4 with
   // SSE2), 4 = at most SSE2, 1 = scalar. The output does not depend on it (tests run them all).
   int scan_lanes = 0;
+  // Workers shared with the caller's other stages (e.g. sim::Simulation::pool()), not owned, to
+  // outlive the detector; when set, `threads` is ignored and no pool of its own is started.
+  WorkerPool* pool = nullptr;
 };
 
 class BruteForceConflictDetector {
@@ -167,7 +170,7 @@ class GridConflictDetector {
   std::vector<double> state_[6];            // (m) px, py, pz, vx, vy, vz in spatial order
   std::vector<double> state6_;              // (m x 8) the same per UAV (6 used), for gathers
   std::vector<float> box_;                  // (K x 6 x m) slice boxes, SoA: [(k x 6 + c) x m + a]
-  std::unique_ptr<WorkerPool> pool_;        // threads > 1 only
+  std::shared_ptr<WorkerPool> pool_;        // threads > 1 or GridOptions::pool only
   std::vector<SliceGrid> grids_;            // (K)
   std::vector<double> cost_;                // (K x volume + 1) prefix of the scan cost
   std::vector<Scan> scans_;                 // (workers)
