@@ -12,6 +12,7 @@
 
 #include "airspace_geometry.hpp"
 #include "skylane/planner/airspace.hpp"
+#include "skylane/planner/grid_components.hpp"
 
 namespace skylane::planner {
 
@@ -42,6 +43,19 @@ struct Airspace::Impl {
   using GridKey = std::tuple<int, GridRule, std::vector<bool>>;
   mutable std::map<GridKey, std::shared_ptr<const VoxelGrid>> grids;
   mutable std::uint64_t grids_revision = 0;
+
+  // Connected components of planning-grid layers (grid_components.hpp: components_for), keyed by
+  // the grid snapshot they were computed on; guarded by its own mutex (labelling takes a while and
+  // must not hold up grid lookups).
+  struct ComponentsEntry {
+    std::weak_ptr<const VoxelGrid> grid;
+    Connectivity connectivity;
+    double max_pitch_rad;
+    int layer;
+    std::shared_ptr<const GridComponents> components;
+  };
+  mutable std::mutex components_mutex;
+  mutable std::vector<ComponentsEntry> components;
 
   bool zone_active(int zone, double t_s) const;
   // Building indices whose bucket holds the point (a superset of those that can contain it).

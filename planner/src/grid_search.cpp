@@ -13,6 +13,7 @@
 #include <limits>
 #include <new>
 
+#include "grid_moves.hpp"
 #include "skylane/planner/grid_lining.hpp"
 #include "skylane/planner/grid_shortcut.hpp"
 #include "skylane/planner/line_of_sight.hpp"
@@ -25,7 +26,7 @@ constexpr double kSqrt3 = 1.7320508075688772;
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr std::uint8_t kNoDir = 255;
 
-constexpr int nb_bit(int dx, int dy, int dz) { return (dz + 1) * 9 + (dy + 1) * 3 + (dx + 1); }
+using detail::nb_bit;
 
 double unit_move_cost(int dx, int dy, int dz) {
   const int k = (dx != 0) + (dy != 0) + (dz != 0);
@@ -272,19 +273,12 @@ Context make_context(const SearchProblem& p) {
                        sz = static_cast<std::ptrdiff_t>(p.grid->nx) * p.grid->ny;
   for (int dz = -1; dz <= 1; ++dz)
     for (int dy = -1; dy <= 1; ++dy)
-      for (int dx = -1; dx <= 1; ++dx) {
-        if ((dx | dy | dz) == 0 || (c.flat && dz != 0)) continue;
-        c.probes.emplace_back(nb_bit(dx, dy, dz), dx * sx + dy * sy + dz * sz);
-        const double pitch = std::atan2(std::abs(dz), std::hypot(dx, dy));
-        if (dz != 0 && pitch > p.max_pitch_rad + 1e-12) continue;
-        std::uint32_t need = 0;
-        for (int az : {0, dz})
-          for (int ay : {0, dy})
-            for (int ax : {0, dx})
-              if ((ax | ay | az) != 0) need |= 1u << nb_bit(ax, ay, az);
-        c.moves.push_back(Move{dx, dy, dz, dx * sx + dy * sy + dz * sz,
-                               p.grid->res_m * unit_move_cost(dx, dy, dz), need});
-      }
+      for (int dx = -1; dx <= 1; ++dx)
+        if ((dx | dy | dz) != 0 && !(c.flat && dz != 0))
+          c.probes.emplace_back(nb_bit(dx, dy, dz), dx * sx + dy * sy + dz * sz);
+  for (const detail::UnitMove& m : detail::unit_moves(p.connectivity, p.max_pitch_rad))
+    c.moves.push_back(Move{m.dx, m.dy, m.dz, m.dx * sx + m.dy * sy + m.dz * sz,
+                           p.grid->res_m * unit_move_cost(m.dx, m.dy, m.dz), m.need});
   return c;
 }
 
@@ -294,7 +288,14 @@ struct SearchOptions {
   double inv_depth = 0;  // 1 / N
   bool reopen = false;
   std::uint64_t limit = 0;
+  const std::atomic<bool>* stop = nullptr;
 };
+
+// True every kStopCheckExpansions expansions once the stop flag is raised.
+inline bool stop_due(const std::atomic<bool>* stop, std::uint64_t expansions) {
+  return stop != nullptr && expansions % kStopCheckExpansions == 0 &&
+         stop->load(std::memory_order_relaxed);
+}
 
 // Pops the best open node (s.settle() must have returned true), closes it, and offers each
 // allowed neighbour its cost through it; on_improved(uc, v, ng, move) runs for every neighbour
@@ -346,6 +347,7 @@ SearchStatus search_one(const Context& c, Space& s, std::uint32_t root, std::uin
   while (s.settle()) {
     if (s.top().idx == target) return SearchStatus::kFound;
     if (expansions >= o.limit) return SearchStatus::kLimit;
+    if (stop_due(o.stop, expansions)) return SearchStatus::kStopped;
     const std::uint32_t du = dyn ? s.depth[s.top().idx] + 1 : 0;
     expand_top(
         c, s, o.reopen, expansions,
@@ -364,7 +366,8 @@ SearchStatus search_one(const Context& c, Space& s, std::uint32_t root, std::uin
 // choices are thus made on near-Euclidean lengths, not on octile ones (which differ by up to
 // 8 %): that is what keeps lining within metres of the true shortest path.
 SearchStatus search_theta(const Context& c, Space& s, std::uint32_t root, std::uint32_t target,
-                          double max_pitch_rad, std::uint64_t limit, std::uint64_t& expansions) {
+                          double max_pitch_rad, std::uint64_t limit, const std::atomic<bool>* stop,
+                          std::uint64_t& expansions) {
   const VoxelGrid& grid = *c.grid;
   s.begin(c.n, false, true);
   const Cell tc = c.cell_of(target);
@@ -407,6 +410,7 @@ SearchStatus search_theta(const Context& c, Space& s, std::uint32_t root, std::u
     }
     if (e.idx == target) return SearchStatus::kFound;
     if (expansions >= limit) return SearchStatus::kLimit;
+    if (stop_due(stop, expansions)) return SearchStatus::kStopped;
     u.closed = 1;
     ++expansions;
     const std::uint32_t pu = u_parent;
@@ -444,7 +448,8 @@ void chain_to_root(const Context& c, const Space& s, std::uint32_t i, std::vecto
 template <class HF, class HB>
 SearchStatus search_bidir(const Context& c, Space& sf, Space& sb, std::uint32_t start,
                           std::uint32_t goal, const HF& hf, const HB& hb, std::uint64_t limit,
-                          std::uint64_t& expansions, std::uint32_t& meet, double& mu) {
+                          const std::atomic<bool>* stop, std::uint64_t& expansions,
+                          std::uint32_t& meet, double& mu) {
   sf.begin(c.n, false, false);
   sb.begin(c.n, false, false);
   const Cell s0 = c.cell_of(start), g0 = c.cell_of(goal);
@@ -470,6 +475,7 @@ SearchStatus search_bidir(const Context& c, Space& sf, Space& sb, std::uint32_t 
     if (!sf.settle() || !sb.settle()) break;
     if (sf.top().f >= mu || sb.top().f >= mu) break;
     if (expansions >= limit) return SearchStatus::kLimit;
+    if (stop_due(stop, expansions)) return SearchStatus::kStopped;
     if (sf.size() <= sb.size()) {
       expand(sf, sb, hf);
     } else {
@@ -529,12 +535,12 @@ class SearchPlanner final : public GridPlanner {
     if (kind_ == Kind::kBidirectional) {
       std::uint32_t meet = 0;
       double mu = kInf;
-      r.status =
-          p.heuristic
-              ? search_bidir(c, fwd_, bwd_, si, gi, UserHeuristic{&p.heuristic, p.goal},
-                             UserHeuristic{&p.heuristic, p.start}, limit, r.expansions, meet, mu)
-              : search_bidir(c, fwd_, bwd_, si, gi, oct_goal, oct_start, limit, r.expansions, meet,
-                             mu);
+      r.status = p.heuristic
+                     ? search_bidir(c, fwd_, bwd_, si, gi, UserHeuristic{&p.heuristic, p.goal},
+                                    UserHeuristic{&p.heuristic, p.start}, limit, p.stop,
+                                    r.expansions, meet, mu)
+                     : search_bidir(c, fwd_, bwd_, si, gi, oct_goal, oct_start, limit, p.stop,
+                                    r.expansions, meet, mu);
       if (r.status != SearchStatus::kFound) return r;
       chain_to_root(c, fwd_, meet, r.cells);
       std::reverse(r.cells.begin(), r.cells.end());
@@ -544,7 +550,7 @@ class SearchPlanner final : public GridPlanner {
     } else if (kind_ == Kind::kLining || kind_ == Kind::kSmoothed) {
       std::vector<Eigen::Vector3d> coarse_pts;
       const SearchStatus cs = coarse_theta(p, limit, r.expansions, coarse_pts);
-      if (cs == SearchStatus::kLimit) {
+      if (cs == SearchStatus::kLimit || cs == SearchStatus::kStopped) {
         r.status = cs;
         return r;
       }
@@ -557,7 +563,7 @@ class SearchPlanner final : public GridPlanner {
               Cell{static_cast<int>(f.x()), static_cast<int>(f.y()), static_cast<int>(f.z())});
         }
       } else {
-        r.status = search_theta(c, fwd_, si, gi, p.max_pitch_rad, limit, r.expansions);
+        r.status = search_theta(c, fwd_, si, gi, p.max_pitch_rad, limit, p.stop, r.expansions);
         if (r.status != SearchStatus::kFound) return r;
         for (std::uint32_t i = gi;; i = fwd_.parent[i]) {
           r.cells.push_back(c.cell_of(i));
@@ -568,6 +574,7 @@ class SearchPlanner final : public GridPlanner {
     } else {
       SearchOptions o;
       o.limit = limit;
+      o.stop = p.stop;
       if (kind_ == Kind::kImproved || kind_ == Kind::kWeighted || kind_ == Kind::kXdp) {
         o.weighting = kind_ == Kind::kImproved   ? Weighting::kDynamic
                       : kind_ == Kind::kWeighted ? Weighting::kConstant
@@ -652,7 +659,8 @@ class SearchPlanner final : public GridPlanner {
     cp.connectivity = Connectivity::k8;
     const Context cc = make_context(cp);
     const std::uint32_t si = cc.index_of(cs), gi = cc.index_of(cg);
-    const SearchStatus st = search_theta(cc, fwd_, si, gi, p.max_pitch_rad, limit, expansions);
+    const SearchStatus st =
+        search_theta(cc, fwd_, si, gi, p.max_pitch_rad, limit, p.stop, expansions);
     if (st != SearchStatus::kFound) return st;
     std::vector<Eigen::Vector3d> rev;
     rev.push_back(g.center(p.goal.x, p.goal.y, p.goal.z));
@@ -686,6 +694,8 @@ const char* to_string(SearchStatus s) {
       return "goal_blocked";
     case SearchStatus::kLimit:
       return "limit";
+    case SearchStatus::kStopped:
+      return "stopped";
   }
   return "unknown";
 }

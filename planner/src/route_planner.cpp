@@ -8,6 +8,7 @@
 
 #include "skylane/planner/column_heuristic.hpp"
 #include "skylane/planner/geodesy.hpp"
+#include "skylane/planner/grid_components.hpp"
 #include "skylane/planner/grid_search.hpp"
 #include "skylane/planner/line_of_sight.hpp"
 #include "skylane/planner/route_validator.hpp"
@@ -45,6 +46,8 @@ const char* to_string(PlanStatus s) {
       return "invalid";
     case PlanStatus::kUnknownPlanner:
       return "unknown-planner";
+    case PlanStatus::kInterrupted:
+      return "interrupted";
   }
   return "?";
 }
@@ -160,6 +163,16 @@ Route RoutePlanner::plan(const RouteRequest& req) {
     prob.smoothing.turn_radius_m = turn_radius_m(req.cruise_speed_mps, im.opt.bank_rad);
     prob.smoothing.max_detour_m = im.opt.max_detour_m;
     prob.coarse_lining = im.opt.coarse_lining;
+    prob.stop = im.opt.stop;
+    // Every planner joins cells by the same moves: different components, no path (without this
+    // a failing search explores the whole band: minutes on a 5 km city at 2 m).
+    const auto comps =
+        components_for(*im.airspace, grid_hold, prob.connectivity, prob.max_pitch_rad, kz);
+    if (!comps->connected(start, goal)) {
+      return finish(PlanStatus::kUnreachable,
+                    "no path inside the echelon's band: the destination's cell is not connected "
+                    "to the origin's (enclosed, e.g. a courtyard between tall buildings)");
+    }
     if (im.opt.heuristic == HeuristicKind::kHaversine) {
       // The admissible Haversine bound of the ground track (column_heuristic.hpp: a lower bound
       // of the ENU horizontal distance, consistent), combined with the height change: a lower
@@ -181,6 +194,8 @@ Route RoutePlanner::plan(const RouteRequest& req) {
         return finish(PlanStatus::kUnreachable, "no path inside the echelon's band");
       case SearchStatus::kLimit:
         return finish(PlanStatus::kSearchLimit, "the expansion limit was reached");
+      case SearchStatus::kStopped:
+        return finish(PlanStatus::kInterrupted, "stopped while searching");
       case SearchStatus::kStartBlocked:
         return finish(PlanStatus::kStartBlocked, "start cell blocked");
       case SearchStatus::kGoalBlocked:

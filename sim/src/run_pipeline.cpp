@@ -446,6 +446,7 @@ Result<RunReport> run_scenario(const Scenario& scenario_in, const RunOptions& op
   timings.threads = threads;
   planner::RoutePlannerOptions ropt;
   ropt.max_pitch_rad = sc.uav.max_path_pitch_rad;
+  ropt.stop = options.stop;  // a signal ends the route search in progress too, not just the loop
   std::vector<PlanOutcome> outcomes(jobs.size());
   std::atomic<std::size_t> next{0};
   auto worker = [&] {

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <GeographicLib/Geodesic.hpp>
+#include <atomic>
 #include <cmath>
 
 #include "skylane/planner/grid_search.hpp"
@@ -152,6 +153,51 @@ TEST(RoutePlanner, EnclosedDestinationIsUnreachable) {
   RoutePlanner rp(*air);
   const Route r = rp.plan({{-500, 300}, {400, 200}, 0, "astar", 0, 10});
   EXPECT_EQ(r.status, PlanStatus::kUnreachable) << to_string(r.status) << " " << r.detail;
+}
+
+TEST(RoutePlanner, CourtyardBetweenTallBuildingsFailsWithoutSearching) {
+  auto spec = blocked_spec();
+  // A courtyard: a 130 m tall block around (400, 200) with a 120 m square hole; the destination
+  // in the hole is free at every height below the roofs but cut off inside every echelon.
+  Building block;
+  block.id = "block";
+  block.footprint.outer = square(400, 200, 120);
+  block.footprint.holes = {square(400, 200, 60)};
+  block.height_m = 130;
+  spec.buildings.push_back(block);
+  auto air = Airspace::build(spec);
+  ASSERT_TRUE(air.ok()) << air.error();
+  RoutePlanner rp(*air);
+  for (const auto& name : planner_names()) {
+    for (int echelon : {0, 1}) {
+      const Route r = rp.plan({{-500, 300}, {400, 200}, echelon, name, 0, 10});
+      EXPECT_EQ(r.status, PlanStatus::kUnreachable) << name << " " << to_string(r.status);
+      EXPECT_EQ(r.expansions, 0u) << name << ": rejected by the components, no search";
+      EXPECT_STREQ(to_string(r.status), "unreachable");
+    }
+    // Inside the courtyard to inside: connected, and planned.
+    const Route in = rp.plan({{370, 170}, {430, 230}, 0, name, 0, 10});
+    EXPECT_EQ(in.status, PlanStatus::kOk) << name << " " << in.detail;
+  }
+}
+
+TEST(RoutePlanner, RaisedStopFlagInterruptsTheSearch) {
+  auto air = Airspace::build(blocked_spec());
+  ASSERT_TRUE(air.ok()) << air.error();
+  std::atomic<bool> stop{false};
+  RoutePlannerOptions opt;
+  opt.stop = &stop;
+  RoutePlanner rp(*air, opt);
+  for (const auto& name : planner_names()) {
+    stop = false;
+    const Route ok = rp.plan({{-500, 0}, {500, 0}, 0, name, 0, 10});
+    EXPECT_EQ(ok.status, PlanStatus::kOk) << name << " " << ok.detail;
+    stop = true;
+    const Route r = rp.plan({{-500, 0}, {500, 0}, 0, name, 0, 10});
+    EXPECT_EQ(r.status, PlanStatus::kInterrupted) << name << " " << to_string(r.status);
+    EXPECT_STREQ(to_string(r.status), "interrupted");
+    EXPECT_LT(r.expansions, kStopCheckExpansions) << name;
+  }
 }
 
 }  // namespace

@@ -28,6 +28,7 @@
 //                  tighter only where clearance forbids it), sampled into waypoints, every
 //                  chord LoS-checked.
 #include <Eigen/Core>
+#include <atomic>
 #include <cstdint>
 #include <functional>
 #include <limits>
@@ -52,8 +53,13 @@ enum class SearchStatus : std::uint8_t {
   kStartBlocked,  // start cell blocked or outside the grid
   kGoalBlocked,   // goal cell blocked or outside the grid
   kLimit,         // max_expansions reached before the goal
+  kStopped,       // the problem's stop flag was raised (checked every kStopCheckExpansions)
 };
 const char* to_string(SearchStatus s);
+
+// Searches look at SearchProblem::stop once every this many expansions (a few hundred
+// microseconds of search), so a raised flag ends a solve() well within a millisecond or so.
+inline constexpr std::uint64_t kStopCheckExpansions = 4096;
 
 enum class Connectivity : std::uint8_t { k26 = 26, k8 = 8 };
 
@@ -82,6 +88,9 @@ struct SearchProblem {
   // faster on the default city; docs/planners.md). Off by default: the simulator's golden runs
   // were recorded with the fine search; `skylane plan` and `bench planners` turn it on.
   bool coarse_lining = false;
+  // Cancellation: when set and it becomes true, the search returns kStopped (a signal handler's
+  // flag: only loaded, relaxed). nullptr: never stopped.
+  const std::atomic<bool>* stop = nullptr;
 };
 
 struct SearchResult {

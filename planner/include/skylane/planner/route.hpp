@@ -19,6 +19,7 @@ enum class PlanStatus : std::uint8_t {
   kSearchLimit,     // the expansion limit was reached
   kInvalid,         // the finished route failed the clearance check (a planner bug)
   kUnknownPlanner,  // no planner of that name
+  kInterrupted,     // RoutePlannerOptions::stop was raised during the search
 };
 
 struct Route {

@@ -6,7 +6,11 @@
 // pre-inflated grid with the admissible Haversine heuristic, and the reported length is the sum
 // of the legs' Vincenty inverse lengths on WGS84. Every finished route is checked by FCL and
 // exact geometry (route_validator.hpp); a route that fails is reported as kInvalid (a bug).
+// Before any search, a trip whose start and goal cells lie in different connected components of
+// the echelon grid's free cells (grid_components.hpp, computed once per grid) is kUnreachable at
+// once: no planner could join them.
 #include <Eigen/Core>
+#include <atomic>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -35,6 +39,9 @@ struct RoutePlannerOptions {
   double bank_rad = 0.4363323129985824;  // 25 degrees: lining-smoothed turn radius v^2/(g tan)
   bool coarse_lining = false;  // lining: coarse-layer search first (SearchProblem::coarse_lining)
   double max_detour_m = 0.0;  // lining-smoothed: SmoothingSpec::max_detour_m (arcs through corners)
+  // Cancellation (SearchProblem::stop): a raised flag ends the search in progress within a few
+  // thousand expansions and the route is kInterrupted. nullptr: never.
+  const std::atomic<bool>* stop = nullptr;
 };
 
 struct RouteRequest {
