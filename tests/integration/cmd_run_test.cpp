@@ -5,6 +5,7 @@
 #include <sys/wait.h>
 
 #include <chrono>
+#include <csignal>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -149,6 +150,44 @@ TEST_F(CmdRun, SigtermExits143) {
   c.terminate(SIGTERM);
   ASSERT_EQ(c.wait(60), 143);
   EXPECT_TRUE(read_report(path("t.json")).interrupted);
+}
+
+// A signal during route planning (a 3 km city at 2 m: 1,500 x 1,500 cells an echelon, 3,000
+// long trips) ends the search in progress, not just the planning loop: the run exits within a
+// couple of seconds with the flights not yet planned reported as interrupted. Before, a search
+// could not be stopped (361 s on the 5 km benchmark fleet).
+TEST_F(CmdRun, SignalDuringRoutePlanningStopsWithinSeconds) {
+  std::ofstream(dir_ / "big.yaml") << R"(name: cli-big-planning
+seed: 11
+origin: {lat_deg: 52.0116, lon_deg: 4.3571, ground_height_m: 45}
+area: {size_m: [3000, 3000], max_alt_m: 120}
+city:
+  procedural: {block_m: 80, street_m: 20, height_min_m: 10, height_max_m: 100, height_median_m: 25}
+resolution_m: 2
+echelons: [[40, 50], [50, 60], [60, 70], [70, 80]]
+fleet: {count: 3000, departure_window_s: [0, 1800], min_trip_m: 1500}
+sim: {dt_s: 0.1, duration_s: 2700}
+dds: {enabled: false}
+)";
+  for (int sig : {SIGTERM, SIGINT}) {
+    const std::string report = path(sig == SIGTERM ? "big-term.json" : "big-int.json");
+    ChildProcess c({"run", path("big.yaml"), "--no-dds", "--threads", "1", "--report", report});
+    ASSERT_TRUE(c.started());
+    // The airspace takes about a second; planning 3,000 routes takes minutes.
+    std::this_thread::sleep_for(std::chrono::milliseconds(5000));
+    const auto t0 = std::chrono::steady_clock::now();
+    c.terminate(sig);
+    const int rc = c.wait(60);
+    const double stop_s =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    ASSERT_EQ(rc, 128 + sig);
+    EXPECT_LT(stop_s, 3.0) << "a signal during planning must stop the search in progress";
+    const auto r = read_report(report);
+    EXPECT_TRUE(r.interrupted);
+    ASSERT_EQ(r.unplanned.count("interrupted"), 1u) << "the signal came during planning";
+    EXPECT_GT(r.unplanned.at("interrupted"), 0u);
+    EXPECT_EQ(r.ticks, 0);
+  }
 }
 
 TEST_F(CmdRun, BadScenarioExits2WithFileAndLine) {
