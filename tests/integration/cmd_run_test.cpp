@@ -153,9 +153,10 @@ TEST_F(CmdRun, SigtermExits143) {
 }
 
 // A signal during route planning (a 3 km city at 2 m: 1,500 x 1,500 cells an echelon, 3,000
-// long trips) ends the search in progress, not just the planning loop: the run exits within a
-// couple of seconds with the flights not yet planned reported as interrupted. Before, a search
-// could not be stopped (361 s on the 5 km benchmark fleet).
+// long trips, a walled square of zones in the middle so a third of the trips are unreachable)
+// ends the search in progress, not just the planning loop: the run exits within a couple of
+// seconds with the flights not yet planned reported as interrupted. Before, a search could not
+// be stopped (the 9ed680f build took 2.7 s here, 361 s on the 5 km benchmark fleet).
 TEST_F(CmdRun, SignalDuringRoutePlanningStopsWithinSeconds) {
   std::ofstream(dir_ / "big.yaml") << R"(name: cli-big-planning
 seed: 11
@@ -164,6 +165,11 @@ area: {size_m: [3000, 3000], max_alt_m: 120}
 city:
   procedural: {block_m: 80, street_m: 20, height_min_m: 10, height_max_m: 100, height_median_m: 25}
 resolution_m: 2
+zones:
+  - {id: wall-s, polygon_m: [[-740, -740], [740, -740], [740, -700], [-740, -700]], floor_m: 0, ceiling_m: 120}
+  - {id: wall-n, polygon_m: [[-740, 700], [740, 700], [740, 740], [-740, 740]], floor_m: 0, ceiling_m: 120}
+  - {id: wall-w, polygon_m: [[-740, -740], [-700, -740], [-700, 740], [-740, 740]], floor_m: 0, ceiling_m: 120}
+  - {id: wall-e, polygon_m: [[700, -740], [740, -740], [740, 740], [700, 740]], floor_m: 0, ceiling_m: 120}
 echelons: [[40, 50], [50, 60], [60, 70], [70, 80]]
 fleet: {count: 3000, departure_window_s: [0, 1800], min_trip_m: 1500}
 sim: {dt_s: 0.1, duration_s: 2700}
