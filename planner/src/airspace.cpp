@@ -147,6 +147,8 @@ std::optional<std::string> spec_problem(const AirspaceSpec& s) {
   if (!finite(s.uav_radius_m) || s.uav_radius_m < 0) return "airspace.uav_radius_m: must be >= 0";
   if (!finite(s.zone_buffer_m) || s.zone_buffer_m < 0)
     return "airspace.zone_buffer_m: must be >= 0";
+  if (!finite(s.zone_margin_m) || s.zone_margin_m < 0)
+    return "airspace.zone_margin_m: must be >= 0";
   const Area& a = s.area;
   if (!(a.max_e_m > a.min_e_m) || !(a.max_n_m > a.min_n_m) || !(a.max_alt_m > 0) ||
       !finite(a.min_e_m) || !finite(a.max_e_m) || !finite(a.min_n_m) || !finite(a.max_n_m) ||
@@ -279,8 +281,8 @@ Result<Airspace> Airspace::build(AirspaceSpec spec) {
                                              m.spec.uav_radius_m));
   }
   for (int i = 0; i < static_cast<int>(m.spec.zones.size()); ++i) {
-    m.prisms.push_back(
-        detail::make_zone(m.spec.zones[static_cast<std::size_t>(i)], i, m.spec.zone_buffer_m));
+    m.prisms.push_back(detail::make_zone(m.spec.zones[static_cast<std::size_t>(i)], i,
+                                         m.spec.zone_buffer_m + m.spec.zone_margin_m));
   }
   m.zone_enabled.assign(m.spec.zones.size(), true);
 
@@ -432,7 +434,7 @@ Result<int> Airspace::try_add_zone(NoFlyZone zone) {
   if (auto e = zone_problem(zone)) return Error{zone_label(zone, m.spec.zones.size()) + ": " + *e};
   std::lock_guard lock(m.mutex);
   const int index = static_cast<int>(m.spec.zones.size());
-  m.prisms.push_back(detail::make_zone(zone, index, m.spec.zone_buffer_m));
+  m.prisms.push_back(detail::make_zone(zone, index, m.spec.zone_buffer_m + m.spec.zone_margin_m));
   m.spec.zones.push_back(std::move(zone));
   m.zone_enabled.push_back(true);
   ++m.revision;

@@ -188,6 +188,10 @@ struct Range {
 constexpr Range kAny{};
 constexpr Range kPositive{0, kInf, true, false};
 constexpr Range kNonNegative{0, kInf, false, false};
+// The default tracking margin round zone buffers (m): one cell of the default 2 m grid. On the
+// session-3 build nofly-heavy had a UAV 0.9 m inside a buffer its route hugged (3.4 m off the
+// buffer at a vertex) while it swung back onto the route after a manoeuvre.
+constexpr double kZoneMarginDefault_m = 2.0;
 constexpr Range between(double lo, double hi) { return Range{lo, hi, false, false}; }
 
 std::optional<double> as_number(const Ctx& c, const YAML::Node& n, const std::string& field,
@@ -600,12 +604,12 @@ std::optional<std::filesystem::path> Loader::input_file(const Map& m,
 }
 
 std::optional<Scenario> Loader::load(const YAML::Node& root) {
-  const Map top(
-      ctx(), root, "",
-      {"name",       "seed",           "origin",    "area",         "city",    "zones",
-       "zone_files", "zone_buffer_m",  "echelons",  "resolution_m", "fleet",   "uav",
-       "separation", "echelon_policy", "avoidance", "obstacles",    "targets", "target_tracking",
-       "sim",        "outputs",        "dds"});
+  const Map top(ctx(), root, "", {"name",          "seed",       "origin",          "area",
+                                  "city",          "zones",      "zone_files",      "zone_buffer_m",
+                                  "zone_margin_m", "echelons",   "resolution_m",    "fleet",
+                                  "uav",           "separation", "echelon_policy",  "avoidance",
+                                  "obstacles",     "targets",    "target_tracking", "sim",
+                                  "outputs",       "dds"});
   if (!root.IsDefined() || root.IsNull()) {
     diag_.add(file_.string(), YAML::Mark::null_mark(), "(top level)", "the scenario is empty");
     return std::nullopt;
@@ -622,6 +626,10 @@ std::optional<Scenario> Loader::load(const YAML::Node& root) {
   read_origin(top);
   read_area(top);
   top.number("zone_buffer_m", s_.airspace.zone_buffer_m, kNonNegative);
+  // Scenarios plan with a tracking margin unless they say otherwise (AirspaceSpec's own default
+  // is 0: the planner's contract is the buffer as given).
+  s_.airspace.zone_margin_m = kZoneMarginDefault_m;
+  top.number("zone_margin_m", s_.airspace.zone_margin_m, Range{0, 50, false, false});
   top.number("resolution_m", s_.airspace.resolution_m, Range{0, 50, true, false});
   read_uav(top);  // before the city: buildings are inflated by the UAV radius
   // With a broken origin or area the sections below are still checked (every error at once),

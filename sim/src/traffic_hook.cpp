@@ -70,9 +70,9 @@ class TrafficHook::Impl {
     tracker_.finish(t_s);
     if (cfg_.avoid.mode == traffic::AvoidanceMode::kCircular)
       spdlog::info(
-          "traffic: {} replans, {} layer changes, {} hold-limit aborts, {} departures held on the "
-          "ground ({:.1f} s in all)",
-          replans_, layer_changes_, hold_aborts_, ground_held_flights_,
+          "traffic: {} replans, {} layer changes ({} of jammed flights), {} hold-limit aborts, {} "
+          "departures held on the ground ({:.1f} s in all)",
+          replans_, layer_changes_, jam_layer_changes_, hold_aborts_, ground_held_flights_,
           static_cast<double>(ground_hold_ticks_) * dt_s_);
   }
   void set_cruise(UavId id, double cruise_mps) {
@@ -114,6 +114,10 @@ class TrafficHook::Impl {
     // (flown, so free), retraced on resume until the route is in line of sight again.
     std::vector<Eigen::Vector3d> trail_m;
     std::int64_t trail_tick = 0;
+    // Progress: the shortest remaining route length seen (m) and when it was last cut by
+    // kProgress_m; a flight that has not cut it for no_progress_s is jammed (see unjam).
+    double best_left_m = std::numeric_limits<double>::infinity();
+    double best_t_s = -1;
   };
 
   static bool external(const Simulation& sim, std::size_t slot) {
@@ -278,6 +282,10 @@ class TrafficHook::Impl {
         if (!in_band(g, me.pos_m)) continue;
         st.changing_layer = false;
       }
+      if (cfg_.no_progress_s > 0 && !progressing(v, s, sim, st) && !st.holding) {
+        unjam(v, s, sim, st);
+        continue;
+      }
       if (st.active) retarget(v, s, sim, st, me, wp, cruise, veto);
       if (st.active) {
         CircularObstacle o;
@@ -363,6 +371,10 @@ class TrafficHook::Impl {
       }
       const traffic::AvoidanceDecision d = decide(sim, target, obs, me, wp, cruise, veto);
       if (d.action == traffic::AvoidanceAction::kNone) continue;
+      spdlog::trace("uav {} avoids {} {} at t {:.1f} s from ({:.1f}, {:.1f}): {} {}", id,
+                    target.uav ? "uav" : "obstacle", target.index, v.t_s, me.pos_m.x(),
+                    me.pos_m.y(), d.action == traffic::AvoidanceAction::kHold ? "hold" : "circle",
+                    d.direction == traffic::TurnDirection::kClockwise ? "cw" : "acw");
       st.active = true;
       st.target = target;
       st.dir = d.direction;
@@ -453,6 +465,9 @@ class TrafficHook::Impl {
       hold(v, s, sim, st);
     else
       st.holding = false;
+    spdlog::trace("uav {} switches to {} {} at t {:.1f} s: {}", v.ids[s],
+                  cand.uav ? "uav" : "obstacle", cand.index, v.t_s,
+                  d.action == traffic::AvoidanceAction::kHold ? "hold" : "circle");
     ++retargets_;
   }
 
@@ -481,6 +496,11 @@ class TrafficHook::Impl {
       c.route = {p, p};
       c.route.insert(c.route.end(), head.begin(), head.end());
       c.route.insert(c.route.end(), route.begin() + static_cast<std::ptrdiff_t>(from), route.end());
+      spdlog::trace(
+          "uav {} rejoins at t {:.1f} s from ({:.1f}, {:.1f}) via {} trail points to waypoint {} "
+          "({:.1f}, {:.1f}) after {:.1f} s avoiding {} {}",
+          id, v.t_s, p.x(), p.y(), head.size(), from, route[from].x(), route[from].y(),
+          v.t_s - st.since_s, st.target.uav ? "uav" : "obstacle", st.target.index);
       sim.queue(std::move(c));
       sim.queue(make_command(v.tick + 1, id, CommandKind::kRelease));
       st.active = st.holding = false;
@@ -726,6 +746,64 @@ class TrafficHook::Impl {
     return clear(me.vel_mps, d_stop) && clear(vel, std::max(d_stop, vel.head<2>().norm()));
   }
 
+  // The route still to fly from where the UAV is: to its next waypoint, then along the rest.
+  static double route_left_m(const std::vector<Eigen::Vector3d>& r, std::uint32_t k,
+                             const Eigen::Vector3d& p_m) {
+    if (r.empty()) return 0;
+    k = std::min<std::uint32_t>(k, static_cast<std::uint32_t>(r.size() - 1));
+    double left = (r[k] - p_m).norm();
+    for (std::size_t j = k + 1; j < r.size(); ++j) left += (r[j] - r[j - 1]).norm();
+    return left;
+  }
+
+  // Has the flight cut its remaining route by kProgress_m within the last no_progress_s? A
+  // flight in a crowded layer can resume after every manoeuvre and be caught by the next one at
+  // once, for ever: in random-fleet-medium 20 flights did so in the lowest layer (150-200 UAVs,
+  // three in four of them avoiding at any time) until the run ended, flying 2-4 km in their
+  // last 300 s for a few hundred metres of progress. No single manoeuvre is wrong there; the
+  // layer is saturated, so the cure is the one a holder gets: another layer.
+  bool progressing(const TickView& v, std::size_t s, const Simulation& sim, AvoidState& st) const {
+    const double left = route_left_m(sim.route(v.ids[s]), v.waypoint[s], v.pos_m[s]);
+    if (st.best_t_s < 0 || left < st.best_left_m - kProgress_m) {
+      st.best_left_m = left;
+      st.best_t_s = v.t_s;
+    }
+    return v.t_s - st.best_t_s < cfg_.no_progress_s;
+  }
+
+  // A jammed flight brakes to a hover (no manoeuvre: the UAVs round it see a hovering threat)
+  // and changes layer as a holder does (the nearest layer whose route and vertical way are free,
+  // above first: in random-fleet-medium the lowest layer holds four times the top two
+  // together); then, or when no layer takes it within jam_try_s, it flies on with a fresh
+  // no_progress_s.
+  void unjam(const TickView& v, std::size_t s, Simulation& sim, AvoidState& st) {
+    const UavId id = v.ids[s];
+    st.active = st.holding = false;
+    if (v.t_s - st.best_t_s >= cfg_.no_progress_s + cfg_.jam_try_s) {
+      spdlog::debug(
+          "uav {} jammed at ({:.1f}, {:.1f}, {:.1f}) at t {:.1f} s: no layer free, flies on", id,
+          v.pos_m[s].x(), v.pos_m[s].y(), v.pos_m[s].z(), v.t_s);
+      restart_progress(v, s, sim, st);
+      sim.queue(make_command(v.tick + 1, id, CommandKind::kRelease));
+      return;
+    }
+    if (v.vel_mps[s].norm() <= kStill_mps && v.t_s - st.layer_try_s >= 1.0) {
+      st.layer_try_s = v.t_s;
+      if (change_layer(v, s, sim, st)) {
+        restart_progress(v, s, sim, st);
+        ++jam_layer_changes_;
+        return;
+      }
+    }
+    sim.queue(make_command(v.tick + 1, id, CommandKind::kHold));
+  }
+
+  void restart_progress(const TickView& v, std::size_t s, const Simulation& sim,
+                        AvoidState& st) const {
+    st.best_t_s = v.t_s;
+    st.best_left_m = route_left_m(sim.route(v.ids[s]), v.waypoint[s], v.pos_m[s]);
+  }
+
   void hold(const TickView& v, std::size_t s, Simulation& sim, AvoidState& st) {
     if (!st.holding) {
       st.holding = true;
@@ -872,6 +950,7 @@ class TrafficHook::Impl {
   std::vector<double> changes_;
   static constexpr double kEpisodeGap_s = 30.0;
   static constexpr double kStill_mps = 0.5;
+  static constexpr double kProgress_m = 50.0;  // a cut in the remaining route that counts
   static constexpr double kDepartureLegS_s = 5.0;
   // Ground holds: flights due to depart, as a min-heap of (departure tick, id); those due and
   // being held, in the order they fell due.
@@ -885,6 +964,7 @@ class TrafficHook::Impl {
   std::uint64_t replans_ = 0;
   std::uint64_t layer_changes_ = 0;
   std::uint64_t hold_aborts_ = 0;
+  std::uint64_t jam_layer_changes_ = 0;  // of layer_changes_, those of jammed flights
   std::uint64_t rejoins_ = 0;
   std::uint64_t retargets_ = 0;
 };

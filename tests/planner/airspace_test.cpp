@@ -129,6 +129,39 @@ TEST(Airspace, ZoneBufferEdgeIsExactAndTheOctreeWithinOneVoxel) {
   EXPECT_FALSE(air.octree_occupied({150, 150, 103}));
 }
 
+// The tracking margin grows the planned volume of a zone (not of a building) by exactly that much:
+// with a 20 m buffer and a 3 m margin the edge is 23 m from the polygon, and clearance_m counts
+// from there. Grids follow the volume, so a planned route keeps the margin too.
+TEST(Airspace, ZoneMarginGrowsTheZoneVolumeBeyondTheBuffer) {
+  AirspaceSpec s = base_spec();
+  NoFlyZone z;
+  z.polygon = {rect(100, 100, 200, 200), {}};
+  s.zones.push_back(z);
+  s.buildings.push_back({"b0", {rect(-10, -10, 10, 10), {}}, 30});
+  s.zone_margin_m = 3;
+  const Airspace air = make(s);
+  EXPECT_FALSE(air.is_free({222.99, 150, 50}, 0));
+  EXPECT_TRUE(air.is_free({223.01, 150, 50}, 0));
+  EXPECT_NEAR(air.clearance_m({230, 150, 50}, 0), 30.0 - 23.0, 1e-9);
+  EXPECT_NEAR(air.clearance_m({150, 150, 50}, 0), -23.0, 1e-9);  // inside: distance counts 0
+  // Buildings keep the UAV radius alone.
+  EXPECT_FALSE(air.is_free({10.49, 0, 10}, 0));
+  EXPECT_TRUE(air.is_free({10.51, 0, 10}, 0));
+  // The echelon grid: the cell [222, 224) x [150, 152) reaches to 221 m grown by half a cell
+  // (kRecord), inside 23 m: blocked; [226, 228) reaches 225 m: free.
+  const auto g = air.grid_for_echelon(0, 0);
+  auto cell = [&](double e_m, double n_m) {
+    return g->is_blocked(static_cast<int>(std::floor((e_m - g->origin_m.x()) / g->res_m)),
+                         static_cast<int>(std::floor((n_m - g->origin_m.y()) / g->res_m)), 0);
+  };
+  EXPECT_TRUE(cell(223, 151));
+  EXPECT_FALSE(cell(227, 151));
+  s.zone_margin_m = -1;
+  const auto bad = Airspace::build(s);
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.error().find("zone_margin_m"), std::string::npos) << bad.error();
+}
+
 TEST(Airspace, ConcaveFootprintsAndHoles) {
   AirspaceSpec s = base_spec();
   // An L: the square [0, 40]^2 without its top-right quarter.

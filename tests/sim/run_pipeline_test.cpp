@@ -5,8 +5,14 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <filesystem>
+#include <fstream>
+#include <limits>
 #include <numeric>
+#include <sstream>
 #include <string>
+#include <vector>
 
 namespace {
 
@@ -147,6 +153,58 @@ TEST(RunPipeline, CircularAvoidanceResolvesAHeadOnEncounter) {
   EXPECT_GT(on->avoidance_time_s, 0.0);
   EXPECT_EQ(on->los, 0u);
   EXPECT_GT(on->conflicts, 0u);
+}
+
+// A triangular zone whose apex, at (0, 0), pokes 5 m across a straight east-west trip at n = 5:
+// the route bends round the apex, hugging the zone's buffer there. With the tracking margin
+// (zone_margin_m, 2 m by default) the route keeps buffer + margin = 12 m from the zone plus at
+// least half a grid cell (1 m: a free cell grown by half a cell is outside the volume), and the
+// controller cuts a corner by at most half the acceptance radius (0.75 m): the flown track stays
+// at least 10 + 2 + 1 - 0.75 = 12.25 m from the zone (no buffer intrusion). Without the margin the
+// same trip's nearest approach is 12.06 m, so the bound needs the margin.
+TEST(RunPipeline, RouteHuggingAZoneBufferKeepsTheTrackingMargin) {
+  Scenario sc = load(std::string(kHeadOn) + R"(
+zone_buffer_m: 10
+zones:
+  - {id: spike, polygon_m: [[-40, -200], [40, -200], [0, 0]], floor_m: 0, ceiling_m: 100}
+)");
+  EXPECT_DOUBLE_EQ(sc.airspace.zone_margin_m, 2.0);
+  skylane::traffic::FlightIntent a;
+  a.origin_m = {-300, 5};
+  a.destination_m = {300, 5};
+  a.cruise_speed_mps = 12;
+  RunOptions o;
+  o.intents = std::vector<skylane::traffic::FlightIntent>{a};
+  o.trajectories = std::filesystem::temp_directory_path() / "route_hugging_buffer.csv";
+  o.every_ticks = 1;
+  auto r = run_scenario(sc, o);
+  ASSERT_TRUE(r.ok()) << r.error();
+  EXPECT_EQ(r->landed, 1u);
+  EXPECT_EQ(r->zone_intrusions, 0u);
+  EXPECT_EQ(r->buffer_intrusions, 0u);
+  // The flown track's nearest approach to the zone polygon (exact point-segment distances).
+  const std::vector<Eigen::Vector2d> poly{{-40, -200}, {40, -200}, {0, 0}};
+  std::ifstream in(o.trajectories);
+  std::string line;
+  std::getline(in, line);  // header
+  double min_d = std::numeric_limits<double>::infinity();
+  int rows = 0;
+  while (std::getline(in, line)) {
+    std::stringstream ss(line);
+    std::string f[6];
+    for (auto& x : f) std::getline(ss, x, ',');
+    const Eigen::Vector2d q(std::stod(f[3]), std::stod(f[4]));
+    for (std::size_t i = 0; i < poly.size(); ++i) {
+      const Eigen::Vector2d u = poly[i], w = poly[(i + 1) % poly.size()];
+      const double t = std::clamp((q - u).dot(w - u) / (w - u).squaredNorm(), 0.0, 1.0);
+      min_d = std::min(min_d, (q - (u + t * (w - u))).norm());
+    }
+    ++rows;
+  }
+  std::filesystem::remove(o.trajectories);
+  ASSERT_GT(rows, 100);
+  EXPECT_GE(min_d, 12.25);
+  EXPECT_LT(min_d, 16.0);  // it did go round the apex closely (the margin is not a wide berth)
 }
 
 TEST(RunPipeline, MovingObstacleIsAvoidedOrACollision) {

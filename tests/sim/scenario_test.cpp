@@ -96,6 +96,7 @@ TEST(Scenario, DefaultLoadsWithItsDocumentedContent) {
   EXPECT_DOUBLE_EQ(a.echelons.back().ceiling_m, 120);
   EXPECT_EQ(s.fleet.count, 200);
   EXPECT_DOUBLE_EQ(a.zone_buffer_m, 20);
+  EXPECT_DOUBLE_EQ(a.zone_margin_m, 2);  // the loader's default tracking margin
   EXPECT_DOUBLE_EQ(a.resolution_m, 2);
   EXPECT_NEAR(s.uav.max_path_pitch_rad, 30 * kPi / 180, 1e-15);
   EXPECT_DOUBLE_EQ(s.uav.acceptance_radius_m, 1.5);

@@ -193,4 +193,49 @@ obstacles:
   EXPECT_EQ(r[1].phase, Phase::kLanded);
 }
 
+// Holds one UAV in the air from t = 30 s for as long as it stays in layer 0, the way an operator's
+// hold (or a layer so crowded that it never gets anywhere) would: AVOIDING with no manoeuvre of
+// the traffic layer's own.
+struct OperatorHold final : skylane::sim::TickHook {
+  void on_tick(const skylane::sim::TickView& v, Simulation& sim) override {
+    if (v.t_s < 30.0 || sim.records()[0].echelon != 0 ||
+        sim.world().slot(0) == skylane::sim::kNoSlot)
+      return;
+    sim.queue(skylane::sim::make_command(v.tick + 1, 0, skylane::sim::CommandKind::kHold));
+  }
+};
+
+// A flight whose remaining route stops shrinking is jammed after no_progress_s (here 120 s): it
+// hovers and changes layer, then flies on in the new layer and lands. Hand timing: it cruises
+// east at 10 m/s from e = -450 (at the cruise height at about t = 13.5 s); its remaining route is
+// last cut by 50 m at most 5 s before the hold at t = 30 s (50 m at 10 m/s) or while it brakes
+// (from 10 m/s at up to 4 m/s^2: 2.5 s at least), so the layer change comes between
+// 30 - 5 + 120 and 30 + 2.5 + 120 + 1 s (the last second: one layer try a second).
+TEST(TrafficHook, AFlightThatMakesNoProgressChangesLayerAfterTheLimit) {
+  Scenario sc = load(kOpen);
+  auto s = make_scene(std::move(sc));
+  s->sim.add_flight(flight({-450, 0}, {450, 0}, 66, 0));
+  OperatorHold hold;
+  s->sim.add_hook(HookStage::kTraffic, &hold);
+  auto cfg = skylane::sim::traffic_config(s->sc);
+  EXPECT_DOUBLE_EQ(cfg.no_progress_s, 0.0);  // off unless asked for
+  cfg.no_progress_s = 120.0;
+  s->start(cfg);
+  double changed_s = -1;
+  struct Watch final : skylane::sim::TickHook {
+    double* changed_s;
+    explicit Watch(double* c) : changed_s(c) {}
+    void on_tick(const skylane::sim::TickView& v, Simulation& sim) override {
+      if (*changed_s < 0 && sim.records()[0].echelon == 1) *changed_s = v.t_s;
+    }
+  } watch(&changed_s);
+  s->sim.add_hook(HookStage::kTraffic, &watch);
+  s->run();
+  const auto& r = s->sim.records();
+  EXPECT_EQ(r[0].phase, Phase::kLanded);
+  EXPECT_EQ(r[0].echelon, 1);
+  EXPECT_GE(changed_s, 30.0 - 5.0 + 120.0);
+  EXPECT_LE(changed_s, 30.0 + 2.5 + 120.0 + 1.0);
+}
+
 }  // namespace

@@ -69,8 +69,13 @@ struct AirspaceSpec {
   std::vector<NoFlyZone> zones;
   std::vector<Echelon> echelons;  // ordered from lowest to highest
   double zone_buffer_m = 20.0;    // horizontal clearance kept from every no-fly zone
-  double resolution_m = 2.0;      // OctoMap / planning grid voxel edge
-  double uav_radius_m = 0.5;      // buildings are inflated by this
+  // Tracking margin (m, >= 0): zones are planned against (their volumes are) the buffer grown by
+  // this much more, so a route that hugs a buffer leaves room for the controller's tracking error
+  // (corner overshoot, the swing back onto a route after a manoeuvre); what is counted as an
+  // intrusion stays the buffer alone (the safety monitor).
+  double zone_margin_m = 0.0;
+  double resolution_m = 2.0;  // OctoMap / planning grid voxel edge
+  double uav_radius_m = 0.5;  // buildings are inflated by this
 };
 
 }  // namespace skylane::planner
