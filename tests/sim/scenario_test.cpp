@@ -320,6 +320,8 @@ TEST(ScenarioErrors, NegativeHeightsAndSizes) {
   EXPECT_HAS(e, "t.yaml:6:14: zones[0].floor_m: must be >= 0, got -10");
   const auto e2 = errors_of(kBase + "city:\n  procedural: {height_min_m: -3}\n");
   EXPECT_HAS(e2, "t.yaml:4:30: city.procedural.height_min_m: must be > 0, got -3");
+  const auto e3 = errors_of(kBase + "zone_margin_m: -1\n");
+  EXPECT_HAS(e3, "t.yaml:3:16: zone_margin_m: must be [0, 50], got -1");
 }
 
 TEST(ScenarioErrors, FloorAboveCeiling) {
