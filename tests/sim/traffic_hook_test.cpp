@@ -205,7 +205,7 @@ struct OperatorHold final : skylane::sim::TickHook {
   }
 };
 
-// A flight whose remaining route stops shrinking is jammed after no_progress_s (here 120 s): it
+// A flight whose remaining route stops shrinking is jammed after no_progress_s (120 s here): it
 // hovers and changes layer, then flies on in the new layer and lands. Hand timing: it cruises
 // east at 10 m/s from e = -450 (at the cruise height at about t = 13.5 s); its remaining route is
 // last cut by 50 m at most 5 s before the hold at t = 30 s (50 m at 10 m/s) or while it brakes
@@ -218,7 +218,7 @@ TEST(TrafficHook, AFlightThatMakesNoProgressChangesLayerAfterTheLimit) {
   OperatorHold hold;
   s->sim.add_hook(HookStage::kTraffic, &hold);
   auto cfg = skylane::sim::traffic_config(s->sc);
-  EXPECT_DOUBLE_EQ(cfg.no_progress_s, 0.0);  // off unless asked for
+  EXPECT_DOUBLE_EQ(cfg.no_progress_s, 180.0);  // the default
   cfg.no_progress_s = 120.0;
   s->start(cfg);
   double changed_s = -1;

@@ -33,10 +33,10 @@ struct TrafficConfig {
   double max_hold_s = 180.0;
   // A flight in the layers whose remaining route has not shrunk by 50 m for this long is jammed
   // (s): it hovers and changes layer; if no layer takes it within jam_try_s it flies on, and is
-  // looked at again after another no_progress_s. 0 (the default): off. With 120 s on
-  // random-fleet-medium (session 4): timeouts 20 -> 8, LoS 877 -> 714, but 2 UAV-UAV collisions
-  // (4 crashed) appeared, so it is not yet on for the shipped scenarios.
-  double no_progress_s = 0.0;
+  // looked at again after another no_progress_s. 0: off. On random-fleet-medium (session 4) 180 s
+  // halves the timeouts (20 -> 10) with 0 crashes; 120 s cut them to 8 but brought 2 UAV-UAV
+  // collisions (4 crashed).
+  double no_progress_s = 180.0;
   double jam_try_s = 10.0;
   // A departure is held on the ground at most this long past its scheduled time (s).
   double max_ground_hold_s = 300.0;
