@@ -761,7 +761,7 @@ class TrafficHook::Impl {
   // once, for ever: in random-fleet-medium 20 flights did so in the lowest layer (150-200 UAVs,
   // three in four of them avoiding at any time) until the run ended, flying 2-4 km in their
   // last 300 s for a few hundred metres of progress. No single manoeuvre is wrong there; the
-  // layer is saturated, so the watchdog (opt-in, TrafficConfig::no_progress_s) gives such a
+  // layer is saturated, so the watchdog (TrafficConfig::no_progress_s, 180 s) gives such a
   // flight what a holder gets: another layer.
   bool progressing(const TickView& v, std::size_t s, const Simulation& sim, AvoidState& st) const {
     const double left = route_left_m(sim.route(v.ids[s]), v.waypoint[s], v.pos_m[s]);
