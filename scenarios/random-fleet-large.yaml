@@ -17,10 +17,6 @@ fleet:
   departure_window_s: [0, 1800]
   min_trip_m: 800
   cruise_speed_mps: [10, 18]
-  # xdp-shortcut: ~150 routes per CPU-second here against lining-smoothed's ~4 (10,000 routes in
-  # about a minute instead of ~45 min of CPU); cost <= 1.5x the grid optimum, measured +0.06 %
-  # over astar and +5.7 % over lining's any-angle length (docs/scenarios.md, session 4).
-  planner: xdp-shortcut
 echelon_policy: conflict-aware
 avoidance: {mode: circular}
 sim: {dt_s: 0.1, duration_s: 2700}
