@@ -264,6 +264,136 @@ void geometry_batch(double* const (&rel)[6], std::uint32_t n, const SeparationSp
 #endif
 }
 
+#if defined(__x86_64__) && defined(__GNUC__)
+#define SKYLANE_HAVE_AVX_NARROW 1
+// The narrow phase four pairs at a time (AVX, 256-bit doubles), chosen at run time with the
+// 8-lane box scan: intrusion2(), accept_batch() and geometry_batch() lane for lane, the same
+// operations in the same order on the same IEEE doubles (no FMA), the min/max operands placed
+// the same way and each SSE2 compare replaced by the AVX predicate of the same meaning
+// (cmplt = LT_OS, cmpgt = GT_OS, cmpneq = NEQ_UQ, cmpnge = NGE_US), so every decision and every
+// field is bit-identical to the 2-lane path (the tests compare both with the all-pairs detector).
+struct Intrusion4 {
+  __m256d h2, dist_v, in_h, in_v, minus_b, a_safe, moving_h, ok, t_in, t_out;
+};
+struct AvxConsts {
+  __m256d zero, one, sign, inf, minus_inf, rpz2, hpz, minus_hpz, horizon;
+  __attribute__((target("avx"))) explicit AvxConsts(const SeparationSpec& sep)
+      : zero(_mm256_setzero_pd()),
+        one(_mm256_set1_pd(1.0)),
+        sign(_mm256_set1_pd(-0.0)),
+        inf(_mm256_set1_pd(kInf)),
+        minus_inf(_mm256_set1_pd(-kInf)),
+        rpz2(_mm256_set1_pd(sep.rpz_m * sep.rpz_m)),
+        hpz(_mm256_set1_pd(sep.hpz_m)),
+        minus_hpz(_mm256_set1_pd(-sep.hpz_m)),
+        horizon(_mm256_set1_pd(sep.lookahead_s)) {}
+};
+// Pads a batch to a multiple of four with copies of its last pair (the rows have room).
+inline void pad_batch4(double* const (&rel)[6], std::uint32_t n) {
+  for (std::uint32_t q = n; q % 4 != 0; ++q)
+    for (int c = 0; c < 6; ++c) rel[c][q] = rel[c][n - 1];
+}
+__attribute__((target("avx"))) inline __m256d blend4(__m256d m, __m256d yes, __m256d no) {
+  return _mm256_or_pd(_mm256_and_pd(m, yes), _mm256_andnot_pd(m, no));
+}
+__attribute__((target("avx"))) inline Intrusion4 intrusion4(__m256d dx, __m256d dy, __m256d dz,
+                                                            __m256d dvx, __m256d dvy, __m256d dvz,
+                                                            const AvxConsts& k) {
+  Intrusion4 r;
+  r.h2 = _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy));
+  r.dist_v = _mm256_andnot_pd(k.sign, dz);
+  r.in_h = _mm256_cmp_pd(r.h2, k.rpz2, _CMP_LT_OS);
+  r.in_v = _mm256_cmp_pd(r.dist_v, k.hpz, _CMP_LT_OS);
+  const __m256d a = _mm256_add_pd(_mm256_mul_pd(dvx, dvx), _mm256_mul_pd(dvy, dvy));
+  const __m256d b = _mm256_add_pd(_mm256_mul_pd(dx, dvx), _mm256_mul_pd(dy, dvy));
+  const __m256d c = _mm256_sub_pd(r.h2, k.rpz2);
+  const __m256d disc = _mm256_sub_pd(_mm256_mul_pd(b, b), _mm256_mul_pd(a, c));
+  r.moving_h = _mm256_cmp_pd(a, k.zero, _CMP_GT_OS);
+  const __m256d sq = _mm256_sqrt_pd(_mm256_max_pd(disc, k.zero));
+  r.a_safe = blend4(r.moving_h, a, k.one);
+  r.minus_b = _mm256_xor_pd(b, k.sign);
+  const __m256d h_in =
+      blend4(r.moving_h, _mm256_div_pd(_mm256_sub_pd(r.minus_b, sq), r.a_safe), k.minus_inf);
+  const __m256d h_out =
+      blend4(r.moving_h, _mm256_div_pd(_mm256_add_pd(r.minus_b, sq), r.a_safe), k.inf);
+  const __m256d h_ok = blend4(r.moving_h, _mm256_cmp_pd(disc, k.zero, _CMP_GT_OS),
+                              _mm256_cmp_pd(c, k.zero, _CMP_LT_OS));
+  const __m256d moving_v = _mm256_cmp_pd(dvz, k.zero, _CMP_NEQ_UQ);
+  const __m256d dvz_safe = blend4(moving_v, dvz, k.one);
+  const __m256d t1 = _mm256_div_pd(_mm256_sub_pd(k.minus_hpz, dz), dvz_safe);
+  const __m256d t2 = _mm256_div_pd(_mm256_sub_pd(k.hpz, dz), dvz_safe);
+  const __m256d v_in = blend4(moving_v, _mm256_min_pd(t2, t1), k.minus_inf);
+  const __m256d v_out = blend4(moving_v, _mm256_max_pd(t2, t1), k.inf);
+  const __m256d h_ok_v_ok = _mm256_and_pd(h_ok, _mm256_or_pd(moving_v, r.in_v));
+  r.t_in = _mm256_max_pd(v_in, h_in);
+  r.t_out = _mm256_min_pd(v_out, h_out);
+  r.ok = _mm256_and_pd(h_ok_v_ok, _mm256_cmp_pd(r.t_in, r.t_out, _CMP_LT_OS));
+  return r;
+}
+// accept_batch() four pairs at a time; the rows must have room for n rounded up to 4.
+__attribute__((target("avx"))) void accept_batch4(double* const (&rel)[6], std::uint32_t n,
+                                                  const SeparationSpec& sep,
+                                                  std::uint32_t* __restrict ok) {
+  if (n == 0) return;
+  pad_batch4(rel, n);
+  const AvxConsts k(sep);
+  for (std::uint32_t q = 0; q < n; q += 4) {
+    const Intrusion4 r = intrusion4(_mm256_loadu_pd(rel[0] + q), _mm256_loadu_pd(rel[1] + q),
+                                    _mm256_loadu_pd(rel[2] + q), _mm256_loadu_pd(rel[3] + q),
+                                    _mm256_loadu_pd(rel[4] + q), _mm256_loadu_pd(rel[5] + q), k);
+    const __m256d closing =
+        _mm256_or_pd(r.in_h, _mm256_cmp_pd(_mm256_xor_pd(r.minus_b, k.sign), k.zero, _CMP_NGE_US));
+    const __m256d future = _mm256_and_pd(_mm256_and_pd(r.ok, closing),
+                                         _mm256_and_pd(_mm256_cmp_pd(r.t_in, k.horizon, _CMP_LT_OS),
+                                                       _mm256_cmp_pd(r.t_out, k.zero, _CMP_GT_OS)));
+    const int bits = _mm256_movemask_pd(_mm256_or_pd(_mm256_and_pd(r.in_h, r.in_v), future));
+    for (std::uint32_t l = 0; l < 4 && q + l < n; ++l)
+      ok[q + l] = static_cast<std::uint32_t>((bits >> l) & 1);
+  }
+}
+// geometry_batch() four pairs at a time; the rows must have room for n rounded up to 4.
+__attribute__((target("avx"))) void geometry_batch4(double* const (&rel)[6], std::uint32_t n,
+                                                    const SeparationSpec& sep,
+                                                    Conflict* __restrict out) {
+  if (n == 0) return;
+  pad_batch4(rel, n);
+  const AvxConsts k(sep);
+  for (std::uint32_t q = 0; q < n; q += 4) {
+    const __m256d dx = _mm256_loadu_pd(rel[0] + q), dy = _mm256_loadu_pd(rel[1] + q);
+    const __m256d dvx = _mm256_loadu_pd(rel[3] + q), dvy = _mm256_loadu_pd(rel[4] + q);
+    const Intrusion4 r =
+        intrusion4(dx, dy, _mm256_loadu_pd(rel[2] + q), dvx, dvy, _mm256_loadu_pd(rel[5] + q), k);
+    const int los = _mm256_movemask_pd(_mm256_and_pd(r.in_h, r.in_v));
+    const __m256d dist_h = _mm256_sqrt_pd(r.h2);
+    const __m256d g_in = _mm256_and_pd(r.ok, r.t_in), g_out = _mm256_and_pd(r.ok, r.t_out);
+    const __m256d tcpa = _mm256_and_pd(
+        r.moving_h,
+        _mm256_min_pd(k.horizon, _mm256_max_pd(k.zero, _mm256_div_pd(r.minus_b, r.a_safe))));
+    const __m256d cx = _mm256_add_pd(dx, _mm256_mul_pd(dvx, tcpa));
+    const __m256d cy = _mm256_add_pd(dy, _mm256_mul_pd(dvy, tcpa));
+    const __m256d dcpa =
+        _mm256_sqrt_pd(_mm256_add_pd(_mm256_mul_pd(cx, cx), _mm256_mul_pd(cy, cy)));
+    alignas(32) double lane[6][4];
+    _mm256_store_pd(lane[0], g_in);
+    _mm256_store_pd(lane[1], g_out);
+    _mm256_store_pd(lane[2], tcpa);
+    _mm256_store_pd(lane[3], dcpa);
+    _mm256_store_pd(lane[4], dist_h);
+    _mm256_store_pd(lane[5], r.dist_v);
+    for (std::uint32_t l = 0; l < 4 && q + l < n; ++l) {
+      PairGeometry& g = out[q + l].geo;
+      g.t_in_s = lane[0][l];
+      g.t_out_s = lane[1][l];
+      g.tcpa_s = lane[2][l];
+      g.dcpa_m = lane[3][l];
+      g.dist_h_m = lane[4][l];
+      g.dist_v_m = lane[5][l];
+      g.los = ((los >> l) & 1) != 0;
+    }
+  }
+}
+#endif
+
 // Column q of a batch's relative-state rows: slot b relative to slot a of the view.
 inline void put_relative(double* const (&rel)[6], std::uint32_t q, const TrafficView& t,
                          std::size_t a, std::size_t b) {
@@ -591,7 +721,7 @@ void GridConflictDetector::flush(Scan& out) const {
   // loop the compiler vectorises, then the accepted pairs' keys.
   const std::uint32_t n = out.n_cand;
   if (out.accepted.size() < n) {
-    for (auto& row : out.rel) row.resize(n + 1);
+    for (auto& row : out.rel) row.resize(n + 4);
     out.accepted.resize(n);
   }
   double* const rel[6] = {out.rel[0].data(), out.rel[1].data(), out.rel[2].data(),
@@ -606,7 +736,12 @@ void GridConflictDetector::flush(Scan& out) const {
     for (int c = 0; c < 6; ++c) rel[c][q] = hi[c] - lo[c];
   }
   std::uint32_t* __restrict ok = out.accepted.data();
-  accept_batch(rel, n, sep_, ok);
+#if defined(SKYLANE_HAVE_AVX_NARROW)
+  if (lanes_ == 8)
+    accept_batch4(rel, n, sep_, ok);
+  else
+#endif
+    accept_batch(rel, n, sep_, ok);
   // Branch-free append (about a third of the candidates are accepted, unpredictably).
   if (out.keys.size() < out.n_keys + n)
     out.keys.resize(std::max(2 * out.keys.size(), out.n_keys + n));
@@ -822,7 +957,7 @@ std::span<const Conflict> GridConflictDetector::detect(const TrafficView& t) {
   // rows of about equal cost (entries squared).
   scans_.resize(std::max(scans_.size(), workers));
   for (auto& sc : scans_) {
-    for (auto& row : sc.rel) row.resize(kBatch + 1);
+    for (auto& row : sc.rel) row.resize(kBatch + 4);
     sc.cand_lo.resize(kBatch);
     sc.cand_hi.resize(kBatch);
     sc.accepted.resize(kBatch);
@@ -924,7 +1059,12 @@ std::span<const Conflict> GridConflictDetector::detect(const TrafficView& t) {
             put_relative(rel, q, t, key >> 32, static_cast<std::uint32_t>(key));
           }
           Conflict* __restrict dst = out_.data() + q0;
-          geometry_batch(rel, cnt, sep_, dst);
+#if defined(SKYLANE_HAVE_AVX_NARROW)
+          if (lanes_ == 8)
+            geometry_batch4(rel, cnt, sep_, dst);
+          else
+#endif
+            geometry_batch(rel, cnt, sep_, dst);
           for (std::uint32_t q = 0; q < cnt; ++q) {
             const std::uint64_t key = keys[q0 + q];
             const auto sa = static_cast<std::uint32_t>(key >> 32);

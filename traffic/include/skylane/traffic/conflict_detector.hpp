@@ -145,7 +145,7 @@ class GridConflictDetector {
     std::vector<std::uint32_t> hit;               // box-test hits of one entry (entry indices)
     std::vector<std::uint32_t> cand_lo, cand_hi;  // (>= kBatch) candidate pairs (UAV indices)
     std::uint32_t n_cand = 0;                     // pending candidates
-    std::vector<double> rel[6];                   // (>= kBatch + 1) their relative states
+    std::vector<double> rel[6];                   // (>= kBatch + 4) their relative states
     std::vector<std::uint32_t> accepted;          // (>= kBatch) narrow-phase flags
     std::vector<std::uint64_t> keys;  // (capacity) accepted pairs, (slot_a << 32) | slot_b
     std::size_t n_keys = 0;           // how many of keys are this call's
