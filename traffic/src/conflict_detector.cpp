@@ -509,13 +509,19 @@ constexpr std::array<Lanes, 16> kLanes = [] {
 constexpr std::size_t kPad = 8;
 
 // One slice's box rows and entry classes of a slice grid (SoA over the entries).
+// The rows of the earlier slices 0..n_prev-1 start at `prev` (slice kk's row c at
+// prev[(6 kk + c) stride]): a pair whose boxes overlap in one of them is taken there, not here.
 struct BoxRows {
   const float *lx, *ly, *lz, *hx, *hy, *hz;
   const std::uint32_t* cls;
+  const float* prev;
+  std::size_t stride;
+  std::uint32_t n_prev;
 };
 
-// The entries j in [jb, je) whose boxes overlap entry i's in the slice of `r` and whose class
-// has no bit in common with i's (the pair's reference point is in this cell), appended to hit in
+// The entries j in [jb, je) whose boxes overlap entry i's in the slice of `r`, whose class has
+// no bit in common with i's (the pair's reference point is in this cell) and whose boxes overlap
+// i's in none of the earlier slices (the pair's first slice is this one), appended to hit in
 // ascending order (hit has room for je - jb + kPad); returns their count. Branch-free (about one
 // entry in ten is a hit, unpredictably): each step stores all lanes' indices compacted by a
 // table lookup on the hit mask. The lanes past je (the next cell's entries, or the spare
@@ -525,9 +531,17 @@ std::uint32_t box_hits_scalar(const BoxRows& r, std::uint32_t i, std::uint32_t j
   std::uint32_t n_hit = 0;
   for (std::uint32_t j = jb; j < je; ++j) {
     hit[n_hit] = j;
+    bool earlier = false;
+    for (std::uint32_t kk = 0; kk < r.n_prev; ++kk) {
+      const float* p = r.prev + 6 * kk * r.stride;
+      const std::size_t s = r.stride;
+      earlier |= (p[j] <= p[3 * s + i]) & (p[3 * s + j] >= p[i]) & (p[s + j] <= p[4 * s + i]) &
+                 (p[4 * s + j] >= p[s + i]) & (p[2 * s + j] <= p[5 * s + i]) &
+                 (p[5 * s + j] >= p[2 * s + i]);
+    }
     n_hit += (r.lx[j] <= r.hx[i]) & (r.hx[j] >= r.lx[i]) & (r.ly[j] <= r.hy[i]) &
              (r.hy[j] >= r.ly[i]) & (r.lz[j] <= r.hz[i]) & (r.hz[j] >= r.lz[i]) &
-             ((r.cls[j] & r.cls[i]) == 0);
+             ((r.cls[j] & r.cls[i]) == 0) & !earlier;
   }
   return n_hit;
 }
@@ -548,8 +562,21 @@ std::uint32_t box_hits_sse2(const BoxRows& r, std::uint32_t i, std::uint32_t jb,
                                  _mm_cmpge_ps(_mm_loadu_ps(r.hz + j), loz));
     const __m128i cj = _mm_loadu_si128(reinterpret_cast<const __m128i*>(r.cls + j));
     const __m128 mc = _mm_castsi128_ps(_mm_cmpeq_epi32(_mm_and_si128(cj, ci), zero));
-    unsigned bits =
-        static_cast<unsigned>(_mm_movemask_ps(_mm_and_ps(_mm_and_ps(mx, my), _mm_and_ps(mz, mc))));
+    __m128 keep = _mm_and_ps(_mm_and_ps(mx, my), _mm_and_ps(mz, mc));
+    for (std::uint32_t kk = 0; kk < r.n_prev; ++kk) {
+      const float* p = r.prev + 6 * kk * r.stride;
+      const std::size_t s = r.stride;
+      const __m128 ox = _mm_and_ps(_mm_cmple_ps(_mm_loadu_ps(p + j), _mm_set1_ps(p[3 * s + i])),
+                                   _mm_cmpge_ps(_mm_loadu_ps(p + 3 * s + j), _mm_set1_ps(p[i])));
+      const __m128 oy =
+          _mm_and_ps(_mm_cmple_ps(_mm_loadu_ps(p + s + j), _mm_set1_ps(p[4 * s + i])),
+                     _mm_cmpge_ps(_mm_loadu_ps(p + 4 * s + j), _mm_set1_ps(p[s + i])));
+      const __m128 oz =
+          _mm_and_ps(_mm_cmple_ps(_mm_loadu_ps(p + 2 * s + j), _mm_set1_ps(p[5 * s + i])),
+                     _mm_cmpge_ps(_mm_loadu_ps(p + 5 * s + j), _mm_set1_ps(p[2 * s + i])));
+      keep = _mm_andnot_ps(_mm_and_ps(_mm_and_ps(ox, oy), oz), keep);
+    }
+    unsigned bits = static_cast<unsigned>(_mm_movemask_ps(keep));
     if (je - j < 4) bits &= (1u << (je - j)) - 1;
     const Lanes& l = kLanes[bits];
     const __m128i lanes = _mm_loadu_si128(reinterpret_cast<const __m128i*>(l.lane));
@@ -595,8 +622,22 @@ __attribute__((target("avx2,popcnt"))) std::uint32_t box_hits_avx2(const BoxRows
                                     _mm256_cmp_ps(_mm256_loadu_ps(r.hz + j), loz, _CMP_GE_OQ));
     const __m256i cj = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(r.cls + j));
     const __m256 mc = _mm256_castsi256_ps(_mm256_cmpeq_epi32(_mm256_and_si256(cj, ci), zero));
-    unsigned bits = static_cast<unsigned>(
-        _mm256_movemask_ps(_mm256_and_ps(_mm256_and_ps(mx, my), _mm256_and_ps(mz, mc))));
+    __m256 keep = _mm256_and_ps(_mm256_and_ps(mx, my), _mm256_and_ps(mz, mc));
+    for (std::uint32_t kk = 0; kk < r.n_prev; ++kk) {
+      const float* p = r.prev + 6 * kk * r.stride;
+      const std::size_t s = r.stride;
+      const __m256 ox = _mm256_and_ps(
+          _mm256_cmp_ps(_mm256_loadu_ps(p + j), _mm256_set1_ps(p[3 * s + i]), _CMP_LE_OQ),
+          _mm256_cmp_ps(_mm256_loadu_ps(p + 3 * s + j), _mm256_set1_ps(p[i]), _CMP_GE_OQ));
+      const __m256 oy = _mm256_and_ps(
+          _mm256_cmp_ps(_mm256_loadu_ps(p + s + j), _mm256_set1_ps(p[4 * s + i]), _CMP_LE_OQ),
+          _mm256_cmp_ps(_mm256_loadu_ps(p + 4 * s + j), _mm256_set1_ps(p[s + i]), _CMP_GE_OQ));
+      const __m256 oz = _mm256_and_ps(
+          _mm256_cmp_ps(_mm256_loadu_ps(p + 2 * s + j), _mm256_set1_ps(p[5 * s + i]), _CMP_LE_OQ),
+          _mm256_cmp_ps(_mm256_loadu_ps(p + 5 * s + j), _mm256_set1_ps(p[2 * s + i]), _CMP_GE_OQ));
+      keep = _mm256_andnot_ps(_mm256_and_ps(_mm256_and_ps(ox, oy), oz), keep);
+    }
+    unsigned bits = static_cast<unsigned>(_mm256_movemask_ps(keep));
     if (je - j < 8) bits &= (1u << (je - j)) - 1;
     const __m256i lanes =
         _mm256_cvtepu8_epi32(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(&kLanes8[bits])));
@@ -761,25 +802,17 @@ void GridConflictDetector::scan_cells(std::size_t k, std::size_t c0, std::size_t
   const std::size_t stride = grid.stride;
   const float* __restrict box = grid.box.data();
   const std::uint32_t* __restrict cls = grid.cls.data();
-  // The boxes of entries i and j overlap in slice kk (rows of slice kk of this grid).
-  const auto overlap = [&](std::size_t kk, std::uint32_t i, std::uint32_t j) {
-    const float* r = box + 6 * kk * stride;
-    return (r[i] <= r[3 * stride + j]) & (r[3 * stride + i] >= r[j]) &
-           (r[stride + i] <= r[4 * stride + j]) & (r[4 * stride + i] >= r[stride + j]) &
-           (r[2 * stride + i] <= r[5 * stride + j]) & (r[5 * stride + i] >= r[2 * stride + j]);
-  };
   const float* __restrict lx = box + 6 * k * stride;
   const float* __restrict ly = lx + stride;
   const float* __restrict lz = lx + 2 * stride;
   const float* __restrict hx = lx + 3 * stride;
   const float* __restrict hy = lx + 4 * stride;
   const float* __restrict hz = lx + 5 * stride;
-  // Tests entry i against the entries [jb, je) of the same cell: box overlap in this slice and
-  // no class bit in common (the reference point is here), four entries per step with SSE2. The
-  // hits are appended branch-free (about one entry in ten is a hit, unpredictably), then those
-  // whose boxes overlap in an earlier slice (taken there) are dropped, branch-free as well, and
-  // the rest are the narrow phase's candidates.
-  const BoxRows rows{lx, ly, lz, hx, hy, hz, cls};
+  // Tests entry i against the entries [jb, je) of the same cell: box overlap in this slice, no
+  // class bit in common (the reference point is here) and no overlap in an earlier slice (taken
+  // there), 8 entries per step with AVX2. The hits, appended branch-free (about one entry in
+  // twelve, unpredictably), are the narrow phase's candidates.
+  const BoxRows rows{lx, ly, lz, hx, hy, hz, cls, box, stride, static_cast<std::uint32_t>(k)};
   const auto test = [&](std::uint32_t i, std::uint32_t jb, std::uint32_t je) {
     out.visits += je - jb;
     if (out.hit.size() < je - jb + kPad) out.hit.resize(2 * (je - jb) + kPad);
@@ -795,15 +828,12 @@ void GridConflictDetector::scan_cells(std::size_t k, std::size_t c0, std::size_t
     const std::uint32_t a = grid.uav[i];
     const std::uint32_t slot_a = slots_[a];
     for (std::uint32_t q = 0; q < n_hit; ++q) {
-      const std::uint32_t jq = hit[q];
-      bool earlier = false;
-      for (std::size_t kk = 0; kk < k; ++kk) earlier |= overlap(kk, i, jq);
-      const std::uint32_t b = grid.uav[jq];
+      const std::uint32_t b = grid.uav[hit[q]];
       // Lower slot first, exactly as the all-pairs detector evaluates the pair.
       const bool fwd = slot_a < slots_[b];
       cand_lo[n_cand] = fwd ? a : b;
       cand_hi[n_cand] = fwd ? b : a;
-      n_cand += !earlier;
+      ++n_cand;
     }
     out.candidates += n_cand - out.n_cand;
     out.n_cand = n_cand;
