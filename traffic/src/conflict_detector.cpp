@@ -1039,36 +1039,90 @@ std::span<const Conflict> GridConflictDetector::detect(const TrafficView& t) {
   // Phase 3: the accepted pairs in (slot_a, slot_b) order: a two-pass LSD counting sort (on
   // slot_b, then stably on slot_a; no comparison sort, whose branches on short unpredictable
   // buckets cost more). The pairs are unique, so the order does not depend on which worker found
-  // what.
+  // what. With several workers both passes run in parallel: pass 1 on each worker's own keys,
+  // pass 2 on contiguous shares of pass 1's output (stable: share w's keys of a bucket go after
+  // shares 0..w-1's), each with its own histogram turned into per-(worker, bucket) offsets.
   std::size_t total = 0;
-  bucket_.assign(2 * (n + 1), 0);
-  std::uint32_t* __restrict count_a = bucket_.data();
-  std::uint32_t* __restrict count_b = bucket_.data() + n + 1;
   for (std::size_t w = 0; w < workers; ++w) {
     const Scan& sc = scans_[w];
     total += sc.n_keys;
     stats_.candidates += sc.candidates;
     stats_.visits += sc.visits;
-    const std::uint64_t* __restrict keys = sc.keys.data();
-    for (std::size_t q = 0; q < sc.n_keys; ++q) {
-      ++count_a[(keys[q] >> 32) + 1];
-      ++count_b[static_cast<std::uint32_t>(keys[q]) + 1];
-    }
-  }
-  for (std::size_t s = 0; s < n; ++s) {
-    count_a[s + 1] += count_a[s];
-    count_b[s + 1] += count_b[s];
   }
   sorted_.resize(total);
   by_b_.resize(total);
   std::uint64_t* __restrict by_b = by_b_.data();
-  for (std::size_t w = 0; w < workers; ++w) {
-    const std::uint64_t* __restrict keys = scans_[w].keys.data();
-    for (std::size_t q = 0; q < scans_[w].n_keys; ++q)
-      by_b[count_b[static_cast<std::uint32_t>(keys[q])]++] = keys[q];
-  }
   std::uint64_t* __restrict sorted = sorted_.data();
-  for (std::size_t q = 0; q < total; ++q) sorted[count_a[by_b[q] >> 32]++] = by_b[q];
+  const std::size_t sorters = workers > 1 && total >= 16384 ? workers : 1;
+  if (sorters == 1) {
+    bucket_.assign(2 * (n + 1), 0);
+    std::uint32_t* __restrict count_a = bucket_.data();
+    std::uint32_t* __restrict count_b = bucket_.data() + n + 1;
+    for (std::size_t w = 0; w < workers; ++w) {
+      const std::uint64_t* __restrict keys = scans_[w].keys.data();
+      for (std::size_t q = 0; q < scans_[w].n_keys; ++q) {
+        ++count_a[(keys[q] >> 32) + 1];
+        ++count_b[static_cast<std::uint32_t>(keys[q]) + 1];
+      }
+    }
+    for (std::size_t s = 0; s < n; ++s) {
+      count_a[s + 1] += count_a[s];
+      count_b[s + 1] += count_b[s];
+    }
+    for (std::size_t w = 0; w < workers; ++w) {
+      const std::uint64_t* __restrict keys = scans_[w].keys.data();
+      for (std::size_t q = 0; q < scans_[w].n_keys; ++q)
+        by_b[count_b[static_cast<std::uint32_t>(keys[q])]++] = keys[q];
+    }
+    for (std::size_t q = 0; q < total; ++q) sorted[count_a[by_b[q] >> 32]++] = by_b[q];
+  } else {
+    // Histograms to offsets: bucket s of worker w starts after buckets < s of every worker and
+    // bucket s of workers < w.
+    const auto offsets = [&] {
+      std::uint32_t run = 0;
+      for (std::size_t s = 0; s < n; ++s)
+        for (std::size_t w = 0; w < workers; ++w) {
+          std::uint32_t& h = scans_[w].hist[s];
+          const std::uint32_t c = h;
+          h = run;
+          run += c;
+        }
+    };
+    const auto share = [&](int w, std::size_t& b, std::size_t& e) {
+      b = total * static_cast<std::size_t>(w) / workers;
+      e = total * (static_cast<std::size_t>(w) + 1) / workers;
+    };
+    pool_->run([&](int w) {
+      Scan& sc = scans_[static_cast<std::size_t>(w)];
+      sc.hist.assign(n, 0);
+      std::uint32_t* __restrict h = sc.hist.data();
+      const std::uint64_t* __restrict keys = sc.keys.data();
+      for (std::size_t q = 0; q < sc.n_keys; ++q) ++h[static_cast<std::uint32_t>(keys[q])];
+    });
+    offsets();
+    pool_->run([&](int w) {
+      Scan& sc = scans_[static_cast<std::size_t>(w)];
+      std::uint32_t* __restrict h = sc.hist.data();
+      const std::uint64_t* __restrict keys = sc.keys.data();
+      for (std::size_t q = 0; q < sc.n_keys; ++q)
+        by_b[h[static_cast<std::uint32_t>(keys[q])]++] = keys[q];
+    });
+    pool_->run([&](int w) {
+      Scan& sc = scans_[static_cast<std::size_t>(w)];
+      std::fill(sc.hist.begin(), sc.hist.end(), 0u);
+      std::uint32_t* __restrict h = sc.hist.data();
+      std::size_t b = 0, e = 0;
+      share(w, b, e);
+      for (std::size_t q = b; q < e; ++q) ++h[by_b[q] >> 32];
+    });
+    offsets();
+    pool_->run([&](int w) {
+      std::uint32_t* __restrict h = scans_[static_cast<std::size_t>(w)].hist.data();
+      std::size_t b = 0, e = 0;
+      share(w, b, e);
+      for (std::size_t q = b; q < e; ++q) sorted[h[by_b[q] >> 32]++] = by_b[q];
+    });
+  }
 
   // Phase 4: the output, with each pair's geometry, in contiguous shares: batches of relative
   // states, then the branch-free geometry. out_ only

@@ -150,6 +150,7 @@ class GridConflictDetector {
     std::vector<std::uint64_t> keys;  // (capacity) accepted pairs, (slot_a << 32) | slot_b
     std::size_t n_keys = 0;           // how many of keys are this call's
     std::size_t visits = 0, candidates = 0;
+    std::vector<std::uint32_t> hist;  // (n) the parallel key sort's histogram, then offsets
   };
   static constexpr std::uint32_t kBatch = 256;  // candidates per narrow-phase batch (at least)
   void build_slice(std::size_t k);
