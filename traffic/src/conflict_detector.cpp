@@ -505,6 +505,15 @@ constexpr std::array<Lanes, 16> kLanes = [] {
   return t;
 }();
 
+// A cell's entries are grouped by class, in the order 0, 1, 6, 2, 5, 4, 3, 7 (kClassRank[cls] is
+// the group of class cls), so that the classes each class must be paired with (no bit in common)
+// follow it in one run: 0 with every later group, 1 with 6, 2 (and 4; 5 in between is dropped
+// by the class test), 2 with 5 and 4, 4 with 3; 3, 5, 6 and 7 pair only with earlier groups.
+// Pairs that can never share a reference point (both boxes started in an earlier cell along the
+// same axis) are then not visited at all, about 3 in 10 of a cell's pairs.
+constexpr std::size_t kClassGroups = 8;
+constexpr std::array<std::uint32_t, 8> kClassRank = {0, 1, 3, 6, 5, 4, 2, 7};
+
 // Spare columns at the end of a slice grid's rows (loads of the 8-wide scan past the last entry).
 constexpr std::size_t kPad = 8;
 
@@ -697,10 +706,10 @@ GridConflictDetector::~GridConflictDetector() = default;
 
 void GridConflictDetector::build_slice(std::size_t k) {
   const std::size_t m = slots_.size();
-  const std::size_t n_groups = nx_ * ny_ * nz_;
+  const std::size_t n_groups = nx_ * ny_ * nz_ * kClassGroups;
   const float* bk = &box_[k * 6 * m];  // row c of UAV a at bk[c * m + a]
-  // Two passes over the UAVs' boxes of this slice: count the cells' entries, then fill them (a
-  // counting sort; the entries of a cell stay in ascending UAV order).
+  // Two passes over the UAVs' boxes of this slice: count the (cell, class) groups' entries, then
+  // fill them (a counting sort; the entries of a group stay in ascending UAV order).
   const auto for_each_entry = [&](auto&& f) {
     for (std::size_t a = 0; a < m; ++a) {
       std::uint32_t b0[3], b1[3];
@@ -715,7 +724,7 @@ void GridConflictDetector::build_slice(std::size_t k) {
           for (std::uint32_t ix = b0[0]; ix <= b1[0]; ++ix) {
             const std::uint32_t cls =
                 (ix != b0[0] ? 1u : 0u) | (iy != b0[1] ? 2u : 0u) | (iz != b0[2] ? 4u : 0u);
-            f(a, (iz * ny_ + iy) * nx_ + ix, cls);
+            f(a, ((iz * ny_ + iy) * nx_ + ix) * kClassGroups + kClassRank[cls], cls);
           }
     }
   };
@@ -839,11 +848,21 @@ void GridConflictDetector::scan_cells(std::size_t k, std::size_t c0, std::size_t
     out.n_cand = n_cand;
     if (n_cand >= kBatch) flush(out);
   };
-  // Every unordered pair of a cell's entries once; the class test keeps the pairs whose
-  // reference point is in this cell.
+  // Every unordered pair of a cell's entries whose classes have no bit in common, once (see
+  // kClassRank): class 0 against every later entry, class 1 against ranks 2-5, class 2 against
+  // ranks 4-5, class 4 against rank 6; the class test in the scan drops the one incompatible
+  // class in those ranges (5 for class 1).
   for (std::size_t c = c0; c < c1; ++c) {
-    const std::uint32_t b = grid.begin[c], e = grid.begin[c + 1];
-    for (std::uint32_t i = b; i + 1 < e; ++i) test(i, i + 1, e);
+    const std::uint32_t* g = grid.begin.data() + c * kClassGroups;
+    const std::uint32_t e = g[kClassGroups];
+    for (std::uint32_t i = g[0]; i < g[1]; ++i)
+      if (i + 1 < e) test(i, i + 1, e);
+    if (g[2] < g[6])
+      for (std::uint32_t i = g[1]; i < g[2]; ++i) test(i, g[2], g[6]);
+    if (g[4] < g[6])
+      for (std::uint32_t i = g[3]; i < g[4]; ++i) test(i, g[4], g[6]);
+    if (g[6] < g[7])
+      for (std::uint32_t i = g[5]; i < g[6]; ++i) test(i, g[6], g[7]);
   }
   flush(out);
 }
@@ -1012,7 +1031,7 @@ std::span<const Conflict> GridConflictDetector::detect(const TrafficView& t) {
       const std::uint32_t* begin = grids_[k].begin.data();
       double c = 0;
       for (std::size_t cell = row * nx_; cell < (row + 1) * nx_; ++cell) {
-        const double e = begin[cell + 1] - begin[cell];
+        const double e = begin[(cell + 1) * kClassGroups] - begin[cell * kClassGroups];
         c += 1 + e * e;
       }
       cost_[r + 1] = cost_[r] + c;
