@@ -309,9 +309,7 @@ TEST(ConflictCpa, BoundariesOfTheDecision) {
   add_pair({0, 0, 50}, {0, 0, 0}, {0, 0, 70}, {0, 0, -1}, 18000);
   add_pair({0, 0, 50}, {0, 0, 0}, {0, 0, 70}, {0, 0, 1}, 20000);
   add_pair({0, 0, 50}, {0, 0, 0}, {10, 0, 60}, {0, 0, -2}, 22000);
-  GridConflictDetector grid(sep);
   BruteForceConflictDetector brute(sep);
-  auto g = grid.detect(f.view());
   auto b = brute.detect(f.view());
   // Accepted above: pairs 1 (31.999), 3 (7.6), 5 (31 m), 8 (431.9), 9 (descending), 11.
   ASSERT_EQ(b.size(), 6u);
@@ -320,7 +318,15 @@ TEST(ConflictCpa, BoundariesOfTheDecision) {
     EXPECT_EQ(b[k].slot_a, expected_a[k]);
     EXPECT_EQ(b[k].slot_b, expected_a[k] + 1);
   }
-  expect_same(g, b);
+  // Every narrow-phase width (4-lane AVX with the 8-lane scan, 2-lane SSE2 otherwise) takes the
+  // same decisions at these boundaries.
+  for (int lanes : {0, 8, 4, 1}) {
+    SCOPED_TRACE(lanes);
+    GridOptions opt;
+    opt.scan_lanes = lanes;
+    GridConflictDetector grid(sep, opt);
+    expect_same(grid.detect(f.view()), b);
+  }
 }
 
 // More UAVs in one cell than a narrow-phase batch holds (600 in one point: 179,700 pairs, every
@@ -378,4 +384,21 @@ TEST(GridConflictDetector, SharedPoolGivesTheSameOutput) {
     if (k == 0) ++calls;
   });
   EXPECT_EQ(calls, 1);
+}
+
+// Dense enough (more than 16,384 conflicts) for the parallel two-pass key sort, on 2 and 3
+// workers, with the all-pairs detector as the oracle; and on cells much smaller than the boxes
+// (every entry class occurs) as well.
+TEST(GridConflictDetector, ParallelKeySortMatchesBruteForce) {
+  Fleet f = random_fleet(17, 6000, 450, 15);
+  BruteForceConflictDetector brute(sep_default());
+  const auto b = brute.detect(f.view());
+  ASSERT_GT(b.size(), 16384u);
+  const std::vector<Conflict> expected(b.begin(), b.end());
+  for (GridOptions opt : {GridOptions{2, 0, 0, 1u << 22, 2}, GridOptions{2, 0, 0, 1u << 22, 3},
+                          GridOptions{3, 20, 5, 1u << 22, 2}}) {
+    GridConflictDetector grid(sep_default(), opt);
+    expect_same(grid.detect(f.view()), expected);
+    expect_same(grid.detect(f.view()), expected);  // warm buffers
+  }
 }
