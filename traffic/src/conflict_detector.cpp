@@ -757,13 +757,17 @@ void GridConflictDetector::build_slice(std::size_t k) {
   });
   for (std::size_t g = n_groups; g > 0; --g) begin[g] = begin[g - 1];
   begin[0] = 0;
-  // The boxes, row by row: sequential writes, gathers from one row of box_ (m floats) at a time.
-  for (std::size_t c = 0; c < rows; ++c) {
-    const float* __restrict src = &box_[c * m];
-    float* __restrict dst = &grid.box[c * stride];
-    for (std::size_t q = 0; q < n_entries; ++q) dst[q] = src[uav[q]];
-    for (std::size_t q = n_entries; q < stride; ++q) dst[q] = 0;
-  }
+}
+
+void GridConflictDetector::fill_box_row(std::size_t k, std::size_t c) {
+  // Row c of slice k's grid: sequential writes, gathers from one row of box_ (m floats).
+  SliceGrid& grid = grids_[k];
+  const std::size_t m = slots_.size();
+  const float* __restrict src = &box_[c * m];
+  float* __restrict dst = &grid.box[c * grid.stride];
+  const std::uint32_t* __restrict uav = grid.uav.data();
+  for (std::size_t q = 0; q < grid.entries; ++q) dst[q] = src[uav[q]];
+  for (std::size_t q = grid.entries; q < grid.stride; ++q) dst[q] = 0;
 }
 
 void GridConflictDetector::flush(Scan& out) const {
@@ -989,14 +993,26 @@ std::span<const Conflict> GridConflictDetector::detect(const TrafficView& t) {
         }
       });
 
-  // Phase 1: the slice grids (independent; worker w builds slices w, w + W, ...).
+  // Phase 1: the slice grids (independent; worker w builds slices w, w + W, ...), then their box
+  // rows (slice k has 6 (k + 1): the later slices have more, so the rows are dealt out one by one
+  // across the workers, which balances the gathers).
   grids_.resize(std::max(grids_.size(), K));
   const std::size_t builders = std::min(workers, K);
+  const std::size_t n_box_rows = 6 * K * (K + 1) / 2;
+  const auto box_row = [&](std::size_t r) {  // r-th row overall: slice k, row c
+    std::size_t k = 0;
+    while (r >= 6 * (k + 1)) r -= 6 * (k++ + 1);
+    fill_box_row(k, r);
+  };
   if (builders == 1) {
     for (std::size_t k = 0; k < K; ++k) build_slice(k);
+    for (std::size_t r = 0; r < n_box_rows; ++r) box_row(r);
   } else {
     pool_->run([&](int w) {
       for (std::size_t k = static_cast<std::size_t>(w); k < K; k += builders) build_slice(k);
+    });
+    pool_->run([&](int w) {
+      for (std::size_t r = static_cast<std::size_t>(w); r < n_box_rows; r += workers) box_row(r);
     });
   }
   for (std::size_t k = 0; k < K; ++k) stats_.entries += grids_[k].entries;

@@ -154,6 +154,7 @@ class GridConflictDetector {
   };
   static constexpr std::uint32_t kBatch = 256;  // candidates per narrow-phase batch (at least)
   void build_slice(std::size_t k);
+  void fill_box_row(std::size_t k, std::size_t c);
   void flush(Scan& out) const;
   void scan_cells(std::size_t k, std::size_t c0, std::size_t c1, Scan& out);
 
