@@ -213,6 +213,23 @@ inline void pair_geometry(double dx, double dy, double dz, double dvx, double dv
   g.dcpa_m = std::sqrt(cx * cx + cy * cy);
 }
 
+// One batch step's geometry rows (t_in, t_out, tcpa, dcpa, dist_h, dist_v, lane by lane) and LoS
+// bits into out[q + l].geo, for the lanes l with q + l < n.
+template <std::size_t L>
+inline void store_lanes(const double (&lane)[6][L], int los, std::uint32_t q, std::uint32_t n,
+                        Conflict* __restrict out) {
+  for (std::uint32_t l = 0; l < L && q + l < n; ++l) {
+    PairGeometry& g = out[q + l].geo;
+    g.t_in_s = lane[0][l];
+    g.t_out_s = lane[1][l];
+    g.tcpa_s = lane[2][l];
+    g.dcpa_m = lane[3][l];
+    g.dist_h_m = lane[4][l];
+    g.dist_v_m = lane[5][l];
+    g.los = ((los >> l) & 1) != 0;
+  }
+}
+
 // pair_geometry() over a batch of accepted pairs (rows as in accept_batch(), room for n + 1),
 // written into out[q].geo. Branch-free with SSE2, two pairs per instruction: the same operations
 // in the same order as pair_geometry() (no FMA: -ffp-contract=off), with the operands of min and
@@ -246,16 +263,7 @@ void geometry_batch(double* const (&rel)[6], std::uint32_t n, const SeparationSp
     _mm_store_pd(lane[3], dcpa);
     _mm_store_pd(lane[4], dist_h);
     _mm_store_pd(lane[5], r.dist_v);
-    for (std::uint32_t l = 0; l < 2 && q + l < n; ++l) {
-      PairGeometry& g = out[q + l].geo;
-      g.t_in_s = lane[0][l];
-      g.t_out_s = lane[1][l];
-      g.tcpa_s = lane[2][l];
-      g.dcpa_m = lane[3][l];
-      g.dist_h_m = lane[4][l];
-      g.dist_v_m = lane[5][l];
-      g.los = ((los >> l) & 1) != 0;
-    }
+    store_lanes(lane, los, q, n, out);
   }
 #else
   for (std::uint32_t q = 0; q < n; ++q)
@@ -380,16 +388,7 @@ __attribute__((target("avx"))) void geometry_batch4(double* const (&rel)[6], std
     _mm256_store_pd(lane[3], dcpa);
     _mm256_store_pd(lane[4], dist_h);
     _mm256_store_pd(lane[5], r.dist_v);
-    for (std::uint32_t l = 0; l < 4 && q + l < n; ++l) {
-      PairGeometry& g = out[q + l].geo;
-      g.t_in_s = lane[0][l];
-      g.t_out_s = lane[1][l];
-      g.tcpa_s = lane[2][l];
-      g.dcpa_m = lane[3][l];
-      g.dist_h_m = lane[4][l];
-      g.dist_v_m = lane[5][l];
-      g.los = ((los >> l) & 1) != 0;
-    }
+    store_lanes(lane, los, q, n, out);
   }
 }
 #endif
