@@ -262,6 +262,7 @@ Result<RunReport> run_scenario(const Scenario& scenario_in, const RunOptions& op
   }
   traffic::EchelonOptions eopt;
   eopt.rpz_m = sc.separation.rpz_m;
+  eopt.window_s = traffic::kConflictWindow_s;
   const std::vector<int> echelons = traffic::assign_echelons(
       sc.echelon_policy, inputs, static_cast<int>(spec.echelons.size()), eopt);
   timings.fleet_s = seconds_since(t0);

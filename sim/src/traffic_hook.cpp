@@ -601,18 +601,40 @@ class TrafficHook::Impl {
     ++hold_aborts_;
   }
 
-  // Leaves the blockage vertically: a route to the destination planned in the nearest other
-  // layer (above first: the buildings thin out with height), flown from here straight up or down
-  // onto it. The vertical way must keep every clearance (buildings with the UAV radius, zones
-  // with their buffer) and have no other UAV within rpz of it; false when no layer qualifies.
+  // The layers a blocked UAV may move to, least crowded round it first: by the number of UAVs
+  // of ours flying in the layer (cruising or avoiding) within kLoadRadius_m of it, ties in the
+  // order nearest layer, above first (+1, -1, +2, -2: the buildings thin out with height). A jam
+  // is a crowd, so the layer next door is no escape when it is as full: in random-fleet-medium
+  // (session 4) the first free layer above a jam in the lowest was often the next crowded one.
+  std::vector<int> layers_by_load(const TickView& v, std::size_t s, const Simulation& sim) const {
+    const int e = v.echelon[s];
+    const int layers = static_cast<int>(air_.spec().echelons.size());
+    std::vector<std::pair<int, int>> cand;  // (load, layer), in preference order
+    for (const int k : {1, -1, 2, -2})
+      if (e + k >= 0 && e + k < layers) cand.emplace_back(0, e + k);
+    const double r2 = kLoadRadius_m * kLoadRadius_m;
+    for (std::size_t j = 0; j < v.ids.size(); ++j) {
+      if (j == s || external(sim, j)) continue;
+      if (v.phase[j] != Phase::kCruise && v.phase[j] != Phase::kAvoiding) continue;
+      if ((v.pos_m[j] - v.pos_m[s]).head<2>().squaredNorm() > r2) continue;
+      for (auto& [load, l] : cand) load += v.echelon[j] == l;
+    }
+    std::stable_sort(cand.begin(), cand.end(),
+                     [](const auto& a, const auto& b) { return a.first < b.first; });
+    std::vector<int> out;
+    for (const auto& [load, l] : cand) out.push_back(l);
+    return out;
+  }
+
+  // Leaves the blockage vertically: a route to the destination planned in another layer (the
+  // least crowded round it first, see layers_by_load), flown from here straight up or down onto
+  // it. The vertical way must keep every clearance (buildings with the UAV radius, zones with
+  // their buffer) and have no other UAV within rpz of it; false when no layer qualifies.
   bool change_layer(const TickView& v, std::size_t s, Simulation& sim, AvoidState& st) {
     const UavId id = v.ids[s];
     const int e = v.echelon[s];
-    const int layers = static_cast<int>(air_.spec().echelons.size());
     const Eigen::Vector3d p = v.pos_m[s];
-    for (const int k : {1, -1, 2, -2}) {
-      const int e2 = e + k;
-      if (e2 < 0 || e2 >= layers) continue;
+    for (const int e2 : layers_by_load(v, s, sim)) {
       const planner::Route r = plan_from_here(v, s, sim, e2);
       if (r.status != planner::PlanStatus::kOk || r.waypoints_m.size() < 3) continue;
       if (!vertical_way_free(v, s, sim, r.waypoints_m[1])) continue;
@@ -941,6 +963,7 @@ class TrafficHook::Impl {
   static constexpr double kStill_mps = 0.5;
   static constexpr double kProgress_m = 50.0;  // a cut in the remaining route that counts
   static constexpr double kDepartureLegS_s = 5.0;
+  static constexpr double kLoadRadius_m = 300.0;  // a layer's crowd round a UAV changing layer
   // Ground holds: flights due to depart, as a min-heap of (departure tick, id); those due and
   // being held, in the order they fell due.
   std::vector<std::pair<std::int64_t, UavId>> due_;

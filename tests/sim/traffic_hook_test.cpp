@@ -238,4 +238,64 @@ TEST(TrafficHook, AFlightThatMakesNoProgressChangesLayerAfterTheLimit) {
   EXPECT_LE(changed_s, 30.0 + 2.5 + 120.0 + 1.0);
 }
 
+// Three layers, cruise heights 66, 78 and 90 m, 12 m apart.
+const char* kThreeLayers = R"(
+name: traffic-hook-3
+seed: 1
+origin: {lat_deg: 52.0, lon_deg: 4.0, ground_height_m: 0}
+area: {size_m: [1200, 600], max_alt_m: 120}
+echelons: [[60, 72], [72, 84], [84, 96]]
+fleet: {count: 0}
+echelon_policy: single
+avoidance: {mode: circular, margin_m: 5}
+sim: {dt_s: 0.1, duration_s: 420}
+dds: {enabled: false}
+)";
+
+// Holds the given UAV in the air from `from_s` for as long as it is in layer `layer`.
+struct LayerHold final : skylane::sim::TickHook {
+  skylane::sim::UavId id;
+  int layer;
+  double from_s;
+  LayerHold(skylane::sim::UavId i, int l, double f) : id(i), layer(l), from_s(f) {}
+  void on_tick(const skylane::sim::TickView& v, Simulation& sim) override {
+    if (v.t_s < from_s || sim.records()[id].echelon != layer ||
+        sim.world().slot(id) == skylane::sim::kNoSlot)
+      return;
+    sim.queue(skylane::sim::make_command(v.tick + 1, id, skylane::sim::CommandKind::kHold));
+  }
+};
+
+// A jammed flight leaves for the least crowded layer round it, not simply the next one up. UAV 0
+// cruises east in the middle layer (78 m) and is held from t = 30 s at about e = -306 (at the
+// cruise height at t = 15.6 s, then 10 m/s), so it is jammed at about t = 150 s
+// (no_progress_s 120). UAVs 1 and 2 cruise east in the top layer (90 m) 100 m north and south of
+// it (no conflict: 100 m > rpz) and hover there from t = 80 s, so at t = 150 s the layer above
+// has two UAVs within 300 m of it and the one below none. Before, the first free layer in the
+// order +1, -1 took it (the top one); now it goes down to layer 0, and everyone lands.
+TEST(TrafficHook, AJammedFlightChangesToTheLeastCrowdedLayerRoundIt) {
+  Scenario sc = load(kThreeLayers);
+  auto s = make_scene(std::move(sc));
+  s->sim.add_flight(flight({-450, 0}, {450, 0}, 78, 0, 1));
+  s->sim.add_flight(flight({-400, 100}, {450, 100}, 90, 50, 2));
+  s->sim.add_flight(flight({-400, -100}, {450, -100}, 90, 50, 2));
+  LayerHold h0(0, 1, 30), h1(1, 2, 80), h2(2, 2, 80);
+  for (auto* h : {&h0, &h1, &h2}) s->sim.add_hook(HookStage::kTraffic, h);
+  auto cfg = skylane::sim::traffic_config(s->sc);
+  cfg.no_progress_s = 120.0;
+  s->start(cfg);
+  struct Watch final : skylane::sim::TickHook {
+    int first = -1;  // UAV 0's first new layer
+    void on_tick(const skylane::sim::TickView&, Simulation& sim) override {
+      if (first < 0 && sim.records()[0].echelon != 1) first = sim.records()[0].echelon;
+    }
+  } watch;
+  s->sim.add_hook(HookStage::kTraffic, &watch);
+  s->run();
+  const auto& r = s->sim.records();
+  EXPECT_EQ(watch.first, 0);
+  for (std::size_t i = 0; i < 3; ++i) EXPECT_EQ(r[i].phase, Phase::kLanded) << "uav " << i;
+  EXPECT_EQ(s->sim.collisions().size(), 0u);
+}
+
 }  // namespace

@@ -4,7 +4,11 @@
 //   heading         by track-angle sector, as in TU Delft's Metropolis layered airspace
 //   length          by trip-length quantile: shorter trips in lower layers (the paper's ordering)
 //   conflict-aware  flights in departure order, each in the layer whose already-assigned 4D
-//                   trajectories give it the fewest predicted conflicts; ties to the lowest layer
+//                   trajectories give it the fewest predicted conflicts; ties to the lowest layer.
+//                   With EchelonOptions::layers given, the cost also counts the climb and descent
+//                   columns through the lower layers (against what flies there), and with
+//                   window_s > 0 a conflict is a meeting within rpz at times up to window_s apart
+//                   (the plan's timing is uncertain), not only at the same instant.
 // ENU metres, seconds; track angle clockwise from north in [0, 2 pi).
 #include <Eigen/Core>
 #include <cstdint>
@@ -23,9 +27,26 @@ struct EchelonInput {
   std::vector<Eigen::Vector2d> track_m;  // planned 2D track origin..destination; empty: straight
 };
 
+// The conflict window `skylane run` uses for conflict-aware echelons (s); see EchelonOptions.
+inline constexpr double kConflictWindow_s = 60.0;
+
 struct EchelonOptions {
   int single_layer = 0;  // kSingle: the layer used
   double rpz_m = 32.0;   // kConflictAware: horizontal separation that makes a conflict
+  // kConflictAware, the airspace model (the defaults give the plain same-instant count with every
+  // flight in its layer from departure to arrival):
+  //  - window_s (>= 0): two planned positions within rpz_m at times up to window_s apart are a
+  //    conflict. Flown times drift from the plan (climb, detours round buildings, avoidance), so
+  //    a same-instant test sees a crossing 10 s apart as free when in the air it is not;
+  //  - layers (one per echelon, or empty): the flight climbs vertically at its origin at
+  //    climb_mps to the middle of its layer, cruises, then descends at descent_mps; its columns
+  //    cross every lower layer (within hpz_m of that layer's middle) and count against what flies
+  //    there, and the cruise starts after the climb.
+  double window_s = 0;
+  std::vector<planner::Echelon> layers;
+  double climb_mps = 5.0;
+  double descent_mps = 3.0;
+  double hpz_m = 7.62;
 };
 
 // A planned 4D trajectory: piecewise-linear horizontal position over time, flown at constant
@@ -41,6 +62,13 @@ struct Trajectory4d {
 Trajectory4d make_trajectory(const EchelonInput& f);
 // Do the two trajectories come within rpz_m of each other at the same time (both airborne)?
 bool predicted_conflict(const Trajectory4d& a, const Trajectory4d& b, double rpz_m);
+// ... at times at most window_s apart: is there a(t), b(u) with |t - u| <= window_s and
+// |a(t) - b(u)| < rpz_m? Exact (a convex quadratic minimised over each pair of pieces); window_s 0
+// is the same-instant test above.
+bool predicted_conflict(const Trajectory4d& a, const Trajectory4d& b, double rpz_m,
+                        double window_s);
+// A point held from t0_s to t1_s (a climb or descent column seen from one layer).
+Trajectory4d make_column(const Eigen::Vector2d& at_m, double t0_s, double t1_s);
 
 double track_angle_rad(const EchelonInput& f);  // origin -> destination, clockwise from north
 double trip_length_m(const EchelonInput& f);    // along the track (horizontal)
