@@ -601,17 +601,26 @@ class TrafficHook::Impl {
     ++hold_aborts_;
   }
 
-  // The layers a blocked UAV may move to, least crowded round it first: by the number of UAVs
+  // The layers a jammed UAV may move to, least crowded round it first: by the number of UAVs
   // of ours flying in the layer (cruising or avoiding) within kLoadRadius_m of it, ties in the
   // order nearest layer, above first (+1, -1, +2, -2: the buildings thin out with height). A jam
   // is a crowd, so the layer next door is no escape when it is as full: in random-fleet-medium
   // (session 4) the first free layer above a jam in the lowest was often the next crowded one.
-  std::vector<int> layers_by_load(const TickView& v, std::size_t s, const Simulation& sim) const {
+  // by_load false: the nearest-first order alone (a holder, blocked by one UAV or obstacle, gets
+  // away from it soonest in the next layer; ordering holders by load too cost downtown-dense's
+  // narrow streets a hold-limit abort).
+  std::vector<int> candidate_layers(const TickView& v, std::size_t s, const Simulation& sim,
+                                    bool by_load) const {
     const int e = v.echelon[s];
     const int layers = static_cast<int>(air_.spec().echelons.size());
     std::vector<std::pair<int, int>> cand;  // (load, layer), in preference order
     for (const int k : {1, -1, 2, -2})
       if (e + k >= 0 && e + k < layers) cand.emplace_back(0, e + k);
+    std::vector<int> out;
+    if (!by_load) {
+      for (const auto& [load, l] : cand) out.push_back(l);
+      return out;
+    }
     const double r2 = kLoadRadius_m * kLoadRadius_m;
     for (std::size_t j = 0; j < v.ids.size(); ++j) {
       if (j == s || external(sim, j)) continue;
@@ -621,20 +630,21 @@ class TrafficHook::Impl {
     }
     std::stable_sort(cand.begin(), cand.end(),
                      [](const auto& a, const auto& b) { return a.first < b.first; });
-    std::vector<int> out;
     for (const auto& [load, l] : cand) out.push_back(l);
     return out;
   }
 
-  // Leaves the blockage vertically: a route to the destination planned in another layer (the
-  // least crowded round it first, see layers_by_load), flown from here straight up or down onto
-  // it. The vertical way must keep every clearance (buildings with the UAV radius, zones with
-  // their buffer) and have no other UAV within rpz of it; false when no layer qualifies.
-  bool change_layer(const TickView& v, std::size_t s, Simulation& sim, AvoidState& st) {
+  // Leaves the blockage vertically: a route to the destination planned in another layer (in the
+  // order of candidate_layers: a jammed flight, by_load, the least crowded round it first),
+  // flown from here straight up or down onto it. The vertical way must keep every clearance
+  // (buildings with the UAV radius, zones with their buffer) and have no other UAV within rpz of
+  // it; false when no layer qualifies.
+  bool change_layer(const TickView& v, std::size_t s, Simulation& sim, AvoidState& st,
+                    bool by_load = false) {
     const UavId id = v.ids[s];
     const int e = v.echelon[s];
     const Eigen::Vector3d p = v.pos_m[s];
-    for (const int e2 : layers_by_load(v, s, sim)) {
+    for (const int e2 : candidate_layers(v, s, sim, by_load)) {
       const planner::Route r = plan_from_here(v, s, sim, e2);
       if (r.status != planner::PlanStatus::kOk || r.waypoints_m.size() < 3) continue;
       if (!vertical_way_free(v, s, sim, r.waypoints_m[1])) continue;
@@ -802,7 +812,7 @@ class TrafficHook::Impl {
     }
     if (v.vel_mps[s].norm() <= kStill_mps && v.t_s - st.layer_try_s >= 1.0) {
       st.layer_try_s = v.t_s;
-      if (change_layer(v, s, sim, st)) {
+      if (change_layer(v, s, sim, st, true)) {
         restart_progress(v, s, sim, st);
         ++jam_layer_changes_;
         return;

@@ -2,7 +2,8 @@
 // construction: a head-on meeting in a street too narrow to circle (right of way: exactly one
 // yields by changing layer, both land), a departure whose climb column a cruising UAV crosses
 // (held on the ground until it has passed), a UAV blocked for good (ABORTED hold-limit, not a
-// timeout), and a moving obstacle on the arc of a UAV avoiding another one (never touched).
+// timeout), a moving obstacle on the arc of a UAV avoiding another one (never touched), and a
+// jammed flight leaving for the least crowded layer round it rather than the next one up.
 #include "skylane/sim/traffic_hook.hpp"
 
 #include <gtest/gtest.h>
@@ -238,20 +239,6 @@ TEST(TrafficHook, AFlightThatMakesNoProgressChangesLayerAfterTheLimit) {
   EXPECT_LE(changed_s, 30.0 + 2.5 + 120.0 + 1.0);
 }
 
-// Three layers, cruise heights 66, 78 and 90 m, 12 m apart.
-const char* kThreeLayers = R"(
-name: traffic-hook-3
-seed: 1
-origin: {lat_deg: 52.0, lon_deg: 4.0, ground_height_m: 0}
-area: {size_m: [1200, 600], max_alt_m: 120}
-echelons: [[60, 72], [72, 84], [84, 96]]
-fleet: {count: 0}
-echelon_policy: single
-avoidance: {mode: circular, margin_m: 5}
-sim: {dt_s: 0.1, duration_s: 420}
-dds: {enabled: false}
-)";
-
 // Holds the given UAV in the air from `from_s` for as long as it is in layer `layer`.
 struct LayerHold final : skylane::sim::TickHook {
   skylane::sim::UavId id;
@@ -274,7 +261,10 @@ struct LayerHold final : skylane::sim::TickHook {
 // has two UAVs within 300 m of it and the one below none. Before, the first free layer in the
 // order +1, -1 took it (the top one); now it goes down to layer 0, and everyone lands.
 TEST(TrafficHook, AJammedFlightChangesToTheLeastCrowdedLayerRoundIt) {
-  Scenario sc = load(kThreeLayers);
+  Scenario sc = load(kOpen);  // plus a third layer, cruise height 90 m
+  sc.airspace.area.max_alt_m = 120;
+  sc.airspace.echelons.push_back({84, 96});
+  sc.sim.duration_s = 420;
   auto s = make_scene(std::move(sc));
   s->sim.add_flight(flight({-450, 0}, {450, 0}, 78, 0, 1));
   s->sim.add_flight(flight({-400, 100}, {450, 100}, 90, 50, 2));

@@ -196,3 +196,28 @@ TEST(EchelonPolicy, ConflictAwareWithAWindowSeparatesNearMisses) {
   o.window_s = 15;
   EXPECT_EQ(assign_echelons(EchelonPolicy::kConflictAware, f, 2, o), (std::vector<int>{0, 1}));
 }
+
+// Same-instant conflicts come first; the window only parts layers they tie. a (east along
+// n = 0) and c (east along n = 300, never near a) take layer 0. b (south along e = 600 from
+// 10 s) is over (600, 0) at 60 s as a is: layer 1. d (north along e = 600 from 25 s) never meets
+// a or c at the same instant (106 m and 318 m at the closest) but passes where a was 15 s
+// earlier and c 45 s earlier: 2 conflicts within a 60 s window in layer 0; in layer 1 it meets
+// b head-on at 67.5 s, 1 conflict at the same instant. Counting the window alone would send it
+// up into that head-on meeting; the pair (instant, window) keeps it in layer 0.
+TEST(EchelonPolicy, ConflictAwareWindowOnlyBreaksTiesOfTheSameInstantCount) {
+  std::vector<EchelonInput> f{flight({0, 0}, {1000, 0}, 0), flight({0, 300}, {1000, 300}, 0),
+                              flight({600, 500}, {600, -500}, 10),
+                              flight({600, -500}, {600, 500}, 25)};
+  const auto a = make_trajectory(f[0]), c = make_trajectory(f[1]), b = make_trajectory(f[2]),
+             d = make_trajectory(f[3]);
+  ASSERT_TRUE(predicted_conflict(a, b, 32));
+  ASSERT_FALSE(predicted_conflict(a, d, 32));
+  ASSERT_FALSE(predicted_conflict(c, d, 32));
+  ASSERT_TRUE(predicted_conflict(a, d, 32, 60));
+  ASSERT_TRUE(predicted_conflict(c, d, 32, 60));
+  ASSERT_TRUE(predicted_conflict(b, d, 32));
+  EchelonOptions o;
+  o.window_s = 60;
+  EXPECT_EQ(assign_echelons(EchelonPolicy::kConflictAware, f, 2, o),
+            (std::vector<int>{0, 0, 1, 0}));
+}

@@ -271,16 +271,22 @@ std::vector<int> assign_echelons(EchelonPolicy policy, std::span<const EchelonIn
           list.erase(std::remove_if(list.begin(), list.end(),
                                     [&](std::size_t k) { return pool[k].end_s() < dep[f] - w; }),
                      list.end());
+        // The cost of a layer: (same-instant conflicts, conflicts within the window), compared
+        // in that order; the window's count only parts layers the instant count ties.
         int best = 0;
-        std::size_t best_count = SIZE_MAX;
+        std::pair<std::size_t, std::size_t> best_cost{SIZE_MAX, SIZE_MAX};
         for (int L = 0; L < n; ++L) {
           plan(f, L, pieces);
-          std::size_t count = 0;
+          std::pair<std::size_t, std::size_t> cost{0, 0};
           for (const auto& [l, tr] : pieces)
-            for (std::size_t g : occupants[static_cast<std::size_t>(l)])
-              count += predicted_conflict(tr, pool[g], opt.rpz_m, w);
-          if (count < best_count) {  // strict: ties stay with the lower layer
-            best_count = count;
+            for (std::size_t g : occupants[static_cast<std::size_t>(l)]) {
+              if (w > 0 && !predicted_conflict(tr, pool[g], opt.rpz_m, w)) continue;
+              const bool now = predicted_conflict(tr, pool[g], opt.rpz_m);
+              cost.first += now;
+              cost.second += w > 0 || now;
+            }
+          if (cost < best_cost) {  // strict: ties stay with the lower layer
+            best_cost = cost;
             best = L;
           }
         }

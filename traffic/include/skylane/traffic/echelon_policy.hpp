@@ -5,10 +5,11 @@
 //   length          by trip-length quantile: shorter trips in lower layers (the paper's ordering)
 //   conflict-aware  flights in departure order, each in the layer whose already-assigned 4D
 //                   trajectories give it the fewest predicted conflicts; ties to the lowest layer.
-//                   With EchelonOptions::layers given, the cost also counts the climb and descent
-//                   columns through the lower layers (against what flies there), and with
-//                   window_s > 0 a conflict is a meeting within rpz at times up to window_s apart
-//                   (the plan's timing is uncertain), not only at the same instant.
+//                   With EchelonOptions::window_s > 0 the cost is the pair (conflicts at the same
+//                   instant, conflicts within the window: meetings within rpz at times up to
+//                   window_s apart), compared in that order, so the window only parts layers the
+//                   same-instant count ties; with EchelonOptions::layers given, both counts also
+//                   take in the climb and descent columns through the lower layers.
 // ENU metres, seconds; track angle clockwise from north in [0, 2 pi).
 #include <Eigen/Core>
 #include <cstdint>
@@ -28,6 +29,8 @@ struct EchelonInput {
 };
 
 // The conflict window `skylane run` uses for conflict-aware echelons (s); see EchelonOptions.
+// On random-fleet-medium it cuts the aborts from 11 to 2 and the LoS from 872 to 373
+// (docs/traffic.md).
 inline constexpr double kConflictWindow_s = 60.0;
 
 struct EchelonOptions {
@@ -36,12 +39,14 @@ struct EchelonOptions {
   // kConflictAware, the airspace model (the defaults give the plain same-instant count with every
   // flight in its layer from departure to arrival):
   //  - window_s (>= 0): two planned positions within rpz_m at times up to window_s apart are a
-  //    conflict. Flown times drift from the plan (climb, detours round buildings, avoidance), so
-  //    a same-instant test sees a crossing 10 s apart as free when in the air it is not;
+  //    conflict of the second count, which breaks ties of the same-instant count. Flown times
+  //    drift from the plan (climb, detours round buildings, avoidance), so a same-instant test
+  //    sees a crossing 10 s apart as free when in the air it is not; and most layers tie at 0
+  //    same-instant conflicts, which sent those flights to the lowest layer;
   //  - layers (one per echelon, or empty): the flight climbs vertically at its origin at
   //    climb_mps to the middle of its layer, cruises, then descends at descent_mps; its columns
   //    cross every lower layer (within hpz_m of that layer's middle) and count against what flies
-  //    there, and the cruise starts after the climb.
+  //    there, and the cruise starts after the climb (not used by `skylane run`: measured worse).
   double window_s = 0;
   std::vector<planner::Echelon> layers;
   double climb_mps = 5.0;
