@@ -2,7 +2,8 @@
 // construction: a head-on meeting in a street too narrow to circle (right of way: exactly one
 // yields by changing layer, both land), a departure whose climb column a cruising UAV crosses
 // (held on the ground until it has passed), a UAV blocked for good (ABORTED hold-limit, not a
-// timeout), and a moving obstacle on the arc of a UAV avoiding another one (never touched).
+// timeout), a moving obstacle on the arc of a UAV avoiding another one (never touched), and a
+// jammed flight leaving for the least crowded layer round it rather than the next one up.
 #include "skylane/sim/traffic_hook.hpp"
 
 #include <gtest/gtest.h>
@@ -236,6 +237,55 @@ TEST(TrafficHook, AFlightThatMakesNoProgressChangesLayerAfterTheLimit) {
   EXPECT_EQ(r[0].echelon, 1);
   EXPECT_GE(changed_s, 30.0 - 5.0 + 120.0);
   EXPECT_LE(changed_s, 30.0 + 2.5 + 120.0 + 1.0);
+}
+
+// Holds the given UAV in the air from `from_s` for as long as it is in layer `layer`.
+struct LayerHold final : skylane::sim::TickHook {
+  skylane::sim::UavId id;
+  int layer;
+  double from_s;
+  LayerHold(skylane::sim::UavId i, int l, double f) : id(i), layer(l), from_s(f) {}
+  void on_tick(const skylane::sim::TickView& v, Simulation& sim) override {
+    if (v.t_s < from_s || sim.records()[id].echelon != layer ||
+        sim.world().slot(id) == skylane::sim::kNoSlot)
+      return;
+    sim.queue(skylane::sim::make_command(v.tick + 1, id, skylane::sim::CommandKind::kHold));
+  }
+};
+
+// A jammed flight leaves for the least crowded layer round it, not simply the next one up. UAV 0
+// cruises east in the middle layer (78 m) and is held from t = 30 s at about e = -306 (at the
+// cruise height at t = 15.6 s, then 10 m/s), so it is jammed at about t = 150 s
+// (no_progress_s 120). UAVs 1 and 2 cruise east in the top layer (90 m) 100 m north and south of
+// it (no conflict: 100 m > rpz) and hover there from t = 80 s, so at t = 150 s the layer above
+// has two UAVs within 300 m of it and the one below none. Before, the first free layer in the
+// order +1, -1 took it (the top one); now it goes down to layer 0, and everyone lands.
+TEST(TrafficHook, AJammedFlightChangesToTheLeastCrowdedLayerRoundIt) {
+  Scenario sc = load(kOpen);  // plus a third layer, cruise height 90 m
+  sc.airspace.area.max_alt_m = 120;
+  sc.airspace.echelons.push_back({84, 96});
+  sc.sim.duration_s = 420;
+  auto s = make_scene(std::move(sc));
+  s->sim.add_flight(flight({-450, 0}, {450, 0}, 78, 0, 1));
+  s->sim.add_flight(flight({-400, 100}, {450, 100}, 90, 50, 2));
+  s->sim.add_flight(flight({-400, -100}, {450, -100}, 90, 50, 2));
+  LayerHold h0(0, 1, 30), h1(1, 2, 80), h2(2, 2, 80);
+  for (auto* h : {&h0, &h1, &h2}) s->sim.add_hook(HookStage::kTraffic, h);
+  auto cfg = skylane::sim::traffic_config(s->sc);
+  cfg.no_progress_s = 120.0;
+  s->start(cfg);
+  struct Watch final : skylane::sim::TickHook {
+    int first = -1;  // UAV 0's first new layer
+    void on_tick(const skylane::sim::TickView&, Simulation& sim) override {
+      if (first < 0 && sim.records()[0].echelon != 1) first = sim.records()[0].echelon;
+    }
+  } watch;
+  s->sim.add_hook(HookStage::kTraffic, &watch);
+  s->run();
+  const auto& r = s->sim.records();
+  EXPECT_EQ(watch.first, 0);
+  for (std::size_t i = 0; i < 3; ++i) EXPECT_EQ(r[i].phase, Phase::kLanded) << "uav " << i;
+  EXPECT_EQ(s->sim.collisions().size(), 0u);
 }
 
 }  // namespace
