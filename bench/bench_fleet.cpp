@@ -22,7 +22,9 @@
 
 #include <algorithm>
 #include <atomic>
+#include <chrono>
 #include <cmath>
+#include <ctime>
 #include <memory>
 #include <thread>
 #include <vector>
@@ -39,9 +41,11 @@ namespace {
 
 using namespace skylane;
 
-constexpr std::size_t kIntents = 600;  // random flights drawn (the planning pool)
-constexpr std::size_t kRoutes = 600;   // routes planned for the fleet step
-constexpr int kWarmupSteps = 40;       // accelerate to cruise speed outside the timing (4 s)
+constexpr std::size_t kIntents = 600;     // random flights drawn (the planning pool)
+constexpr std::size_t kRoutes = 600;      // routes planned for the fleet step
+constexpr int kWarmupSteps = 40;          // accelerate to cruise speed outside the timing (4 s)
+constexpr std::size_t kTileUavs = 10000;  // UAVs per city tile in BM_FleetTiled
+constexpr int kDetectWarmupSteps = 3;     // BM_FleetTiled: detection ticks before the timing
 
 struct City {
   sim::Scenario scenario;
@@ -131,11 +135,16 @@ class DetectHook final : public sim::TickHook {
   // pool: the simulation's workers (null on one thread), shared by detection and the merge.
   DetectHook(const traffic::SeparationSpec& sep, traffic::WorkerPool* pool)
       : stage_(sep, 1, pool) {}
-  void on_tick(const sim::TickView& v, sim::Simulation&) override { stage_.run(v); }
+  void on_tick(const sim::TickView& v, sim::Simulation&) override {
+    pairs_ += stage_.run(v).size();
+  }
   const traffic::EventTracker& events() const { return stage_.tracker(); }
+  const sim::ConflictStage::Times& times() const { return stage_.times(); }
+  std::uint64_t pairs() const { return pairs_; }  // conflict pairs detected, summed over ticks
 
  private:
   sim::ConflictStage stage_;
+  std::uint64_t pairs_ = 0;
 };
 
 // One UAV to place: a cruise start point on a route and the rest of that route.
@@ -223,28 +232,66 @@ std::vector<double> route_lifts(const std::vector<planner::Route>& routes) {
   return lift;
 }
 
-// The fleet of BM_FleetStep, placed and warmed up (kWarmupSteps) for a window of `window_s`;
-// null (and the state marked skipped) when the routes are too short for it.
+// The city's buildings, repeated on a cols x rows grid of tiles (tile (i, j) moved by i times the
+// area's east-west size and j times its north-south size; tile 0 is the city itself).
+std::vector<planner::Building> tiled_buildings(int cols, int rows) {
+  const City& c = city();
+  const planner::Area& a = c.scenario.airspace.area;
+  std::vector<planner::Building> out;
+  for (int j = 0; j < rows; ++j)
+    for (int i = 0; i < cols; ++i) {
+      const Eigen::Vector2d d(i * (a.max_e_m - a.min_e_m), j * (a.max_n_m - a.min_n_m));
+      for (planner::Building b : c.scenario.airspace.buildings) {
+        for (auto& p : b.footprint.outer) p += d;
+        for (auto& h : b.footprint.holes)
+          for (auto& p : h) p += d;
+        out.push_back(std::move(b));
+      }
+    }
+  return out;
+}
+
+// The fleet of BM_FleetStep / BM_FleetTiled, placed and warmed up (kWarmupSteps) for a window of
+// `window_s`; null (and the state marked skipped) when the routes are too short for it.
+// tiles == 0: all n UAVs on the city's kRoutes routes (BM_FleetStep). tiles >= 1: n / tiles UAVs
+// placed as BM_FleetStep places them, repeated in every tile of tiled_buildings (same buildings,
+// routes and spacing, moved with the tile), the area grown to hold the tiles.
 std::unique_ptr<sim::Simulation> warm_fleet(benchmark::State& state, std::size_t n, int threads,
-                                            double window_s) {
+                                            double window_s, int tiles = 0) {
   static const std::vector<planner::Route> routes = plan_all(2, kRoutes);
   static const std::vector<double> lifts = route_lifts(routes);
   City& c = city();
   const double vmax = c.scenario.uav.max_speed_mps;
-  const auto place = place_fleet(routes, n, vmax * (0.1 * kWarmupSteps + window_s) + 100.0);
-  if (place.size() < n) {
+  const std::size_t per_tile = tiles > 0 ? n / static_cast<std::size_t>(tiles) : n;
+  const auto place = place_fleet(routes, per_tile, vmax * (0.1 * kWarmupSteps + window_s) + 100.0);
+  if (place.size() < per_tile) {
     state.SkipWithError("not enough route length for the fleet");
     return nullptr;
   }
   sim::SimConfig cfg = sim::make_sim_config(c.scenario);
   cfg.threads = threads;  // threads
-  auto simu = std::make_unique<sim::Simulation>(cfg, c.scenario.airspace.buildings);
-  for (const Placement& p : place) {
-    const auto& r = routes[p.route];
-    const auto& f = c.intents[p.route % c.intents.size()];
-    std::vector<Eigen::Vector3d> wp = route_from(r.waypoints_m, p.s_m);
-    for (std::size_t i = 0; i + 1 < wp.size(); ++i) wp[i].z() += lifts[p.route];
-    simu->add_flight({std::move(wp), 0.0, f.cruise_speed_mps, r.echelon, r.length_m, false});
+  const int cols = tiles > 0 ? static_cast<int>(std::ceil(std::sqrt(tiles))) : 1;
+  const int rows = tiles > 0 ? (tiles + cols - 1) / cols : 1;
+  const planner::Area& a = c.scenario.airspace.area;
+  const double w_m = a.max_e_m - a.min_e_m, h_m = a.max_n_m - a.min_n_m;
+  std::unique_ptr<sim::Simulation> simu;
+  if (tiles > 0) {
+    cfg.area->max_e_m = a.min_e_m + cols * w_m;
+    cfg.area->max_n_m = a.min_n_m + rows * h_m;
+    simu = std::make_unique<sim::Simulation>(cfg, tiled_buildings(cols, rows));
+  } else {
+    simu = std::make_unique<sim::Simulation>(cfg, c.scenario.airspace.buildings);
+  }
+  for (int t = 0; t < std::max(tiles, 1); ++t) {
+    const Eigen::Vector3d d((t % cols) * w_m, (t / cols) * h_m, 0);
+    for (const Placement& p : place) {
+      const auto& r = routes[p.route];
+      const auto& f = c.intents[p.route % c.intents.size()];
+      std::vector<Eigen::Vector3d> wp = route_from(r.waypoints_m, p.s_m);
+      for (std::size_t i = 0; i + 1 < wp.size(); ++i) wp[i].z() += lifts[p.route];
+      for (auto& q : wp) q += d;
+      simu->add_flight({std::move(wp), 0.0, f.cruise_speed_mps, r.echelon, r.length_m, false});
+    }
   }
   // The warm-up needs no detection (nothing here steers on it).
   for (int k = 0; k < kWarmupSteps; ++k) simu->step();
@@ -252,31 +299,66 @@ std::unique_ptr<sim::Simulation> warm_fleet(benchmark::State& state, std::size_t
 }
 
 // Steps the warmed-up fleet once per iteration; with detection, DetectHook runs every tick.
-void fleet_step(benchmark::State& state, bool detection) {
+// Counters per step (ms): detect_ms (the grid detector), track_ms (the event merge), rest_ms
+// (controller, Bullet, contact tests, bookkeeping: the step minus the two), as wall time, and
+// the same as process CPU time summed over the threads (*_cpu_ms: on a shared, loaded machine the
+// steadier figure for comparing builds).
+void fleet_step(benchmark::State& state, bool detection, int tiles = 0) {
   const auto n = static_cast<std::size_t>(state.range(0));
   const int threads = static_cast<int>(state.range(1));
-  auto simu = warm_fleet(state, n, threads, 0.1 * static_cast<double>(state.max_iterations));
+  // BM_FleetTiled runs the detection for kDetectWarmupSteps before the timing, so that the first
+  // detection time (every pair a new event) is not part of its short window.
+  const int detect_warmup = tiles > 0 && detection ? kDetectWarmupSteps : 0;
+  auto simu = warm_fleet(state, n, threads,
+                         0.1 * static_cast<double>(state.max_iterations + detect_warmup), tiles);
   if (!simu) return;
   std::unique_ptr<DetectHook> hook;
   if (detection) {
     hook = std::make_unique<DetectHook>(city().scenario.separation, simu->pool());
     simu->add_hook(sim::HookStage::kTraffic, hook.get());
   }
+  for (int k = 0; k < detect_warmup; ++k) simu->step();
+  const sim::ConflictStage::Times before = hook ? hook->times() : sim::ConflictStage::Times{};
+  const std::uint64_t pairs_before = hook ? hook->pairs() : 0;
   const auto airborne_start = static_cast<double>(simu->airborne());
+  const auto t0 = std::chrono::steady_clock::now();
+  const std::clock_t c0 = std::clock();  // process CPU time, all threads
   for (auto _ : state) simu->step();
+  const double cpu_s = static_cast<double>(std::clock() - c0) / CLOCKS_PER_SEC;
+  const double wall_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const double steps = static_cast<double>(state.iterations());
   state.counters["airborne_start"] = airborne_start;
   state.counters["airborne_end"] = static_cast<double>(simu->airborne());
   state.counters["steps_per_s"] = benchmark::Counter(steps, benchmark::Counter::kIsRate);
   state.counters["rtf"] =
       benchmark::Counter(steps * simu->config().dt_s, benchmark::Counter::kIsRate);
-  if (hook) state.counters["conflicts"] = static_cast<double>(hook->events().counters().conflicts);
+  double detect_s = 0, track_s = 0, detect_cpu_s = 0, track_cpu_s = 0;
+  if (hook) {
+    state.counters["conflicts"] = static_cast<double>(hook->events().counters().conflicts);
+    state.counters["pairs_per_step"] = static_cast<double>(hook->pairs() - pairs_before) / steps;
+    detect_s = hook->times().detect_s - before.detect_s;
+    track_s = hook->times().track_s - before.track_s;
+    state.counters["detect_ms"] = 1e3 * detect_s / steps;
+    state.counters["track_ms"] = 1e3 * track_s / steps;
+    detect_cpu_s = hook->times().detect_cpu_s - before.detect_cpu_s;
+    track_cpu_s = hook->times().track_cpu_s - before.track_cpu_s;
+    state.counters["detect_cpu_ms"] = 1e3 * detect_cpu_s / steps;
+    state.counters["track_cpu_ms"] = 1e3 * track_cpu_s / steps;
+  }
+  state.counters["rest_ms"] = 1e3 * (wall_s - detect_s - track_s) / steps;
+  state.counters["rest_cpu_ms"] = 1e3 * (cpu_s - detect_cpu_s - track_cpu_s) / steps;
 }
 
 void BM_FleetStep(benchmark::State& state) { fleet_step(state, true); }
 // The same step without the DetectHook: the controller, Bullet and the contact tests only (the
 // part of BM_FleetStep that is not conflict detection and events).
 void BM_FleetPhysics(benchmark::State& state) { fleet_step(state, false); }
+// BM_FleetStep's 10,000-UAV city fleet repeated over N / 10,000 tiles of the city (the density
+// of the 10,000 fleet at any N).
+void BM_FleetTiled(benchmark::State& state) {
+  fleet_step(state, true, static_cast<int>(state.range(0) / kTileUavs));
+}
 // Fixed windows (so the route reserve is known): 30 s at 1,000, 10 s at 10,000, 1 s at 100,000.
 BENCHMARK(BM_FleetStep)
     ->Args({1000, 1})
@@ -294,6 +376,17 @@ BENCHMARK(BM_FleetStep)
     ->Args({100000, 1})
     ->Args({100000, 2})
     ->Iterations(10)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK(BM_FleetTiled)
+    ->Args({10000, 2})
+    ->Iterations(100)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK(BM_FleetTiled)
+    ->Args({100000, 1})
+    ->Args({100000, 2})
+    ->Iterations(20)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 BENCHMARK(BM_FleetPhysics)

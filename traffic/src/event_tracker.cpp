@@ -11,16 +11,27 @@ namespace {
 
 using Keyed = std::pair<std::uint64_t, std::uint32_t>;
 
-// A live-table key no pair has (id_a < id_b, so a real key is never all ones): marks an expired
-// entry until the table is compacted.
-constexpr std::uint64_t kDead = ~std::uint64_t{0};
+// Marks a LoS observation in its conflict index while the observations are sorted (so that the
+// LoS subset is taken without reading the conflicts again); a span of conflicts is far shorter.
+constexpr std::uint32_t kLosBit = std::uint32_t{1} << 31;
+
+// Items per share of the parallel passes (below it the hand-over costs more).
+constexpr std::size_t kMinShare = 8192;
+
+// Observations ahead of the merge whose conflict is prefetched.
+constexpr std::size_t kAhead = 16;
 
 // Stable LSD radix sort of (key, index) pairs by key, where key = (id_a << 32) | id_b with both
 // ids below 2^id_bits: it sorts on the packed key (id_a << id_bits) | id_b (same order, no gap
 // of always-zero bits), in as few passes as digits of up to 16 bits (11 for short inputs) allow,
-// skipping the passes whose digit is the same for every key. `count` is caller-owned scratch.
-void radix_sort(std::vector<Keyed>& v, std::vector<Keyed>& tmp, std::vector<std::uint32_t>& count,
-                int id_bits) {
+// only over the bits that vary between keys (`varying`, of the packed keys). Each pass counts
+// the digits per share of the input (in parallel), takes the prefix sums bucket by bucket over
+// the shares in share order, then scatters each share (in parallel): share k's items go after
+// share k-1's in every bucket, so the order is the serial stable sort's whatever the shares.
+// `count` is caller-owned scratch (one table per share).
+void radix_sort(std::vector<Keyed>& v, std::vector<Keyed>& tmp,
+                std::vector<std::vector<std::uint32_t>>& count, int id_bits, std::uint64_t varying,
+                WorkerPool* pool) {
   if (v.size() < 64) {
     std::stable_sort(v.begin(), v.end(),
                      [](const Keyed& x, const Keyed& y) { return x.first < y.first; });
@@ -29,12 +40,6 @@ void radix_sort(std::vector<Keyed>& v, std::vector<Keyed>& tmp, std::vector<std:
   const auto packed = [id_bits](std::uint64_t key) {
     return ((key >> 32) << id_bits) | (key & 0xffffffffu);
   };
-  std::uint64_t all_or = 0, all_and = ~std::uint64_t{0};
-  for (const Keyed& k : v) {
-    all_or |= packed(k.first);
-    all_and &= packed(k.first);
-  }
-  const std::uint64_t varying = all_or ^ all_and;
   const int top = 64 - std::countl_zero(varying);  // bits above the last varying one are equal
   const int low = varying == 0 ? top : std::countr_zero(varying);
   const int width = top - low;
@@ -44,198 +49,313 @@ void radix_sort(std::vector<Keyed>& v, std::vector<Keyed>& tmp, std::vector<std:
   const int bits = (width + passes - 1) / passes;
   const std::size_t buckets = std::size_t{1} << bits;
   const std::uint64_t mask = buckets - 1;
-  if (count.size() < buckets) count.resize(buckets);
+  const std::size_t parts = pool != nullptr ? static_cast<std::size_t>(pool->size()) : 1;
+  if (count.size() < parts) count.resize(parts);
   tmp.resize(v.size());
   for (int shift = low; shift < top; shift += bits) {
-    std::fill(count.begin(), count.begin() + static_cast<std::ptrdiff_t>(buckets), 0u);
-    for (const Keyed& k : v) ++count[(packed(k.first) >> shift) & mask];
+    const int used =
+        WorkerPool::for_shares(pool, v.size(), kMinShare, [&](int k, std::size_t b, std::size_t e) {
+          auto& c = count[static_cast<std::size_t>(k)];
+          c.assign(buckets, 0u);
+          for (std::size_t i = b; i < e; ++i) ++c[(packed(v[i].first) >> shift) & mask];
+        });
     std::uint32_t sum = 0;
-    for (std::size_t b = 0; b < buckets; ++b) {
-      const std::uint32_t n = count[b];
-      count[b] = sum;
-      sum += n;
-    }
-    for (const Keyed& k : v) tmp[count[(packed(k.first) >> shift) & mask]++] = k;
+    for (std::size_t d = 0; d < buckets; ++d)
+      for (int k = 0; k < used; ++k) {
+        std::uint32_t& c = count[static_cast<std::size_t>(k)][d];
+        const std::uint32_t n = c;
+        c = sum;
+        sum += n;
+      }
+    WorkerPool::for_shares(pool, v.size(), kMinShare, [&](int k, std::size_t b, std::size_t e) {
+      auto& c = count[static_cast<std::size_t>(k)];
+      for (std::size_t i = b; i < e; ++i) tmp[c[(packed(v[i].first) >> shift) & mask]++] = v[i];
+    });
     v.swap(tmp);
   }
 }
 
 }  // namespace
 
-// Marks a LoS observation in its conflict index while the observations are sorted (so that the
-// LoS subset is taken without reading the conflicts again); a span of conflicts is far shorter.
-constexpr std::uint32_t kLosBit = std::uint32_t{1} << 31;
+std::size_t EventTracker::Table::size() const {
+  std::size_t n = 0;
+  for (const auto& s : segs) n += s.size();
+  return n;
+}
 
-// Live entries per share of the parallel merge (below it the hand-over costs more).
-constexpr std::size_t kMinShare = 8192;
+PairEvent EventTracker::event_of(const Live& l, PairEventKind kind) {
+  PairEvent ev;
+  ev.kind = kind;
+  ev.id_a = static_cast<std::uint32_t>(l.key >> 32);
+  ev.id_b = static_cast<std::uint32_t>(l.key & 0xffffffffu);
+  ev.start_s = l.start_s;
+  ev.end_s = l.end_s;
+  ev.min_h_m = l.min_h_m;
+  ev.min_v_m = l.min_v_m;
+  ev.min_dcpa_m = l.min_dcpa_m;
+  ev.phase_a = l.phase_a;
+  ev.phase_b = l.phase_b;
+  ev.samples = l.samples;
+  ev.severe = l.severe;
+  return ev;
+}
 
-// One linear pass over the sorted live table and the sorted observations, updating the table in
-// place: observed entries take the sample, unobserved ones start (or keep) their clear time,
-// entries whose hysteresis ran out are closed (in key order) and marked kDead; an expired entry
-// observed again is reopened in its own place. New pairs are collected (in key order) and merged
-// in from the back afterwards, so only the part of the table behind the first change moves, and
-// nothing moves when the set of pairs is unchanged.
-// With a pool the pass runs in contiguous shares of the table, each with the observations of its
-// key range and its own closed/new lists, joined in share order (= key order): the result is the
-// same whatever the number of shares.
+// One linear pass over the sorted live table and the sorted observations: observed entries take
+// the sample, unobserved ones start (or keep) their clear time, entries whose hysteresis ran out
+// are closed (in key order) and dropped; an expired entry observed again is closed and reopened
+// in its own place, new pairs are opened in key order. Each share reads a contiguous part of the
+// table (with the observations of its key range) and writes its part of the new table into its
+// own segment, which becomes the table's segment k: the table is rewritten once, in parallel,
+// and its segments joined in share order are in key order. Closed events and counters are joined
+// in share order (= key order): the result is the same whatever the number of shares.
 void EventTracker::merge(Table& live, PairEventKind kind, double t_s,
                          std::span<const Conflict> conflicts, std::span<const Keyed> obs,
                          std::span<const std::uint8_t> phase_by_slot, WorkerPool* pool) {
   const double hyst_s = sep_.hysteresis_s;
+  const double severe_h_m = 0.5 * sep_.rpz_m;
   const std::size_t n = live.size();
-  if (pool != nullptr && shares_.size() < static_cast<std::size_t>(pool->size()))
-    shares_.resize(static_cast<std::size_t>(pool->size()));
-  if (shares_.empty()) shares_.resize(1);
+  const std::size_t parts = pool != nullptr ? static_cast<std::size_t>(pool->size()) : 1;
+  if (live.shares.size() < parts) live.shares.resize(parts);
 
-  // Each share's observations obs[ob, oe) (its key range), fixed before any share writes: a
-  // share's walk may mark its first entry dead while the share before it would read its bound.
-  auto by_key = [](const Keyed& o, std::uint64_t key) { return o.first < key; };
-  auto bound = [&](std::size_t i) {
-    return static_cast<std::size_t>(std::lower_bound(obs.begin(), obs.end(), live[i].key, by_key) -
-                                    obs.begin());
+  // Segment starts (global index of each segment's first entry) for the share cursors.
+  std::vector<std::size_t> seg_start(live.segs.size() + 1, 0);
+  for (std::size_t s = 0; s < live.segs.size(); ++s)
+    seg_start[s + 1] = seg_start[s] + live.segs[s].size();
+  // The entry at global index i (i < n).
+  auto locate = [&](std::size_t i) {
+    std::size_t s =
+        static_cast<std::size_t>(std::upper_bound(seg_start.begin(), seg_start.end(), i) -
+                                 seg_start.begin()) -
+        1;
+    return std::pair<std::size_t, std::size_t>{s, i - seg_start[s]};
   };
-  WorkerPool::for_shares(pool, n, kMinShare, [&](int k, std::size_t lb, std::size_t le) {
-    Share& sh = shares_[static_cast<std::size_t>(k)];
-    sh.ob = lb == 0 ? 0 : bound(lb);
-    sh.oe = le >= n ? obs.size() : bound(le);
-  });
-  const int used =
-      WorkerPool::for_shares(pool, n, kMinShare, [&](int k, std::size_t lb, std::size_t le) {
-        Share& sh = shares_[static_cast<std::size_t>(k)];
-        sh.fresh.clear();
-        sh.closed.clear();
-        sh.dead = 0;
-        sh.onsets = 0;
-        sh.severe = 0;
-        const std::size_t ob = sh.ob, oe = sh.oe;
+  auto key_at = [&](std::size_t i) {
+    const auto [s, o] = locate(i);
+    return live.segs[s][o].key;
+  };
+  // Share k owns the keys [K_k, K_k+1): table entries live[lbs[k], lbs[k+1]) and observations
+  // obs[obs_at[k], obs_at[k+1]). The boundary keys split the larger of the table and the
+  // observations evenly, so that a first detection time (empty table, every pair new) is split as
+  // well as a steady one. Fixed before any share runs.
+  const std::size_t m = obs.size();
+  const std::size_t p =
+      parts > 1 && std::max(n, m) >= kMinShare * parts ? parts : 1;  // shares used
+  auto& lbs = live.bounds;
+  auto& obs_at = live.obs_bounds;
+  lbs.assign(p + 1, n);
+  obs_at.assign(p + 1, m);
+  lbs[0] = obs_at[0] = 0;
+  for (std::size_t k = 1; k < p; ++k) {
+    const std::uint64_t key = n >= m ? key_at(n * k / p) : obs[m * k / p].first;
+    std::size_t lo = 0, hi = n;  // first table entry with a key >= key
+    while (lo < hi) {
+      const std::size_t mid = lo + (hi - lo) / 2;
+      if (key_at(mid) < key)
+        lo = mid + 1;
+      else
+        hi = mid;
+    }
+    lbs[k] = lo;
+    obs_at[k] = static_cast<std::size_t>(
+        std::lower_bound(obs.begin(), obs.end(), key,
+                         [](const Keyed& o, std::uint64_t x) { return o.first < x; }) -
+        obs.begin());
+  }
+  const auto share = [&](int k) {
+    const auto ku = static_cast<std::size_t>(k);
+    Share& sh = live.shares[ku];
+    sh.out.clear();
+    sh.closed.clear();
+    sh.onsets = 0;
+    sh.severe = 0;
+    const std::size_t lb = lbs[ku], le = lbs[ku + 1];
+    const std::size_t ob = obs_at[ku], oe = obs_at[ku + 1];
+    // Room for every entry the share can write (its entries and all its observations new):
+    // the buffer never grows during the pass. With a quarter more when it must grow, so that
+    // buffers are rarely replaced: fresh memory costs a page fault per 4 KiB on first write
+    // (measured: most of the merge at 100,000 UAVs when every tick reserved the exact size).
+    const std::size_t need = le - lb + oe - ob;
+    if (sh.out.capacity() < need) sh.out.reserve(need + need / 4);
 
-        // Not seen at this detection time: clear from now on, or closed once the hysteresis ran
-        // out.
-        auto age = [&](Live& l) {
-          if (!l.cleared) {
-            l.cleared = true;
-            l.ev.end_s = t_s;
-          } else if (t_s - l.ev.end_s > hyst_s) {
-            sh.closed.push_back(l.ev);
-            l.key = kDead;
-            ++sh.dead;
-          }
-        };
-        auto open = [&](Live& l, std::uint64_t key, const Conflict& c) {
-          const bool swap = c.id_b < c.id_a;
-          const std::uint8_t pa = phase_by_slot.empty() ? 0 : phase_by_slot[c.slot_a];
-          const std::uint8_t pb = phase_by_slot.empty() ? 0 : phase_by_slot[c.slot_b];
-          l = Live{};
-          l.key = key;
-          PairEvent& ev = l.ev;
-          ev.kind = kind;
-          ev.id_a = static_cast<std::uint32_t>(key >> 32);
-          ev.id_b = static_cast<std::uint32_t>(key & 0xffffffffu);
-          ev.start_s = t_s;
-          ev.phase_a = swap ? pb : pa;
-          ev.phase_b = swap ? pa : pb;
-          ++sh.onsets;
-        };
+    // The share's table entries, in order, across segments.
+    auto [seg, off] = lb < n ? locate(lb) : std::pair<std::size_t, std::size_t>{0, 0};
+    std::size_t li = lb;
+    auto next = [&]() -> const Live& {
+      while (off >= live.segs[seg].size()) {
+        ++seg;
+        off = 0;
+      }
+      ++li;
+      return live.segs[seg][off++];
+    };
+    auto peek_key = [&] {
+      while (off >= live.segs[seg].size()) {
+        ++seg;
+        off = 0;
+      }
+      return live.segs[seg][off].key;
+    };
+    // Not seen at this detection time: clear from now on, or closed once the hysteresis ran
+    // out.
+    auto age = [&](const Live& l) {
+      if (!l.cleared) {
+        Live& c = sh.out.emplace_back(l);
+        c.cleared = true;
+        c.end_s = t_s;
+      } else if (t_s - l.end_s > hyst_s) {
+        sh.closed.push_back(event_of(l, kind));
+      } else {
+        sh.out.push_back(l);
+      }
+    };
+    auto open = [&](Live& l, std::uint64_t key, const Conflict& c) {
+      const bool swap = c.id_b < c.id_a;
+      const std::uint8_t pa = phase_by_slot.empty() ? 0 : phase_by_slot[c.slot_a];
+      const std::uint8_t pb = phase_by_slot.empty() ? 0 : phase_by_slot[c.slot_b];
+      l = Live{};
+      l.key = key;
+      l.start_s = t_s;
+      l.phase_a = swap ? pb : pa;
+      l.phase_b = swap ? pa : pb;
+      ++sh.onsets;
+    };
 
-        std::size_t li = lb, oi = ob;
-        while (oi < oe) {
-          const std::uint64_t key = obs[oi].first;
-          for (; li < le && live[li].key < key; ++li) age(live[li]);
-          Live* l = nullptr;
-          if (li < le && live[li].key == key) {
-            l = &live[li++];
-            // Expired: the hysteresis ran out while clear; this onset opens a new event in its
-            // place.
-            if (l->cleared && t_s - l->ev.end_s > hyst_s) {
-              sh.closed.push_back(l->ev);
-              open(*l, key, conflicts[obs[oi].second]);
-            }
-          } else {
-            l = &sh.fresh.emplace_back();
-            open(*l, key, conflicts[obs[oi].second]);
-          }
-          for (; oi < oe && obs[oi].first == key; ++oi) {
-            const Conflict& c = conflicts[obs[oi].second];
-            PairEvent& ev = l->ev;
-            l->cleared = false;  // a re-onset inside the hysteresis window continues the event
-            ev.end_s = t_s;
-            ev.samples += 1;
-            ev.min_h_m = std::min(ev.min_h_m, c.geo.dist_h_m);
-            ev.min_v_m = std::min(ev.min_v_m, c.geo.dist_v_m);
-            ev.min_dcpa_m = std::min(ev.min_dcpa_m, c.geo.dcpa_m);
-            if (kind == PairEventKind::kLoS && !ev.severe && ev.min_h_m < 0.5 * sep_.rpz_m) {
-              ev.severe = true;
-              ++sh.severe;
-            }
-          }
+    std::size_t oi = ob;
+    while (oi < oe) {
+      // The observations are in key order, their conflicts in slot order: each read of a
+      // conflict is a cache miss on large fleets, so it is fetched well ahead.
+      if (oi + kAhead < oe) {
+        const PairGeometry& g = conflicts[obs[oi + kAhead].second].geo;
+        __builtin_prefetch(&g.dcpa_m);  // the three fields read, maybe two cache lines
+        __builtin_prefetch(&g.dist_v_m);
+      }
+      const std::uint64_t key = obs[oi].first;
+      while (li < le && peek_key() < key) age(next());
+      Live& l = sh.out.emplace_back();
+      if (li < le && peek_key() == key) {
+        l = next();
+        // Expired: the hysteresis ran out while clear; this onset opens a new event in its
+        // place.
+        if (l.cleared && t_s - l.end_s > hyst_s) {
+          sh.closed.push_back(event_of(l, kind));
+          open(l, key, conflicts[obs[oi].second]);
         }
-        for (; li < le; ++li) age(live[li]);
-      });
+      } else {
+        open(l, key, conflicts[obs[oi].second]);
+      }
+      for (; oi < oe && obs[oi].first == key; ++oi) {
+        const Conflict& c = conflicts[obs[oi].second];
+        l.cleared = false;  // a re-onset inside the hysteresis window continues the event
+        l.end_s = t_s;
+        l.samples += 1;
+        l.min_h_m = std::min(l.min_h_m, c.geo.dist_h_m);
+        l.min_v_m = std::min(l.min_v_m, c.geo.dist_v_m);
+        l.min_dcpa_m = std::min(l.min_dcpa_m, c.geo.dcpa_m);
+        if (kind == PairEventKind::kLoS && !l.severe && l.min_h_m < severe_h_m) {
+          l.severe = true;
+          ++sh.severe;
+        }
+      }
+    }
+    while (li < le) age(next());
+  };
+  if (p > 1)
+    pool->run(share);
+  else
+    share(0);
+  const int used = static_cast<int>(p);
 
-  std::size_t dead = 0, fresh = 0;
+  // The shares' outputs become the table's segments; the old segments are the next merge's
+  // output buffers (their capacity is kept).
+  live.segs.resize(std::max(live.segs.size(), static_cast<std::size_t>(used)));
   for (int k = 0; k < used; ++k) {
-    const Share& sh = shares_[static_cast<std::size_t>(k)];
+    Share& sh = live.shares[static_cast<std::size_t>(k)];
+    live.segs[static_cast<std::size_t>(k)].swap(sh.out);
     closed_.insert(closed_.end(), sh.closed.begin(), sh.closed.end());
     (kind == PairEventKind::kConflict ? counters_.conflicts : counters_.los) += sh.onsets;
     counters_.severe_los += sh.severe;
-    dead += sh.dead;
-    fresh += sh.fresh.size();
   }
-  if (dead > 0) {
-    // Compact from the first dead entry on, keeping the order of the rest.
-    std::size_t w = 0;
-    while (live[w].key != kDead) ++w;
-    for (std::size_t r = w + 1; r < n; ++r)
-      if (live[r].key != kDead) live[w++] = live[r];
-    live.resize(w);
-  }
-  if (fresh > 0) {
-    // Merge the new pairs in from the back (last share first): each entry moves at most once.
-    std::size_t i = live.size(), k = live.size() + fresh;
-    live.resize(k);
-    for (int sk = used - 1; sk >= 0; --sk) {
-      const Table& add = shares_[static_cast<std::size_t>(sk)].fresh;
-      for (std::size_t j = add.size(); j > 0;) {
-        if (i > 0 && live[i - 1].key > add[j - 1].key)
-          live[--k] = live[--i];
-        else
-          live[--k] = add[--j];
-      }
-    }
-  }
+  live.segs.resize(static_cast<std::size_t>(used));
 }
 
 void EventTracker::update(double t_s, std::span<const Conflict> conflicts,
                           std::span<const std::uint8_t> phase_by_slot, WorkerPool* pool) {
   // This tick's observations, keyed by id pair (the smaller id is "a" whatever the slot order),
   // in input order within a key; sorted once; the LoS table reads the LoS subset of them.
-  // Built in contiguous shares on the pool (each writes its own range).
-  obs_.resize(conflicts.size());
-  std::array<std::uint32_t, 64> share_max{};
-  WorkerPool::for_shares(pool != nullptr && pool->size() <= 64 ? pool : nullptr, conflicts.size(),
-                         kMinShare, [&](int k, std::size_t b, std::size_t e) {
-                           std::uint32_t max_id = 0;
-                           for (std::size_t i = b; i < e; ++i) {
-                             const Conflict& c = conflicts[i];
-                             const std::uint32_t ia = std::min(c.id_a, c.id_b),
-                                                 ib = std::max(c.id_a, c.id_b);
-                             max_id = std::max(max_id, ib);
-                             obs_[i] = {(static_cast<std::uint64_t>(ia) << 32) | ib,
-                                        static_cast<std::uint32_t>(i) | (c.geo.los ? kLosBit : 0u)};
-                           }
-                           share_max[static_cast<std::size_t>(k)] = max_id;
-                         });
-  const std::uint32_t max_id = *std::max_element(share_max.begin(), share_max.end());
+  // Built in contiguous shares on the pool (each writes its own range), each share also noting
+  // whether its part is in key order, its largest id and which id bits vary.
+  if (pool != nullptr && pool->size() > 64) pool = nullptr;
+  const std::size_t m = conflicts.size();
+  obs_.resize(m);
+  struct Summary {
+    std::uint32_t max_id = 0, or_a = 0, and_a = ~0u, or_b = 0, and_b = ~0u;
+    std::uint64_t first = 0, last = 0;
+    bool sorted = true;
+    std::size_t los = 0;
+  };
+  std::array<Summary, 64> sum{};
+  const int used =
+      WorkerPool::for_shares(pool, m, kMinShare, [&](int k, std::size_t b, std::size_t e) {
+        Summary& su = sum[static_cast<std::size_t>(k)];
+        std::uint64_t prev = 0;
+        for (std::size_t i = b; i < e; ++i) {
+          const Conflict& c = conflicts[i];
+          const std::uint32_t ia = std::min(c.id_a, c.id_b), ib = std::max(c.id_a, c.id_b);
+          su.max_id = std::max(su.max_id, ib);
+          su.or_a |= ia;
+          su.and_a &= ia;
+          su.or_b |= ib;
+          su.and_b &= ib;
+          const std::uint64_t key = (static_cast<std::uint64_t>(ia) << 32) | ib;
+          if (i > b && key < prev) su.sorted = false;
+          prev = key;
+          su.los += c.geo.los ? 1 : 0;
+          obs_[i] = {key, static_cast<std::uint32_t>(i) | (c.geo.los ? kLosBit : 0u)};
+        }
+        if (e > b) {
+          su.first = obs_[b].first;
+          su.last = prev;
+        }
+      });
+  std::uint32_t max_id = 0, or_a = 0, and_a = ~0u, or_b = 0, and_b = ~0u;
   // A detector's output is in slot order; where the ids grow with the slots (a fleet before
   // its first swap-remove) it is in key order already, and sorting it is the identity.
-  const bool sorted = std::is_sorted(
-      obs_.begin(), obs_.end(), [](const Keyed& x, const Keyed& y) { return x.first < y.first; });
-  if (!sorted) radix_sort(obs_, tmp_, count_, std::bit_width(max_id));
-  los_obs_.clear();
-  for (Keyed& o : obs_) {
-    if (o.second & kLosBit) los_obs_.emplace_back(o.first, o.second & ~kLosBit);
-    o.second &= ~kLosBit;
+  bool sorted = true;
+  std::size_t los = 0;
+  for (int k = 0; k < used; ++k) {
+    const Summary& su = sum[static_cast<std::size_t>(k)];
+    max_id = std::max(max_id, su.max_id);
+    or_a |= su.or_a;
+    and_a &= su.and_a;
+    or_b |= su.or_b;
+    and_b &= su.and_b;
+    sorted =
+        sorted && su.sorted && (k == 0 || sum[static_cast<std::size_t>(k - 1)].last <= su.first);
+    los += su.los;
   }
+  if (!sorted) {
+    const int id_bits = std::bit_width(max_id);
+    const std::uint64_t varying =
+        (static_cast<std::uint64_t>(or_a ^ and_a) << id_bits) | (or_b ^ and_b);
+    radix_sort(obs_, tmp_, count_, id_bits, varying, pool);
+  }
+  // The LoS subset, in order: each share counts its own, then writes them at its offset.
+  los_obs_.resize(los);
+  std::array<std::size_t, 65> at{};
+  WorkerPool::for_shares(pool, m, kMinShare, [&](int k, std::size_t b, std::size_t e) {
+    std::size_t c = 0;
+    for (std::size_t i = b; i < e; ++i) c += (obs_[i].second & kLosBit) != 0;
+    at[static_cast<std::size_t>(k) + 1] = c;
+  });
+  for (std::size_t k = 1; k < at.size(); ++k) at[k] += at[k - 1];
+  WorkerPool::for_shares(pool, m, kMinShare, [&](int k, std::size_t b, std::size_t e) {
+    std::size_t w = at[static_cast<std::size_t>(k)];
+    for (std::size_t i = b; i < e; ++i) {
+      Keyed& o = obs_[i];
+      if (o.second & kLosBit) los_obs_[w++] = {o.first, o.second & ~kLosBit};
+      o.second &= ~kLosBit;
+    }
+  });
   // Conflicts first, then LoS: each table closes its expired events in key order.
   merge(conflict_, PairEventKind::kConflict, t_s, conflicts, obs_, phase_by_slot, pool);
   merge(los_, PairEventKind::kLoS, t_s, conflicts, los_obs_, phase_by_slot, pool);
@@ -248,21 +368,27 @@ void EventTracker::record_collision(double t_s, std::uint32_t id_a, std::uint32_
 
 void EventTracker::finish(double t_s) {
   for (Table* m : {&conflict_, &los_}) {
-    for (Live& live : *m) {
-      if (!live.cleared) {
-        live.ev.end_s = t_s;
-        live.ev.open_at_end = true;
+    const auto kind = m == &conflict_ ? PairEventKind::kConflict : PairEventKind::kLoS;
+    for (const auto& seg : m->segs)
+      for (const Live& live : seg) {
+        PairEvent ev = event_of(live, kind);
+        if (!live.cleared) {
+          ev.end_s = t_s;
+          ev.open_at_end = true;
+        }
+        closed_.push_back(ev);
       }
-      closed_.push_back(live.ev);
-    }
-    m->clear();
+    m->segs.clear();
   }
 }
 
 std::vector<PairEvent> EventTracker::events() const {
   std::vector<PairEvent> all(closed_.begin(), closed_.end());
-  for (const Table* m : {&conflict_, &los_})
-    for (const Live& live : *m) all.push_back(live.ev);
+  for (const Table* m : {&conflict_, &los_}) {
+    const auto kind = m == &conflict_ ? PairEventKind::kConflict : PairEventKind::kLoS;
+    for (const auto& seg : m->segs)
+      for (const Live& live : seg) all.push_back(event_of(live, kind));
+  }
   std::sort(all.begin(), all.end(), [](const PairEvent& x, const PairEvent& y) {
     return std::tie(x.start_s, x.kind, x.id_a, x.id_b) <
            std::tie(y.start_s, y.kind, y.id_a, y.id_b);

@@ -28,10 +28,20 @@ class ConflictStage {
   traffic::EventTracker& tracker() { return tracker_; }
   const traffic::EventTracker& tracker() const { return tracker_; }
 
+  // Time spent in run() so far (s): the detector's part and the event merge's part, as wall
+  // time and as the process's CPU time (all threads; steadier than wall time on a loaded
+  // machine). A few clock reads per tick, for breakdowns (bench_fleet); nothing steers on them.
+  struct Times {
+    double detect_s = 0, track_s = 0;
+    double detect_cpu_s = 0, track_cpu_s = 0;
+  };
+  const Times& times() const { return times_; }
+
  private:
   traffic::GridConflictDetector detector_;
   traffic::EventTracker tracker_;
   std::vector<std::uint8_t> phase_;  // (n) scratch: the view's phases as the tracker's codes
+  Times times_;
 };
 
 }  // namespace skylane::sim

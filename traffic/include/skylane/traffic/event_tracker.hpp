@@ -70,36 +70,48 @@ class EventTracker {
   std::size_t open_count() const { return conflict_.size() + los_.size(); }
 
  private:
+  // One live event, only what the merge needs (56 bytes; the kind is its table's, the ids are in
+  // the key): the merge streams every live entry each detection time, so its size is its cost.
   struct Live {
     std::uint64_t key = 0;  // (id_a << 32) | id_b
-    PairEvent ev;
+    double start_s = 0, end_s = 0;
+    double min_h_m = std::numeric_limits<double>::infinity();
+    double min_v_m = std::numeric_limits<double>::infinity();
+    double min_dcpa_m = std::numeric_limits<double>::infinity();
+    std::uint32_t samples = 0;
+    std::uint8_t phase_a = 0, phase_b = 0;
+    bool severe = false;
     bool cleared = false;  // clear since end_s, within the hysteresis window
   };
-  // Live events of one kind, sorted by key (the order a std::map would iterate them in); each
-  // update merges the tick's sorted observations into it in place, in one linear pass (no copy
-  // of the table; new pairs are merged in from the back).
-  using Table = std::vector<Live>;
   using Keyed = std::pair<std::uint64_t, std::uint32_t>;  // (key, conflict index)
+  // One share's output of a merge: its part of the new table and its closed events, both in key
+  // order; the shares' parts, in share order, are the new table.
+  struct Share {
+    std::vector<Live> out;
+    std::vector<PairEvent> closed;
+    std::uint64_t onsets = 0, severe = 0;
+  };
+  // Live events of one kind, sorted by key (the order a std::map would iterate them in), stored
+  // as consecutive segments (the last merge's share outputs, so a merge writes each share's part
+  // in parallel and nothing is moved or concatenated afterwards).
+  struct Table {
+    std::vector<std::vector<Live>> segs;
+    std::vector<Share> shares;  // merge scratch, one per share (holds the spare segments)
+    std::vector<std::size_t> bounds, obs_bounds;  // merge scratch: the shares' ranges
+    std::size_t size() const;
+  };
   void merge(Table& live, PairEventKind kind, double t_s, std::span<const Conflict> conflicts,
              std::span<const Keyed> obs, std::span<const std::uint8_t> phase_by_slot,
              WorkerPool* pool);
-  // One share's output of a merge, joined in share order.
-  struct Share {
-    Table fresh;                    // new pairs, key order
-    std::vector<PairEvent> closed;  // closed events, key order
-    std::size_t ob = 0, oe = 0;     // its observations: obs[ob, oe)
-    std::size_t dead = 0;           // entries marked kDead
-    std::uint64_t onsets = 0, severe = 0;
-  };
+  static PairEvent event_of(const Live& l, PairEventKind kind);
 
   SeparationSpec sep_;
   EventCounters counters_;
   Table conflict_, los_;
-  std::vector<Share> shares_;         // merge scratch, one per share
-  std::vector<Keyed> obs_;            // this tick's observations, key order (scratch)
-  std::vector<Keyed> los_obs_;        // the LoS ones among them, key order (scratch)
-  std::vector<Keyed> tmp_;            // radix sort scratch
-  std::vector<std::uint32_t> count_;  // radix sort digit counts
+  std::vector<Keyed> obs_;                         // this tick's observations, key order (scratch)
+  std::vector<Keyed> los_obs_;                     // the LoS ones among them, key order (scratch)
+  std::vector<Keyed> tmp_;                         // radix sort scratch
+  std::vector<std::vector<std::uint32_t>> count_;  // radix sort digit counts, one per share
   std::vector<PairEvent> closed_;
   std::vector<CollisionRecord> collisions_;
 };
