@@ -7,7 +7,20 @@
 //                       merge; results do not depend on T); detection and the merge share the
 //                       simulation's worker pool (Simulation::pool()), as in `skylane run`;
 //   BM_FleetPhysics/N/T the same fleet and window without detection: controller, Bullet and the
-//                       contact tests only (the rest of the step).
+//                       contact tests only (the rest of the step);
+//   BM_FleetTiled/N/T   BM_FleetStep's 10,000-UAV fleet repeated on N / 10,000 copies ("tiles") of
+//                       the city side by side (4 x 3 tiles of 2 km x 2 km for 100,000, 10 used),
+//                       each tile with the city's buildings, routes and UAV spacing moved with it.
+// What the variants mean (traffic density). BM_FleetStep puts all N UAVs on the same 600 routes
+// in the one 2 km x 2 km city, so its density grows with N: at 10,000, 500 UAVs per km^2 per
+// echelon (5 echelons) and ~15 conflict pairs per UAV per tick (150k pairs); at 100,000, 5,000
+// per km^2 per echelon, UAVs ~9 m apart along each route and ~115 pairs per UAV (11.5 M pairs per
+// tick: a stress case no detector fits in 100 ms). BM_FleetTiled keeps the 10,000 fleet's
+// density at any N (500 per km^2 per echelon in every tile, ~14.6 pairs per UAV at 100,000, 1.46 M
+// pairs per tick): the honest 100,000-UAV figure for issue 4's target. BM_FleetTiled/10000 is
+// BM_FleetStep/10000 (one tile) except that it runs kDetectWarmupSteps detection ticks before
+// the timing (the first detection time opens every pair as a new event; the 2 s window at
+// 100,000 would otherwise be dominated by it).
 // The fleet step is honest: every UAV is airborne for the whole measured window. Routes are
 // precomputed outside the timing (kRoutes planned routes of the scenario's random fleet, in
 // their conflict-aware echelons); UAV i starts already in cruise on one of them, part-way along
@@ -16,7 +29,8 @@
 // routes cross each other in the echelons as the planned traffic does, each lifted to one of 9
 // levels inside its echelon (route_lifts) so that the crossings are not certain crashes. Counters:
 // airborne at the start and at the end of the window (crashes in the window show as the
-// difference), conflicts.
+// difference), conflicts (events since detection started), pairs_per_step (conflict pairs per
+// detection), and the step's breakdown (see fleet_step).
 //   ./build/bench/bench_fleet --benchmark_min_time=1
 #include <benchmark/benchmark.h>
 
