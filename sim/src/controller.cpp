@@ -108,18 +108,54 @@ double Controller::approach_speed(std::span<const Eigen::Vector3d> route, std::u
   return s;
 }
 
+std::size_t Controller::turn_leg(std::span<const Eigen::Vector3d> route, std::uint32_t k,
+                                 const Eigen::Vector3d& pos_m, const Eigen::Vector3d& vel_mps,
+                                 double cruise_mps) const {
+  const std::size_t n = route.size();
+  // Cruise corners only: the climb top (k = 1) and the descent top (n - 2) are vertical columns
+  // the UAV must reach, and the destination has no leg out.
+  if (k < 2 || static_cast<std::size_t>(k) + 2 >= n) return 0;
+  constexpr double kSame = 1e-6;
+  std::size_t b = k + 1;
+  while (b + 1 < n && (route[b] - route[k]).norm() <= kSame) ++b;
+  const Eigen::Vector3d out = route[b] - route[k];
+  const double l_out = out.norm();
+  const double v = vel_mps.norm();
+  if (l_out <= kSame || v < 0.5) return 0;
+  // The turn the UAV has to make: from where it is going now (not the incoming leg's direction:
+  // after a manoeuvre or a late pop the two differ) onto the outgoing leg.
+  const double c = std::clamp(vel_mps.dot(out) / (v * l_out), -1.0, 1.0);
+  const double half = 0.5 * std::acos(c);
+  if (half < 1e-3) return 0;
+  // At lateral acceleration a_lat the turn is an arc of radius v^2 / a_lat, tangent to the new
+  // leg r tan(theta / 2) past its start; the velocity loop lags the wanted direction by 1 / gain
+  // seconds. Beginning the turn that far before the corner flies it inside the corner (cut by
+  // r (1 / cos(theta / 2) - 1), which corner_speed bounds); beginning it at the acceptance radius
+  // swings the UAV outward of the corner by metres, into what the outgoing leg runs beside.
+  // Turns beyond 120 degrees are flown slowly (corner_speed) and led as a 120-degree one.
+  // The speed is the one the UAV will turn at: it is still braking to the corner speed.
+  const double v_turn = std::min(v, corner_speed(route, k, cruise_mps));
+  const double r = v_turn * v_turn / (kLateralShare * params_.max_accel_mps2);
+  const double lead =
+      r * std::tan(std::min(half, 1.0471975511965976)) + v_turn / params_.velocity_gain_per_s;
+  return (route[k] - pos_m).norm() <= lead ? b : 0;
+}
+
 Eigen::Vector3d Controller::track_velocity(std::span<const Eigen::Vector3d> route, std::uint32_t k,
                                            const Eigen::Vector3d& pos_m,
                                            const Eigen::Vector3d& vel_mps,
                                            double cruise_mps) const {
-  const Eigen::Vector3d& target = route[k];
+  // The leg flown: the one into waypoint k, or, once the turn at k must begin, the one out of it.
+  std::size_t to = k;
+  if (const std::size_t b = turn_leg(route, k, pos_m, vel_mps, cruise_mps); b != 0) to = b;
+  const Eigen::Vector3d& target = route[to];
   Eigen::Vector3d aim = target;
-  if (k > 0) {
+  if (to > 0) {
     // Cross-track guidance: aim at a carrot on the leg (from the previous waypoint to the next),
     // one second of flight (at least two acceptance radii) ahead of the UAV's projection on it,
     // so the UAV flies the leg the planner checked instead of the chord from wherever it is to
     // the waypoint (which cuts corners towards what the route goes round).
-    const Eigen::Vector3d from = route[k - 1];
+    const Eigen::Vector3d from = to == k ? route[k - 1] : route[k];
     const Eigen::Vector3d leg = target - from;
     const double len = leg.norm();
     if (len > 1e-6) {
@@ -233,7 +269,8 @@ void Controller::update_slots(World& w, std::span<const std::vector<Eigen::Vecto
     }
 
     Eigen::Vector3d v_want;
-    if (w.phase[s] == Phase::kAvoiding || (w.flags[s] & kFlagApproach)) {
+    const bool tracking = !(w.phase[s] == Phase::kAvoiding || (w.flags[s] & kFlagApproach));
+    if (!tracking) {
       v_want =
           clamp_velocity(w.cmd_vel_mps[s], std::max(cruise, w.cmd_vel_mps[s].head<2>().norm()));
     } else {
@@ -257,7 +294,27 @@ void Controller::update_slots(World& w, std::span<const std::vector<Eigen::Vecto
     a.z() = std::clamp(a.z(), -a_max, a_max);
     const double h_budget = std::sqrt(std::max(0.0, a_max * a_max - a.z() * a.z()));
     const double ah = std::hypot(a.x(), a.y());
-    if (ah > h_budget) a.head<2>() *= h_budget / ah;
+    if (ah > h_budget) {
+      // On the route, steering before speed: the part of the horizontal demand across the wanted
+      // direction (turning onto the leg, cancelling the drift across it) is served first, the
+      // part along it (speeding up, braking) gets what is left. Scaled together, a UAV leaving a
+      // corner spent the budget on speeding up along the new leg and kept its old velocity across
+      // it for seconds: it swung metres outward of the turn, into walls beside the leg.
+      const Eigen::Vector2d wh = v_want.head<2>();
+      const double wn = wh.norm();
+      if (tracking && wn > 1e-9) {
+        const Eigen::Vector2d u = wh / wn;
+        const Eigen::Vector2d ah2 = a.head<2>();
+        const double along = ah2.dot(u);
+        Eigen::Vector2d across = ah2 - along * u;
+        const double an = across.norm();
+        if (an > h_budget) across *= h_budget / an;
+        const double rest = std::sqrt(std::max(0.0, h_budget * h_budget - across.squaredNorm()));
+        a.head<2>() = across + std::clamp(along, -rest, rest) * u;
+      } else {
+        a.head<2>() *= h_budget / ah;
+      }
+    }
     w.accel_cmd_mps2[s] = a;
     const Eigen::Vector3d drag_est = -params_.drag_coeff_kg_m * v.norm() * v;
     w.thrust_N[s] = m * (a - w.disturbance_mps2[s]) - drag_est;

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <limits>
@@ -252,6 +253,87 @@ TEST(RunPipeline, AvoidanceBesideBuildingsNeverHitsThem) {
   EXPECT_EQ(on->uav_collisions, 0u);
   EXPECT_EQ(on->landed, 2u) << skylane::sim::to_json(*on).substr(0, 1500);
   EXPECT_GT(on->avoidance_time_s, 0.0);
+}
+
+// A dog-leg street of single-lane corridors between 90 m walls (2 m grid, cell boundaries on even
+// metres): a 6 m corridor x in [-4, 2] for n < 0 (one free lane of cell centres, x = -1, 3 m
+// from both walls), an open junction n in [0, 40], and a 6 m corridor x in [24, 30] for n > 40
+// (lane x = 27). Grid planners (octile moves) fly north along one lane, turn 45 degrees into the
+// diagonal across the junction and 45 degrees back into the other lane, each turn with a wall 3 m
+// outside it (the west wall runs on past the first turn, the east wall of the upper corridor
+// starts before the second). Flown both ways at 15 m/s with no avoidance (one UAV), nothing may
+// touch a wall: the flown track (every tick) keeps more than the UAV radius from every footprint,
+// measured exactly (point-to-rectangle distance). At c318a59 every planner's route touched a
+// wall here: after the pop at the acceptance radius the UAV sped up towards the far waypoint with
+// its velocity still along the old leg and swung 2-3 m outward of the turn.
+TEST(RunPipeline, GridRoutesTurnPastWallsWithoutTouchingThem) {
+  Scenario base = load(kHeadOn);
+  struct Box {
+    double e0, n0, e1, n1;
+  };
+  const std::vector<Box> boxes{{-60, -150, -4, 40},  // west of the lower lane and the junction
+                               {2, -150, 80, 0},     // east of the lower lane
+                               {-60, 40, 24, 150},   // west of the upper lane
+                               {30, 20, 80, 150}};   // east of the upper lane, from n = 20
+  base.airspace.buildings.clear();
+  for (std::size_t i = 0; i < boxes.size(); ++i) {
+    skylane::planner::Building b;
+    b.id = "wall-" + std::to_string(i);
+    const Box& x = boxes[i];
+    b.footprint.outer = {{x.e0, x.n0}, {x.e1, x.n0}, {x.e1, x.n1}, {x.e0, x.n1}};
+    b.height_m = 90;
+    base.airspace.buildings.push_back(b);
+  }
+  base.sim.duration_s = 200;
+  base.avoidance.mode = skylane::traffic::AvoidanceMode::kNone;
+  const double radius_m = base.uav.radius_m;
+  for (const char* planner : {"xdp-shortcut", "astar", "improved"}) {
+    for (const bool north : {true, false}) {
+      SCOPED_TRACE(std::string(planner) + (north ? " northbound" : " southbound"));
+      Scenario sc = base;
+      sc.fleet.planner = planner;
+      skylane::traffic::FlightIntent a;
+      a.origin_m = {-1, -190};
+      a.destination_m = {27, 190};
+      if (!north) std::swap(a.origin_m, a.destination_m);
+      a.cruise_speed_mps = 15;
+      RunOptions o;
+      o.intents = std::vector<skylane::traffic::FlightIntent>{a};
+      o.trajectories = std::filesystem::temp_directory_path() / "grid_routes_walls.csv";
+      o.every_ticks = 1;
+      auto r = run_scenario(sc, o);
+      ASSERT_TRUE(r.ok()) << r.error();
+      EXPECT_EQ(r->planned, 1u);
+      EXPECT_EQ(r->building_collisions, 0u);
+      EXPECT_EQ(r->landed, 1u);
+      std::ifstream in(o.trajectories);
+      std::string line;
+      std::getline(in, line);  // header
+      double min_d = std::numeric_limits<double>::infinity();
+      double max_dx = 0;  // how far east it went (the junction was crossed)
+      while (std::getline(in, line)) {
+        std::stringstream ss(line);
+        std::string f[6];
+        for (auto& x : f) std::getline(ss, x, ',');
+        const double e = std::stod(f[3]), n = std::stod(f[4]), u = std::stod(f[5]);
+        if (u < 0.2) continue;  // on the ground at either end, in the open
+        for (const Box& b : boxes) {
+          const double de = std::max({b.e0 - e, 0.0, e - b.e1});
+          const double dn = std::max({b.n0 - n, 0.0, n - b.n1});
+          min_d = std::min(min_d, std::hypot(de, dn));
+        }
+        max_dx = std::max(max_dx, e);
+      }
+      std::filesystem::remove(o.trajectories);
+      EXPECT_GT(min_d, radius_m);  // no contact
+      // The lanes are 3 m from their walls: the turns are flown within 1.5 m of the route.
+      EXPECT_GT(min_d, 1.5);
+      EXPECT_LT(min_d, 3.0);  // it did fly the lanes, 3 m from their walls
+      EXPECT_GT(max_dx, 20.0);
+      std::printf("%s %s: closest approach to a wall %.2f m\n", planner,
+                  north ? "northbound" : "southbound", min_d);
+    }
+  }
 }
 
 }  // namespace

@@ -96,8 +96,16 @@ class Controller {
   // (the velocity loop's lag while braking), never below the corner speed.
   double approach_speed(std::span<const Eigen::Vector3d> route, std::uint32_t k,
                         const Eigen::Vector3d& pos_m, double cruise_mps, double limit_mps) const;
+  // Turn anticipation: the index of the waypoint after cruise corner k (repeats skipped) once
+  // the UAV, moving at vel_mps, is within the lead distance of k, where the turn onto the leg
+  // out of k must begin (at v = min(speed, corner speed): the turn radius v^2 / (kLateralShare
+  // a_max) times tan(theta / 2), theta the angle between vel_mps and that leg, plus the velocity
+  // loop's lag v / gain); else 0.
+  std::size_t turn_leg(std::span<const Eigen::Vector3d> route, std::uint32_t k,
+                       const Eigen::Vector3d& pos_m, const Eigen::Vector3d& vel_mps,
+                       double cruise_mps) const;
   // The wanted velocity on the route: towards a point on the leg into waypoint k (cross-track
-  // guidance), at approach_speed.
+  // guidance), or on the leg out of it once turn_leg says the turn begins, at approach_speed.
   Eigen::Vector3d track_velocity(std::span<const Eigen::Vector3d> route, std::uint32_t k,
                                  const Eigen::Vector3d& pos_m, const Eigen::Vector3d& vel_mps,
                                  double cruise_mps) const;
