@@ -95,6 +95,41 @@ TEST(Controller, TrackVelocityAimsBackAtTheLegNotStraightAtTheWaypoint) {
   EXPECT_NEAR(v.z(), 0, 1e-12);
 }
 
+// A 45-degree cruise corner at (100, 0) between two 100 m legs. The turn onto the outgoing leg
+// begins r tan(22.5 deg) + v / gain before the corner, at the speed the UAV will turn at: its own
+// when slower than the corner speed, else the corner speed (the arc that cuts the corner by half
+// the acceptance radius: r = 0.75 / (1 / cos(22.5 deg) - 1)). Hand-computed with a_lat = 2.4
+// m/s^2 and gain 2 / s.
+TEST(Controller, TurnBeginsTheLeadDistanceBeforeACruiseCorner) {
+  UavParams p;
+  Controller c(p, {});
+  const double half = 22.5 * 3.141592653589793 / 180;
+  const Eigen::Vector3d corner(100, 0, 50),
+      next(100 + 100 * std::cos(2 * half), 100 * std::sin(2 * half), 50);
+  const std::vector<Eigen::Vector3d> r = {
+      {0, 0, 0}, {0, 0, 50}, corner, next, {next.x(), next.y(), 0}};
+  auto at = [&](double before_m) { return Eigen::Vector3d(100 - before_m, 0, 50); };
+  // Slow (3 m/s along the incoming leg): r = 9 / 2.4 = 3.75 m, lead 3.75 tan(22.5) + 1.5.
+  const Eigen::Vector3d slow(3, 0, 0);
+  const double lead_slow = 3.75 * std::tan(half) + 1.5;  // 3.053 m
+  EXPECT_EQ(c.turn_leg(r, 2, at(lead_slow - 0.05), slow, 12), 3u);
+  EXPECT_EQ(c.turn_leg(r, 2, at(lead_slow + 0.05), slow, 12), 0u);
+  // Fast (10 m/s): it turns at the corner speed sqrt(2.4 r_cut).
+  const double r_cut = 0.75 / (1 / std::cos(half) - 1);  // 9.103 m
+  const double v_c = std::sqrt(2.4 * r_cut);             // 4.674 m/s
+  EXPECT_NEAR(c.corner_speed(r, 2, 12), v_c, 1e-9);
+  const double lead_fast = r_cut * std::tan(half) + v_c / 2;  // 6.108 m
+  const Eigen::Vector3d fast(10, 0, 0);
+  EXPECT_EQ(c.turn_leg(r, 2, at(lead_fast - 0.05), fast, 12), 3u);
+  EXPECT_EQ(c.turn_leg(r, 2, at(lead_fast + 0.05), fast, 12), 0u);
+  // Already moving along the outgoing leg: no turn to lead. Climb top (k = 1): never led.
+  EXPECT_EQ(c.turn_leg(r, 2, at(1), (next - corner).normalized() * 5, 12), 0u);
+  EXPECT_EQ(c.turn_leg(r, 1, {0, 0, 49}, {0, 0, 3}, 12), 0u);
+  // While led, the wanted velocity points at the outgoing leg's carrot, left of the incoming leg.
+  const Eigen::Vector3d v = c.track_velocity(r, 2, at(3), slow, 12);
+  EXPECT_GT(v.y(), 0.5);
+}
+
 TEST(Controller, PhaseFollowsTheWaypointStack) {
   EXPECT_EQ(Controller::route_phase(0, 5), Phase::kTakeoff);
   EXPECT_EQ(Controller::route_phase(1, 5), Phase::kTakeoff);
