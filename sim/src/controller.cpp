@@ -118,27 +118,36 @@ std::size_t Controller::turn_leg(std::span<const Eigen::Vector3d> route, std::ui
   constexpr double kSame = 1e-6;
   std::size_t b = k + 1;
   while (b + 1 < n && (route[b] - route[k]).norm() <= kSame) ++b;
-  const Eigen::Vector3d out = route[b] - route[k];
-  const double l_out = out.norm();
+  std::size_t a = k;
+  while (a > 0 && (route[k] - route[a - 1]).norm() <= kSame) --a;
+  if (a == 0) return 0;
+  const Eigen::Vector3d in = route[k] - route[a - 1], out = route[b] - route[k];
+  const double l_in = in.norm(), l_out = out.norm();
   const double v = vel_mps.norm();
-  if (l_out <= kSame || v < 0.5) return 0;
-  // The turn the UAV has to make: from where it is going now (not the incoming leg's direction:
-  // after a manoeuvre or a late pop the two differ) onto the outgoing leg.
-  const double c = std::clamp(vel_mps.dot(out) / (v * l_out), -1.0, 1.0);
+  if (l_in <= kSame || l_out <= kSame || v < 0.5) return 0;
+  const double c = std::clamp(in.dot(out) / (l_in * l_out), -1.0, 1.0);
   const double half = 0.5 * std::acos(c);
   if (half < 1e-3) return 0;
-  // At lateral acceleration a_lat the turn is an arc of radius v^2 / a_lat, tangent to the new
-  // leg r tan(theta / 2) past its start; the velocity loop lags the wanted direction by 1 / gain
-  // seconds. Beginning the turn that far before the corner flies it inside the corner (cut by
-  // r (1 / cos(theta / 2) - 1), which corner_speed bounds); beginning it at the acceptance radius
-  // swings the UAV outward of the corner by metres, into what the outgoing leg runs beside.
-  // Turns beyond 120 degrees are flown slowly (corner_speed) and led as a 120-degree one.
-  // The speed is the one the UAV will turn at: it is still braking to the corner speed.
+  // Only from the incoming leg itself (within two acceptance radii of it): the early turn then
+  // stays in the corner the planner checked. A UAV off the leg (after a manoeuvre) is first
+  // brought back onto it by the cross-track guidance.
+  const Eigen::Vector3d u = in / l_in;
+  const Eigen::Vector3d rel = pos_m - route[a - 1];
+  const double along = rel.dot(u);
+  if ((rel - along * u).norm() > 2 * params_.acceptance_radius_m) return 0;
+  // At lateral acceleration a_lat the turn is an arc of radius v^2 / a_lat, tangent to the legs
+  // r tan(theta / 2) before and after the corner; the velocity loop lags the wanted direction by
+  // 1 / gain seconds. Beginning the turn that far before the corner flies it inside the corner
+  // (cut by r (1 / cos(theta / 2) - 1), which corner_speed bounds, as it bounds r tan(theta / 2)
+  // by half the shorter leg); beginning it at the acceptance radius swings the UAV outward of the
+  // corner by metres, into what the outgoing leg runs beside. The speed is the one the UAV will
+  // turn at (it is still braking to the corner speed). Turns beyond 120 degrees are flown slowly
+  // (corner_speed) and led as a 120-degree one.
   const double v_turn = std::min(v, corner_speed(route, k, cruise_mps));
   const double r = v_turn * v_turn / (kLateralShare * params_.max_accel_mps2);
   const double lead =
       r * std::tan(std::min(half, 1.0471975511965976)) + v_turn / params_.velocity_gain_per_s;
-  return (route[k] - pos_m).norm() <= lead ? b : 0;
+  return l_in - along <= lead ? b : 0;
 }
 
 Eigen::Vector3d Controller::track_velocity(std::span<const Eigen::Vector3d> route, std::uint32_t k,

@@ -122,8 +122,9 @@ TEST(Controller, TurnBeginsTheLeadDistanceBeforeACruiseCorner) {
   const Eigen::Vector3d fast(10, 0, 0);
   EXPECT_EQ(c.turn_leg(r, 2, at(lead_fast - 0.05), fast, 12), 3u);
   EXPECT_EQ(c.turn_leg(r, 2, at(lead_fast + 0.05), fast, 12), 0u);
-  // Already moving along the outgoing leg: no turn to lead. Climb top (k = 1): never led.
-  EXPECT_EQ(c.turn_leg(r, 2, at(1), (next - corner).normalized() * 5, 12), 0u);
+  // Off the incoming leg (5 m aside, after a manoeuvre): not led, the cross-track guidance
+  // brings it back first. Climb top (k = 1): never led.
+  EXPECT_EQ(c.turn_leg(r, 2, at(1) + Eigen::Vector3d(0, -5, 0), slow, 12), 0u);
   EXPECT_EQ(c.turn_leg(r, 1, {0, 0, 49}, {0, 0, 3}, 12), 0u);
   // While led, the wanted velocity points at the outgoing leg's carrot, left of the incoming leg.
   const Eigen::Vector3d v = c.track_velocity(r, 2, at(3), slow, 12);

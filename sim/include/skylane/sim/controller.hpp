@@ -99,10 +99,11 @@ class Controller {
   double approach_speed(std::span<const Eigen::Vector3d> route, std::uint32_t k,
                         const Eigen::Vector3d& pos_m, double cruise_mps, double limit_mps) const;
   // Turn anticipation: the index of the waypoint after cruise corner k (repeats skipped) once
-  // the UAV, moving at vel_mps, is within the lead distance of k, where the turn onto the leg
-  // out of k must begin (at v = min(speed, corner speed): the turn radius v^2 / (kLateralShare
-  // a_max) times tan(theta / 2), theta the angle between vel_mps and that leg, plus the velocity
-  // loop's lag v / gain); else 0.
+  // the UAV, on the incoming leg (within two acceptance radii of it) and moving at vel_mps, is
+  // within the lead distance of k along it, where the turn onto the leg out of k must begin: at
+  // v = min(speed, corner speed), the turn radius v^2 / (kLateralShare a_max) times
+  // tan(theta / 2), theta the corner's turn angle (at most 120 degrees), plus the velocity loop's
+  // lag v / gain; else 0.
   std::size_t turn_leg(std::span<const Eigen::Vector3d> route, std::uint32_t k,
                        const Eigen::Vector3d& pos_m, const Eigen::Vector3d& vel_mps,
                        double cruise_mps) const;
