@@ -278,8 +278,7 @@ void Controller::update_slots(World& w, std::span<const std::vector<Eigen::Vecto
     }
 
     Eigen::Vector3d v_want;
-    const bool tracking = !(w.phase[s] == Phase::kAvoiding || (w.flags[s] & kFlagApproach));
-    if (!tracking) {
+    if (w.phase[s] == Phase::kAvoiding || (w.flags[s] & kFlagApproach)) {
       v_want =
           clamp_velocity(w.cmd_vel_mps[s], std::max(cruise, w.cmd_vel_mps[s].head<2>().norm()));
     } else {
@@ -303,27 +302,7 @@ void Controller::update_slots(World& w, std::span<const std::vector<Eigen::Vecto
     a.z() = std::clamp(a.z(), -a_max, a_max);
     const double h_budget = std::sqrt(std::max(0.0, a_max * a_max - a.z() * a.z()));
     const double ah = std::hypot(a.x(), a.y());
-    if (ah > h_budget) {
-      // On the route, steering before speed: the part of the horizontal demand across the wanted
-      // direction (turning onto the leg, cancelling the drift across it) is served first, the
-      // part along it (speeding up, braking) gets what is left. Scaled together, a UAV leaving a
-      // corner spent the budget on speeding up along the new leg and kept its old velocity across
-      // it for seconds: it swung metres outward of the turn, into walls beside the leg.
-      const Eigen::Vector2d wh = v_want.head<2>();
-      const double wn = wh.norm();
-      if (tracking && wn > 1e-9) {
-        const Eigen::Vector2d u = wh / wn;
-        const Eigen::Vector2d ah2 = a.head<2>();
-        const double along = ah2.dot(u);
-        Eigen::Vector2d across = ah2 - along * u;
-        const double an = across.norm();
-        if (an > h_budget) across *= h_budget / an;
-        const double rest = std::sqrt(std::max(0.0, h_budget * h_budget - across.squaredNorm()));
-        a.head<2>() = across + std::clamp(along, -rest, rest) * u;
-      } else {
-        a.head<2>() *= h_budget / ah;
-      }
-    }
+    if (ah > h_budget) a.head<2>() *= h_budget / ah;
     w.accel_cmd_mps2[s] = a;
     const Eigen::Vector3d drag_est = -params_.drag_coeff_kg_m * v.norm() * v;
     w.thrust_N[s] = m * (a - w.disturbance_mps2[s]) - drag_est;

@@ -19,8 +19,7 @@
 // the max acceleration, to the corner speed of every waypoint ahead within braking reach (a turn
 // at 0.6 a_max on an arc that cuts the corner by at most half the acceptance radius; zero at the
 // destination, so it lands inside the acceptance radius). At a cruise corner the carrot moves onto
-// the outgoing leg a lead distance before the corner (turn_leg), so the turn is flown inside it;
-// on the route the velocity loop serves steering (across the wanted direction) before speed.
+// the outgoing leg a lead distance before the corner (turn_leg), so the turn is flown inside it.
 //
 // Thrust = m (a_cmd + g z) - drag(v, no wind) - m d_hat, where d_hat is a disturbance observer's
 // low-passed estimate of the unexplained acceleration (wind, drag error): the controller does not
