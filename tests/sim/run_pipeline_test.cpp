@@ -134,6 +134,29 @@ std::vector<skylane::traffic::FlightIntent> head_on_intents() {
   return {a, b};
 }
 
+// Flies one intent with the trajectory written every tick; returns the report and fills `track`
+// with the flown ENU positions (the CSV's e, n, u columns), the file removed.
+skylane::Result<RunReport> fly_one(const Scenario& sc, const skylane::traffic::FlightIntent& a,
+                                   const char* csv, std::vector<Eigen::Vector3d>& track) {
+  RunOptions o;
+  o.intents = std::vector<skylane::traffic::FlightIntent>{a};
+  o.trajectories = std::filesystem::temp_directory_path() / csv;
+  o.every_ticks = 1;
+  auto r = run_scenario(sc, o);
+  track.clear();
+  std::ifstream in(o.trajectories);
+  std::string line;
+  std::getline(in, line);  // header
+  while (std::getline(in, line)) {
+    std::stringstream ss(line);
+    std::string f[6];
+    for (auto& x : f) std::getline(ss, x, ',');
+    track.emplace_back(std::stod(f[3]), std::stod(f[4]), std::stod(f[5]));
+  }
+  std::filesystem::remove(o.trajectories);
+  return r;
+}
+
 TEST(RunPipeline, CircularAvoidanceResolvesAHeadOnEncounter) {
   Scenario sc = load(kHeadOn);
   RunOptions o;
@@ -174,35 +197,24 @@ zones:
   a.origin_m = {-300, 5};
   a.destination_m = {300, 5};
   a.cruise_speed_mps = 12;
-  RunOptions o;
-  o.intents = std::vector<skylane::traffic::FlightIntent>{a};
-  o.trajectories = std::filesystem::temp_directory_path() / "route_hugging_buffer.csv";
-  o.every_ticks = 1;
-  auto r = run_scenario(sc, o);
+  std::vector<Eigen::Vector3d> track;
+  auto r = fly_one(sc, a, "route_hugging_buffer.csv", track);
   ASSERT_TRUE(r.ok()) << r.error();
   EXPECT_EQ(r->landed, 1u);
   EXPECT_EQ(r->zone_intrusions, 0u);
   EXPECT_EQ(r->buffer_intrusions, 0u);
   // The flown track's nearest approach to the zone polygon (exact point-segment distances).
   const std::vector<Eigen::Vector2d> poly{{-40, -200}, {40, -200}, {0, 0}};
-  std::ifstream in(o.trajectories);
-  std::string line;
-  std::getline(in, line);  // header
   double min_d = std::numeric_limits<double>::infinity();
-  int rows = 0;
-  while (std::getline(in, line)) {
-    std::stringstream ss(line);
-    std::string f[6];
-    for (auto& x : f) std::getline(ss, x, ',');
-    const Eigen::Vector2d q(std::stod(f[3]), std::stod(f[4]));
+  const int rows = static_cast<int>(track.size());
+  for (const Eigen::Vector3d& p : track) {
+    const Eigen::Vector2d q = p.head<2>();
     for (std::size_t i = 0; i < poly.size(); ++i) {
       const Eigen::Vector2d u = poly[i], w = poly[(i + 1) % poly.size()];
       const double t = std::clamp((q - u).dot(w - u) / (w - u).squaredNorm(), 0.0, 1.0);
       min_d = std::min(min_d, (q - (u + t * (w - u))).norm());
     }
-    ++rows;
   }
-  std::filesystem::remove(o.trajectories);
   ASSERT_GT(rows, 100);
   EXPECT_GE(min_d, 12.25);
   EXPECT_LT(min_d, 16.0);  // it did go round the apex closely (the margin is not a wide berth)
@@ -298,34 +310,23 @@ TEST(RunPipeline, GridRoutesTurnPastWallsWithoutTouchingThem) {
       a.destination_m = {27, 190};
       if (!north) std::swap(a.origin_m, a.destination_m);
       a.cruise_speed_mps = 15;
-      RunOptions o;
-      o.intents = std::vector<skylane::traffic::FlightIntent>{a};
-      o.trajectories = std::filesystem::temp_directory_path() / "grid_routes_walls.csv";
-      o.every_ticks = 1;
-      auto r = run_scenario(sc, o);
+      std::vector<Eigen::Vector3d> track;
+      auto r = fly_one(sc, a, "grid_routes_walls.csv", track);
       ASSERT_TRUE(r.ok()) << r.error();
       EXPECT_EQ(r->planned, 1u);
       EXPECT_EQ(r->building_collisions, 0u);
       EXPECT_EQ(r->landed, 1u);
-      std::ifstream in(o.trajectories);
-      std::string line;
-      std::getline(in, line);  // header
       double min_d = std::numeric_limits<double>::infinity();
       double max_dx = 0;  // how far east it went (the junction was crossed)
-      while (std::getline(in, line)) {
-        std::stringstream ss(line);
-        std::string f[6];
-        for (auto& x : f) std::getline(ss, x, ',');
-        const double e = std::stod(f[3]), n = std::stod(f[4]), u = std::stod(f[5]);
-        if (u < 0.2) continue;  // on the ground at either end, in the open
+      for (const Eigen::Vector3d& p : track) {
+        if (p.z() < 0.2) continue;  // on the ground at either end, in the open
         for (const Box& b : boxes) {
-          const double de = std::max({b.e0 - e, 0.0, e - b.e1});
-          const double dn = std::max({b.n0 - n, 0.0, n - b.n1});
+          const double de = std::max({b.e0 - p.x(), 0.0, p.x() - b.e1});
+          const double dn = std::max({b.n0 - p.y(), 0.0, p.y() - b.n1});
           min_d = std::min(min_d, std::hypot(de, dn));
         }
-        max_dx = std::max(max_dx, e);
+        max_dx = std::max(max_dx, p.x());
       }
-      std::filesystem::remove(o.trajectories);
       EXPECT_GT(min_d, radius_m);  // no contact
       // The lanes are 3 m from their walls: the turns are flown within 2 m of the route.
       EXPECT_GT(min_d, 1.0);
