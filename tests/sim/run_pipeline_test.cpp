@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <limits>
@@ -133,6 +134,29 @@ std::vector<skylane::traffic::FlightIntent> head_on_intents() {
   return {a, b};
 }
 
+// Flies one intent with the trajectory written every tick; returns the report and fills `track`
+// with the flown ENU positions (the CSV's e, n, u columns), the file removed.
+skylane::Result<RunReport> fly_one(const Scenario& sc, const skylane::traffic::FlightIntent& a,
+                                   const char* csv, std::vector<Eigen::Vector3d>& track) {
+  RunOptions o;
+  o.intents = std::vector<skylane::traffic::FlightIntent>{a};
+  o.trajectories = std::filesystem::temp_directory_path() / csv;
+  o.every_ticks = 1;
+  auto r = run_scenario(sc, o);
+  track.clear();
+  std::ifstream in(o.trajectories);
+  std::string line;
+  std::getline(in, line);  // header
+  while (std::getline(in, line)) {
+    std::stringstream ss(line);
+    std::string f[6];
+    for (auto& x : f) std::getline(ss, x, ',');
+    track.emplace_back(std::stod(f[3]), std::stod(f[4]), std::stod(f[5]));
+  }
+  std::filesystem::remove(o.trajectories);
+  return r;
+}
+
 TEST(RunPipeline, CircularAvoidanceResolvesAHeadOnEncounter) {
   Scenario sc = load(kHeadOn);
   RunOptions o;
@@ -173,35 +197,24 @@ zones:
   a.origin_m = {-300, 5};
   a.destination_m = {300, 5};
   a.cruise_speed_mps = 12;
-  RunOptions o;
-  o.intents = std::vector<skylane::traffic::FlightIntent>{a};
-  o.trajectories = std::filesystem::temp_directory_path() / "route_hugging_buffer.csv";
-  o.every_ticks = 1;
-  auto r = run_scenario(sc, o);
+  std::vector<Eigen::Vector3d> track;
+  auto r = fly_one(sc, a, "route_hugging_buffer.csv", track);
   ASSERT_TRUE(r.ok()) << r.error();
   EXPECT_EQ(r->landed, 1u);
   EXPECT_EQ(r->zone_intrusions, 0u);
   EXPECT_EQ(r->buffer_intrusions, 0u);
   // The flown track's nearest approach to the zone polygon (exact point-segment distances).
   const std::vector<Eigen::Vector2d> poly{{-40, -200}, {40, -200}, {0, 0}};
-  std::ifstream in(o.trajectories);
-  std::string line;
-  std::getline(in, line);  // header
   double min_d = std::numeric_limits<double>::infinity();
-  int rows = 0;
-  while (std::getline(in, line)) {
-    std::stringstream ss(line);
-    std::string f[6];
-    for (auto& x : f) std::getline(ss, x, ',');
-    const Eigen::Vector2d q(std::stod(f[3]), std::stod(f[4]));
+  const int rows = static_cast<int>(track.size());
+  for (const Eigen::Vector3d& p : track) {
+    const Eigen::Vector2d q = p.head<2>();
     for (std::size_t i = 0; i < poly.size(); ++i) {
       const Eigen::Vector2d u = poly[i], w = poly[(i + 1) % poly.size()];
       const double t = std::clamp((q - u).dot(w - u) / (w - u).squaredNorm(), 0.0, 1.0);
       min_d = std::min(min_d, (q - (u + t * (w - u))).norm());
     }
-    ++rows;
   }
-  std::filesystem::remove(o.trajectories);
   ASSERT_GT(rows, 100);
   EXPECT_GE(min_d, 12.25);
   EXPECT_LT(min_d, 16.0);  // it did go round the apex closely (the margin is not a wide berth)
@@ -252,6 +265,77 @@ TEST(RunPipeline, AvoidanceBesideBuildingsNeverHitsThem) {
   EXPECT_EQ(on->uav_collisions, 0u);
   EXPECT_EQ(on->landed, 2u) << skylane::sim::to_json(*on).substr(0, 1500);
   EXPECT_GT(on->avoidance_time_s, 0.0);
+}
+
+// A dog-leg street of single-lane corridors between 90 m walls (2 m grid, cell boundaries on even
+// metres): a 6 m corridor x in [-4, 2] for n < 0 (one free lane of cell centres, x = -1, 3 m
+// from both walls), an open junction n in [0, 40], and a 6 m corridor x in [24, 30] for n > 40
+// (lane x = 27). Grid planners (octile moves) fly north along one lane, turn 45 degrees into the
+// diagonal across the junction and 45 degrees back into the other lane, each turn with a wall 3 m
+// outside it (the west wall runs on past the first turn, the east wall of the upper corridor
+// starts before the second). Flown both ways at 15 m/s with no avoidance (one UAV), nothing may
+// touch a wall: the flown track (every tick) keeps more than the UAV radius from every footprint,
+// measured exactly (point-to-rectangle distance). At c318a59 every planner's route touched a
+// wall here: after the pop at the acceptance radius the UAV sped up towards the far waypoint with
+// its velocity still along the old leg and swung 2-3 m outward of the turn (closest approach
+// 0.60 m, contact, for xdp-shortcut and astar; 0.76 m for improved).
+TEST(RunPipeline, GridRoutesTurnPastWallsWithoutTouchingThem) {
+  Scenario base = load(kHeadOn);
+  struct Box {
+    double e0, n0, e1, n1;
+  };
+  const std::vector<Box> boxes{{-60, -150, -4, 40},  // west of the lower lane and the junction
+                               {2, -150, 80, 0},     // east of the lower lane
+                               {-60, 40, 24, 150},   // west of the upper lane
+                               {30, 20, 80, 150}};   // east of the upper lane, from n = 20
+  base.airspace.buildings.clear();
+  for (std::size_t i = 0; i < boxes.size(); ++i) {
+    skylane::planner::Building b;
+    b.id = "wall-" + std::to_string(i);
+    const Box& x = boxes[i];
+    b.footprint.outer = {{x.e0, x.n0}, {x.e1, x.n0}, {x.e1, x.n1}, {x.e0, x.n1}};
+    b.height_m = 90;
+    base.airspace.buildings.push_back(b);
+  }
+  base.sim.duration_s = 200;
+  base.avoidance.mode = skylane::traffic::AvoidanceMode::kNone;
+  const double radius_m = base.uav.radius_m;
+  for (const char* planner : {"xdp-shortcut", "astar", "improved"}) {
+    for (const bool north : {true, false}) {
+      SCOPED_TRACE(std::string(planner) + (north ? " northbound" : " southbound"));
+      Scenario sc = base;
+      sc.fleet.planner = planner;
+      skylane::traffic::FlightIntent a;
+      a.origin_m = {-1, -190};
+      a.destination_m = {27, 190};
+      if (!north) std::swap(a.origin_m, a.destination_m);
+      a.cruise_speed_mps = 15;
+      std::vector<Eigen::Vector3d> track;
+      auto r = fly_one(sc, a, "grid_routes_walls.csv", track);
+      ASSERT_TRUE(r.ok()) << r.error();
+      EXPECT_EQ(r->planned, 1u);
+      EXPECT_EQ(r->building_collisions, 0u);
+      EXPECT_EQ(r->landed, 1u);
+      double min_d = std::numeric_limits<double>::infinity();
+      double max_dx = 0;  // how far east it went (the junction was crossed)
+      for (const Eigen::Vector3d& p : track) {
+        if (p.z() < 0.2) continue;  // on the ground at either end, in the open
+        for (const Box& b : boxes) {
+          const double de = std::max({b.e0 - p.x(), 0.0, p.x() - b.e1});
+          const double dn = std::max({b.n0 - p.y(), 0.0, p.y() - b.n1});
+          min_d = std::min(min_d, std::hypot(de, dn));
+        }
+        max_dx = std::max(max_dx, p.x());
+      }
+      EXPECT_GT(min_d, radius_m);  // no contact
+      // The lanes are 3 m from their walls: the turns are flown within 2 m of the route.
+      EXPECT_GT(min_d, 1.0);
+      EXPECT_LT(min_d, 3.0);  // it did fly the lanes, 3 m from their walls
+      EXPECT_GT(max_dx, 20.0);
+      std::printf("%s %s: closest approach to a wall %.2f m\n", planner,
+                  north ? "northbound" : "southbound", min_d);
+    }
+  }
 }
 
 }  // namespace

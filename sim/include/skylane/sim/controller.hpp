@@ -18,7 +18,8 @@
 // planner checked, not a chord that cuts the corner), at a speed that can still brake, at half
 // the max acceleration, to the corner speed of every waypoint ahead within braking reach (a turn
 // at 0.6 a_max on an arc that cuts the corner by at most half the acceptance radius; zero at the
-// destination, so it lands inside the acceptance radius).
+// destination, so it lands inside the acceptance radius). At a cruise corner the carrot moves onto
+// the outgoing leg a lead distance before the corner (turn_leg), so the turn is flown inside it.
 //
 // Thrust = m (a_cmd + g z) - drag(v, no wind) - m d_hat, where d_hat is a disturbance observer's
 // low-passed estimate of the unexplained acceleration (wind, drag error): the controller does not
@@ -96,8 +97,17 @@ class Controller {
   // (the velocity loop's lag while braking), never below the corner speed.
   double approach_speed(std::span<const Eigen::Vector3d> route, std::uint32_t k,
                         const Eigen::Vector3d& pos_m, double cruise_mps, double limit_mps) const;
+  // Turn anticipation: the index of the waypoint after cruise corner k (repeats skipped) once
+  // the UAV, on the incoming leg (within two acceptance radii of it) and moving at vel_mps, is
+  // within the lead distance of k along it, where the turn onto the leg out of k must begin: at
+  // v = min(speed, corner speed), the turn radius v^2 / (kLateralShare a_max) times
+  // tan(theta / 2), theta the corner's turn angle (at most 120 degrees), plus the velocity loop's
+  // lag v / gain; else 0.
+  std::size_t turn_leg(std::span<const Eigen::Vector3d> route, std::uint32_t k,
+                       const Eigen::Vector3d& pos_m, const Eigen::Vector3d& vel_mps,
+                       double cruise_mps) const;
   // The wanted velocity on the route: towards a point on the leg into waypoint k (cross-track
-  // guidance), at approach_speed.
+  // guidance), or on the leg out of it once turn_leg says the turn begins, at approach_speed.
   Eigen::Vector3d track_velocity(std::span<const Eigen::Vector3d> route, std::uint32_t k,
                                  const Eigen::Vector3d& pos_m, const Eigen::Vector3d& vel_mps,
                                  double cruise_mps) const;
