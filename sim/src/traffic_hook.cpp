@@ -8,6 +8,7 @@
 #include <cmath>
 #include <limits>
 #include <memory>
+#include <numbers>
 #include <vector>
 
 #include "skylane/planner/airspace.hpp"
@@ -842,9 +843,13 @@ class TrafficHook::Impl {
   // again), else round those active now.
   planner::Route plan_from_here(const TickView& v, std::size_t s, const Simulation& sim,
                                 int echelon) {
+    return plan_from(v, s, sim, echelon, v.pos_m[s].head<2>());
+  }
+  planner::Route plan_from(const TickView& v, std::size_t s, const Simulation& sim, int echelon,
+                           const Eigen::Vector2d& origin_m) {
     const UavId id = v.ids[s];
     planner::RouteRequest req;
-    req.origin_m = v.pos_m[s].head<2>();
+    req.origin_m = origin_m;
     req.destination_m = sim.route(id).back().head<2>();
     req.echelon = echelon;
     req.planner = cfg_.planner_name;
@@ -861,7 +866,8 @@ class TrafficHook::Impl {
   bool replan(const TickView& v, std::size_t s, Simulation& sim, AvoidState& st) {
     st.hold_since_s = v.t_s;  // next attempt after another timeout
     const UavId id = v.ids[s];
-    const planner::Route r = plan_from_here(v, s, sim, v.echelon[s]);
+    planner::Route r = plan_from_here(v, s, sim, v.echelon[s]);
+    if (r.status == planner::PlanStatus::kStartBlocked) r = plan_from_nearby(v, s, sim);
     if (r.status != planner::PlanStatus::kOk || r.waypoints_m.size() < 3) return false;
     sim.queue(make_replan_command(v.tick + 1, id, v.pos_m[s], r.waypoints_m));
     sim.queue(make_command(v.tick + 1, id, CommandKind::kRelease));
@@ -869,6 +875,38 @@ class TrafficHook::Impl {
     st.holding = false;
     ++replans_;
     return true;
+  }
+
+  // A UAV can come to hover in air that is free but not plannable: outside every clearance
+  // (buildings with the UAV radius, zones with their buffer), yet in a grid cell blocked by the
+  // planning map's growth (zone_margin_m, half a cell), where a route along the margin's edge
+  // left it after braking. Every route from there is kStartBlocked (default, session 5: a
+  // holder 24 m from campus-L aborted after 180 s). So: a route from the nearest point up to two
+  // grid cells away (eight directions, nearest first, then counter-clockwise from east) whose
+  // level hop from the UAV keeps every clearance exactly (sampled every 0.25 m); the UAV flies
+  // the hop as the replan's first leg.
+  planner::Route plan_from_nearby(const TickView& v, std::size_t s, const Simulation& sim) {
+    const Eigen::Vector3d p = v.pos_m[s];
+    const double res = air_.spec().resolution_m;
+    planner::Route r;
+    r.status = planner::PlanStatus::kStartBlocked;
+    for (const int ring : {1, 2})
+      for (int k = 0; k < 8; ++k) {
+        const double a = k * (std::numbers::pi / 4);
+        const Eigen::Vector3d q(p.x() + ring * res * std::cos(a), p.y() + ring * res * std::sin(a),
+                                p.z());
+        const int samples = static_cast<int>(std::ceil((q - p).norm() / 0.25));
+        bool clear = true;
+        for (int i = 1; i <= samples && clear; ++i) {
+          const Eigen::Vector3d x = p + (q - p) * (static_cast<double>(i) / samples);
+          clear = air_.clearance_m(x, v.t_s) > 0 &&
+                  (air_all_ == nullptr || air_all_->clearance_m(x, v.t_s) > 0);
+        }
+        if (!clear) continue;
+        r = plan_from(v, s, sim, v.echelon[s], q.head<2>());
+        if (r.status == planner::PlanStatus::kOk) return r;
+      }
+    return r;
   }
 
   // The simulation's departure tick of a scheduled time (Simulation::add_flight's rounding).

@@ -8,6 +8,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <string>
 #include <vector>
 
@@ -285,6 +286,44 @@ TEST(TrafficHook, AJammedFlightChangesToTheLeastCrowdedLayerRoundIt) {
   const auto& r = s->sim.records();
   EXPECT_EQ(watch.first, 0);
   for (std::size_t i = 0; i < 3; ++i) EXPECT_EQ(r[i].phase, Phase::kLanded) << "uav " << i;
+  EXPECT_EQ(s->sim.collisions().size(), 0u);
+}
+
+// A holder in air that is clear but not plannable replans from the nearest plannable point. The
+// route (given, not planned) runs east at n = 1.5 m, 24 m north of a no-fly zone's edge
+// (n = -22.5 m): 2 m outside its 20 m buffer plus the 2 m zone_margin_m (clearance_m 2 m), so
+// the air is clear, but the planning grid blocks the 2 m cell [0, 2] (kRecord tests each cell
+// grown by half a cell, to n = -1 m, inside the margin). As in default (session 5: a holder
+// 24 m from campus-L). A balloon sits on the route; from a blocked cell no arc checks free, so the
+// UAV holds. Before, every replan from there was kStartBlocked and the hold ran into the hold
+// limit (ABORTED hold-limit); now the replan starts from a free point a cell away and the flight
+// lands, with no contact.
+TEST(TrafficHook, AHolderInAirTheGridBlocksReplansFromTheNearestFreePoint) {
+  Scenario sc = load(std::string(kOpen) + R"(
+zones:
+  - id: strip
+    polygon_m: [[-600, -250], [600, -250], [600, -22.5], [-600, -22.5]]
+    floor_m: 0
+    ceiling_m: 100
+obstacles:
+  - {id: balloon, radius_m: 10, start_m: [0, 1.5, 66], velocity_mps: [0, 0, 0]}
+)");
+  sc.airspace.echelons.resize(1);
+  auto s = make_scene(std::move(sc));
+  ASSERT_GT(s->air.clearance_m({-200, 1.5, 66}, 0), 1.9);  // clear air, yet not plannable:
+  const auto g = s->air.grid_for_echelon(0, 0);
+  const Vector3d c = (Vector3d(-200, 1.5, 66) - g->origin_m) / g->res_m;
+  ASSERT_TRUE(g->is_blocked(static_cast<int>(std::floor(c.x())), static_cast<int>(std::floor(c.y())),
+                            static_cast<int>(std::floor(c.z()))));
+  FlightSpec f = flight({-450, 1.5}, {450, 60}, 66, 0);  // destination in plannable air
+  f.waypoints_m.insert(f.waypoints_m.begin() + 2, Vector3d(300, 1.5, 66));
+  s->sim.add_flight(f);
+  auto cfg = skylane::sim::traffic_config(s->sc);
+  cfg.max_hold_s = 60;
+  s->start(cfg);
+  s->run();
+  const auto& r = s->sim.records();
+  EXPECT_EQ(r[0].phase, Phase::kLanded) << "reason " << static_cast<int>(r[0].reason);
   EXPECT_EQ(s->sim.collisions().size(), 0u);
 }
 
