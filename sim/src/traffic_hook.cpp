@@ -664,6 +664,21 @@ class TrafficHook::Impl {
     return false;
   }
 
+  // Does x keep every clearance exactly (buildings with the UAV radius, zones with their buffer
+  // and margin), in the zones active now and, when zones switch, in every zone?
+  bool point_clear(const Eigen::Vector3d& x, double t_s) const {
+    return air_.clearance_m(x, t_s) > 0 &&
+           (air_all_ == nullptr || air_all_->clearance_m(x, t_s) > 0);
+  }
+  // Do the points of the segment a -> b, 0.25 m apart, keep every clearance (b included, a not:
+  // the caller decides about the point it starts from)?
+  bool way_clear(const Eigen::Vector3d& a, const Eigen::Vector3d& b, double t_s) const {
+    const int steps = std::max(1, static_cast<int>(std::ceil((b - a).norm() / 0.25)));
+    for (int i = 1; i <= steps; ++i)
+      if (!point_clear(a + (b - a) * (static_cast<double>(i) / steps), t_s)) return false;
+    return true;
+  }
+
   // The way from where the UAV hovers to top_m, the new route's climb top (the planner's origin
   // cell may sit a little off the UAV, so the way is a segment, not exactly vertical): every
   // point, 0.25 m apart, keeps every clearance; and no UAV in the way.
@@ -672,14 +687,7 @@ class TrafficHook::Impl {
     const Eigen::Vector3d p = v.pos_m[s];
     const double z2_m = top_m.z();
     const double lo = std::min(p.z(), z2_m), hi = std::max(p.z(), z2_m);
-    const double t_s = v.t_s;
-    const int steps = std::max(1, static_cast<int>(std::ceil((top_m - p).norm() / 0.25)));
-    for (int i = 0; i <= steps; ++i) {
-      const Eigen::Vector3d q = p + (top_m - p) * (static_cast<double>(i) / steps);
-      if (!(air_.clearance_m(q, t_s) > 0) ||
-          (air_all_ != nullptr && !(air_all_->clearance_m(q, t_s) > 0)))
-        return false;
-    }
+    if (!point_clear(p, v.t_s) || !way_clear(p, top_m, v.t_s)) return false;
     // No other UAV near the way: within rpz horizontally, now or over the next 10 s on its
     // present velocity, on the side it moves to (above it going up, below going down, to hpz
     // past the new height; the blocker beside it at its own height is what it leaves).
@@ -895,14 +903,7 @@ class TrafficHook::Impl {
         const double a = k * (std::numbers::pi / 4);
         const Eigen::Vector3d q(p.x() + ring * res * std::cos(a), p.y() + ring * res * std::sin(a),
                                 p.z());
-        const int samples = static_cast<int>(std::ceil((q - p).norm() / 0.25));
-        bool clear = true;
-        for (int i = 1; i <= samples && clear; ++i) {
-          const Eigen::Vector3d x = p + (q - p) * (static_cast<double>(i) / samples);
-          clear = air_.clearance_m(x, v.t_s) > 0 &&
-                  (air_all_ == nullptr || air_all_->clearance_m(x, v.t_s) > 0);
-        }
-        if (!clear) continue;
+        if (!way_clear(p, q, v.t_s)) continue;
         r = plan_from(v, s, sim, v.echelon[s], q.head<2>());
         if (r.status == planner::PlanStatus::kOk) return r;
       }
