@@ -313,8 +313,8 @@ obstacles:
   ASSERT_GT(s->air.clearance_m({-200, 1.5, 66}, 0), 1.9);  // clear air, yet not plannable:
   const auto g = s->air.grid_for_echelon(0, 0);
   const Vector3d c = (Vector3d(-200, 1.5, 66) - g->origin_m) / g->res_m;
-  ASSERT_TRUE(g->is_blocked(static_cast<int>(std::floor(c.x())), static_cast<int>(std::floor(c.y())),
-                            static_cast<int>(std::floor(c.z()))));
+  const auto cell = [](double u) { return static_cast<int>(std::floor(u)); };
+  ASSERT_TRUE(g->is_blocked(cell(c.x()), cell(c.y()), cell(c.z())));
   FlightSpec f = flight({-450, 1.5}, {450, 60}, 66, 0);  // destination in plannable air
   f.waypoints_m.insert(f.waypoints_m.begin() + 2, Vector3d(300, 1.5, 66));
   s->sim.add_flight(f);
