@@ -488,7 +488,7 @@ class TrafficHook::Impl {
       c.route.insert(c.route.end(), head.begin(), head.end());
       c.route.insert(c.route.end(), route.begin() + static_cast<std::ptrdiff_t>(from), route.end());
       spdlog::trace(
-          "uav {} rejoins at t {:.1f} s from ({:.1f}, {:.1f}) via {} trail points to waypoint {} "
+          "uav {} rejoins at t {:.1f} s from ({:.1f}, {:.1f}) via {} points to waypoint {} "
           "({:.1f}, {:.1f}) after {:.1f} s avoiding {} {}",
           id, v.t_s, p.x(), p.y(), head.size(), from, route[from].x(), route[from].y(),
           v.t_s - st.since_s, st.target.uav ? "uav" : "obstacle", st.target.index);
@@ -497,29 +497,43 @@ class TrafficHook::Impl {
       st.active = st.holding = false;
       ++rejoins_;
     };
-    // The farthest waypoint ahead reachable in free cells, swing included (shortcuts are flown, a
-    // sharp turn back is not).
-    const Eigen::Vector3d vel = v.vel_mps[s];
-    for (std::size_t j = last + 1; j-- > k;)
-      if (swing_free(g, p, vel, route[j]) && corner_free(g, p, route[j], route[j + 1]))
-        return fly({}, j);
-    // Else back along the trail: to the earliest trail point in sight, then from the trail's
-    // start to the farthest waypoint it sees (the trail may start off the route when one
-    // manoeuvre followed another; the controller may have popped waypoints while circling).
-    std::size_t w = last + 1;
-    if (!st.trail_m.empty())
-      for (std::size_t j = last + 1; j-- > 0;)
-        if (level_free(g, st.trail_m.front(), route[j])) {
-          w = j;
-          break;
+    // From `from_m` at velocity `vel`, flying `head` first: the farthest waypoint ahead reachable
+    // in free cells, swing included (shortcuts are flown, a sharp turn back is not); else back
+    // along the trail: to the earliest trail point in sight, then from the trail's start to the
+    // farthest waypoint it sees (the trail may start off the route when one manoeuvre followed
+    // another; the controller may have popped waypoints while circling).
+    auto join_from = [&](const Eigen::Vector3d& from_m, const Eigen::Vector3d& vel,
+                         std::vector<Eigen::Vector3d> head) {
+      for (std::size_t j = last + 1; j-- > k;)
+        if (swing_free(g, from_m, vel, route[j]) &&
+            corner_free(g, from_m, route[j], route[j + 1])) {
+          fly(std::move(head), j);
+          return true;
         }
-    if (w <= last)
-      for (std::size_t j = 0; j < st.trail_m.size(); ++j) {
-        if (!swing_free(g, p, vel, st.trail_m[j])) continue;
-        std::vector<Eigen::Vector3d> back;
-        for (std::size_t i = j + 1; i-- > 0;) back.push_back(st.trail_m[i]);
-        return fly(std::move(back), w);
-      }
+      std::size_t w = last + 1;
+      if (!st.trail_m.empty())
+        for (std::size_t j = last + 1; j-- > 0;)
+          if (level_free(g, st.trail_m.front(), route[j])) {
+            w = j;
+            break;
+          }
+      if (w <= last)
+        for (std::size_t j = 0; j < st.trail_m.size(); ++j) {
+          if (!swing_free(g, from_m, vel, st.trail_m[j])) continue;
+          for (std::size_t i = j + 1; i-- > 0;) head.push_back(st.trail_m[i]);
+          fly(std::move(head), w);
+          return true;
+        }
+      return false;
+    };
+    if (join_from(p, v.vel_mps[s], {})) return;
+    // A UAV hovering in clear air whose own cell the grid blocks (see hop_out) sees nothing from
+    // there: it rejoins from a hop point, flying the hop first.
+    if (v.vel_mps[s].norm() <= kStill_mps && !level_free(g, p, p) &&
+        hop_out(p, v.t_s, [&](const Eigen::Vector3d& q) {
+          return join_from(q, Eigen::Vector3d::Zero(), {q});
+        }))
+      return;
     // Nothing reachable at this speed: brake in place (the stopping path was checked free by the
     // manoeuvre's last step) and try again next tick, with a shorter swing; a hold that lasts
     // gets a fresh route.
@@ -646,7 +660,8 @@ class TrafficHook::Impl {
     const int e = v.echelon[s];
     const Eigen::Vector3d p = v.pos_m[s];
     for (const int e2 : candidate_layers(v, s, sim, by_load)) {
-      const planner::Route r = plan_from_here(v, s, sim, e2);
+      planner::Route r = plan_from_here(v, s, sim, e2);
+      if (r.status == planner::PlanStatus::kStartBlocked) r = plan_from_nearby(v, s, sim, e2);
       if (r.status != planner::PlanStatus::kOk || r.waypoints_m.size() < 3) continue;
       if (!vertical_way_free(v, s, sim, r.waypoints_m[1])) continue;
       Command c = make_replan_command(v.tick + 1, id, p, r.waypoints_m);
@@ -875,7 +890,8 @@ class TrafficHook::Impl {
     st.hold_since_s = v.t_s;  // next attempt after another timeout
     const UavId id = v.ids[s];
     planner::Route r = plan_from_here(v, s, sim, v.echelon[s]);
-    if (r.status == planner::PlanStatus::kStartBlocked) r = plan_from_nearby(v, s, sim);
+    if (r.status == planner::PlanStatus::kStartBlocked)
+      r = plan_from_nearby(v, s, sim, v.echelon[s]);
     if (r.status != planner::PlanStatus::kOk || r.waypoints_m.size() < 3) return false;
     sim.queue(make_replan_command(v.tick + 1, id, v.pos_m[s], r.waypoints_m));
     sim.queue(make_command(v.tick + 1, id, CommandKind::kRelease));
@@ -888,25 +904,36 @@ class TrafficHook::Impl {
   // A UAV can come to hover in air that is free but not plannable: outside every clearance
   // (buildings with the UAV radius, zones with their buffer), yet in a grid cell blocked by the
   // planning map's growth (zone_margin_m, half a cell), where a route along the margin's edge
-  // left it after braking. Every route from there is kStartBlocked (default, session 5: a
-  // holder 24 m from campus-L aborted after 180 s). So: a route from the nearest point up to two
-  // grid cells away (eight directions, nearest first, then counter-clockwise from east) whose
-  // level hop from the UAV keeps every clearance exactly (sampled every 0.25 m); the UAV flies
-  // the hop as the replan's first leg.
-  planner::Route plan_from_nearby(const TickView& v, std::size_t s, const Simulation& sim) {
-    const Eigen::Vector3d p = v.pos_m[s];
+  // left it after braking. Every route from there is kStartBlocked and every grid check of a way
+  // from there fails (default, session 5: a holder 24 m from campus-L aborted after 180 s). The
+  // way out, for the replan, the layer change and the rejoin alike: hop points up to two grid
+  // cells away (eight directions, nearest first, then counter-clockwise from east) whose level
+  // hop from p keeps every clearance exactly (way_clear, sampled every 0.25 m). from_hop(q) is
+  // called for each in that order until one returns true (it commands a way out that flies the
+  // hop first); false when none does.
+  template <class FromHop>
+  bool hop_out(const Eigen::Vector3d& p, double t_s, FromHop&& from_hop) const {
     const double res = air_.spec().resolution_m;
-    planner::Route r;
-    r.status = planner::PlanStatus::kStartBlocked;
     for (const int ring : {1, 2})
       for (int k = 0; k < 8; ++k) {
         const double a = k * (std::numbers::pi / 4);
         const Eigen::Vector3d q(p.x() + ring * res * std::cos(a), p.y() + ring * res * std::sin(a),
                                 p.z());
-        if (!way_clear(p, q, v.t_s)) continue;
-        r = plan_from(v, s, sim, v.echelon[s], q.head<2>());
-        if (r.status == planner::PlanStatus::kOk) return r;
+        if (way_clear(p, q, t_s) && from_hop(q)) return true;
       }
+    return false;
+  }
+
+  // A route in `echelon` from the first hop point (hop_out) that the planner accepts; the UAV
+  // flies the hop as its first leg. kStartBlocked when none does.
+  planner::Route plan_from_nearby(const TickView& v, std::size_t s, const Simulation& sim,
+                                  int echelon) {
+    planner::Route r;
+    r.status = planner::PlanStatus::kStartBlocked;
+    hop_out(v.pos_m[s], v.t_s, [&](const Eigen::Vector3d& q) {
+      r = plan_from(v, s, sim, echelon, q.head<2>());
+      return r.status == planner::PlanStatus::kOk;
+    });
     return r;
   }
 

@@ -289,16 +289,13 @@ TEST(TrafficHook, AJammedFlightChangesToTheLeastCrowdedLayerRoundIt) {
   EXPECT_EQ(s->sim.collisions().size(), 0u);
 }
 
-// A holder in air that is clear but not plannable replans from the nearest plannable point. The
-// route (given, not planned) runs east at n = 1.5 m, 24 m north of a no-fly zone's edge
-// (n = -22.5 m): 2 m outside its 20 m buffer plus the 2 m zone_margin_m (clearance_m 2 m), so
-// the air is clear, but the planning grid blocks the 2 m cell [0, 2] (kRecord tests each cell
-// grown by half a cell, to n = -1 m, inside the margin). As in default (session 5: a holder
-// 24 m from campus-L). A balloon sits on the route; from a blocked cell no arc checks free, so the
-// UAV holds. Before, every replan from there was kStartBlocked and the hold ran into the hold
-// limit (ABORTED hold-limit); now the replan starts from a free point a cell away and the flight
-// lands, with no contact.
-TEST(TrafficHook, AHolderInAirTheGridBlocksReplansFromTheNearestFreePoint) {
+// The strip scene: a no-fly zone south of n = -22.5 m, so the air at n = 1.5 m is clear (24 m
+// from the zone's edge: 2 m outside its 20 m buffer plus the 2 m zone_margin_m, clearance_m 2 m)
+// but not plannable: the planning grid blocks the 2 m cell [0, 2] (kRecord tests each cell grown
+// by half a cell, to n = -1 m, inside the margin). As in default (session 5: a holder 24 m from
+// campus-L). `balloon`: the obstacle line(s) to add; `layers`: the echelons kept. One flight
+// east along n = 1.5 m at 66 m from e = -450, then to a destination in plannable air (450, 60).
+std::unique_ptr<Scene> strip_scene(const std::string& balloon, std::size_t layers) {
   Scenario sc = load(std::string(kOpen) + R"(
 zones:
   - id: strip
@@ -306,24 +303,73 @@ zones:
     floor_m: 0
     ceiling_m: 100
 obstacles:
-  - {id: balloon, radius_m: 10, start_m: [0, 1.5, 66], velocity_mps: [0, 0, 0]}
-)");
-  sc.airspace.echelons.resize(1);
+)" + balloon);
+  sc.airspace.echelons.resize(layers);
   auto s = make_scene(std::move(sc));
-  ASSERT_GT(s->air.clearance_m({-200, 1.5, 66}, 0), 1.9);  // clear air, yet not plannable:
+  EXPECT_GT(s->air.clearance_m({-200, 1.5, 66}, 0), 1.9);  // clear air, yet not plannable:
   const auto g = s->air.grid_for_echelon(0, 0);
   const Vector3d c = (Vector3d(-200, 1.5, 66) - g->origin_m) / g->res_m;
   const auto cell = [](double u) { return static_cast<int>(std::floor(u)); };
-  ASSERT_TRUE(g->is_blocked(cell(c.x()), cell(c.y()), cell(c.z())));
-  FlightSpec f = flight({-450, 1.5}, {450, 60}, 66, 0);  // destination in plannable air
+  EXPECT_TRUE(g->is_blocked(cell(c.x()), cell(c.y()), cell(c.z())));
+  FlightSpec f = flight({-450, 1.5}, {450, 60}, 66, 0);
   f.waypoints_m.insert(f.waypoints_m.begin() + 2, Vector3d(300, 1.5, 66));
   s->sim.add_flight(f);
+  return s;
+}
+
+// A holder in air that is clear but not plannable replans from the nearest plannable point. A
+// balloon sits on the strip scene's route; from a blocked cell no arc checks free, so the UAV
+// holds. Before, every replan from there was kStartBlocked and the hold ran into the hold limit
+// (ABORTED hold-limit); now the replan starts from a free point a cell away and the flight
+// lands, with no contact.
+TEST(TrafficHook, AHolderInAirTheGridBlocksReplansFromTheNearestFreePoint) {
+  auto s = strip_scene(
+      "  - {id: balloon, radius_m: 10, start_m: [0, 1.5, 66], velocity_mps: [0, 0, 0]}\n", 1);
   auto cfg = skylane::sim::traffic_config(s->sc);
   cfg.max_hold_s = 60;
   s->start(cfg);
   s->run();
   const auto& r = s->sim.records();
   EXPECT_EQ(r[0].phase, Phase::kLanded) << "reason " << static_cast<int>(r[0].reason);
+  EXPECT_EQ(s->sim.collisions().size(), 0u);
+}
+
+// The same holder's rejoin: the balloon is there only until t = 80 s (the UAV holds before it
+// from about t = 50 s), replans are off (hold_replan_s 1000 s) and there is one layer, so once
+// the balloon is gone only the rejoin can take the UAV on. Before, every rejoin from the blocked
+// cell failed its grid checks and the hold ran into the hold limit (100 s); now it rejoins from
+// a hop point and lands.
+TEST(TrafficHook, AHolderInAirTheGridBlocksRejoinsFromTheNearestFreePoint) {
+  auto s = strip_scene(
+      "  - {id: balloon, radius_m: 10, start_m: [0, 1.5, 66], velocity_mps: [0, 0, 0],\n"
+      "     active: {start_s: 0, end_s: 80}}\n",
+      1);
+  auto cfg = skylane::sim::traffic_config(s->sc);
+  cfg.max_hold_s = 100;
+  cfg.hold_replan_s = 1000;
+  s->start(cfg);
+  s->run();
+  const auto& r = s->sim.records();
+  EXPECT_EQ(r[0].phase, Phase::kLanded) << "reason " << static_cast<int>(r[0].reason);
+  EXPECT_EQ(s->sim.collisions().size(), 0u);
+}
+
+// The same holder's layer change: a balloon of radius 5 m stays on the route at 66 m, so the
+// UAV (which yields to an obstacle) changes layer after yield_after_s; at 78 m it is 12 m above
+// it, outside the balloon's 10.5 m half-height with margin. Replans are off. Before, the route in
+// the other layer was kStartBlocked too (the zone's prism spans both) and the hold ran into the
+// hold limit; now it is planned from a hop point and the UAV lands from layer 1.
+TEST(TrafficHook, AHolderInAirTheGridBlocksChangesLayerFromTheNearestFreePoint) {
+  auto s = strip_scene(
+      "  - {id: balloon, radius_m: 5, start_m: [0, 1.5, 66], velocity_mps: [0, 0, 0]}\n", 2);
+  auto cfg = skylane::sim::traffic_config(s->sc);
+  cfg.max_hold_s = 100;
+  cfg.hold_replan_s = 1000;
+  s->start(cfg);
+  s->run();
+  const auto& r = s->sim.records();
+  EXPECT_EQ(r[0].phase, Phase::kLanded) << "reason " << static_cast<int>(r[0].reason);
+  EXPECT_EQ(r[0].echelon, 1);
   EXPECT_EQ(s->sim.collisions().size(), 0u);
 }
 
