@@ -360,6 +360,14 @@ class TrafficHook::Impl {
           sim.queue(make_command(v.tick + 1, id, CommandKind::kHold));
         continue;
       }
+      // A UAV flying its route starts a manoeuvre only when the way it flies (its velocity
+      // turning onto the leg) comes too close: the prediction that ends one (should_resume), so
+      // one begun is not ended on the next tick. Just after a rejoin the velocity still runs
+      // along the circle, and its straight line alone had 486 of 546 rejoins in
+      // random-fleet-medium (session 5) come 0.1 s after the manoeuvre began.
+      if (ph == Phase::kCruise &&
+          !traffic::predict_leg_approach(me, obs, wp, cruise, cfg_.params).needed)
+        continue;
       const traffic::AvoidanceDecision d = decide(sim, target, obs, me, wp, cruise, veto);
       if (d.action == traffic::AvoidanceAction::kNone) continue;
       spdlog::trace("uav {} avoids {} {} at t {:.1f} s from ({:.1f}, {:.1f}): {} {}", id,
@@ -1064,6 +1072,9 @@ TrafficConfig traffic_config(const Scenario& sc) {
   tc.params.margin_m = sc.avoidance.margin_m;
   tc.params.lookahead_s = sc.separation.lookahead_s;
   tc.params.max_speed_mps = sc.uav.max_speed_mps;
+  // The velocity loop turns at its full acceleration budget (down to its last a_max / gain =
+  // 2 m/s of difference, then within 1 / gain = 0.5 s).
+  tc.params.turn_accel_mps2 = sc.uav.max_accel_mps2;
   tc.uav_radius_m = sc.uav.radius_m;
   tc.max_accel_mps2 = sc.uav.max_accel_mps2;
   tc.max_climb_mps = sc.uav.max_climb_mps;

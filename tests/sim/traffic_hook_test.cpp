@@ -195,6 +195,70 @@ obstacles:
   EXPECT_EQ(r[1].phase, Phase::kLanded);
 }
 
+// Counts, per flight, manoeuvres (AVOIDING, then CRUISE again) and those that ended on the tick
+// after they began.
+struct ManoeuvreWatch final : skylane::sim::TickHook {
+  std::vector<std::int64_t> began;
+  std::vector<Phase> last;
+  int ended = 0, at_once = 0;
+  void on_tick(const skylane::sim::TickView& v, Simulation&) override {
+    for (std::size_t k = 0; k < v.ids.size(); ++k) {
+      const auto id = v.ids[k];
+      if (id >= last.size()) {
+        last.resize(id + 1, Phase::kWaiting);
+        began.resize(id + 1, 0);
+      }
+      if (v.phase[k] == Phase::kAvoiding && last[id] != Phase::kAvoiding) began[id] = v.tick;
+      if (v.phase[k] == Phase::kCruise && last[id] == Phase::kAvoiding) {
+        ++ended;
+        at_once += v.tick - began[id] <= 1;
+      }
+      last[id] = v.phase[k];
+    }
+  }
+};
+
+// Commands UAV 0 westward (15 m/s) from t = 30 s to 40 s, then releases it, as an operator's
+// manoeuvre would. The traffic layer brakes such a stale command (no threat of its own), so at
+// the release the UAV is at about e = -309 m, moving west at 1.6 m/s, its leg east.
+struct WestPush final : skylane::sim::TickHook {
+  void on_tick(const skylane::sim::TickView& v, Simulation& sim) override {
+    using skylane::sim::CommandKind;
+    if (v.t_s >= 30.0 && v.t_s < 40.0 - 1e-6)
+      sim.queue(
+          skylane::sim::make_command(v.tick + 1, 0, CommandKind::kAvoid, Vector3d(-15, 0, 0)));
+    else if (std::abs(v.t_s - 40.0) < 1e-6)
+      sim.queue(skylane::sim::make_command(v.tick + 1, 0, CommandKind::kRelease));
+  }
+};
+
+// A UAV whose velocity does not yet run along its leg, with an obstacle on the side it moves to
+// but behind the leg: a balloon (radius 10 m) appears at t = 40.05 s at e = -330 m, 21 m west of
+// the UAV. Its straight line at 1.6 m/s west comes inside R_a (15.5 m) in about 3.4 s; turning
+// east at 4 m/s^2 it stops 0.3 m further west, never inside. Before, the start of a manoeuvre
+// used the straight line and the resume the leg's velocity: 3 of its 4 manoeuvres ended on the
+// tick after they began, over and over. Now both use the way back onto the leg: no manoeuvre
+// starts, the UAV turns east, lands, and nothing touches.
+TEST(TrafficHook, AManoeuvreIsNotStartedAndEndedOnTheVelocityAndTheLegInTurn) {
+  Scenario sc = load(std::string(kOpen) + R"(
+obstacles:
+  - {id: balloon, radius_m: 10, start_m: [-330, 0, 66], velocity_mps: [0, 0, 0],
+     active: {start_s: 40.05}}
+)");
+  auto s = make_scene(std::move(sc));
+  s->sim.add_flight(flight({-450, 0}, {450, 0}, 66, 0));
+  WestPush push;
+  s->sim.add_hook(HookStage::kTraffic, &push);
+  s->start(skylane::sim::traffic_config(s->sc));
+  ManoeuvreWatch watch;
+  s->sim.add_hook(HookStage::kTraffic, &watch);
+  s->run();
+  const auto& r = s->sim.records();
+  EXPECT_EQ(watch.at_once, 0) << "of " << watch.ended;
+  EXPECT_EQ(r[0].phase, Phase::kLanded);
+  EXPECT_EQ(s->sim.collisions().size(), 0u);
+}
+
 // Holds one UAV in the air from t = 30 s for as long as it stays in layer 0, the way an operator's
 // hold (or a layer so crowded that it never gets anywhere) would: AVOIDING with no manoeuvre of
 // the traffic layer's own.

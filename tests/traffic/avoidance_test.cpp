@@ -115,6 +115,35 @@ TEST(Avoidance, OmegaAndResume) {
   EXPECT_FALSE(should_resume(uav({150, -30, 50}, {0, 10, 0}), chasing, {300, 0, 50}, 10, p));
 }
 
+// The way back to the leg, turned at a finite acceleration. Hand computation: a UAV at the
+// origin flying west at 20 m/s, its next waypoint east, cruise 10 m/s, an obstacle of R_a 37 m
+// (31.5 + 0.5 + 5) standing 60 m west. Turning at 4 m/s^2 takes 30 / 4 = 7.5 s, its x is
+// -20 t + 2 t^2: it stops 50 m west at t = 5 s, 10 m from the obstacle's centre, and comes inside
+// R_a when 2 t^2 - 20 t + 23 < 0, from t = (20 - sqrt(216)) / 4 = 1.3258 s. With an instant turn
+// (turn_accel_mps2 0, the old should_resume) the leg leads straight away from it.
+TEST(Avoidance, LegApproachTurnsTheVelocityAtTheGivenAcceleration) {
+  AvoidanceParams p;
+  const CircularObstacle west{{-60, 0, 50}, {0, 0, 0}, 31.5, 10};
+  const UavKinematics u = uav({0, 0, 50}, {-20, 0, 0});
+  const Vector3d wp(300, 0, 50);
+  EXPECT_FALSE(predict_leg_approach(u, west, wp, 10, p).needed);
+  EXPECT_TRUE(should_resume(u, west, wp, 10, p));
+  p.turn_accel_mps2 = 4;
+  const ApproachPrediction a = predict_leg_approach(u, west, wp, 10, p);
+  EXPECT_TRUE(a.needed);
+  EXPECT_NEAR(a.t_in_s, (20 - std::sqrt(216.0)) / 4, 0.1);  // the turn is sampled every 0.1 s
+  EXPECT_FALSE(should_resume(u, west, wp, 10, p));
+  // Twice as far: it stops 70 m from the centre, outside R_a, and then leaves.
+  const CircularObstacle far{{-120, 0, 50}, {0, 0, 0}, 31.5, 10};
+  EXPECT_FALSE(predict_leg_approach(u, far, wp, 10, p).needed);
+  // Already on the leg: no turn, the straight prediction. East at 10 m/s towards an obstacle
+  // 100 m ahead: inside R_a 37 m at (100 - 37) / 10 = 6.3 s.
+  const CircularObstacle ahead{{100, 0, 50}, {0, 0, 0}, 31.5, 10};
+  const ApproachPrediction b = predict_leg_approach(uav({0, 0, 50}, {10, 0, 0}), ahead, wp, 10, p);
+  EXPECT_TRUE(b.needed);
+  EXPECT_NEAR(b.t_in_s, 6.3, 1e-9);
+}
+
 TEST(Avoidance, DecisionWithVeto) {
   AvoidanceParams p;
   const CircularObstacle ahead{{150, 5, 50}, {0, 0, 0}, 10, 10};  // slightly left: D > 0

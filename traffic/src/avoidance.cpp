@@ -96,15 +96,58 @@ double omega_angle(const Eigen::Vector3d& pos_m, const Eigen::Vector3d& obstacle
   return std::atan2(std::abs(cross), to_obs.dot(to_wp));
 }
 
+ApproachPrediction predict_leg_approach(const UavKinematics& uav, const CircularObstacle& obs,
+                                        const Eigen::Vector3d& next_wp_m, double cruise_speed_mps,
+                                        const AvoidanceParams& p) {
+  const Eigen::Vector3d to_wp = next_wp_m - uav.pos_m;
+  const double n = to_wp.norm();
+  const Eigen::Vector3d v_leg =
+      n > 0 ? Eigen::Vector3d(to_wp * (cruise_speed_mps / n)) : Eigen::Vector3d::Zero();
+  const Eigen::Vector3d dv = v_leg - uav.vel_mps;
+  const double turn_s =
+      p.turn_accel_mps2 > 0 ? std::min(dv.norm() / p.turn_accel_mps2, p.lookahead_s) : 0.0;
+  const Eigen::Vector3d acc = turn_s > 0 ? Eigen::Vector3d(dv / turn_s) : Eigen::Vector3d::Zero();
+  const double r_a = avoidance_radius(uav, obs, p.margin_m);
+  const double h = half_height(uav, obs, p.margin_m);
+  // The turn, sampled: relative position obstacle - UAV at t.
+  auto rel = [&](double t) -> Eigen::Vector3d {
+    return obs.center_m + obs.vel_mps * t - (uav.pos_m + uav.vel_mps * t + 0.5 * acc * t * t);
+  };
+  const int steps = static_cast<int>(std::ceil(turn_s / 0.1));
+  double prev_h = rel(0).head<2>().norm();
+  for (int k = 1; k <= steps; ++k) {
+    const double t = turn_s * k / steps;
+    const Eigen::Vector3d d = rel(t);
+    const double dh = d.head<2>().norm();
+    if (dh < r_a && std::abs(d.z()) < h && dh < prev_h) {
+      ApproachPrediction out;
+      out.needed = true;
+      out.t_in_s = t - turn_s / steps;
+      out.tcpa_s = t;
+      out.dcpa_m = dh;
+      return out;
+    }
+    prev_h = dh;
+  }
+  // The straight part: the leg's velocity from the end of the turn.
+  UavKinematics leg = uav;
+  leg.pos_m = uav.pos_m + uav.vel_mps * turn_s + 0.5 * acc * turn_s * turn_s;
+  leg.vel_mps = v_leg;
+  CircularObstacle o = obs;
+  o.center_m = obs.center_m + obs.vel_mps * turn_s;
+  AvoidanceParams rest = p;
+  rest.lookahead_s = p.lookahead_s - turn_s;
+  ApproachPrediction out = predict_approach(leg, o, rest);
+  out.t_in_s += turn_s;
+  out.tcpa_s += turn_s;
+  return out;
+}
+
 bool should_resume(const UavKinematics& uav, const CircularObstacle& obs,
                    const Eigen::Vector3d& next_wp_m, double cruise_speed_mps,
                    const AvoidanceParams& p) {
   if (!(omega_angle(uav.pos_m, obs.center_m, next_wp_m) > kPi / 2)) return false;
-  UavKinematics leg = uav;
-  const Eigen::Vector3d to_wp = next_wp_m - uav.pos_m;
-  const double n = to_wp.norm();
-  leg.vel_mps = n > 0 ? Eigen::Vector3d(to_wp * (cruise_speed_mps / n)) : Eigen::Vector3d::Zero();
-  return !predict_approach(leg, obs, p).needed;
+  return !predict_leg_approach(uav, obs, next_wp_m, cruise_speed_mps, p).needed;
 }
 
 namespace {

@@ -41,6 +41,9 @@ struct AvoidanceParams {
   double tie_tolerance_rad = 1e-6;           // |D| below this is head-on: the tie-break applies
   double arc_sweep_rad = 3.141592653589793;  // arc checked ahead by the veto predicate
   double max_speed_mps = 20.0;               // commanded speed limit (UavModel::max_speed_mps)
+  // The acceleration (m/s^2) with which a UAV turns its velocity onto its route leg
+  // (predict_leg_approach); 0: at once, the leg's velocity from the start.
+  double turn_accel_mps2 = 0.0;
 };
 
 // R_a = R_obs + R_uav + margin, and the vertical half-height H = h_obs + R_uav + margin.
@@ -80,8 +83,20 @@ Eigen::Vector3d circle_velocity(const Eigen::Vector3d& pos_m, const CircularObst
 // pi - omega and exceed 90 degrees before the manoeuvre starts.)
 double omega_angle(const Eigen::Vector3d& pos_m, const Eigen::Vector3d& obstacle_center_m,
                    const Eigen::Vector3d& next_wp_m);
-// Resume when omega > 90 degrees and flying straight to next_wp at cruise_speed_mps predicts no
-// approach (predict_approach) to the moving obstacle.
+// The approach along the way a UAV flies when it heads for next_wp at cruise_speed_mps from
+// where it is: its velocity turns from the present one to the leg's (towards next_wp at cruise
+// speed) at p.turn_accel_mps2, then stays there; the obstacle moves on straight. needed: inside
+// R_a (and H) within the look-ahead while closing (inside now but moving apart is not an
+// approach, as in predict_approach); t_in_s its first such time; tcpa_s, dcpa_m of the straight
+// part. The turn is sampled every 0.1 s, the straight part exact. With turn_accel_mps2 0 this
+// is predict_approach of the leg's velocity.
+ApproachPrediction predict_leg_approach(const UavKinematics& uav, const CircularObstacle& obs,
+                                        const Eigen::Vector3d& next_wp_m, double cruise_speed_mps,
+                                        const AvoidanceParams& p);
+// Resume when omega > 90 degrees and the way back to next_wp at cruise_speed_mps
+// (predict_leg_approach) predicts no approach to the moving obstacle. Deciding a manoeuvre's
+// start on the same prediction (for a UAV flying its route) keeps the two consistent: a UAV that
+// has just started one does not resume on the next tick.
 bool should_resume(const UavKinematics& uav, const CircularObstacle& obs,
                    const Eigen::Vector3d& next_wp_m, double cruise_speed_mps,
                    const AvoidanceParams& p);
