@@ -54,6 +54,7 @@ class TrafficHook::Impl {
     if (cfg_.avoid.mode == traffic::AvoidanceMode::kCircular) {
       avoid(v, sim);
       hold_departures(v, sim);
+      hold_landings(v, sim);
     }
   }
 
@@ -62,9 +63,11 @@ class TrafficHook::Impl {
     if (cfg_.avoid.mode == traffic::AvoidanceMode::kCircular)
       spdlog::info(
           "traffic: {} replans, {} layer changes ({} of jammed flights), {} hold-limit aborts, {} "
-          "departures held on the ground ({:.1f} s in all)",
+          "departures held on the ground ({:.1f} s in all), {} landings held at the column top "
+          "({:.1f} s in all)",
           replans_, layer_changes_, jam_layer_changes_, hold_aborts_, ground_held_flights_,
-          static_cast<double>(ground_hold_ticks_) * dt_s_);
+          static_cast<double>(ground_hold_ticks_) * dt_s_, landing_holds_,
+          static_cast<double>(landing_hold_ticks_) * dt_s_);
   }
   void set_cruise(UavId id, double cruise_mps) {
     if (id >= cruise_mps_.size()) cruise_mps_.resize(id + 1, cfg_.params.max_speed_mps);
@@ -991,8 +994,7 @@ class TrafficHook::Impl {
 
   // Would the flight, departing now, meet a UAV in the air? Its nominal path (straight up the
   // climb column at the climb rate, then kDepartureLegS_s along the first leg at its cruise
-  // speed) against every airborne UAV's straight-line extrapolation, sampled every 0.5 s: a
-  // conflict is a horizontal distance under rpz with a vertical one under hpz.
+  // speed) against every airborne UAV (path_meets).
   bool departure_blocked(const TickView& v, const Simulation& sim, UavId id) const {
     const auto& r = sim.route(id);
     if (r.size() < 3) return false;
@@ -1001,19 +1003,28 @@ class TrafficHook::Impl {
     const double leg_m = leg.norm();
     const double climb_s = std::max(0.0, top.z() - o.z()) / std::max(cfg_.max_climb_mps, 0.1);
     const double cruise = id < cruise_mps_.size() ? cruise_mps_[id] : cfg_.params.max_speed_mps;
-    const double horizon_s = climb_s + kDepartureLegS_s;
     auto at = [&](double t) -> Eigen::Vector3d {
       if (t <= climb_s) return climb_s > 0 ? Eigen::Vector3d(o + (top - o) * (t / climb_s)) : top;
       if (leg_m < 1e-9) return top;
       return top + leg * std::min(1.0, (t - climb_s) * cruise / leg_m);
     };
+    return path_meets(v, o, cfg_.sep.rpz_m + cruise * kDepartureLegS_s, climb_s + kDepartureLegS_s,
+                      at, [](std::size_t) { return false; });
+  }
+
+  // Does a nominal path at(t), t in [0, horizon_s] (within reach_m of o_m horizontally), meet
+  // another UAV's straight-line extrapolation, sampled every 0.5 s? Meeting: a horizontal
+  // distance under rpz with a vertical one under hpz. skip(j): slots not to count.
+  template <class At, class Skip>
+  bool path_meets(const TickView& v, const Eigen::Vector3d& o_m, double reach_m, double horizon_s,
+                  At&& at, Skip&& skip) const {
     const double rpz = cfg_.sep.rpz_m, hpz = cfg_.sep.hpz_m;
-    const double reach_m = rpz + cruise * kDepartureLegS_s;
     for (std::size_t j = 0; j < v.ids.size(); ++j) {
+      if (skip(j)) continue;
       const Eigen::Vector3d& q = v.pos_m[j];
       const Eigen::Vector3d& u = v.vel_mps[j];
       // Too far to meet it within the horizon at the speeds involved.
-      if ((q.head<2>() - o.head<2>()).norm() > reach_m + u.head<2>().norm() * horizon_s) continue;
+      if ((q.head<2>() - o_m.head<2>()).norm() > reach_m + u.head<2>().norm() * horizon_s) continue;
       for (double t = 0; t <= horizon_s; t += 0.5) {
         const Eigen::Vector3d p = at(t), qt = q + u * t;
         if ((p.head<2>() - qt.head<2>()).norm() < rpz && std::abs(p.z() - qt.z()) < hpz)
@@ -1021,6 +1032,79 @@ class TrafficHook::Impl {
       }
     }
     return false;
+  }
+
+  // Landings are held at the top of their descent column (a hover, AVOIDING) while the descent
+  // would meet other traffic below, as departures are held on the ground: a UAV in LANDING does
+  // not manoeuvre, so one descending onto a layer that a cruiser is about to cross leaves the
+  // cruiser alone to resolve it, often too late (random-fleet-medium, session 6: 11 of 19
+  // severe LoS were a landing UAV against a cruising or avoiding one, most at the other's
+  // height, e.g. a descent begun 12 m above a cruiser's route 15 m behind it). Re-checked every
+  // tick, for at most max_landing_hold_s; a manoeuvre of the traffic layer (a threat met while
+  // hovering) ends the hold, and the way back leads to the column top again.
+  void hold_landings(const TickView& v, Simulation& sim) {
+    for (std::size_t s = 0; s < v.ids.size(); ++s) {
+      if (external(sim, s)) continue;
+      const UavId id = v.ids[s];
+      if (id >= landing_since_.size()) {
+        landing_since_.resize(id + 1, -1.0);
+        landing_first_.resize(id + 1, -1.0);
+      }
+      double& since = landing_since_[id];
+      const auto& r = sim.route(id);
+      const std::size_t n = r.size();
+      if (n < 2 || (r[n - 1] - r[n - 2]).head<2>().norm() > 1e-6) {
+        since = -1;
+        continue;
+      }
+      const Phase ph = v.phase[s];
+      if (since >= 0) {
+        if (ph != Phase::kAvoiding || (id < state_.size() && state_[id].active)) {
+          since = -1;  // something else flies it now
+          continue;
+        }
+        if (v.t_s - landing_first_[id] >= cfg_.max_landing_hold_s ||
+            !descent_blocked(v, s, r[n - 1])) {
+          sim.queue(make_command(v.tick + 1, id, CommandKind::kRelease));
+          since = -1;
+          continue;
+        }
+        ++landing_hold_ticks_;
+        continue;
+      }
+      // Just at the top: LANDING, heading for the touchdown point, not yet below the top.
+      if (ph != Phase::kLanding || v.waypoint[s] + 1 != n || v.pos_m[s].z() < r[n - 2].z() - 0.5)
+        continue;
+      // The limit counts from the flight's first landing hold, however many came between.
+      if (landing_first_[id] >= 0 && v.t_s - landing_first_[id] >= cfg_.max_landing_hold_s)
+        continue;
+      if (!descent_blocked(v, s, r[n - 1])) continue;
+      sim.queue(make_command(v.tick + 1, id, CommandKind::kHold));
+      since = v.t_s;
+      if (landing_first_[id] < 0) landing_first_[id] = v.t_s;
+      ++landing_holds_;
+      ++landing_hold_ticks_;
+    }
+  }
+
+  // Would the UAV in slot s, descending now straight down its column to ground_m at the descent
+  // rate, meet another UAV (path_meets)? UAVs flying level within hpz of its height are not
+  // counted: they are its layer's traffic, which the avoidance resolves and which the descent
+  // leaves (holding would keep it among them).
+  bool descent_blocked(const TickView& v, std::size_t s, const Eigen::Vector3d& ground_m) const {
+    const Eigen::Vector3d p = v.pos_m[s];
+    const Eigen::Vector3d top(ground_m.x(), ground_m.y(), p.z());
+    const double rate = std::max(cfg_.max_descent_mps, 0.1);
+    const double descent_s = std::max(0.0, p.z() - ground_m.z()) / rate;
+    auto at = [&](double t) -> Eigen::Vector3d {
+      return {top.x(), top.y(), std::max(ground_m.z(), top.z() - rate * t)};
+    };
+    auto skip = [&](std::size_t j) {
+      if (j == s) return true;
+      const bool level = v.phase[j] == Phase::kCruise || v.phase[j] == Phase::kAvoiding;
+      return level && std::abs(v.pos_m[j].z() - p.z()) < cfg_.sep.hpz_m;
+    };
+    return path_meets(v, top, cfg_.sep.rpz_m, descent_s, at, skip);
   }
 
   struct Best {
@@ -1056,6 +1140,10 @@ class TrafficHook::Impl {
   std::vector<std::uint8_t> ground_held_;  // by id: held at least once
   std::uint64_t ground_held_flights_ = 0;
   std::uint64_t ground_hold_ticks_ = 0;
+  std::vector<double> landing_since_;  // by id: start of its landing hold, < 0: none
+  std::vector<double> landing_first_;  // by id: start of its first landing hold, < 0: none
+  std::uint64_t landing_holds_ = 0;
+  std::uint64_t landing_hold_ticks_ = 0;
   double dt_s_ = 0.1;
   std::uint64_t replans_ = 0;
   std::uint64_t layer_changes_ = 0;
@@ -1078,6 +1166,7 @@ TrafficConfig traffic_config(const Scenario& sc) {
   tc.uav_radius_m = sc.uav.radius_m;
   tc.max_accel_mps2 = sc.uav.max_accel_mps2;
   tc.max_climb_mps = sc.uav.max_climb_mps;
+  tc.max_descent_mps = sc.uav.max_descent_mps;
   tc.detect_every_ticks =
       sc.separation.interval_s > 0
           ? std::max<std::int64_t>(1, std::llround(sc.separation.interval_s / sc.sim.dt_s))

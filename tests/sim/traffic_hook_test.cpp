@@ -153,6 +153,40 @@ TEST(TrafficHook, DepartureIsHeldOnTheGroundWhileTrafficCrossesItsColumn) {
   }
 }
 
+// A UAV due to land at (0, 5) from the upper layer (78 m) reaches its column top just as one
+// cruising east at 66 m along n = 0 passes under it. Hand timing: the cruiser climbs 66 m at
+// 5 m/s (13.2 s), then flies 450 m at 10 m/s: under the column at about t = 59 s; the lander
+// climbs 78 m (15.6 s), then flies 421 m: at the top at about t = 59 s too. Descending at 3 m/s
+// it is within hpz (7.62 m) of the cruiser's height 1.5 s later, 5 m from its track. A UAV in
+// LANDING does not manoeuvre, and the cruiser cannot get 32 m clear in time: before, this was a
+// LoS. Now the landing is held at the column top until the cruiser has passed: no LoS, both
+// land, the lander later than it would have.
+TEST(TrafficHook, ALandingIsHeldAtTheColumnTopWhileTrafficCrossesBelow) {
+  Scenario sc = load(kOpen);
+  auto s = make_scene(std::move(sc));
+  s->sim.add_flight(flight({-450, 0}, {450, 0}, 66, 0));
+  s->sim.add_flight(flight({300, 300}, {0, 5}, 78, 0, 1));
+  s->start(skylane::sim::traffic_config(s->sc));
+  struct Watch final : skylane::sim::TickHook {
+    double top_s = -1;  // when UAV 1 first hovered at its column top held (AVOIDING there)
+    void on_tick(const skylane::sim::TickView& v, Simulation& sim) override {
+      const auto s1 = sim.world().slot(1);
+      if (top_s < 0 && s1 != skylane::sim::kNoSlot && v.phase[s1] == Phase::kAvoiding &&
+          (v.pos_m[s1] - Vector3d(0, 5, 78)).norm() < 5)
+        top_s = v.t_s;
+    }
+  } watch;
+  s->sim.add_hook(HookStage::kTraffic, &watch);
+  s->run();
+  const auto& r = s->sim.records();
+  EXPECT_EQ(r[0].phase, Phase::kLanded);
+  EXPECT_EQ(r[1].phase, Phase::kLanded);
+  EXPECT_GT(watch.top_s, 50.0);
+  EXPECT_EQ(s->sim.collisions().size(), 0u);
+  for (const auto& e : s->hook->tracker().events())
+    EXPECT_NE(e.kind, skylane::traffic::PairEventKind::kLoS) << "LoS at " << e.start_s << " s";
+}
+
 // A balloon that never moves fills the street; the walls run the whole width of the map and the
 // scene has one layer, so there is no way round, over or through. The UAV holds, replans onto
 // the same street, holds again, and after max_hold_s of that blockage it is ABORTED with reason

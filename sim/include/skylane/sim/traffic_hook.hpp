@@ -24,10 +24,11 @@ struct TrafficConfig {
   int threads = 1;  // conflict detection workers (the output does not depend on it)
   // Workers to share instead (Simulation::pool(), not owned; `threads` is then ignored).
   traffic::WorkerPool* pool = nullptr;
-  double hold_replan_s = 10.0;  // a UAV holding this long gets a new route from where it is
-  double max_avoid_s = 60.0;    // a manoeuvre lasting longer is abandoned: back to the route
-  double max_accel_mps2 = 4.0;  // UavModel::max_accel_mps2
-  double max_climb_mps = 3.0;   // UavModel::max_climb_mps (ground holds: the climb's duration)
+  double hold_replan_s = 10.0;   // a UAV holding this long gets a new route from where it is
+  double max_avoid_s = 60.0;     // a manoeuvre lasting longer is abandoned: back to the route
+  double max_accel_mps2 = 4.0;   // UavModel::max_accel_mps2
+  double max_climb_mps = 3.0;    // UavModel::max_climb_mps (ground holds: the climb's duration)
+  double max_descent_mps = 3.0;  // UavModel::max_descent_mps (landing holds: the descent's)
   // Right of way: a holder blocked by a UAV that outranks it (earlier scheduled departure, then
   // lower id), by a moving obstacle or by an external drone changes layer after this long (s).
   double yield_after_s = 3.0;
@@ -43,6 +44,9 @@ struct TrafficConfig {
   double jam_try_s = 10.0;
   // A departure is held on the ground at most this long past its scheduled time (s).
   double max_ground_hold_s = 300.0;
+  // A landing is held at the top of its descent column at most this long (s) while the column
+  // below is in conflict with other traffic; then it descends.
+  double max_landing_hold_s = 60.0;
   std::string planner_name;
 };
 
