@@ -79,9 +79,11 @@ double Controller::corner_speed(std::span<const Eigen::Vector3d> route, std::uin
   const double half = 0.5 * turn;
   const double r_fit = 0.5 * std::min(l_in, l_out) / std::tan(half);
   const double cut = 1.0 / std::max(std::cos(half), 1e-9) - 1.0;
-  // Half the acceptance radius: the velocity loop's lag (speed / gain) widens the turn by about
-  // as much again.
-  const double r_cut = 0.5 * params_.acceptance_radius_m / cut;
+  // A quarter of the acceptance radius: the velocity loop's lag (speed / gain) widens the turn
+  // by about as much again, and the planners' routes may run 1 m off a wall (downtown-dense's
+  // 6 m corridors at 1 m cells). With half (0.75 m at 1.5 m), a UAV there swung 2.4 m inside a
+  // smoothed S-bend at 8 m/s and touched a building, avoidance on or off (session 6).
+  const double r_cut = 0.25 * params_.acceptance_radius_m / cut;
   const double v_turn = std::sqrt(kLateralShare * params_.max_accel_mps2 * std::min(r_fit, r_cut));
   return std::min({v_in, v_out, v_turn});
 }

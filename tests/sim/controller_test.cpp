@@ -41,11 +41,11 @@ TEST(Controller, CornerSpeedComesFromTheTurnThatFitsAndSkipsRepeatedPoints) {
   UavParams p;  // max accel 4, acceptance radius 1.5
   Controller c(p, {});
   const double a_lat = Controller::kLateralShare * p.max_accel_mps2;  // 2.4 m/s^2
-  // 90 degrees between two 100 m legs: the arc that cuts the corner by half the acceptance
-  // radius, 0.75 m, has r = 0.75 / (sqrt(2) - 1) = 1.8107 m.
+  // 90 degrees between two 100 m legs: the arc that cuts the corner by a quarter of the
+  // acceptance radius, 0.375 m, has r = 0.375 / (sqrt(2) - 1) = 0.9053 m.
   const std::vector<Eigen::Vector3d> l = {
       {0, 0, 0}, {0, 0, 50}, {100, 0, 50}, {100, 100, 50}, {100, 100, 0}};
-  const double v90 = std::sqrt(a_lat * 0.75 / (std::sqrt(2.0) - 1));
+  const double v90 = std::sqrt(a_lat * 0.375 / (std::sqrt(2.0) - 1));
   EXPECT_NEAR(c.corner_speed(l, 2, 12), v90, 1e-9);
   // The same corner given twice (as planners emit it): both copies are that corner, not a stop.
   const std::vector<Eigen::Vector3d> rep = {{0, 0, 0},    {0, 0, 50},     {100, 0, 50},
@@ -73,12 +73,14 @@ TEST(Controller, ApproachSpeedBrakesForEveryCornerWithinReach) {
   UavParams p;
   Controller c(p, {});
   // Heading for a straight-through waypoint 10 m ahead; 2 m past it the route turns 90 degrees
-  // down into the descent column. That turn fits an arc of r = 0.5 * 2 m (half the 2 m leg), so
-  // its speed is sqrt(2.4 * 1); 12 m away, braking at 2 m/s^2: sqrt(2.4 + 2 * 2 * 12), less the
-  // velocity loop's lag 2 / 2 = 1 m/s.
+  // down into the descent column. That turn fits an arc of r = 0.5 * 2 m (half the 2 m leg) but
+  // cuts the corner by at most 0.375 m on r = 0.375 / (sqrt(2) - 1) = 0.9053 m, so its speed is
+  // sqrt(2.4 * 0.9053); 12 m away, braking at 2 m/s^2: sqrt(2.4 * 0.9053 + 2 * 2 * 12), less
+  // the velocity loop's lag 2 / 2 = 1 m/s.
   const std::vector<Eigen::Vector3d> r = {
       {0, 0, 0}, {0, 0, 50}, {100, 0, 50}, {102, 0, 50}, {102, 0, 0}};
-  EXPECT_NEAR(c.approach_speed(r, 2, {90, 0, 50}, 12, 12), std::sqrt(2.4 + 48.0) - 1, 1e-9);
+  const double v_col = 2.4 * 0.375 / (std::sqrt(2.0) - 1);  // its square
+  EXPECT_NEAR(c.approach_speed(r, 2, {90, 0, 50}, 12, 12), std::sqrt(v_col + 48.0) - 1, 1e-9);
   // Far away the cruise limit holds.
   EXPECT_NEAR(c.approach_speed(r, 2, {10, 0, 50}, 12, 12), 12.0, 1e-12);
 }
@@ -97,9 +99,9 @@ TEST(Controller, TrackVelocityAimsBackAtTheLegNotStraightAtTheWaypoint) {
 
 // A 45-degree cruise corner at (100, 0) between two 100 m legs. The turn onto the outgoing leg
 // begins r tan(22.5 deg) + v / gain before the corner, at the speed the UAV will turn at: its own
-// when slower than the corner speed, else the corner speed (the arc that cuts the corner by half
-// the acceptance radius: r = 0.75 / (1 / cos(22.5 deg) - 1)). Hand-computed with a_lat = 2.4
-// m/s^2 and gain 2 / s.
+// when slower than the corner speed, else the corner speed (the arc that cuts the corner by a
+// quarter of the acceptance radius: r = 0.375 / (1 / cos(22.5 deg) - 1)). Hand-computed with a_lat
+// = 2.4 m/s^2 and gain 2 / s.
 TEST(Controller, TurnBeginsTheLeadDistanceBeforeACruiseCorner) {
   UavParams p;
   Controller c(p, {});
@@ -115,10 +117,10 @@ TEST(Controller, TurnBeginsTheLeadDistanceBeforeACruiseCorner) {
   EXPECT_EQ(c.turn_leg(r, 2, at(lead_slow - 0.05), slow, 12), 3u);
   EXPECT_EQ(c.turn_leg(r, 2, at(lead_slow + 0.05), slow, 12), 0u);
   // Fast (10 m/s): it turns at the corner speed sqrt(2.4 r_cut).
-  const double r_cut = 0.75 / (1 / std::cos(half) - 1);  // 9.103 m
-  const double v_c = std::sqrt(2.4 * r_cut);             // 4.674 m/s
+  const double r_cut = 0.375 / (1 / std::cos(half) - 1);  // 4.552 m
+  const double v_c = std::sqrt(2.4 * r_cut);              // 3.305 m/s
   EXPECT_NEAR(c.corner_speed(r, 2, 12), v_c, 1e-9);
-  const double lead_fast = r_cut * std::tan(half) + v_c / 2;  // 6.108 m
+  const double lead_fast = r_cut * std::tan(half) + v_c / 2;  // 3.538 m
   const Eigen::Vector3d fast(10, 0, 0);
   EXPECT_EQ(c.turn_leg(r, 2, at(lead_fast - 0.05), fast, 12), 3u);
   EXPECT_EQ(c.turn_leg(r, 2, at(lead_fast + 0.05), fast, 12), 0u);
