@@ -415,6 +415,19 @@ obstacles:
   return s;
 }
 
+// Flies the strip scene with the given hold limit and replan interval (s): the holder must get
+// out and land, touching nothing.
+void fly_out(Scene& s, double max_hold_s, double hold_replan_s) {
+  auto cfg = skylane::sim::traffic_config(s.sc);
+  cfg.max_hold_s = max_hold_s;
+  cfg.hold_replan_s = hold_replan_s;
+  s.start(cfg);
+  s.run();
+  const auto& r = s.sim.records();
+  EXPECT_EQ(r[0].phase, Phase::kLanded) << "reason " << static_cast<int>(r[0].reason);
+  EXPECT_EQ(s.sim.collisions().size(), 0u);
+}
+
 // A holder in air that is clear but not plannable replans from the nearest plannable point. A
 // balloon sits on the strip scene's route; from a blocked cell no arc checks free, so the UAV
 // holds. Before, every replan from there was kStartBlocked and the hold ran into the hold limit
@@ -423,13 +436,7 @@ obstacles:
 TEST(TrafficHook, AHolderInAirTheGridBlocksReplansFromTheNearestFreePoint) {
   auto s = strip_scene(
       "  - {id: balloon, radius_m: 10, start_m: [0, 1.5, 66], velocity_mps: [0, 0, 0]}\n", 1);
-  auto cfg = skylane::sim::traffic_config(s->sc);
-  cfg.max_hold_s = 60;
-  s->start(cfg);
-  s->run();
-  const auto& r = s->sim.records();
-  EXPECT_EQ(r[0].phase, Phase::kLanded) << "reason " << static_cast<int>(r[0].reason);
-  EXPECT_EQ(s->sim.collisions().size(), 0u);
+  fly_out(*s, 60, 10);
 }
 
 // The same holder's rejoin: the balloon is there only until t = 80 s (the UAV holds before it
@@ -442,14 +449,7 @@ TEST(TrafficHook, AHolderInAirTheGridBlocksRejoinsFromTheNearestFreePoint) {
       "  - {id: balloon, radius_m: 10, start_m: [0, 1.5, 66], velocity_mps: [0, 0, 0],\n"
       "     active: {start_s: 0, end_s: 80}}\n",
       1);
-  auto cfg = skylane::sim::traffic_config(s->sc);
-  cfg.max_hold_s = 100;
-  cfg.hold_replan_s = 1000;
-  s->start(cfg);
-  s->run();
-  const auto& r = s->sim.records();
-  EXPECT_EQ(r[0].phase, Phase::kLanded) << "reason " << static_cast<int>(r[0].reason);
-  EXPECT_EQ(s->sim.collisions().size(), 0u);
+  fly_out(*s, 100, 1000);
 }
 
 // The same holder's layer change: a balloon of radius 5 m stays on the route at 66 m, so the
@@ -460,15 +460,8 @@ TEST(TrafficHook, AHolderInAirTheGridBlocksRejoinsFromTheNearestFreePoint) {
 TEST(TrafficHook, AHolderInAirTheGridBlocksChangesLayerFromTheNearestFreePoint) {
   auto s = strip_scene(
       "  - {id: balloon, radius_m: 5, start_m: [0, 1.5, 66], velocity_mps: [0, 0, 0]}\n", 2);
-  auto cfg = skylane::sim::traffic_config(s->sc);
-  cfg.max_hold_s = 100;
-  cfg.hold_replan_s = 1000;
-  s->start(cfg);
-  s->run();
-  const auto& r = s->sim.records();
-  EXPECT_EQ(r[0].phase, Phase::kLanded) << "reason " << static_cast<int>(r[0].reason);
-  EXPECT_EQ(r[0].echelon, 1);
-  EXPECT_EQ(s->sim.collisions().size(), 0u);
+  fly_out(*s, 100, 1000);
+  EXPECT_EQ(s->sim.records()[0].echelon, 1);
 }
 
 }  // namespace
