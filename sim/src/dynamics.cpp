@@ -6,13 +6,15 @@
 #include <algorithm>
 #include <cmath>
 
+#include "skylane/sim/box_overlaps.hpp"
 #include "skylane/sim/footprint_mesh.hpp"
 
 namespace skylane::sim {
 
 namespace {
 
-// Collision groups: UAVs meet buildings and UAVs; buildings never meet buildings.
+// Collision groups: the broadphase holds only the buildings (the UAVs have no proxy, see
+// FlightWorld), and a building never pairs with a building.
 constexpr int kGroupUav = 1 << 6;
 constexpr int kGroupBuilding = 1 << 7;
 // User index 2 says what a collision object is.
@@ -58,54 +60,36 @@ constexpr std::size_t kMinShare = 2048;
 
 // User index 3 of a body that left (removed at the start of the next step, with the others).
 constexpr int kLeft = 1;
-bool has_left(const btBroadphaseProxy* p) {
-  return static_cast<const btCollisionObject*>(p->m_clientObject)->getUserIndex3() == kLeft;
-}
-
-// Bullet's hashed pair cache, whose two per-proxy scans can be skipped. Bullet removes a body's
-// pairs by scanning every pair of the cache, twice (cleanProxyFromPairs, then
-// removeOverlappingPairsContainingProxy from destroyProxy): a batch of k leaving bodies costs
-// O(k x pairs), and the world's destructor O(bodies x pairs). Measured with 100,000 cruising UAVs
-// (~300 crashes per step): the scans were most of a step and minutes of teardown. With `skip`
-// set, the caller has already dropped those pairs in one pass (drop_pairs_of_left).
-class FlightPairCache : public btHashedOverlappingPairCache {
- public:
-  bool skip = false;
-  void cleanProxyFromPairs(btBroadphaseProxy* proxy, btDispatcher* dispatcher) override {
-    if (!skip) btHashedOverlappingPairCache::cleanProxyFromPairs(proxy, dispatcher);
-  }
-  void removeOverlappingPairsContainingProxy(btBroadphaseProxy* proxy,
-                                             btDispatcher* dispatcher) override {
-    if (!skip)
-      btHashedOverlappingPairCache::removeOverlappingPairsContainingProxy(proxy, dispatcher);
-  }
-  // One pass: every pair with a body marked kLeft (all pairs when `all`).
-  void drop_pairs_of_left(btDispatcher* dispatcher, bool all = false) {
-    struct Left : btOverlapCallback {
-      bool all = false;
-      bool processOverlap(btBroadphasePair& p) override {
-        return all || has_left(p.m_pProxy0) || has_left(p.m_pProxy1);
-      }
-    } cb;
-    cb.all = all;
-    processAllOverlappingPairs(&cb, dispatcher);
-  }
-};
 
 // Bullet's world without the parts a touch-is-a-crash world never needs: no constraint solver
 // pass (there are no constraints and no contact manifolds), no islands, no sleeping, no
 // narrowphase dispatch, no kinematic or motion-state bookkeeping. Measured: these were ~15% of a
 // 10,000-UAV step. Bullet normally applies the forces inside the solver; here the velocities are
 // integrated (v += F/m dt, semi-implicit Euler as Bullet does) before the motion is predicted, so
-// the predicted transform, and with it each body's swept broadphase AABB, is exactly this step's
-// motion from start to end. The per-body passes (integration, AABBs here; forces, gravity,
-// transforms, force clearing in Dynamics::step) run on the pool in contiguous shares: each body's
-// arithmetic is the same as serial, so the results are bit-identical whatever the thread count; the
-// broadphase stays serial.
+// the predicted transform is exactly this step's motion from start to end. The per-body passes
+// (integration here; forces, gravity, transforms, force clearing in Dynamics::step) run on the
+// pool in contiguous shares: each body's arithmetic is the same as serial, so the results are
+// bit-identical whatever the thread count.
+//
+// The UAV bodies have no broadphase proxy (add_flying): the broadphase holds the buildings only.
+// A UAV's candidates are found in Dynamics::step from its swept box of the step: the buildings by
+// querying the broadphase's trees (read-only, in parallel), the other UAVs by BoxOverlaps. That
+// is the pair set Bullet's own dynamic tree gave before (pairs whose swept boxes overlap), without
+// its serial leaf re-insertion and per-leaf tree queries (measured: half the rest of a
+// 100,000-UAV step) and without a pair cache to keep.
 class FlightWorld : public btDiscreteDynamicsWorld {
  public:
   using btDiscreteDynamicsWorld::btDiscreteDynamicsWorld;
   traffic::WorkerPool* pool = nullptr;  // set by Dynamics::step for the duration of a step
+
+  // addRigidBody without the broadphase proxy (btCollisionWorld's removal and destructor skip
+  // objects without one): the body is integrated with the others and never paired by Bullet.
+  void add_flying(btRigidBody* body) {
+    body->setGravity(m_gravity);
+    m_nonStaticRigidBodies.push_back(body);
+    body->setWorldArrayIndex(m_collisionObjects.size());
+    m_collisionObjects.push_back(body);
+  }
 
  protected:
   template <class F>
@@ -132,55 +116,11 @@ class FlightWorld : public btDiscreteDynamicsWorld {
       next.getOrigin() += b.getLinearVelocity() * dt;
     });
   }
-  // Bullet's updateSingleAabb, with the boxes computed in parallel and handed to the broadphase
-  // serially in object order (the moving bodies' boxes, in the order of Bullet's own loop).
-  void updateAabbs() override {
-    const int n = m_collisionObjects.size();
-    aabb_.resize(static_cast<std::size_t>(n));
-    const btVector3 margin(gContactBreakingThreshold, gContactBreakingThreshold,
-                           gContactBreakingThreshold);
-    const bool continuous = getDispatchInfo().m_useContinuous;
-    traffic::WorkerPool::for_shares(
-        pool, static_cast<std::size_t>(n), kMinShare, [&](int, std::size_t b, std::size_t e) {
-          for (std::size_t i = b; i < e; ++i) {
-            const btCollisionObject* o = m_collisionObjects[static_cast<int>(i)];
-            if (o->isStaticObject()) continue;
-            auto& [lo, hi] = aabb_[i];
-            o->getCollisionShape()->getAabb(o->getWorldTransform(), lo, hi);
-            lo -= margin;
-            hi += margin;
-            if (continuous && o->getInternalType() == btCollisionObject::CO_RIGID_BODY &&
-                !o->isStaticOrKinematicObject()) {
-              btVector3 lo2, hi2;
-              o->getCollisionShape()->getAabb(o->getInterpolationWorldTransform(), lo2, hi2);
-              lo2 -= margin;
-              hi2 += margin;
-              lo.setMin(lo2);
-              hi.setMax(hi2);
-            }
-          }
-        });
-    btBroadphaseInterface* bp = getBroadphase();
-    for (int i = 0; i < n; ++i) {
-      btCollisionObject* o = m_collisionObjects[i];
-      // The buildings never move: their boxes stay as added, and Bullet's broadphase moves them
-      // to its fixed tree after two steps without an update instead of re-checking each one
-      // every step.
-      if (o->isStaticObject() || !(m_forceUpdateAllAabbs || o->isActive())) continue;
-      const auto& [lo, hi] = aabb_[static_cast<std::size_t>(i)];
-      // Bullet drops (deactivates) absurdly large moving boxes; keep the same rule.
-      if ((hi - lo).length2() < btScalar(1e12))
-        bp->setAabb(o->getBroadphaseHandle(), lo, hi, m_dispatcher1);
-      else
-        o->setActivationState(DISABLE_SIMULATION);
-    }
-  }
-  // Bullet's narrowphase is not used (contacts come from the exact swept tests in step()): only
-  // the boxes and the broadphase pairs.
-  void performDiscreteCollisionDetection() override {
-    updateAabbs();
-    computeOverlappingPairs();
-  }
+  // Nothing in the broadphase moves (the buildings are static and the UAVs have no proxy), and
+  // Bullet's narrowphase is not used: only the broadphase's own housekeeping (its buildings
+  // settle into its fixed tree).
+  void updateAabbs() override {}
+  void performDiscreteCollisionDetection() override { computeOverlappingPairs(); }
   void solveConstraints(btContactSolverInfo&) override {}
   // Bullet's CCD is not used (the swept tests in step() replace it); this pass only predicted
   // every body's motion once more.
@@ -192,9 +132,9 @@ class FlightWorld : public btDiscreteDynamicsWorld {
   void synchronizeMotionStates() override {}
 
  public:
-  // Removes the bodies (each marked kLeft, their pairs already dropped from the cache, the
-  // cache's scans skipped): btCollisionWorld's O(1) removal per object, then one pass that
-  // compacts the rigid-body list (Bullet's removeRigidBody searches it linearly per body).
+  // Removes the bodies (each marked kLeft): btCollisionWorld's O(1) removal per object, then one
+  // pass that compacts the rigid-body list (Bullet's removeRigidBody searches it linearly per
+  // body).
   void remove_left(std::span<const std::unique_ptr<btRigidBody>> bodies) {
     for (const auto& b : bodies) btCollisionWorld::removeCollisionObject(b.get());
     int k = 0;
@@ -203,20 +143,25 @@ class FlightWorld : public btDiscreteDynamicsWorld {
         m_nonStaticRigidBodies[k++] = m_nonStaticRigidBodies[i];
     m_nonStaticRigidBodies.resize(k);
   }
+};
 
- private:
-  std::vector<std::pair<btVector3, btVector3>> aabb_;  // (objects) scratch of updateAabbs
+// Collects the building proxies whose boxes a query box overlaps (btDbvt's tree query).
+struct BuildingHits : btDbvt::ICollide {
+  std::vector<const btCollisionObject*>* out = nullptr;
+  void Process(const btDbvtNode* leaf) override {
+    const auto* proxy = static_cast<const btBroadphaseProxy*>(leaf->data);
+    out->push_back(static_cast<const btCollisionObject*>(proxy->m_clientObject));
+  }
 };
 
 }  // namespace
 
 struct Dynamics::Impl {
   // Declared so that the world is destroyed first: its destructor releases the broadphase
-  // proxies of the objects still in it (no O(n^2) removal one by one), then the objects go.
+  // proxies of the objects still in it (the buildings), then the objects go.
   btDefaultCollisionConfiguration collision_config;
   btCollisionDispatcher dispatcher{&collision_config};
-  FlightPairCache pairs;
-  btDbvtBroadphase broadphase{&pairs};
+  btDbvtBroadphase broadphase;
   btSequentialImpulseConstraintSolver solver;
   btSphereShape sphere;
 
@@ -229,28 +174,26 @@ struct Dynamics::Impl {
   std::vector<std::unique_ptr<btRigidBody>> bodies;  // (n) parallel to World's slots
   std::vector<std::unique_ptr<btRigidBody>> left;    // removed from the slots, still in the world
   std::vector<Eigen::Vector3d> start_m;              // (n) scratch: positions before the step
+  std::vector<Eigen::AlignedBox3d> box_m;            // (n) scratch: swept boxes of the step
+  // Per share of slots: the (slot, building) candidates in slot order, the tree query's stack,
+  // the hits of one query, and the ground contacts.
+  struct Share {
+    std::vector<std::pair<std::uint32_t, const btCollisionObject*>> near_buildings;
+    btAlignedObjectArray<const btDbvtNode*> stack;
+    std::vector<const btCollisionObject*> hits;
+    std::vector<Contact> ground;
+  };
+  std::vector<Share> shares;
+  BoxOverlaps uav_pairs;
   FlightWorld world{&dispatcher, &broadphase, &solver, &collision_config};
 
   explicit Impl(double radius_m) : sphere(static_cast<btScalar>(radius_m)) {
     dispatcher.setNearCallback(no_narrowphase);
-    // Fatter broadphase leaves along the motion: a cruising UAV's leaf is re-inserted every few
-    // steps instead of every step (the pairs stay a superset; the exact tests sort them out).
-    // Measured 10,000 / 100,000 cruising UAVs: 4 -> 10 saves 4% / 15% of a step.
-    broadphase.setVelocityPrediction(10);
-  }
-  // The world's destructor releases every object's proxy: with the cache emptied in one pass
-  // first, without the two scans of all pairs per object.
-  ~Impl() {
-    pairs.drop_pairs_of_left(&dispatcher, true);
-    pairs.skip = true;
   }
   // The bodies that left since the last step leave Bullet's world, all at once.
   void flush_left() {
     if (left.empty()) return;
-    pairs.drop_pairs_of_left(&dispatcher);
-    pairs.skip = true;
     world.remove_left(left);
-    pairs.skip = false;
     left.clear();
   }
 };
@@ -309,7 +252,7 @@ void Dynamics::add_body(std::uint32_t slot, UavId id, const Eigen::Vector3d& pos
   body->setCollisionFlags(body->getCollisionFlags() | btCollisionObject::CF_NO_CONTACT_RESPONSE);
   body->setUserIndex(static_cast<int>(id));
   body->setUserIndex2(kTagUav);
-  impl_->world.addRigidBody(body.get(), kGroupUav, kGroupUav | kGroupBuilding);
+  impl_->world.add_flying(body.get());
   if (slot != impl_->bodies.size()) std::abort();  // slots must mirror World::add
   impl_->bodies.push_back(std::move(body));
 }
@@ -363,81 +306,106 @@ void Dynamics::step(World& w, std::vector<Contact>& contacts, traffic::WorkerPoo
   I.world.pool = pool;
   I.world.stepSimulation(static_cast<btScalar>(dt), 0, static_cast<btScalar>(dt));
   I.world.pool = nullptr;
-  traffic::WorkerPool::for_shares(pool, n, kMinShare, [&](int, std::size_t begin, std::size_t end) {
-    for (std::size_t s = begin; s < end; ++s) {
-      btRigidBody& b = *I.bodies[s];
-      // Bullet's integrateTransforms (the end of the step is the predicted transform: no
-      // constraints moved it) and clearForces passes.
-      b.setWorldTransform(b.getInterpolationWorldTransform());
-      b.clearForces();
-      w.pos_m[s] = eig(b.getWorldTransform().getOrigin());
-      w.vel_mps[s] = eig(b.getLinearVelocity());
-      w.flown_m[s] += (w.pos_m[s] - I.start_m[s]).norm();
-    }
-  });
-
-  // Exact tests over the broadphase's candidate pairs (swept AABBs of this step).
-  const std::size_t first = contacts.size();
+  // Per slot: the state read back, the swept box of the step and its building candidates.
+  const btScalar thr = gContactBreakingThreshold;
+  const btVector3 margin(thr, thr, thr);
   const double r = params_.radius_m;
-  btOverlappingPairCache* cache = I.world.getBroadphase()->getOverlappingPairCache();
-  const int np = cache->getNumOverlappingPairs();
-  btBroadphasePair* pairs = np > 0 ? cache->getOverlappingPairArrayPtr() : nullptr;
-  for (int k = 0; k < np; ++k) {
-    const btBroadphaseProxy* p0 = pairs[k].m_pProxy0;
-    const btBroadphaseProxy* p1 = pairs[k].m_pProxy1;
-    // The cache pairs the fattened tree leaves (velocity prediction); most such pairs have
-    // disjoint swept boxes this step and cannot touch, so they are dropped on the proxies'
-    // exact boxes before touching the objects.
-    if (!TestAabbAgainstAabb2(p0->m_aabbMin, p0->m_aabbMax, p1->m_aabbMin, p1->m_aabbMax)) continue;
-    auto* a = static_cast<btCollisionObject*>(p0->m_clientObject);
-    auto* c = static_cast<btCollisionObject*>(p1->m_clientObject);
-    if (a->getUserIndex2() != kTagUav) std::swap(a, c);
-    if (a->getUserIndex2() != kTagUav) continue;
-    const auto ida = static_cast<UavId>(a->getUserIndex());
-    const std::uint32_t sa = w.slot(ida);
-    if (c->getUserIndex2() == kTagUav) {
-      const auto idc = static_cast<UavId>(c->getUserIndex());
-      const std::uint32_t sc = w.slot(idc);
-      const Eigen::Vector3d d0 = I.start_m[sa] - I.start_m[sc];
-      const Eigen::Vector3d dd = (w.pos_m[sa] - I.start_m[sa]) - (w.pos_m[sc] - I.start_m[sc]);
-      const double f = first_touch_fraction(d0, dd, 2 * r);
-      if (f <= 1) {
-        const Eigen::Vector3d pa = I.start_m[sa] + f * (w.pos_m[sa] - I.start_m[sa]);
-        const Eigen::Vector3d pc = I.start_m[sc] + f * (w.pos_m[sc] - I.start_m[sc]);
-        contacts.push_back(
-            {std::min(ida, idc), ContactKind::kUav, std::max(ida, idc), 0.5 * (pa + pc), f});
-      }
-      continue;
-    }
-    // UAV vs building: swept sphere, then the end position (covers a touch with no motion).
-    btTransform from, to;
-    from.setIdentity();
-    to.setIdentity();
-    from.setOrigin(bt(I.start_m[sa]));
-    to.setOrigin(bt(w.pos_m[sa]));
-    bool hit = false;
-    Contact ct{ida, ContactKind::kBuilding, static_cast<std::uint32_t>(c->getUserIndex()),
-               w.pos_m[sa], 1};
-    if ((w.pos_m[sa] - I.start_m[sa]).squaredNorm() > 1e-12) {
-      btCollisionWorld::ClosestConvexResultCallback cb(from.getOrigin(), to.getOrigin());
-      btCollisionWorld::objectQuerySingle(&I.sphere, from, to, c, c->getCollisionShape(),
-                                          c->getWorldTransform(), cb, 0);
-      if (cb.hasHit()) {
-        hit = true;
-        ct.fraction = cb.m_closestHitFraction;
-        ct.where_m = I.start_m[sa] + ct.fraction * (w.pos_m[sa] - I.start_m[sa]);
-      }
-    }
-    if (!hit) {
-      DiscreteTouch touch;
-      I.world.contactPairTest(a, c, touch);
-      hit = touch.hit;
-    }
-    if (hit) contacts.push_back(ct);
+  I.box_m.resize(n);
+  const std::size_t parts = pool ? static_cast<std::size_t>(pool->size()) : 1;
+  if (I.shares.size() < parts) I.shares.resize(parts);
+  for (auto& sh : I.shares) {
+    sh.near_buildings.clear();
+    sh.ground.clear();
   }
-  for (std::size_t s = 0; s < n; ++s)
-    if (w.pos_m[s].z() < -r && w.phase[s] != Phase::kLanding)
-      contacts.push_back({w.id[s], ContactKind::kGround, 0, w.pos_m[s], 1});
+  const btDbvt* trees = I.broadphase.m_sets;
+  traffic::WorkerPool::for_shares(
+      pool, n, kMinShare, [&](int k, std::size_t begin, std::size_t end) {
+        Impl::Share& sh = I.shares[static_cast<std::size_t>(k)];
+        BuildingHits hits;
+        hits.out = &sh.hits;
+        for (std::size_t s = begin; s < end; ++s) {
+          btRigidBody& b = *I.bodies[s];
+          // Bullet's integrateTransforms (the end of the step is the predicted transform: no
+          // constraints moved it) and clearForces passes.
+          const btTransform from = b.getWorldTransform();
+          b.setWorldTransform(b.getInterpolationWorldTransform());
+          b.clearForces();
+          w.pos_m[s] = eig(b.getWorldTransform().getOrigin());
+          w.vel_mps[s] = eig(b.getLinearVelocity());
+          w.flown_m[s] += (w.pos_m[s] - I.start_m[s]).norm();
+          // The swept box as Bullet's updateSingleAabb makes it (the sphere's boxes at the start
+          // and the end of the step, grown by the contact threshold), in Bullet's float arithmetic.
+          btVector3 lo, hi, lo2, hi2;
+          I.sphere.getAabb(from, lo, hi);
+          I.sphere.getAabb(b.getWorldTransform(), lo2, hi2);
+          lo -= margin;
+          hi += margin;
+          lo2 -= margin;
+          hi2 += margin;
+          lo.setMin(lo2);
+          hi.setMax(hi2);
+          I.box_m[s] = Eigen::AlignedBox3d(eig(lo), eig(hi));
+          const btDbvtVolume volume = btDbvtVolume::FromMM(lo, hi);
+          sh.hits.clear();
+          for (int t = 0; t < 2; ++t)
+            if (trees[t].m_root)
+              trees[t].collideTVNoStackAlloc(trees[t].m_root, volume, sh.stack, hits);
+          for (const btCollisionObject* o : sh.hits)
+            if (TestAabbAgainstAabb2(lo, hi, o->getBroadphaseHandle()->m_aabbMin,
+                                     o->getBroadphaseHandle()->m_aabbMax))
+              sh.near_buildings.emplace_back(static_cast<std::uint32_t>(s), o);
+          if (w.pos_m[s].z() < -r && w.phase[s] != Phase::kLanding)
+            sh.ground.push_back({w.id[s], ContactKind::kGround, 0, w.pos_m[s], 1});
+        }
+      });
+
+  const std::size_t first = contacts.size();
+  // UAV vs UAV: closest approach of the two linear motions within the step, for every pair of
+  // overlapping swept boxes.
+  for (const auto& [sa, sc] : I.uav_pairs.find(I.box_m, pool)) {
+    const UavId ida = w.id[sa], idc = w.id[sc];
+    const Eigen::Vector3d d0 = I.start_m[sa] - I.start_m[sc];
+    const Eigen::Vector3d dd = (w.pos_m[sa] - I.start_m[sa]) - (w.pos_m[sc] - I.start_m[sc]);
+    const double f = first_touch_fraction(d0, dd, 2 * r);
+    if (f <= 1) {
+      const Eigen::Vector3d pa = I.start_m[sa] + f * (w.pos_m[sa] - I.start_m[sa]);
+      const Eigen::Vector3d pc = I.start_m[sc] + f * (w.pos_m[sc] - I.start_m[sc]);
+      contacts.push_back(
+          {std::min(ida, idc), ContactKind::kUav, std::max(ida, idc), 0.5 * (pa + pc), f});
+    }
+  }
+  // UAV vs building: swept sphere, then the end position (covers a touch with no motion). Serial:
+  // Bullet's narrowphase allocates from the dispatcher's pools.
+  for (std::size_t k = 0; k < parts; ++k)
+    for (const auto& [s, c] : I.shares[k].near_buildings) {
+      btRigidBody& a = *I.bodies[s];
+      btTransform from, to;
+      from.setIdentity();
+      to.setIdentity();
+      from.setOrigin(bt(I.start_m[s]));
+      to.setOrigin(bt(w.pos_m[s]));
+      bool hit = false;
+      Contact ct{w.id[s], ContactKind::kBuilding, static_cast<std::uint32_t>(c->getUserIndex()),
+                 w.pos_m[s], 1};
+      if ((w.pos_m[s] - I.start_m[s]).squaredNorm() > 1e-12) {
+        btCollisionWorld::ClosestConvexResultCallback cb(from.getOrigin(), to.getOrigin());
+        btCollisionWorld::objectQuerySingle(&I.sphere, from, to, const_cast<btCollisionObject*>(c),
+                                            c->getCollisionShape(), c->getWorldTransform(), cb, 0);
+        if (cb.hasHit()) {
+          hit = true;
+          ct.fraction = cb.m_closestHitFraction;
+          ct.where_m = I.start_m[s] + ct.fraction * (w.pos_m[s] - I.start_m[s]);
+        }
+      }
+      if (!hit) {
+        DiscreteTouch touch;
+        I.world.contactPairTest(&a, const_cast<btCollisionObject*>(c), touch);
+        hit = touch.hit;
+      }
+      if (hit) contacts.push_back(ct);
+    }
+  for (std::size_t k = 0; k < parts; ++k)
+    contacts.insert(contacts.end(), I.shares[k].ground.begin(), I.shares[k].ground.end());
   std::sort(contacts.begin() + static_cast<long>(first), contacts.end(),
             [](const Contact& x, const Contact& y) {
               if (x.uav != y.uav) return x.uav < y.uav;
