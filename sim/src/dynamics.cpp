@@ -4,7 +4,9 @@
 #include <btBulletDynamicsCommon.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <limits>
 
 #include "skylane/sim/box_overlaps.hpp"
 #include "skylane/sim/footprint_mesh.hpp"
@@ -145,6 +147,71 @@ class FlightWorld : public btDiscreteDynamicsWorld {
   }
 };
 
+// The tallest building box top over each cell of a ground grid: a UAV whose swept box is above
+// every building box overlapping its cells (most cruising UAVs) cannot meet one, so its query of
+// the broadphase's tree is skipped. A pure pre-filter: the candidates stay the same.
+class Skyline {
+ public:
+  template <class Boxes>
+  void build(const Boxes& boxes) {  // boxes: (lo, hi) pairs of btVector3
+    top_.clear();
+    nx_ = ny_ = 0;
+    if (boxes.empty()) return;
+    x0_ = y0_ = std::numeric_limits<double>::max();
+    double x1 = -x0_, y1 = -y0_;
+    for (const auto& [lo, hi] : boxes) {
+      x0_ = std::min<double>(x0_, lo.x());
+      y0_ = std::min<double>(y0_, lo.y());
+      x1 = std::max<double>(x1, hi.x());
+      y1 = std::max<double>(y1, hi.y());
+    }
+    // 25 m cells (a block's side or less), coarser if that would take more than 4 M cells.
+    cell_ = std::max(25.0, std::sqrt((x1 - x0_) * (y1 - y0_) / 4e6));
+    nx_ = static_cast<int>((x1 - x0_) / cell_) + 1;
+    ny_ = static_cast<int>((y1 - y0_) / cell_) + 1;
+    top_.assign(static_cast<std::size_t>(nx_) * static_cast<std::size_t>(ny_),
+                -std::numeric_limits<float>::infinity());
+    for (const auto& [lo, hi] : boxes) {
+      const auto [i0, i1, j0, j1] = cells(lo, hi);
+      for (int j = j0; j <= j1; ++j)
+        for (int i = i0; i <= i1; ++i) {
+          float& t = top_[static_cast<std::size_t>(j) * static_cast<std::size_t>(nx_) +
+                          static_cast<std::size_t>(i)];
+          t = std::max(t, hi.z());
+        }
+    }
+  }
+  // Whether a building box may overlap the box [lo, hi] (false: none can).
+  bool may_touch(const btVector3& lo, const btVector3& hi) const {
+    if (nx_ == 0 || hi.x() < x0_ || hi.y() < y0_ || lo.x() > x0_ + nx_ * cell_ ||
+        lo.y() > y0_ + ny_ * cell_)
+      return false;
+    const auto [i0, i1, j0, j1] = cells(lo, hi);
+    for (int j = j0; j <= j1; ++j)
+      for (int i = i0; i <= i1; ++i)
+        if (top_[static_cast<std::size_t>(j) * static_cast<std::size_t>(nx_) +
+                 static_cast<std::size_t>(i)] >= lo.z())
+          return true;
+    return false;
+  }
+
+ private:
+  // The cell ranges of a box's x and y extents, clamped to the grid (non-decreasing in the
+  // coordinate, so two overlapping boxes share the cell of their intersection's low corner).
+  std::array<int, 4> cells(const btVector3& lo, const btVector3& hi) const {
+    const auto ix = [&](double x) {
+      return std::clamp(static_cast<int>(std::floor((x - x0_) / cell_)), 0, nx_ - 1);
+    };
+    const auto iy = [&](double y) {
+      return std::clamp(static_cast<int>(std::floor((y - y0_) / cell_)), 0, ny_ - 1);
+    };
+    return {ix(lo.x()), ix(hi.x()), iy(lo.y()), iy(hi.y())};
+  }
+  double x0_ = 0, y0_ = 0, cell_ = 25;
+  int nx_ = 0, ny_ = 0;
+  std::vector<float> top_;  // (ny x nx) highest building box top over the cell, -inf: none
+};
+
 // Collects the building proxies whose boxes a query box overlaps (btDbvt's tree query).
 struct BuildingHits : btDbvt::ICollide {
   std::vector<const btCollisionObject*>* out = nullptr;
@@ -185,6 +252,7 @@ struct Dynamics::Impl {
   };
   std::vector<Share> shares;
   BoxOverlaps uav_pairs;
+  Skyline skyline;
   FlightWorld world{&dispatcher, &broadphase, &solver, &collision_config};
 
   explicit Impl(double radius_m) : sphere(static_cast<btScalar>(radius_m)) {
@@ -229,6 +297,12 @@ void Dynamics::add_buildings(std::span<const planner::Building> buildings) {
     impl_->world.addCollisionObject(body.object.get(), kGroupBuilding, kGroupUav);
     impl_->buildings.push_back(std::move(body));
   }
+  std::vector<std::pair<btVector3, btVector3>> boxes;
+  for (const auto& b : impl_->buildings) {
+    const btBroadphaseProxy* p = b.object->getBroadphaseHandle();
+    boxes.emplace_back(p->m_aabbMin, p->m_aabbMax);
+  }
+  impl_->skyline.build(boxes);
 }
 
 std::size_t Dynamics::building_count() const { return impl_->buildings.size(); }
@@ -345,6 +419,9 @@ void Dynamics::step(World& w, std::vector<Contact>& contacts, traffic::WorkerPoo
           lo.setMin(lo2);
           hi.setMax(hi2);
           I.box_m[s] = Eigen::AlignedBox3d(eig(lo), eig(hi));
+          if (w.pos_m[s].z() < -r && w.phase[s] != Phase::kLanding)
+            sh.ground.push_back({w.id[s], ContactKind::kGround, 0, w.pos_m[s], 1});
+          if (!I.skyline.may_touch(lo, hi)) continue;
           const btDbvtVolume volume = btDbvtVolume::FromMM(lo, hi);
           sh.hits.clear();
           for (int t = 0; t < 2; ++t)
@@ -354,8 +431,6 @@ void Dynamics::step(World& w, std::vector<Contact>& contacts, traffic::WorkerPoo
             if (TestAabbAgainstAabb2(lo, hi, o->getBroadphaseHandle()->m_aabbMin,
                                      o->getBroadphaseHandle()->m_aabbMax))
               sh.near_buildings.emplace_back(static_cast<std::uint32_t>(s), o);
-          if (w.pos_m[s].z() < -r && w.phase[s] != Phase::kLanding)
-            sh.ground.push_back({w.id[s], ContactKind::kGround, 0, w.pos_m[s], 1});
         }
       });
 
