@@ -140,10 +140,9 @@ TEST(Dynamics, HeadOnUavsCollideBetweenTicks) {
   EXPECT_NEAR(c.where_m.x(), 5.25, 1e-3);
 }
 
-// Bodies leave in a batch (every other one of a column 1.2 m apart, whose fattened broadphase
-// leaves overlap, so the pair cache holds pairs of kept and of removed bodies): the kept ones
-// still meet on time, no removed one appears in a contact, and a world with bodies that left
-// since its last step is destroyed cleanly.
+// Bodies leave in a batch (every other one of a column 1.2 m apart, whose swept boxes neighbour
+// the kept ones' in the UAV broadphase): the kept ones still meet on time, no removed one appears
+// in a contact, and a world with bodies that left since its last step is destroyed cleanly.
 TEST(Dynamics, BodiesThatLeaveDropTheirPairsAndTheOthersStillCollide) {
   Rig rig;
   for (UavId i = 0; i < 40; ++i) rig.add(10 + i, {0, 1.2 * i, 30}, {15, 0, 0});
@@ -183,6 +182,81 @@ TEST(Dynamics, GroundIsACrashExceptWhenLanding) {
   ASSERT_EQ(rig.contacts.size(), 1u);
   EXPECT_EQ(rig.contacts[0].kind, ContactKind::kGround);
   EXPECT_EQ(rig.contacts[0].uav, 0u);
+}
+
+// The skyline pre-filter: a UAV whose swept box clears every roof near it is not tested against
+// the buildings, one whose box reaches a roof is. The sphere (radius 0.5 m) skims a 10 m roof at
+// 10.6 m (0.1 m above it: no touch) and at 10.4 m (touches), then both fly on into a 40 m tower
+// in the next block, where both touch its wall.
+TEST(Dynamics, RoofsAreSkimmedOrTouchedByTheSphereNotByTheSkylineCells) {
+  const std::vector<planner::Building> b = {
+      {"low", {{{0, -20}, {40, -20}, {40, 20}, {0, 20}}, {}}, 10},
+      {"tower", {{{100, -20}, {120, -20}, {120, 20}, {100, 20}}, {}}, 40},
+  };
+  Rig rig;
+  rig.dyn->add_buildings(b);
+  rig.add(0, {-10, -5, 10.6}, {10, 0, 0});
+  rig.add(1, {-10, 5, 10.4}, {10, 0, 0});
+  std::vector<Contact> all;
+  for (int k = 0; k < 120 && all.size() < 3; ++k) {
+    rig.contacts.clear();
+    rig.run(1);
+    for (const Contact& c : rig.contacts) {
+      all.push_back(c);
+      const std::uint32_t s = rig.world.slot(c.uav);
+      rig.dyn->remove_body(s);
+      rig.world.remove(s);
+    }
+  }
+  ASSERT_EQ(all.size(), 2u);
+  EXPECT_EQ(all[0].uav, 1u);  // the roof, when the sphere's edge reaches x = 0
+  EXPECT_EQ(all[0].other, 0u);
+  EXPECT_NEAR(all[0].where_m.x(), -std::sqrt(0.5 * 0.5 - 0.4 * 0.4), 0.02);
+  EXPECT_EQ(all[1].uav, 0u);  // the tower's wall at x = 100
+  EXPECT_EQ(all[1].other, 1u);
+  EXPECT_NEAR(all[1].where_m.x(), 99.5, 0.02);
+}
+
+// A fleet big enough for the parallel shares (3,000 UAVs): head-on pairs 1.2 m apart in y (across
+// the UAV broadphase's row borders) and a street of UAVs flying into a wall. With a pool of 2 or
+// 3 threads the contacts are the same as on one thread, and they are the expected ones.
+TEST(Dynamics, AFleetMeetsTheSameContactsWhateverTheThreads) {
+  const planner::Building wall{
+      "wall", {{{300, -10}, {301, -10}, {301, 2000}, {300, 2000}}, {}}, 60};
+  std::vector<std::vector<Contact>> runs;
+  for (const int threads : {1, 2, 3}) {
+    Rig rig;
+    rig.dyn->add_buildings(std::span<const planner::Building>(&wall, 1));
+    UavId id = 0;
+    for (int i = 0; i < 1400; ++i) {  // pairs closing 30 m/s from 10.5 m: touch in step 4
+      rig.add(id++, {0, 1.2 * i, 30}, {15, 0, 0});
+      rig.add(id++, {10.5, 1.2 * i, 30}, {-15, 0, 0});
+    }
+    for (int i = 0; i < 200; ++i) rig.add(id++, {290.2, 5.0 * i, 20}, {15, 0, 0});  // the wall
+    traffic::WorkerPool pool(threads);
+    std::vector<Contact> all;
+    for (int k = 0; k < 7; ++k) {
+      rig.hover_all();
+      rig.contacts.clear();
+      rig.dyn->step(rig.world, rig.contacts, &pool);
+      all.insert(all.end(), rig.contacts.begin(), rig.contacts.end());
+    }
+    runs.push_back(all);
+  }
+  std::size_t uav = 0, building = 0;
+  for (const Contact& c : runs[0]) (c.kind == ContactKind::kUav ? uav : building) += 1;
+  // Each pair touches in step 4 (gap 1.5 -> -1.5 m), each street UAV in step 7 (at x = 299.5,
+  // after 9.3 m); UAVs of neighbouring pairs pass 1.2 m apart.
+  EXPECT_EQ(uav, 1400u);
+  EXPECT_EQ(building, 200u);
+  for (std::size_t r = 1; r < runs.size(); ++r) {
+    ASSERT_EQ(runs[r].size(), runs[0].size());
+    for (std::size_t i = 0; i < runs[0].size(); ++i) {
+      EXPECT_EQ(runs[r][i].uav, runs[0][i].uav);
+      EXPECT_EQ(runs[r][i].other, runs[0][i].other);
+      EXPECT_EQ(runs[r][i].where_m, runs[0][i].where_m);
+    }
+  }
 }
 
 }  // namespace
