@@ -8,6 +8,7 @@
 //                       simulation's worker pool (Simulation::pool()), as in `skylane run`;
 //   BM_FleetPhysics/N/T the same fleet and window without detection: controller, Bullet and the
 //                       contact tests only (the rest of the step);
+//   BM_FleetTiledPhysics/N/T  BM_FleetTiled without detection (controller, Bullet, contacts);
 //   BM_FleetTiled/N/T   BM_FleetStep's 10,000-UAV fleet repeated on N / 10,000 copies ("tiles") of
 //                       the city side by side (4 x 3 tiles of 2 km x 2 km for 100,000, 10 used),
 //                       each tile with the city's buildings, routes and UAV spacing moved with it.
@@ -373,6 +374,10 @@ void BM_FleetPhysics(benchmark::State& state) { fleet_step(state, false); }
 void BM_FleetTiled(benchmark::State& state) {
   fleet_step(state, true, static_cast<int>(state.range(0) / kTileUavs));
 }
+// BM_FleetTiled without the DetectHook (the rest of its step only).
+void BM_FleetTiledPhysics(benchmark::State& state) {
+  fleet_step(state, false, static_cast<int>(state.range(0) / kTileUavs));
+}
 // Fixed windows (so the route reserve is known): 30 s at 1,000, 10 s at 10,000, 1 s at 100,000.
 BENCHMARK(BM_FleetStep)
     ->Args({1000, 1})
@@ -398,6 +403,12 @@ BENCHMARK(BM_FleetTiled)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 BENCHMARK(BM_FleetTiled)
+    ->Args({100000, 1})
+    ->Args({100000, 2})
+    ->Iterations(20)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK(BM_FleetTiledPhysics)
     ->Args({100000, 1})
     ->Args({100000, 2})
     ->Iterations(20)

@@ -68,10 +68,9 @@ constexpr int kLeft = 1;
 // narrowphase dispatch, no kinematic or motion-state bookkeeping. Measured: these were ~15% of a
 // 10,000-UAV step. Bullet normally applies the forces inside the solver; here the velocities are
 // integrated (v += F/m dt, semi-implicit Euler as Bullet does) before the motion is predicted, so
-// the predicted transform is exactly this step's motion from start to end. The per-body passes
-// (integration here; forces, gravity, transforms, force clearing in Dynamics::step) run on the
-// pool in contiguous shares: each body's arithmetic is the same as serial, so the results are
-// bit-identical whatever the thread count.
+// the predicted transform is exactly this step's motion from start to end. The per-body work runs
+// on the pool in contiguous shares of slots (Dynamics::step): each body's arithmetic is the same
+// as serial, so the results are bit-identical whatever the thread count.
 //
 // The UAV bodies have no broadphase proxy (add_flying): the broadphase holds the buildings only.
 // A UAV's candidates are found in Dynamics::step from its swept box of the step: the buildings by
@@ -82,7 +81,6 @@ constexpr int kLeft = 1;
 class FlightWorld : public btDiscreteDynamicsWorld {
  public:
   using btDiscreteDynamicsWorld::btDiscreteDynamicsWorld;
-  traffic::WorkerPool* pool = nullptr;  // set by Dynamics::step for the duration of a step
 
   // addRigidBody without the broadphase proxy (btCollisionWorld's removal and destructor skip
   // objects without one): the body is integrated with the others and never paired by Bullet.
@@ -94,30 +92,15 @@ class FlightWorld : public btDiscreteDynamicsWorld {
   }
 
  protected:
-  template <class F>
-  void for_bodies(F&& f) {
-    const auto n = static_cast<std::size_t>(m_nonStaticRigidBodies.size());
-    traffic::WorkerPool::for_shares(pool, n, kMinShare, [&](int, std::size_t b, std::size_t e) {
-      for (std::size_t i = b; i < e; ++i) f(*m_nonStaticRigidBodies[static_cast<int>(i)]);
-    });
-  }
-  // Gravity, the end transforms and the force clearing are done per body in Dynamics::step's own
-  // two passes (gravity right after thrust and drag, the rest right before the state is read
-  // back): the same arithmetic per body in the same order, in 3 passes over the bodies instead of
-  // 6 (each pass one hand-over to the pool and one sweep through every body's memory).
+  // Every per-body pass of Bullet's step (gravity, velocity integration and motion prediction,
+  // the end transforms, the force clearing) is done in Dynamics::step's one pass over the slots:
+  // the same arithmetic per body in the same order, with one hand-over to the pool and one sweep
+  // through every body's memory instead of six (measured: most of the physics at 100,000 UAVs
+  // was streaming the bodies' memory).
   void applyGravity() override {}
   void clearForces() override {}
+  void predictUnconstraintMotion(btScalar) override {}
   void integrateTransforms(btScalar) override {}
-  // The spheres never rotate (angular factor 0), so the motion is a pure translation; that
-  // skips Bullet's quaternion integration (measured 17% of a step when done twice).
-  void predictUnconstraintMotion(btScalar dt) override {
-    for_bodies([dt](btRigidBody& b) {
-      b.integrateVelocities(dt);
-      btTransform& next = b.getInterpolationWorldTransform();
-      next = b.getWorldTransform();
-      next.getOrigin() += b.getLinearVelocity() * dt;
-    });
-  }
   // Nothing in the broadphase moves (the buildings are static and the UAVs have no proxy), and
   // Bullet's narrowphase is not used: only the broadphase's own housekeeping (its buildings
   // settle into its fixed tree).
@@ -359,28 +342,14 @@ void Dynamics::step(World& w, std::vector<Contact>& contacts, traffic::WorkerPoo
   const std::size_t n = w.size();
   I.start_m.resize(n);
   const double dt = config_.dt_s;
-  // Each body is touched by its own slot only, so the shares are independent.
-  traffic::WorkerPool::for_shares(pool, n, kMinShare, [&](int, std::size_t begin, std::size_t end) {
-    for (std::size_t s = begin; s < end; ++s) {
-      btRigidBody& b = *I.bodies[s];
-      I.start_m[s] = w.pos_m[s];
-      if (w.flags[s] & kFlagExternal) {
-        // Coasting on its telemetry: gravity cancelled, no thrust, no drag.
-        b.applyCentralForce(
-            btVector3(0, 0, static_cast<btScalar>(params_.mass_kg * config_.gravity_mps2)));
-      } else {
-        const Eigen::Vector3d f =
-            w.thrust_N[s] + drag_N(params_.drag_coeff_kg_m, w.vel_mps[s], config_.wind_mps);
-        b.applyCentralForce(bt(f));
-      }
-      // Bullet's applyGravity pass (every UAV is active: DISABLE_DEACTIVATION).
-      if (b.isActive()) b.applyGravity();
-    }
-  });
-  I.world.pool = pool;
-  I.world.stepSimulation(static_cast<btScalar>(dt), 0, static_cast<btScalar>(dt));
-  I.world.pool = nullptr;
-  // Per slot: the state read back, the swept box of the step and its building candidates.
+  const auto step_s = static_cast<btScalar>(dt);
+  // Bullet's step of the world, for its own bookkeeping (its broadphase settles the buildings into
+  // the fixed tree); every per-body pass of it is done below, per slot, in one pass.
+  I.world.stepSimulation(step_s, 0, step_s);
+  // Per slot, in one pass over its body (each body is touched by its own slot only, so the shares
+  // are independent): the forces, Bullet's velocity integration and motion prediction, the end
+  // transform and force clearing, the state read back, then the swept box of the step and its
+  // building candidates. The arithmetic and its order per body are those of Bullet's passes.
   const btScalar thr = gContactBreakingThreshold;
   const btVector3 margin(thr, thr, thr);
   const double r = params_.radius_m;
@@ -399,10 +368,29 @@ void Dynamics::step(World& w, std::vector<Contact>& contacts, traffic::WorkerPoo
         hits.out = &sh.hits;
         for (std::size_t s = begin; s < end; ++s) {
           btRigidBody& b = *I.bodies[s];
-          // Bullet's integrateTransforms (the end of the step is the predicted transform: no
-          // constraints moved it) and clearForces passes.
+          I.start_m[s] = w.pos_m[s];
+          if (w.flags[s] & kFlagExternal) {
+            // Coasting on its telemetry: gravity cancelled, no thrust, no drag.
+            b.applyCentralForce(
+                btVector3(0, 0, static_cast<btScalar>(params_.mass_kg * config_.gravity_mps2)));
+          } else {
+            const Eigen::Vector3d f =
+                w.thrust_N[s] + drag_N(params_.drag_coeff_kg_m, w.vel_mps[s], config_.wind_mps);
+            b.applyCentralForce(bt(f));
+          }
+          // Bullet's applyGravity pass (every UAV is active: DISABLE_DEACTIVATION).
+          if (b.isActive()) b.applyGravity();
+          // predictUnconstraintMotion: v += F/m dt, then the predicted end transform. The spheres
+          // never rotate (angular factor 0), so the motion is a pure translation; that skips
+          // Bullet's quaternion integration.
+          b.integrateVelocities(step_s);
           const btTransform from = b.getWorldTransform();
-          b.setWorldTransform(b.getInterpolationWorldTransform());
+          btTransform& next = b.getInterpolationWorldTransform();
+          next = from;
+          next.getOrigin() += b.getLinearVelocity() * step_s;
+          // integrateTransforms (the end of the step is the predicted transform: no constraints
+          // moved it) and clearForces.
+          b.setWorldTransform(next);
           b.clearForces();
           w.pos_m[s] = eig(b.getWorldTransform().getOrigin());
           w.vel_mps[s] = eig(b.getLinearVelocity());
