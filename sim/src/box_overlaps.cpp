@@ -101,7 +101,7 @@ std::span<const BoxOverlaps::Pair> BoxOverlaps::find(std::span<const Eigen::Alig
       const auto [r0, r1] = rows_[i];
       if (r1 - r0 >= kMaxRowsPerBox) continue;
       for (std::int32_t r = r0; r <= r1; ++r)
-        entries_[next[static_cast<std::size_t>(r)]++] = {boxes[i].min().x(),
+        entries_[next[static_cast<std::size_t>(r)]++] = {boxes[i].min().x(), boxes[i].max().x(),
                                                          static_cast<std::uint32_t>(i)};
     }
   });
@@ -122,9 +122,8 @@ std::span<const BoxOverlaps::Pair> BoxOverlaps::find(std::span<const Eigen::Alig
         return x.lo_x != y.lo_x ? x.lo_x < y.lo_x : x.box < y.box;
       });
       for (Entry* a = first; a != end; ++a) {
-        const Eigen::AlignedBox3d& ba = boxes[a->box];
-        const double hi_x = ba.max().x();
-        for (Entry* c = a + 1; c != end && c->lo_x <= hi_x; ++c) {
+        for (Entry* c = a + 1; c != end && c->lo_x <= a->hi_x; ++c) {
+          const Eigen::AlignedBox3d& ba = boxes[a->box];
           const Eigen::AlignedBox3d& bc = boxes[c->box];
           if (ba.min().y() > bc.max().y() || ba.max().y() < bc.min().y() ||
               ba.min().z() > bc.max().z() || ba.max().z() < bc.min().z())

@@ -336,13 +336,24 @@ void Simulation::step() {
   const TickView v = view();
   for (auto& [stage, hook] : hooks_) hook->on_tick(v, *this);
 
+  // The words of every slot (id, phase, mm, mm/s) quantised in parallel shares, folded in slot
+  // order: the same hash as folding them one by one.
   checksum_.word(static_cast<std::uint64_t>(tick_));
-  for (std::uint32_t s = 0; s < world_.size(); ++s) {
-    checksum_.word(world_.id[s]);
-    checksum_.word(static_cast<std::uint64_t>(world_.phase[s]));
-    checksum_.vec(world_.pos_m[s]);
-    checksum_.vec(world_.vel_mps[s]);
-  }
+  constexpr std::size_t kWords = 8;  // per slot
+  sum_words_.resize(world_.size() * kWords);
+  traffic::WorkerPool::for_shares(pool_.get(), world_.size(), 4096,
+                                  [&](int, std::size_t begin, std::size_t end) {
+                                    for (std::size_t s = begin; s < end; ++s) {
+                                      std::uint64_t* q = &sum_words_[s * kWords];
+                                      q[0] = world_.id[s];
+                                      q[1] = static_cast<std::uint64_t>(world_.phase[s]);
+                                      for (int a = 0; a < 3; ++a) {
+                                        q[2 + a] = Checksum::quantise(world_.pos_m[s][a]);
+                                        q[5 + a] = Checksum::quantise(world_.vel_mps[s][a]);
+                                      }
+                                    }
+                                  });
+  for (const std::uint64_t q : sum_words_) checksum_.word(q);
   checksum_.seal();
   ++tick_;
 }

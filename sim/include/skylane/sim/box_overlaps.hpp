@@ -39,8 +39,8 @@ class BoxOverlaps {
                              traffic::WorkerPool* pool = nullptr);
 
  private:
-  struct Entry {
-    double lo_x;
+  struct Entry {  // a box in a row: its x-extent, so the sweep reads a box only on an x-overlap
+    double lo_x, hi_x;
     std::uint32_t box;
   };
   double row_m_;

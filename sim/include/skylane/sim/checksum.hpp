@@ -17,8 +17,10 @@ class Checksum {
 
   void word(std::uint64_t w) { h_ = (h_ ^ w) * kPrime; }
   // Quantised to 1/scale (scale 1000: mm for metres), rounded half away from zero.
-  void quantised(double x, double scale = 1000.0) {
-    word(static_cast<std::uint64_t>(std::llround(x * scale)));
+  void quantised(double x, double scale = 1000.0) { word(quantise(x, scale)); }
+  // The word quantised() folds in (for callers that quantise in parallel and fold in order).
+  static std::uint64_t quantise(double x, double scale = 1000.0) {
+    return static_cast<std::uint64_t>(std::llround(x * scale));
   }
   void vec(const Eigen::Vector3d& v, double scale = 1000.0) {
     quantised(v.x(), scale);
