@@ -60,6 +60,9 @@ double first_touch_fraction(const Eigen::Vector3d& d0, const Eigen::Vector3d& dd
 // Bodies per share of the parallel per-body loops (below it the hand-over costs more).
 constexpr std::size_t kMinShare = 2048;
 
+// Slots ahead whose body the per-slot pass prefetches.
+constexpr std::size_t kPrefetchAhead = 8;
+
 // User index 3 of a body that left (removed at the start of the next step, with the others).
 constexpr int kLeft = 1;
 
@@ -368,6 +371,13 @@ void Dynamics::step(World& w, std::vector<Contact>& contacts, traffic::WorkerPoo
         hits.out = &sh.hits;
         for (std::size_t s = begin; s < end; ++s) {
           btRigidBody& b = *I.bodies[s];
+          // The bodies are separate allocations (744 bytes, 12 cache lines each) and, after
+          // swap-removes, not in slot order in memory: fetch a body a few slots ahead.
+          if (s + kPrefetchAhead < end) {
+            const auto* ahead = reinterpret_cast<const char*>(I.bodies[s + kPrefetchAhead].get());
+            for (std::size_t off = 0; off < sizeof(btRigidBody); off += 64)
+              __builtin_prefetch(ahead + off, 1);
+          }
           I.start_m[s] = w.pos_m[s];
           if (w.flags[s] & kFlagExternal) {
             // Coasting on its telemetry: gravity cancelled, no thrust, no drag.
