@@ -4,9 +4,11 @@
 // under gravity; the buildings are static btBvhTriangleMeshShape prisms extruded from their real
 // footprints. One fixed Bullet step of exactly dt per tick (stepSimulation(dt, 0)).
 //
-// Contacts: Bullet's btDbvtBroadphase yields candidate pairs over each body's swept AABB for the
-// step (start to end position); every candidate is then tested exactly over the whole step, so a
-// fast UAV cannot tunnel through a wall or through another UAV between two ticks:
+// Contacts: the candidates are the pairs whose swept AABBs for the step (start to end position)
+// overlap: a UAV's building candidates from Bullet's btDbvtBroadphase, which holds the buildings
+// only (the UAV bodies have no proxy), queried with its swept box; UAV pairs from BoxOverlaps.
+// Every candidate is then tested exactly over the whole step, so a fast UAV cannot tunnel through
+// a wall or through another UAV between two ticks:
 //   - UAV vs building: Bullet's swept-sphere cast (objectQuerySingle) from the start to the end
 //     position, plus a discrete contact test at the end position;
 //   - UAV vs UAV: closest approach of the two linear motions within the step <= r_a + r_b;
@@ -68,8 +70,9 @@ class Dynamics {
   // w.pos_m / w.vel_mps / w.flown_m, and appends this step's contacts to `contacts`, sorted by
   // (uav, kind, other). External slots (kFlagExternal) coast at their given velocity (gravity
   // cancelled, no thrust, no drag) until the next set_state.
-  // With a pool, the per-body force and state loops run in contiguous shares of slots (the
-  // result does not depend on it); Bullet's step and the contact tests stay serial.
+  // With a pool, the per-body pass (forces, integration, state, swept boxes, building
+  // candidates) and the UAV pair search run in contiguous shares (the result does not depend on
+  // it); the exact building tests stay serial (Bullet's narrowphase allocates from shared pools).
   void step(World& w, std::vector<Contact>& contacts, traffic::WorkerPool* pool = nullptr);
 
   // Drag force (N) on a UAV flying at ground velocity v in wind w: -k |v - w| (v - w).
