@@ -1,364 +1,463 @@
 #include "skylane/traffic/event_tracker.hpp"
 
 #include <algorithm>
-#include <array>
-#include <bit>
 #include <tuple>
+
+// How an update works. The tables are kept in the detector's output order, by the slots where
+// each pair's UAVs were last seen (slot key), then by id key; from one detection time to the
+// next the same pairs are mostly in conflict and the slots mostly stay, so:
+//  1. pass(): one merge of the observations (in slot order, read once, sequentially) with the
+//     tables (in place): a pair seen at its slot key takes the sample; an entry not seen clears
+//     or, its hysteresis run out, closes. An observation with no entry at its slot key is set
+//     aside: a new pair, or a pair whose UAVs changed slots (swap-remove when a UAV leaves).
+//  2. note_moves(), rekey(): a UAV seen at a slot other than its last one moved (every one of
+//     its observations is set aside, as its entries are at its old slots): the entries with a
+//     moved UAV (found by one scan of the id keys) take their new slot key.
+//  3. resolve(): the set-aside observations go to their moved entry, or open a new one.
+// Moved and new entries go to a small side table, merged into the main one when it has grown
+// (or the main one has many dead entries). Ageing an entry in step 1 that is then claimed in
+// step 3 gives the same result as the plain rules: a clear mark is undone by the sighting (an
+// open event's end is the last update's time), and an entry that expired is closed either way
+// before the sighting opens a new event. Closed events are sorted by id key per kind and
+// detection time, which is the order a table in id-key order would close them in.
 
 namespace skylane::traffic {
 
 namespace {
 
-using Keyed = std::pair<std::uint64_t, std::uint32_t>;
-
-// Marks a LoS observation in its conflict index while the observations are sorted (so that the
-// LoS subset is taken without reading the conflicts again); a span of conflicts is far shorter.
-constexpr std::uint32_t kLosBit = std::uint32_t{1} << 31;
+constexpr std::uint8_t kCleared = 1;  // not seen since end_s, within the hysteresis window
+constexpr std::uint8_t kSevere = 2;   // LoS whose min_h_m went below rpz / 2
+constexpr std::uint8_t kDead = 4;     // closed or moved to the side table: skipped until dropped
+constexpr std::uint32_t kNoSlot = 0xffffffffu;
 
 // Items per share of the parallel passes (below it the hand-over costs more).
 constexpr std::size_t kMinShare = 8192;
 
-// Observations ahead of the merge whose conflict is prefetched.
-constexpr std::size_t kAhead = 16;
+std::uint64_t slot_key(const Conflict& c) {
+  return (std::uint64_t{std::min(c.slot_a, c.slot_b)} << 32) | std::max(c.slot_a, c.slot_b);
+}
+std::uint64_t id_key(const Conflict& c) {
+  return (std::uint64_t{std::min(c.id_a, c.id_b)} << 32) | std::max(c.id_a, c.id_b);
+}
+bool key_less(std::uint64_t s0, std::uint64_t i0, std::uint64_t s1, std::uint64_t i1) {
+  return s0 < s1 || (s0 == s1 && i0 < i1);
+}
 
-// Stable LSD radix sort of (key, index) pairs by key, where key = (id_a << 32) | id_b with both
-// ids below 2^id_bits: it sorts on the packed key (id_a << id_bits) | id_b (same order, no gap
-// of always-zero bits), in as few passes as digits of up to 16 bits (11 for short inputs) allow,
-// only over the bits that vary between keys (`varying`, of the packed keys). Each pass counts
-// the digits per share of the input (in parallel), takes the prefix sums bucket by bucket over
-// the shares in share order, then scatters each share (in parallel): share k's items go after
-// share k-1's in every bucket, so the order is the serial stable sort's whatever the shares.
-// `count` is caller-owned scratch (one table per share).
-void radix_sort(std::vector<Keyed>& v, std::vector<Keyed>& tmp,
-                std::vector<std::vector<std::uint32_t>>& count, int id_bits, std::uint64_t varying,
-                WorkerPool* pool) {
-  if (v.size() < 64) {
-    std::stable_sort(v.begin(), v.end(),
-                     [](const Keyed& x, const Keyed& y) { return x.first < y.first; });
-    return;
-  }
-  const auto packed = [id_bits](std::uint64_t key) {
-    return ((key >> 32) << id_bits) | (key & 0xffffffffu);
-  };
-  const int top = 64 - std::countl_zero(varying);  // bits above the last varying one are equal
-  const int low = varying == 0 ? top : std::countr_zero(varying);
-  const int width = top - low;
-  if (width == 0) return;
-  const int max_digit = v.size() >= 32768 ? 16 : 11;
-  const int passes = (width + max_digit - 1) / max_digit;
-  const int bits = (width + passes - 1) / passes;
-  const std::size_t buckets = std::size_t{1} << bits;
-  const std::uint64_t mask = buckets - 1;
-  const std::size_t parts = pool != nullptr ? static_cast<std::size_t>(pool->size()) : 1;
-  if (count.size() < parts) count.resize(parts);
-  tmp.resize(v.size());
-  for (int shift = low; shift < top; shift += bits) {
-    const int used =
-        WorkerPool::for_shares(pool, v.size(), kMinShare, [&](int k, std::size_t b, std::size_t e) {
-          auto& c = count[static_cast<std::size_t>(k)];
-          c.assign(buckets, 0u);
-          for (std::size_t i = b; i < e; ++i) ++c[(packed(v[i].first) >> shift) & mask];
-        });
-    std::uint32_t sum = 0;
-    for (std::size_t d = 0; d < buckets; ++d)
-      for (int k = 0; k < used; ++k) {
-        std::uint32_t& c = count[static_cast<std::size_t>(k)][d];
-        const std::uint32_t n = c;
-        c = sum;
-        sum += n;
-      }
-    WorkerPool::for_shares(pool, v.size(), kMinShare, [&](int k, std::size_t b, std::size_t e) {
-      auto& c = count[static_cast<std::size_t>(k)];
-      for (std::size_t i = b; i < e; ++i) tmp[c[(packed(v[i].first) >> shift) & mask]++] = v[i];
-    });
-    v.swap(tmp);
+}  // namespace
+
+void EventTracker::Table::clear() {
+  sk.clear();
+  ik.clear();
+  e.clear();
+  dead = 0;
+}
+
+void EventTracker::Table::push(std::uint64_t s, std::uint64_t i, const Entry& x) {
+  sk.push_back(s);
+  ik.push_back(i);
+  e.push_back(x);
+}
+
+namespace {
+
+// `out` = the live entries of a and b (both in key order, keys disjoint), in key order.
+template <class Table>
+void merge_live(Table& out, const Table& a, const Table& b, std::uint8_t dead_flag) {
+  out.clear();
+  const std::size_t n = a.live() + b.live();
+  out.sk.reserve(n);
+  out.ik.reserve(n);
+  out.e.reserve(n);
+  std::size_t i = 0, j = 0;
+  while (i < a.size() || j < b.size()) {
+    if (i < a.size() && (a.e[i].flags & dead_flag)) {
+      ++i;
+    } else if (j < b.size() && (b.e[j].flags & dead_flag)) {
+      ++j;
+    } else if (j >= b.size() || (i < a.size() && key_less(a.sk[i], a.ik[i], b.sk[j], b.ik[j]))) {
+      out.push(a.sk[i], a.ik[i], a.e[i]);
+      ++i;
+    } else {
+      out.push(b.sk[j], b.ik[j], b.e[j]);
+      ++j;
+    }
   }
 }
 
 }  // namespace
 
-std::size_t EventTracker::Table::size() const {
-  std::size_t n = 0;
-  for (const auto& s : segs) n += s.size();
-  return n;
-}
-
-PairEvent EventTracker::event_of(const Live& l, PairEventKind kind) {
+PairEvent EventTracker::event_of(std::uint64_t ik, const Entry& x, PairEventKind kind) const {
   PairEvent ev;
   ev.kind = kind;
-  ev.id_a = static_cast<std::uint32_t>(l.key >> 32);
-  ev.id_b = static_cast<std::uint32_t>(l.key & 0xffffffffu);
-  ev.start_s = l.start_s;
-  ev.end_s = l.end_s;
-  ev.min_h_m = l.min_h_m;
-  ev.min_v_m = l.min_v_m;
-  ev.min_dcpa_m = l.min_dcpa_m;
-  ev.phase_a = l.phase_a;
-  ev.phase_b = l.phase_b;
-  ev.samples = l.samples;
-  ev.severe = l.severe;
+  ev.id_a = static_cast<std::uint32_t>(ik >> 32);
+  ev.id_b = static_cast<std::uint32_t>(ik & 0xffffffffu);
+  ev.start_s = x.start_s;
+  ev.end_s = (x.flags & kCleared) ? x.end_s : last_t_;
+  ev.min_h_m = x.min_h_m;
+  ev.min_v_m = x.min_v_m;
+  ev.min_dcpa_m = x.min_dcpa_m;
+  ev.phase_a = x.phase_a;
+  ev.phase_b = x.phase_b;
+  ev.samples = x.samples;
+  ev.severe = (x.flags & kSevere) != 0;
   return ev;
 }
 
-// One linear pass over the sorted live table and the sorted observations: observed entries take
-// the sample, unobserved ones start (or keep) their clear time, entries whose hysteresis ran out
-// are closed (in key order) and dropped; an expired entry observed again is closed and reopened
-// in its own place, new pairs are opened in key order. Each share reads a contiguous part of the
-// table (with the observations of its key range) and writes its part of the new table into its
-// own segment, which becomes the table's segment k: the table is rewritten once, in parallel,
-// and its segments joined in share order are in key order. Closed events and counters are joined
-// in share order (= key order): the result is the same whatever the number of shares.
-void EventTracker::merge(Table& live, PairEventKind kind, double t_s,
-                         std::span<const Conflict> conflicts, std::span<const Keyed> obs,
-                         std::span<const std::uint8_t> phase_by_slot, WorkerPool* pool) {
+namespace {
+
+// A new event at t_s, its phases those of the UAVs of observation c (id_a's first).
+template <class Entry>
+Entry opened(double t_s, const Conflict& c, std::span<const std::uint8_t> phase_by_slot) {
+  const bool swap = c.id_b < c.id_a;
+  const std::uint8_t pa = phase_by_slot.empty() ? 0 : phase_by_slot[c.slot_a];
+  const std::uint8_t pb = phase_by_slot.empty() ? 0 : phase_by_slot[c.slot_b];
+  Entry x;
+  x.start_s = t_s;
+  x.end_s = t_s;
+  x.phase_a = swap ? pb : pa;
+  x.phase_b = swap ? pa : pb;
+  return x;
+}
+
+// One sighting: the event is in progress (a re-onset within the hysteresis continues it).
+template <class Entry>
+void sight(Entry& x, const Conflict& c, bool los_kind, double severe_h_m, std::uint64_t& severe) {
+  x.flags &= static_cast<std::uint8_t>(~kCleared);
+  x.samples += 1;
+  x.min_h_m = std::min(x.min_h_m, c.geo.dist_h_m);
+  x.min_v_m = std::min(x.min_v_m, c.geo.dist_v_m);
+  x.min_dcpa_m = std::min(x.min_dcpa_m, c.geo.dcpa_m);
+  if (los_kind && !(x.flags & kSevere) && x.min_h_m < severe_h_m) {
+    x.flags |= kSevere;
+    ++severe;
+  }
+}
+
+// The live entry with keys (s, i) in a table in key order, or null.
+template <class Table>
+auto* find_live(Table& tb, std::uint64_t s, std::uint64_t i) {
+  std::size_t lo = 0, hi = tb.size();
+  while (lo < hi) {
+    const std::size_t mid = lo + (hi - lo) / 2;
+    if (key_less(tb.sk[mid], tb.ik[mid], s, i))
+      lo = mid + 1;
+    else
+      hi = mid;
+  }
+  decltype(&tb.e[0]) x = nullptr;
+  if (lo < tb.size() && tb.sk[lo] == s && tb.ik[lo] == i && !(tb.e[lo].flags & kDead))
+    x = &tb.e[lo];
+  return x;
+}
+
+// First index in [lo, hi) of `keys` (any order) not below `key` by a binary search; in key order
+// it splits them, otherwise it is just some split point.
+template <class KeyAt>
+std::size_t split_at(std::size_t lo, std::size_t hi, std::uint64_t key, const KeyAt& key_at) {
+  while (lo < hi) {
+    const std::size_t mid = lo + (hi - lo) / 2;
+    if (key_at(mid) < key)
+      lo = mid + 1;
+    else
+      hi = mid;
+  }
+  return lo;
+}
+
+}  // namespace
+
+// Step 1 for one kind: each share takes a slot-key range, its entries of both tables and the
+// observations (the conflict pass: every conflict; the LoS pass: obs) of that range; an
+// observation out of order or out of its share's range is set aside as unsorted (step 3 looks
+// its entry up). Outputs joined in share order.
+void EventTracker::pass(Kind& k, PairEventKind kind, double t_s,
+                        std::span<const Conflict> conflicts, std::span<const std::uint32_t> obs,
+                        std::span<const std::uint8_t> phase_by_slot, WorkerPool* pool) {
+  const bool all = kind == PairEventKind::kConflict;
+  const bool los_kind = !all;
   const double hyst_s = sep_.hysteresis_s;
   const double severe_h_m = 0.5 * sep_.rpz_m;
-  const std::size_t n = live.size();
+  const std::size_t m = all ? conflicts.size() : obs.size();
+  const auto at = [&](std::size_t j) {
+    return all ? static_cast<std::uint32_t>(j) : obs[j];
+  };
+  const std::size_t n = k.main.size();
   const std::size_t parts = pool != nullptr ? static_cast<std::size_t>(pool->size()) : 1;
-  if (live.shares.size() < parts) live.shares.resize(parts);
-
-  // Segment starts (global index of each segment's first entry) for the share cursors.
-  std::vector<std::size_t> seg_start(live.segs.size() + 1, 0);
-  for (std::size_t s = 0; s < live.segs.size(); ++s)
-    seg_start[s + 1] = seg_start[s] + live.segs[s].size();
-  // The entry at global index i (i < n).
-  auto locate = [&](std::size_t i) {
-    std::size_t s =
-        static_cast<std::size_t>(std::upper_bound(seg_start.begin(), seg_start.end(), i) -
-                                 seg_start.begin()) -
-        1;
-    return std::pair<std::size_t, std::size_t>{s, i - seg_start[s]};
-  };
-  auto key_at = [&](std::size_t i) {
-    const auto [s, o] = locate(i);
-    return live.segs[s][o].key;
-  };
-  // Share k owns the keys [K_k, K_k+1): table entries live[lbs[k], lbs[k+1]) and observations
-  // obs[obs_at[k], obs_at[k+1]). The boundary keys split the larger of the table and the
-  // observations evenly, so that a first detection time (empty table, every pair new) is split as
-  // well as a steady one. Fixed before any share runs.
-  const std::size_t m = obs.size();
-  const std::size_t p =
-      parts > 1 && std::max(n, m) >= kMinShare * parts ? parts : 1;  // shares used
-  auto& lbs = live.bounds;
-  auto& obs_at = live.obs_bounds;
-  lbs.assign(p + 1, n);
-  obs_at.assign(p + 1, m);
-  lbs[0] = obs_at[0] = 0;
-  for (std::size_t k = 1; k < p; ++k) {
-    const std::uint64_t key = n >= m ? key_at(n * k / p) : obs[m * k / p].first;
-    std::size_t lo = 0, hi = n;  // first table entry with a key >= key
-    while (lo < hi) {
-      const std::size_t mid = lo + (hi - lo) / 2;
-      if (key_at(mid) < key)
-        lo = mid + 1;
-      else
-        hi = mid;
-    }
-    lbs[k] = lo;
-    obs_at[k] = static_cast<std::size_t>(
-        std::lower_bound(obs.begin(), obs.end(), key,
-                         [](const Keyed& o, std::uint64_t x) { return o.first < x; }) -
-        obs.begin());
+  const std::size_t p = parts > 1 && std::max(m, n) >= kMinShare * parts ? parts : 1;
+  if (shares_.size() < p) shares_.resize(p);
+  // Share kk: slot keys [bound_[kk], bound_[kk + 1]) (the last one unbounded), main entries
+  // range_[3 kk] .., side entries range_[3 kk + 1] .., observations range_[3 kk + 2] .. (each up
+  // to the next share's start). The bounds split the larger of the table and the observations.
+  bound_.assign(p + 1, 0);
+  range_.assign(3 * (p + 1), 0);
+  range_[3 * p] = n;
+  range_[3 * p + 1] = k.side.size();
+  range_[3 * p + 2] = m;
+  for (std::size_t kk = 1; kk < p; ++kk) {
+    const std::uint64_t key =
+        m >= n ? slot_key(conflicts[at(m * kk / p)]) : k.main.sk[n * kk / p];
+    bound_[kk] = std::max(bound_[kk - 1], key);
+    range_[3 * kk] = split_at(0, n, bound_[kk], [&](std::size_t i) { return k.main.sk[i]; });
+    range_[3 * kk + 1] =
+        split_at(0, k.side.size(), bound_[kk], [&](std::size_t i) { return k.side.sk[i]; });
+    range_[3 * kk + 2] =
+        std::max(range_[3 * kk - 1], split_at(0, m, bound_[kk], [&](std::size_t j) {
+                   return slot_key(conflicts[at(j)]);
+                 }));
   }
-  const auto share = [&](int k) {
-    const auto ku = static_cast<std::size_t>(k);
-    Share& sh = live.shares[ku];
-    sh.out.clear();
+  const auto share = [&](int kk_) {
+    const auto kk = static_cast<std::size_t>(kk_);
+    Share& sh = shares_[kk];
+    sh.unmatched.clear();
+    sh.los.clear();
     sh.closed.clear();
-    sh.onsets = 0;
-    sh.severe = 0;
-    const std::size_t lb = lbs[ku], le = lbs[ku + 1];
-    const std::size_t ob = obs_at[ku], oe = obs_at[ku + 1];
-    // Room for every entry the share can write (its entries and all its observations new):
-    // the buffer never grows during the pass. With a quarter more when it must grow, so that
-    // buffers are rarely replaced: fresh memory costs a page fault per 4 KiB on first write
-    // (measured: most of the merge at 100,000 UAVs when every tick reserved the exact size).
-    const std::size_t need = le - lb + oe - ob;
-    if (sh.out.capacity() < need) sh.out.reserve(need + need / 4);
-
-    // The share's table entries, in order, across segments.
-    auto [seg, off] = lb < n ? locate(lb) : std::pair<std::size_t, std::size_t>{0, 0};
-    std::size_t li = lb;
-    auto next = [&]() -> const Live& {
-      while (off >= live.segs[seg].size()) {
-        ++seg;
-        off = 0;
-      }
-      ++li;
-      return live.segs[seg][off++];
-    };
-    auto peek_key = [&] {
-      while (off >= live.segs[seg].size()) {
-        ++seg;
-        off = 0;
-      }
-      return live.segs[seg][off].key;
-    };
-    // Not seen at this detection time: clear from now on, or closed once the hysteresis ran
-    // out.
-    auto age = [&](const Live& l) {
-      if (!l.cleared) {
-        Live& c = sh.out.emplace_back(l);
-        c.cleared = true;
-        c.end_s = t_s;
-      } else if (t_s - l.end_s > hyst_s) {
-        sh.closed.push_back(event_of(l, kind));
-      } else {
-        sh.out.push_back(l);
+    sh.onsets = sh.severe = 0;
+    sh.dead_main = sh.dead_side = 0;
+    sh.unsorted = false;
+    const std::uint64_t lo = bound_[kk], hi = bound_[kk + 1];
+    const bool last = kk + 1 == p;
+    Table& mt = k.main;
+    Table& st = k.side;
+    std::size_t mi = range_[3 * kk], me = range_[3 * kk + 3];
+    std::size_t si = range_[3 * kk + 1], se = range_[3 * kk + 4];
+    const std::size_t ob = range_[3 * kk + 2], oe = range_[3 * kk + 5];
+    // Not seen at this detection time: clear from now on, or closed once the hysteresis ran out.
+    const auto age = [&](Table& tb, std::size_t i, std::size_t& dead) {
+      Entry& x = tb.e[i];
+      if (x.flags & kDead) return;
+      if (!(x.flags & kCleared)) {
+        x.flags |= kCleared;
+        x.end_s = t_s;
+      } else if (t_s - x.end_s > hyst_s) {
+        sh.closed.push_back(event_of(tb.ik[i], x, kind));
+        x.flags |= kDead;
+        ++dead;
       }
     };
-    auto open = [&](Live& l, std::uint64_t key, const Conflict& c) {
-      const bool swap = c.id_b < c.id_a;
-      const std::uint8_t pa = phase_by_slot.empty() ? 0 : phase_by_slot[c.slot_a];
-      const std::uint8_t pb = phase_by_slot.empty() ? 0 : phase_by_slot[c.slot_b];
-      l = Live{};
-      l.key = key;
-      l.start_s = t_s;
-      l.phase_a = swap ? pb : pa;
-      l.phase_b = swap ? pa : pb;
-      ++sh.onsets;
-    };
-
-    std::size_t oi = ob;
-    while (oi < oe) {
-      // The observations are in key order, their conflicts in slot order: each read of a
-      // conflict is a cache miss on large fleets, so it is fetched well ahead.
-      if (oi + kAhead < oe) {
-        const PairGeometry& g = conflicts[obs[oi + kAhead].second].geo;
-        __builtin_prefetch(&g.dcpa_m);  // the three fields read, maybe two cache lines
-        __builtin_prefetch(&g.dist_v_m);
+    std::uint64_t psk = 0, pik = 0;  // keys of the last observation taken in order
+    bool have_prev = false;
+    Entry* target = nullptr;  // its entry (null: set aside)
+    for (std::size_t j = ob; j < oe; ++j) {
+      const std::uint32_t ci = at(j);
+      const Conflict& c = conflicts[ci];
+      if (all && c.geo.los) sh.los.push_back(ci);
+      const std::uint64_t s = slot_key(c), i = id_key(c);
+      if (have_prev && s == psk && i == pik) {  // the same pair again
+        if (target != nullptr)
+          sight(*target, c, los_kind, severe_h_m, sh.severe);
+        else
+          sh.unmatched.push_back(ci);
+        continue;
       }
-      const std::uint64_t key = obs[oi].first;
-      while (li < le && peek_key() < key) age(next());
-      Live& l = sh.out.emplace_back();
-      if (li < le && peek_key() == key) {
-        l = next();
-        // Expired: the hysteresis ran out while clear; this onset opens a new event in its
-        // place.
-        if (l.cleared && t_s - l.end_s > hyst_s) {
-          sh.closed.push_back(event_of(l, kind));
-          open(l, key, conflicts[obs[oi].second]);
-        }
-      } else {
-        open(l, key, conflicts[obs[oi].second]);
+      if ((have_prev && key_less(s, i, psk, pik)) || s < lo || (!last && s >= hi)) {
+        sh.unsorted = true;
+        sh.unmatched.push_back(ci);
+        continue;
       }
-      for (; oi < oe && obs[oi].first == key; ++oi) {
-        const Conflict& c = conflicts[obs[oi].second];
-        l.cleared = false;  // a re-onset inside the hysteresis window continues the event
-        l.end_s = t_s;
-        l.samples += 1;
-        l.min_h_m = std::min(l.min_h_m, c.geo.dist_h_m);
-        l.min_v_m = std::min(l.min_v_m, c.geo.dist_v_m);
-        l.min_dcpa_m = std::min(l.min_dcpa_m, c.geo.dcpa_m);
-        if (kind == PairEventKind::kLoS && !l.severe && l.min_h_m < severe_h_m) {
-          l.severe = true;
-          ++sh.severe;
-        }
+      have_prev = true;
+      psk = s;
+      pik = i;
+      while (mi < me && key_less(mt.sk[mi], mt.ik[mi], s, i)) age(mt, mi++, sh.dead_main);
+      while (si < se && key_less(st.sk[si], st.ik[si], s, i)) age(st, si++, sh.dead_side);
+      target = nullptr;
+      if (mi < me && mt.sk[mi] == s && mt.ik[mi] == i) {
+        if (!(mt.e[mi].flags & kDead)) target = &mt.e[mi];
+        ++mi;
       }
+      if (target == nullptr && si < se && st.sk[si] == s && st.ik[si] == i) {
+        if (!(st.e[si].flags & kDead)) target = &st.e[si];
+        ++si;
+      }
+      if (target == nullptr) {
+        sh.unmatched.push_back(ci);
+        continue;
+      }
+      Entry& x = *target;
+      if ((x.flags & kCleared) && t_s - x.end_s > hyst_s) {
+        // Expired: the hysteresis ran out while clear; this onset opens a new event in its place.
+        sh.closed.push_back(event_of(i, x, kind));
+        x = opened<Entry>(t_s, c, phase_by_slot);
+        ++sh.onsets;
+      }
+      sight(x, c, los_kind, severe_h_m, sh.severe);
     }
-    while (li < le) age(next());
+    while (mi < me) age(mt, mi++, sh.dead_main);
+    while (si < se) age(st, si++, sh.dead_side);
   };
   if (p > 1)
     pool->run(share);
   else
     share(0);
-  const int used = static_cast<int>(p);
 
-  // The shares' outputs become the table's segments; the old segments are the next merge's
-  // output buffers (their capacity is kept).
-  live.segs.resize(std::max(live.segs.size(), static_cast<std::size_t>(used)));
-  for (int k = 0; k < used; ++k) {
-    Share& sh = live.shares[static_cast<std::size_t>(k)];
-    live.segs[static_cast<std::size_t>(k)].swap(sh.out);
-    closed_.insert(closed_.end(), sh.closed.begin(), sh.closed.end());
-    (kind == PairEventKind::kConflict ? counters_.conflicts : counters_.los) += sh.onsets;
+  unmatched_.clear();
+  tick_closed_.clear();
+  if (all) los_obs_.clear();
+  bool unsorted = false;
+  for (std::size_t kk = 0; kk < p; ++kk) {
+    const Share& sh = shares_[kk];
+    unmatched_.insert(unmatched_.end(), sh.unmatched.begin(), sh.unmatched.end());
+    tick_closed_.insert(tick_closed_.end(), sh.closed.begin(), sh.closed.end());
+    if (all) los_obs_.insert(los_obs_.end(), sh.los.begin(), sh.los.end());
+    (all ? counters_.conflicts : counters_.los) += sh.onsets;
     counters_.severe_los += sh.severe;
+    k.main.dead += sh.dead_main;
+    k.side.dead += sh.dead_side;
+    unsorted = unsorted || sh.unsorted;
   }
-  live.segs.resize(static_cast<std::size_t>(used));
+  // Set aside in order, unless some were out of order: then by keys, then input order.
+  if (unsorted)
+    std::sort(unmatched_.begin(), unmatched_.end(), [&](std::uint32_t x, std::uint32_t y) {
+      const std::uint64_t sx = slot_key(conflicts[x]), sy = slot_key(conflicts[y]);
+      const std::uint64_t ix = id_key(conflicts[x]), iy = id_key(conflicts[y]);
+      return std::tie(sx, ix, x) < std::tie(sy, iy, y);
+    });
+  unsorted_ = unsorted;
+}
+
+// Step 2a: the UAVs of the set-aside observations that are not at their last slot moved (an id
+// seen for the first time has no entries yet and only takes its slot).
+void EventTracker::note_moves(std::span<const Conflict> conflicts) {
+  for (const std::uint32_t ci : unmatched_) {
+    const Conflict& c = conflicts[ci];
+    for (const auto& [id, slot] : {std::pair{c.id_a, c.slot_a}, std::pair{c.id_b, c.slot_b}}) {
+      if (id >= last_slot_.size()) {
+        last_slot_.resize(std::size_t{id} + 1, kNoSlot);
+        moved_id_.resize(std::size_t{id} + 1, 0);
+      }
+      const std::uint32_t old = last_slot_[id];
+      if (old == slot) continue;
+      last_slot_[id] = slot;
+      if (old != kNoSlot && !moved_id_[id]) {
+        moved_id_[id] = 1;
+        moved_ids_.push_back(id);
+      }
+    }
+  }
+}
+
+// Step 2b: every live entry with a moved UAV leaves its table (dead there) for moved_, with the
+// slot key of its UAVs' current slots; moved_ in key order.
+void EventTracker::rekey(Kind& k, WorkerPool* pool) {
+  moved_.clear();
+  if (moved_ids_.empty()) return;
+  const std::size_t n = k.main.size(), total = n + k.side.size();
+  const std::size_t parts = pool != nullptr ? static_cast<std::size_t>(pool->size()) : 1;
+  if (shares_.size() < parts) shares_.resize(parts);
+  const int used = WorkerPool::for_shares(
+      pool, total, kMinShare, [&](int kk, std::size_t b, std::size_t e) {
+        Share& sh = shares_[static_cast<std::size_t>(kk)];
+        sh.moved.clear();
+        sh.dead_main = sh.dead_side = 0;
+        for (std::size_t g = b; g < e; ++g) {
+          Table& tb = g < n ? k.main : k.side;
+          const std::size_t i = g < n ? g : g - n;
+          const std::uint64_t ik = tb.ik[i];
+          const auto ia = static_cast<std::uint32_t>(ik >> 32);
+          const auto ib = static_cast<std::uint32_t>(ik & 0xffffffffu);
+          if (!moved_id_[ia] && !moved_id_[ib]) continue;
+          Entry& x = tb.e[i];
+          if (x.flags & kDead) continue;
+          const std::uint32_t sa = last_slot_[ia], sb = last_slot_[ib];
+          const std::uint64_t sk = (std::uint64_t{std::min(sa, sb)} << 32) | std::max(sa, sb);
+          if (sk == tb.sk[i]) continue;
+          sh.moved.push_back({sk, ik, x});
+          x.flags |= kDead;
+          ++(g < n ? sh.dead_main : sh.dead_side);
+        }
+      });
+  for (int kk = 0; kk < used; ++kk) {
+    const Share& sh = shares_[static_cast<std::size_t>(kk)];
+    moved_.insert(moved_.end(), sh.moved.begin(), sh.moved.end());
+    k.main.dead += sh.dead_main;
+    k.side.dead += sh.dead_side;
+  }
+  std::sort(moved_.begin(), moved_.end(), [](const Moved& x, const Moved& y) {
+    return key_less(x.sk, x.ik, y.sk, y.ik);
+  });
+}
+
+// Step 3 for one kind: each group of set-aside observations of one pair (in key order) goes to
+// its moved entry, or (when some were out of order) to its entry in the tables, or opens a new
+// event; the new and moved entries join the side table, which joins the main one when large.
+void EventTracker::resolve(Kind& k, PairEventKind kind, double t_s,
+                           std::span<const Conflict> conflicts,
+                           std::span<const std::uint8_t> phase_by_slot, WorkerPool* pool) {
+  const bool los_kind = kind == PairEventKind::kLoS;
+  const double hyst_s = sep_.hysteresis_s;
+  const double severe_h_m = 0.5 * sep_.rpz_m;
+  std::uint64_t& onsets = los_kind ? counters_.los : counters_.conflicts;
+  if (!los_kind) note_moves(conflicts);
+  rekey(k, pool);
+  Table& fr = fresh_;
+  fr.clear();
+  std::size_t r = 0;  // moved_ cursor
+  for (std::size_t u = 0; u < unmatched_.size();) {
+    const Conflict& c0 = conflicts[unmatched_[u]];
+    const std::uint64_t s = slot_key(c0), i = id_key(c0);
+    std::size_t u1 = u + 1;
+    while (u1 < unmatched_.size() && slot_key(conflicts[unmatched_[u1]]) == s &&
+           id_key(conflicts[unmatched_[u1]]) == i)
+      ++u1;
+    for (; r < moved_.size() && key_less(moved_[r].sk, moved_[r].ik, s, i); ++r)
+      fr.push(moved_[r].sk, moved_[r].ik, moved_[r].e);
+    Entry* x = nullptr;
+    const bool moved = r < moved_.size() && moved_[r].sk == s && moved_[r].ik == i;
+    if (moved) {
+      x = &moved_[r].e;
+    } else if (unsorted_) {
+      x = find_live(k.main, s, i);
+      if (x == nullptr) x = find_live(k.side, s, i);
+    }
+    Entry fresh;
+    if (x != nullptr && (x->flags & kCleared) && t_s - x->end_s > hyst_s) {
+      // Not reached with step 1 having aged every unseen entry; kept for the rule's sake.
+      tick_closed_.push_back(event_of(i, *x, kind));
+      *x = opened<Entry>(t_s, c0, phase_by_slot);
+      ++onsets;
+    } else if (x == nullptr) {
+      fresh = opened<Entry>(t_s, c0, phase_by_slot);
+      ++onsets;
+      x = &fresh;
+    }
+    for (; u < u1; ++u) sight(*x, conflicts[unmatched_[u]], los_kind, severe_h_m,
+                              counters_.severe_los);
+    if (moved) {
+      fr.push(s, i, moved_[r].e);
+      ++r;
+    } else if (x == &fresh) {
+      fr.push(s, i, fresh);
+    }
+  }
+  for (; r < moved_.size(); ++r) fr.push(moved_[r].sk, moved_[r].ik, moved_[r].e);
+
+  // This detection time's closed events of the kind, by id key.
+  std::sort(tick_closed_.begin(), tick_closed_.end(), [](const PairEvent& x, const PairEvent& y) {
+    return std::tie(x.id_a, x.id_b) < std::tie(y.id_a, y.id_b);
+  });
+  closed_.insert(closed_.end(), tick_closed_.begin(), tick_closed_.end());
+
+  if (!fr.sk.empty() || k.side.dead > 0) {
+    merge_live(k.spare, k.side, fr, kDead);
+    std::swap(k.side, k.spare);
+  }
+  // The main table is rewritten when the side table or the dead entries reach a quarter of it.
+  if (4 * (k.side.size() + k.main.dead) > k.main.size()) {
+    merge_live(k.spare, k.main, k.side, kDead);
+    std::swap(k.main, k.spare);
+    k.side.clear();
+  }
 }
 
 void EventTracker::update(double t_s, std::span<const Conflict> conflicts,
                           std::span<const std::uint8_t> phase_by_slot, WorkerPool* pool) {
-  // This tick's observations, keyed by id pair (the smaller id is "a" whatever the slot order),
-  // in input order within a key; sorted once; the LoS table reads the LoS subset of them.
-  // Built in contiguous shares on the pool (each writes its own range), each share also noting
-  // whether its part is in key order, its largest id and which id bits vary.
-  if (pool != nullptr && pool->size() > 64) pool = nullptr;
-  const std::size_t m = conflicts.size();
-  obs_.resize(m);
-  struct Summary {
-    std::uint32_t max_id = 0, or_a = 0, and_a = ~0u, or_b = 0, and_b = ~0u;
-    std::uint64_t first = 0, last = 0;
-    bool sorted = true;
-    std::size_t los = 0;
-  };
-  std::array<Summary, 64> sum{};
-  const int used =
-      WorkerPool::for_shares(pool, m, kMinShare, [&](int k, std::size_t b, std::size_t e) {
-        Summary& su = sum[static_cast<std::size_t>(k)];
-        std::uint64_t prev = 0;
-        for (std::size_t i = b; i < e; ++i) {
-          const Conflict& c = conflicts[i];
-          const std::uint32_t ia = std::min(c.id_a, c.id_b), ib = std::max(c.id_a, c.id_b);
-          su.max_id = std::max(su.max_id, ib);
-          su.or_a |= ia;
-          su.and_a &= ia;
-          su.or_b |= ib;
-          su.and_b &= ib;
-          const std::uint64_t key = (static_cast<std::uint64_t>(ia) << 32) | ib;
-          if (i > b && key < prev) su.sorted = false;
-          prev = key;
-          su.los += c.geo.los ? 1 : 0;
-          obs_[i] = {key, static_cast<std::uint32_t>(i) | (c.geo.los ? kLosBit : 0u)};
-        }
-        if (e > b) {
-          su.first = obs_[b].first;
-          su.last = prev;
-        }
-      });
-  std::uint32_t max_id = 0, or_a = 0, and_a = ~0u, or_b = 0, and_b = ~0u;
-  // A detector's output is in slot order; where the ids grow with the slots (a fleet before
-  // its first swap-remove) it is in key order already, and sorting it is the identity.
-  bool sorted = true;
-  std::size_t los = 0;
-  for (int k = 0; k < used; ++k) {
-    const Summary& su = sum[static_cast<std::size_t>(k)];
-    max_id = std::max(max_id, su.max_id);
-    or_a |= su.or_a;
-    and_a &= su.and_a;
-    or_b |= su.or_b;
-    and_b &= su.and_b;
-    sorted =
-        sorted && su.sorted && (k == 0 || sum[static_cast<std::size_t>(k - 1)].last <= su.first);
-    los += su.los;
-  }
-  if (!sorted) {
-    const int id_bits = std::bit_width(max_id);
-    const std::uint64_t varying =
-        (static_cast<std::uint64_t>(or_a ^ and_a) << id_bits) | (or_b ^ and_b);
-    radix_sort(obs_, tmp_, count_, id_bits, varying, pool);
-  }
-  // The LoS subset, in order: each share counts its own, then writes them at its offset.
-  los_obs_.resize(los);
-  std::array<std::size_t, 65> at{};
-  WorkerPool::for_shares(pool, m, kMinShare, [&](int k, std::size_t b, std::size_t e) {
-    std::size_t c = 0;
-    for (std::size_t i = b; i < e; ++i) c += (obs_[i].second & kLosBit) != 0;
-    at[static_cast<std::size_t>(k) + 1] = c;
-  });
-  for (std::size_t k = 1; k < at.size(); ++k) at[k] += at[k - 1];
-  WorkerPool::for_shares(pool, m, kMinShare, [&](int k, std::size_t b, std::size_t e) {
-    std::size_t w = at[static_cast<std::size_t>(k)];
-    for (std::size_t i = b; i < e; ++i) {
-      Keyed& o = obs_[i];
-      if (o.second & kLosBit) los_obs_[w++] = {o.first, o.second & ~kLosBit};
-      o.second &= ~kLosBit;
-    }
-  });
-  // Conflicts first, then LoS: each table closes its expired events in key order.
-  merge(conflict_, PairEventKind::kConflict, t_s, conflicts, obs_, phase_by_slot, pool);
-  merge(los_, PairEventKind::kLoS, t_s, conflicts, los_obs_, phase_by_slot, pool);
+  // Conflicts first, then LoS: each kind closes its expired events in id-key order.
+  pass(kinds_[0], PairEventKind::kConflict, t_s, conflicts, {}, phase_by_slot, pool);
+  resolve(kinds_[0], PairEventKind::kConflict, t_s, conflicts, phase_by_slot, pool);
+  pass(kinds_[1], PairEventKind::kLoS, t_s, conflicts, los_obs_, phase_by_slot, pool);
+  resolve(kinds_[1], PairEventKind::kLoS, t_s, conflicts, phase_by_slot, pool);
+  for (const std::uint32_t id : moved_ids_) moved_id_[id] = 0;
+  moved_ids_.clear();
+  last_t_ = t_s;
 }
 
 void EventTracker::record_collision(double t_s, std::uint32_t id_a, std::uint32_t id_b) {
@@ -367,28 +466,37 @@ void EventTracker::record_collision(double t_s, std::uint32_t id_a, std::uint32_
 }
 
 void EventTracker::finish(double t_s) {
-  for (Table* m : {&conflict_, &los_}) {
-    const auto kind = m == &conflict_ ? PairEventKind::kConflict : PairEventKind::kLoS;
-    for (const auto& seg : m->segs)
-      for (const Live& live : seg) {
-        PairEvent ev = event_of(live, kind);
-        if (!live.cleared) {
+  for (int kind = 0; kind < 2; ++kind) {
+    Kind& k = kinds_[kind];
+    tick_closed_.clear();
+    for (const Table* tb : {&k.main, &k.side})
+      for (std::size_t i = 0; i < tb->size(); ++i) {
+        const Entry& x = tb->e[i];
+        if (x.flags & kDead) continue;
+        PairEvent ev = event_of(tb->ik[i], x, static_cast<PairEventKind>(kind));
+        if (!(x.flags & kCleared)) {
           ev.end_s = t_s;
           ev.open_at_end = true;
         }
-        closed_.push_back(ev);
+        tick_closed_.push_back(ev);
       }
-    m->segs.clear();
+    std::sort(tick_closed_.begin(), tick_closed_.end(),
+              [](const PairEvent& x, const PairEvent& y) {
+                return std::tie(x.id_a, x.id_b) < std::tie(y.id_a, y.id_b);
+              });
+    closed_.insert(closed_.end(), tick_closed_.begin(), tick_closed_.end());
+    k.main.clear();
+    k.side.clear();
   }
 }
 
 std::vector<PairEvent> EventTracker::events() const {
   std::vector<PairEvent> all(closed_.begin(), closed_.end());
-  for (const Table* m : {&conflict_, &los_}) {
-    const auto kind = m == &conflict_ ? PairEventKind::kConflict : PairEventKind::kLoS;
-    for (const auto& seg : m->segs)
-      for (const Live& live : seg) all.push_back(event_of(live, kind));
-  }
+  for (int kind = 0; kind < 2; ++kind)
+    for (const Table* tb : {&kinds_[kind].main, &kinds_[kind].side})
+      for (std::size_t i = 0; i < tb->size(); ++i)
+        if (!(tb->e[i].flags & kDead))
+          all.push_back(event_of(tb->ik[i], tb->e[i], static_cast<PairEventKind>(kind)));
   std::sort(all.begin(), all.end(), [](const PairEvent& x, const PairEvent& y) {
     return std::tie(x.start_s, x.kind, x.id_a, x.id_b) <
            std::tie(y.start_s, y.kind, y.id_a, y.id_b);

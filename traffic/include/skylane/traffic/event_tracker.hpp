@@ -3,7 +3,7 @@
 // output at each detection time. One event runs from onset to clearance; a re-onset within the
 // hysteresis window (SeparationSpec::hysteresis_s) after clearance continues the same event.
 // Sorted tables only (no hashing): the event list and counters are a deterministic function of
-// the sequence of update() calls.
+// the sequence of update() calls, whatever the thread count.
 #include <array>
 #include <cstdint>
 #include <limits>
@@ -50,10 +50,11 @@ class EventTracker {
  public:
   explicit EventTracker(SeparationSpec sep) : sep_(sep) {}
 
-  // One detection time, t_s non-decreasing across calls. `conflicts` is a detector's output (any
-  // order); `phase_by_slot` the phase code of each slot (empty: all 0). With a pool, the merge
-  // runs in key-range shares on its threads (large tables only); the events, their order and the
-  // counters do not depend on it.
+  // One detection time, t_s non-decreasing across calls. `conflicts` is a detector's output,
+  // fastest in its (slot_a, slot_b) order (any other order gives the same events, slower);
+  // `phase_by_slot` the phase code of each slot (empty: all 0). A UAV id names one slot per call
+  // (as in a TrafficView). With a pool, the merge runs in slot-range shares on its threads (large
+  // tables only); the events, their order and the counters do not depend on it.
   void update(double t_s, std::span<const Conflict> conflicts,
               std::span<const std::uint8_t> phase_by_slot = {}, WorkerPool* pool = nullptr);
   void record_collision(double t_s, std::uint32_t id_a,
@@ -62,56 +63,85 @@ class EventTracker {
   void finish(double t_s);
 
   const EventCounters& counters() const { return counters_; }
-  // Events whose hysteresis has expired (or closed by finish()), in the order they were closed.
+  // Events whose hysteresis has expired (or closed by finish()), in the order they were closed:
+  // per detection time the conflict events, then the LoS events, each by (id_a, id_b).
   std::span<const PairEvent> closed_events() const { return closed_; }
   // All events (closed and in progress) sorted by (start_s, kind, id_a, id_b).
   std::vector<PairEvent> events() const;
   std::span<const CollisionRecord> collisions() const { return collisions_; }
-  std::size_t open_count() const { return conflict_.size() + los_.size(); }
+  std::size_t open_count() const { return kinds_[0].live() + kinds_[1].live(); }
 
  private:
-  // One live event, only what the merge needs (56 bytes; the kind is its table's, the ids are in
-  // the key): the merge streams every live entry each detection time, so its size is its cost.
-  struct Live {
-    std::uint64_t key = 0;  // (id_a << 32) | id_b
-    double start_s = 0, end_s = 0;
+  // One live event, without its keys (48 bytes). An event not cleared was seen at the last
+  // update, so its end is that update's time (last_t_): end_s is written only when it clears.
+  struct Entry {
     double min_h_m = std::numeric_limits<double>::infinity();
     double min_v_m = std::numeric_limits<double>::infinity();
     double min_dcpa_m = std::numeric_limits<double>::infinity();
+    double start_s = 0, end_s = 0;
     std::uint32_t samples = 0;
     std::uint8_t phase_a = 0, phase_b = 0;
-    bool severe = false;
-    bool cleared = false;  // clear since end_s, within the hysteresis window
+    std::uint8_t flags = 0;  // kCleared, kSevere, kDead (see event_tracker.cpp)
   };
-  using Keyed = std::pair<std::uint64_t, std::uint32_t>;  // (key, conflict index)
-  // One share's output of a merge: its part of the new table and its closed events, both in key
-  // order; the shares' parts, in share order, are the new table.
-  struct Share {
-    std::vector<Live> out;
-    std::vector<PairEvent> closed;
-    std::uint64_t onsets = 0, severe = 0;
-  };
-  // Live events of one kind, sorted by key (the order a std::map would iterate them in), stored
-  // as consecutive segments (the last merge's share outputs, so a merge writes each share's part
-  // in parallel and nothing is moved or concatenated afterwards).
+  // Live events of one kind in (slot key, id key) order, struct of arrays: the slot key is
+  // (lower slot << 32) | higher slot where the pair's UAVs were last seen, the order of a
+  // detector's output, so a detection time's observations merge into it in one pass without
+  // sorting, and entries are updated in place. Dead entries (closed or moved) stay until the
+  // next compaction.
   struct Table {
-    std::vector<std::vector<Live>> segs;
-    std::vector<Share> shares;  // merge scratch, one per share (holds the spare segments)
-    std::vector<std::size_t> bounds, obs_bounds;  // merge scratch: the shares' ranges
-    std::size_t size() const;
+    std::vector<std::uint64_t> sk, ik;  // slot key; id key (id_a << 32) | id_b, id_a < id_b
+    std::vector<Entry> e;
+    std::size_t dead = 0;
+    std::size_t size() const { return sk.size(); }
+    std::size_t live() const { return sk.size() - dead; }
+    void clear();
+    void push(std::uint64_t s, std::uint64_t i, const Entry& x);
   };
-  void merge(Table& live, PairEventKind kind, double t_s, std::span<const Conflict> conflicts,
-             std::span<const Keyed> obs, std::span<const std::uint8_t> phase_by_slot,
-             WorkerPool* pool);
-  static PairEvent event_of(const Live& l, PairEventKind kind);
+  // One event kind: a large table updated in place and a small one (the pairs opened or moved
+  // since the last compaction) rewritten each update; both are merged with the observations.
+  struct Kind {
+    Table main, side, spare;
+    std::size_t live() const { return main.live() + side.live(); }
+  };
+  struct Moved {  // an entry whose UAVs changed slots: its new slot key and its entry
+    std::uint64_t sk, ik;
+    Entry e;
+  };
+  // One share's findings in a pass, joined in share order.
+  struct Share {
+    std::vector<std::uint32_t> unmatched;  // observations (conflict indices) with no entry
+    std::vector<std::uint32_t> los;        // the LoS observations (conflict pass only)
+    std::vector<PairEvent> closed;
+    std::vector<Moved> moved;
+    std::uint64_t onsets = 0, severe = 0;
+    std::size_t dead_main = 0, dead_side = 0;
+    bool unsorted = false;
+  };
+  void pass(Kind& k, PairEventKind kind, double t_s, std::span<const Conflict> conflicts,
+            std::span<const std::uint32_t> obs, std::span<const std::uint8_t> phase_by_slot,
+            WorkerPool* pool);
+  void note_moves(std::span<const Conflict> conflicts);
+  void rekey(Kind& k, WorkerPool* pool);
+  void resolve(Kind& k, PairEventKind kind, double t_s, std::span<const Conflict> conflicts,
+               std::span<const std::uint8_t> phase_by_slot, WorkerPool* pool);
+  PairEvent event_of(std::uint64_t ik, const Entry& x, PairEventKind kind) const;
 
   SeparationSpec sep_;
   EventCounters counters_;
-  Table conflict_, los_;
-  std::vector<Keyed> obs_;                         // this tick's observations, key order (scratch)
-  std::vector<Keyed> los_obs_;                     // the LoS ones among them, key order (scratch)
-  std::vector<Keyed> tmp_;                         // radix sort scratch
-  std::vector<std::vector<std::uint32_t>> count_;  // radix sort digit counts, one per share
+  Kind kinds_[2];  // conflict events, LoS events
+  double last_t_ = 0;
+  std::vector<Share> shares_;                  // pass scratch, one per share
+  std::vector<std::uint64_t> bound_;           // pass scratch: the shares' first slot keys
+  std::vector<std::size_t> range_;             // pass scratch: the shares' index ranges
+  Table fresh_;                                // this pass's new and moved entries (scratch)
+  bool unsorted_ = false;                      // this pass set observations aside out of order
+  std::vector<std::uint32_t> unmatched_;       // this pass's unmatched observations (scratch)
+  std::vector<std::uint32_t> los_obs_;         // this update's LoS observations (scratch)
+  std::vector<PairEvent> tick_closed_;         // this pass's closed events (scratch)
+  std::vector<Moved> moved_;                   // this pass's moved entries (scratch)
+  std::vector<std::uint32_t> last_slot_;       // (ids) slot where each id was last seen
+  std::vector<std::uint8_t> moved_id_;         // (ids) 1: the id changed slots at this update
+  std::vector<std::uint32_t> moved_ids_;       // the ids marked in moved_id_
   std::vector<PairEvent> closed_;
   std::vector<CollisionRecord> collisions_;
 };
