@@ -28,6 +28,8 @@ namespace {
 constexpr std::uint8_t kCleared = 1;  // not seen since end_s, within the hysteresis window
 constexpr std::uint8_t kSevere = 2;   // LoS whose min_h_m went below rpz / 2
 constexpr std::uint8_t kDead = 4;     // closed or moved to the side table: skipped until dropped
+constexpr std::uint32_t kFlags = 7;
+constexpr std::uint32_t kTickMask = (std::uint32_t{1} << 29) - 1;  // update indices, mod 2^29
 constexpr std::uint32_t kNoSlot = 0xffffffffu;
 
 // Items per share of the parallel passes (below it the hand-over costs more).
@@ -48,94 +50,112 @@ bool key_less(std::uint64_t s0, std::uint64_t i0, std::uint64_t s1, std::uint64_
 void EventTracker::Table::clear() {
   sk.clear();
   ik.clear();
-  e.clear();
+  hot.clear();
+  cold.clear();
   dead = 0;
 }
 
-void EventTracker::Table::push(std::uint64_t s, std::uint64_t i, const Entry& x) {
-  sk.push_back(s);
-  ik.push_back(i);
-  e.push_back(x);
+void EventTracker::Table::resize(std::size_t n) {
+  sk.resize(n);
+  ik.resize(n);
+  hot.resize(n);
+  cold.resize(n);
+}
+
+void EventTracker::Table::set(std::size_t at, std::uint64_t s, std::uint64_t i, const Hot& h,
+                              const Cold& c) {
+  sk[at] = s;
+  ik[at] = i;
+  hot[at] = h;
+  cold[at] = c;
 }
 
 namespace {
 
 // `out` = the live entries of a and b (both in key order, keys disjoint), in key order.
 template <class Table>
-void merge_live(Table& out, const Table& a, const Table& b, std::uint8_t dead_flag) {
+void merge_live(Table& out, const Table& a, const Table& b) {
   out.clear();
-  const std::size_t n = a.live() + b.live();
-  out.sk.reserve(n);
-  out.ik.reserve(n);
-  out.e.reserve(n);
-  std::size_t i = 0, j = 0;
+  out.resize(a.live() + b.live());
+  std::size_t i = 0, j = 0, w = 0;
   while (i < a.size() || j < b.size()) {
-    if (i < a.size() && (a.e[i].flags & dead_flag)) {
+    if (i < a.size() && (a.hot[i].state & kDead)) {
       ++i;
-    } else if (j < b.size() && (b.e[j].flags & dead_flag)) {
+    } else if (j < b.size() && (b.hot[j].state & kDead)) {
       ++j;
     } else if (j >= b.size() || (i < a.size() && key_less(a.sk[i], a.ik[i], b.sk[j], b.ik[j]))) {
-      out.push(a.sk[i], a.ik[i], a.e[i]);
+      out.set(w++, a.sk[i], a.ik[i], a.hot[i], a.cold[i]);
       ++i;
     } else {
-      out.push(b.sk[j], b.ik[j], b.e[j]);
+      out.set(w++, b.sk[j], b.ik[j], b.hot[j], b.cold[j]);
       ++j;
     }
   }
 }
 
+std::uint32_t since(std::uint32_t state) { return state >> 3; }
+std::uint32_t streak_state(std::uint32_t tick, std::uint32_t flags) {
+  return (tick & kTickMask) << 3 | flags;
+}
+
 }  // namespace
 
-PairEvent EventTracker::event_of(std::uint64_t ik, const Entry& x, PairEventKind kind) const {
+PairEvent EventTracker::event_of(std::uint64_t ik, const Hot& h, const Cold& c,
+                                 PairEventKind kind) const {
+  const bool cleared = (h.state & kCleared) != 0;
   PairEvent ev;
   ev.kind = kind;
   ev.id_a = static_cast<std::uint32_t>(ik >> 32);
   ev.id_b = static_cast<std::uint32_t>(ik & 0xffffffffu);
-  ev.start_s = x.start_s;
-  ev.end_s = (x.flags & kCleared) ? x.end_s : last_t_;
-  ev.min_h_m = x.min_h_m;
-  ev.min_v_m = x.min_v_m;
-  ev.min_dcpa_m = x.min_dcpa_m;
-  ev.phase_a = x.phase_a;
-  ev.phase_b = x.phase_b;
-  ev.samples = x.samples;
-  ev.severe = (x.flags & kSevere) != 0;
+  ev.start_s = c.start_s;
+  ev.end_s = cleared ? c.end_s : last_t_;
+  ev.min_h_m = h.min_h_m;
+  ev.min_v_m = h.min_v_m;
+  ev.min_dcpa_m = h.min_dcpa_m;
+  ev.phase_a = c.phase_a;
+  ev.phase_b = c.phase_b;
+  ev.samples = h.samples + (cleared ? 0 : ((tick_ - since(h.state)) & kTickMask) + 1);
+  ev.severe = (h.state & kSevere) != 0;
   return ev;
 }
 
 namespace {
 
-// A new event at t_s, its phases those of the UAVs of observation c (id_a's first).
-template <class Entry>
-Entry opened(double t_s, const Conflict& c, std::span<const std::uint8_t> phase_by_slot) {
+// A new event at t_s (update `tick`), its phases those of the UAVs of observation c (id_a's
+// first), its first sighting's streak begun (the minima still to take).
+template <class Hot, class Cold>
+void open_event(Hot& h, Cold& k, double t_s, std::uint32_t tick, const Conflict& c,
+                std::span<const std::uint8_t> phase_by_slot) {
   const bool swap = c.id_b < c.id_a;
   const std::uint8_t pa = phase_by_slot.empty() ? 0 : phase_by_slot[c.slot_a];
   const std::uint8_t pb = phase_by_slot.empty() ? 0 : phase_by_slot[c.slot_b];
-  Entry x;
-  x.start_s = t_s;
-  x.end_s = t_s;
-  x.phase_a = swap ? pb : pa;
-  x.phase_b = swap ? pa : pb;
-  return x;
+  h = Hot{};
+  h.state = streak_state(tick, 0);
+  k = Cold{};
+  k.start_s = t_s;
+  k.end_s = t_s;
+  k.phase_a = swap ? pb : pa;
+  k.phase_b = swap ? pa : pb;
 }
 
-// One sighting: the event is in progress (a re-onset within the hysteresis continues it).
-template <class Entry>
-void sight(Entry& x, const Conflict& c, bool los_kind, double severe_h_m, std::uint64_t& severe) {
-  x.flags &= static_cast<std::uint8_t>(~kCleared);
-  x.samples += 1;
-  x.min_h_m = std::min(x.min_h_m, c.geo.dist_h_m);
-  x.min_v_m = std::min(x.min_v_m, c.geo.dist_v_m);
-  x.min_dcpa_m = std::min(x.min_dcpa_m, c.geo.dcpa_m);
-  if (los_kind && !(x.flags & kSevere) && x.min_h_m < severe_h_m) {
-    x.flags |= kSevere;
-    ++severe;
+// The minima of one sighting (written only when lowered).
+template <class Hot>
+void take_minima(Hot& h, const Conflict& c, bool los_kind, double severe_h_m,
+                 std::uint64_t& severe) {
+  if (c.geo.dist_h_m < h.min_h_m) {
+    h.min_h_m = c.geo.dist_h_m;
+    if (los_kind && !(h.state & kSevere) && h.min_h_m < severe_h_m) {
+      h.state |= kSevere;
+      ++severe;
+    }
   }
+  if (c.geo.dist_v_m < h.min_v_m) h.min_v_m = c.geo.dist_v_m;
+  if (c.geo.dcpa_m < h.min_dcpa_m) h.min_dcpa_m = c.geo.dcpa_m;
 }
 
-// The live entry with keys (s, i) in a table in key order, or null.
+// The live entry with keys (s, i) in a table in key order, or its size.
 template <class Table>
-auto* find_live(Table& tb, std::uint64_t s, std::uint64_t i) {
+std::size_t find_live(const Table& tb, std::uint64_t s, std::uint64_t i) {
   std::size_t lo = 0, hi = tb.size();
   while (lo < hi) {
     const std::size_t mid = lo + (hi - lo) / 2;
@@ -144,10 +164,9 @@ auto* find_live(Table& tb, std::uint64_t s, std::uint64_t i) {
     else
       hi = mid;
   }
-  decltype(&tb.e[0]) x = nullptr;
-  if (lo < tb.size() && tb.sk[lo] == s && tb.ik[lo] == i && !(tb.e[lo].flags & kDead))
-    x = &tb.e[lo];
-  return x;
+  if (lo < tb.size() && tb.sk[lo] == s && tb.ik[lo] == i && !(tb.hot[lo].state & kDead))
+    return lo;
+  return tb.size();
 }
 
 // First index in [lo, hi) of `keys` (any order) not below `key` by a binary search; in key order
@@ -221,32 +240,37 @@ void EventTracker::pass(Kind& k, PairEventKind kind, double t_s,
     std::size_t mi = range_[3 * kk], me = range_[3 * kk + 3];
     std::size_t si = range_[3 * kk + 1], se = range_[3 * kk + 4];
     const std::size_t ob = range_[3 * kk + 2], oe = range_[3 * kk + 5];
-    // Not seen at this detection time: clear from now on, or closed once the hysteresis ran out.
+    const std::uint32_t tick = tick_;
+    // Not seen at this detection time: clear from now on (its streak joins its samples), or
+    // closed once the hysteresis ran out.
     const auto age = [&](Table& tb, std::size_t i, std::size_t& dead) {
-      Entry& x = tb.e[i];
-      if (x.flags & kDead) return;
-      if (!(x.flags & kCleared)) {
-        x.flags |= kCleared;
-        x.end_s = t_s;
-      } else if (t_s - x.end_s > hyst_s) {
-        sh.closed.push_back(event_of(tb.ik[i], x, kind));
-        x.flags |= kDead;
+      Hot& h = tb.hot[i];
+      if (h.state & kDead) return;
+      if (!(h.state & kCleared)) {
+        h.samples += (tick - since(h.state)) & kTickMask;
+        h.state = (h.state & kFlags) | kCleared;
+        tb.cold[i].end_s = t_s;
+      } else if (t_s - tb.cold[i].end_s > hyst_s) {
+        sh.closed.push_back(event_of(tb.ik[i], h, tb.cold[i], kind));
+        h.state |= kDead;
         ++dead;
       }
     };
     std::uint64_t psk = 0, pik = 0;  // keys of the last observation taken in order
     bool have_prev = false;
-    Entry* target = nullptr;  // its entry (null: set aside)
+    Hot* target = nullptr;  // its entry (null: set aside)
     for (std::size_t j = ob; j < oe; ++j) {
       const std::uint32_t ci = at(j);
       const Conflict& c = conflicts[ci];
       if (all && c.geo.los) sh.los.push_back(ci);
       const std::uint64_t s = slot_key(c), i = id_key(c);
-      if (have_prev && s == psk && i == pik) {  // the same pair again
-        if (target != nullptr)
-          sight(*target, c, los_kind, severe_h_m, sh.severe);
-        else
+      if (have_prev && s == psk && i == pik) {  // the same pair again in this update
+        if (target != nullptr) {
+          target->samples += 1;
+          take_minima(*target, c, los_kind, severe_h_m, sh.severe);
+        } else {
           sh.unmatched.push_back(ci);
+        }
         continue;
       }
       if ((have_prev && key_less(s, i, psk, pik)) || s < lo || (!last && s >= hi)) {
@@ -260,26 +284,41 @@ void EventTracker::pass(Kind& k, PairEventKind kind, double t_s,
       while (mi < me && key_less(mt.sk[mi], mt.ik[mi], s, i)) age(mt, mi++, sh.dead_main);
       while (si < se && key_less(st.sk[si], st.ik[si], s, i)) age(st, si++, sh.dead_side);
       target = nullptr;
+      Table* tb = nullptr;
+      std::size_t at_i = 0;
       if (mi < me && mt.sk[mi] == s && mt.ik[mi] == i) {
-        if (!(mt.e[mi].flags & kDead)) target = &mt.e[mi];
+        if (!(mt.hot[mi].state & kDead)) {
+          tb = &mt;
+          at_i = mi;
+        }
         ++mi;
       }
-      if (target == nullptr && si < se && st.sk[si] == s && st.ik[si] == i) {
-        if (!(st.e[si].flags & kDead)) target = &st.e[si];
+      if (tb == nullptr && si < se && st.sk[si] == s && st.ik[si] == i) {
+        if (!(st.hot[si].state & kDead)) {
+          tb = &st;
+          at_i = si;
+        }
         ++si;
       }
-      if (target == nullptr) {
+      if (tb == nullptr) {
         sh.unmatched.push_back(ci);
         continue;
       }
-      Entry& x = *target;
-      if ((x.flags & kCleared) && t_s - x.end_s > hyst_s) {
-        // Expired: the hysteresis ran out while clear; this onset opens a new event in its place.
-        sh.closed.push_back(event_of(i, x, kind));
-        x = opened<Entry>(t_s, c, phase_by_slot);
-        ++sh.onsets;
+      Hot& h = tb->hot[at_i];
+      target = &h;
+      if (h.state & kCleared) {
+        Cold& k = tb->cold[at_i];
+        if (t_s - k.end_s > hyst_s) {
+          // Expired: the hysteresis ran out while clear; this onset opens a new event in its
+          // place.
+          sh.closed.push_back(event_of(i, h, k, kind));
+          open_event(h, k, t_s, tick, c, phase_by_slot);
+          ++sh.onsets;
+        } else {
+          h.state = streak_state(tick, h.state & kFlags & ~kCleared);  // a re-onset continues
+        }
       }
-      sight(x, c, los_kind, severe_h_m, sh.severe);
+      take_minima(h, c, los_kind, severe_h_m, sh.severe);
     }
     while (mi < me) age(mt, mi++, sh.dead_main);
     while (si < se) age(st, si++, sh.dead_side);
@@ -355,13 +394,13 @@ void EventTracker::rekey(Kind& k, WorkerPool* pool) {
           const auto ia = static_cast<std::uint32_t>(ik >> 32);
           const auto ib = static_cast<std::uint32_t>(ik & 0xffffffffu);
           if (!moved_id_[ia] && !moved_id_[ib]) continue;
-          Entry& x = tb.e[i];
-          if (x.flags & kDead) continue;
+          Hot& h = tb.hot[i];
+          if (h.state & kDead) continue;
           const std::uint32_t sa = last_slot_[ia], sb = last_slot_[ib];
           const std::uint64_t sk = (std::uint64_t{std::min(sa, sb)} << 32) | std::max(sa, sb);
           if (sk == tb.sk[i]) continue;
-          sh.moved.push_back({sk, ik, x});
-          x.flags |= kDead;
+          sh.moved.push_back({sk, ik, h, tb.cold[i]});
+          h.state |= kDead;
           ++(g < n ? sh.dead_main : sh.dead_side);
         }
       });
@@ -379,7 +418,7 @@ void EventTracker::rekey(Kind& k, WorkerPool* pool) {
 // Step 3 for one kind: each group of set-aside observations of one pair (in key order) goes to
 // its moved entry, or (when some were out of order) to its entry in the tables, or opens a new
 // event; the new and moved entries join the side table, which joins the main one when large.
-void EventTracker::resolve(Kind& k, PairEventKind kind, double t_s,
+void EventTracker::resolve(Kind& kd, PairEventKind kind, double t_s,
                            std::span<const Conflict> conflicts,
                            std::span<const std::uint8_t> phase_by_slot, WorkerPool* pool) {
   const bool los_kind = kind == PairEventKind::kLoS;
@@ -387,10 +426,19 @@ void EventTracker::resolve(Kind& k, PairEventKind kind, double t_s,
   const double severe_h_m = 0.5 * sep_.rpz_m;
   std::uint64_t& onsets = los_kind ? counters_.los : counters_.conflicts;
   if (!los_kind) note_moves(conflicts);
-  rekey(k, pool);
+  rekey(kd, pool);
+  // The new and moved entries, in key order, counted first (the pushes are index writes).
   Table& fr = fresh_;
+  std::size_t groups = 0;
+  for (std::size_t u = 0; u < unmatched_.size(); ++u)
+    groups += u == 0 ||
+              slot_key(conflicts[unmatched_[u]]) != slot_key(conflicts[unmatched_[u - 1]]) ||
+              id_key(conflicts[unmatched_[u]]) != id_key(conflicts[unmatched_[u - 1]]);
   fr.clear();
+  fr.resize(groups + moved_.size());
+  std::size_t w = 0;
   std::size_t r = 0;  // moved_ cursor
+  const std::uint32_t tick = tick_;
   for (std::size_t u = 0; u < unmatched_.size();) {
     const Conflict& c0 = conflicts[unmatched_[u]];
     const std::uint64_t s = slot_key(c0), i = id_key(c0);
@@ -399,36 +447,59 @@ void EventTracker::resolve(Kind& k, PairEventKind kind, double t_s,
            id_key(conflicts[unmatched_[u1]]) == i)
       ++u1;
     for (; r < moved_.size() && key_less(moved_[r].sk, moved_[r].ik, s, i); ++r)
-      fr.push(moved_[r].sk, moved_[r].ik, moved_[r].e);
-    Entry* x = nullptr;
+      fr.set(w++, moved_[r].sk, moved_[r].ik, moved_[r].hot, moved_[r].cold);
+    // The pair's entry: moved here, or (observations out of order) in place in a table, or new.
+    Hot* h = nullptr;
+    Cold* k = nullptr;
     const bool moved = r < moved_.size() && moved_[r].sk == s && moved_[r].ik == i;
     if (moved) {
-      x = &moved_[r].e;
+      h = &moved_[r].hot;
+      k = &moved_[r].cold;
     } else if (unsorted_) {
-      x = find_live(k.main, s, i);
-      if (x == nullptr) x = find_live(k.side, s, i);
+      for (Table* tb : {&kd.main, &kd.side}) {
+        const std::size_t at = find_live(*tb, s, i);
+        if (h == nullptr && at < tb->size()) {
+          h = &tb->hot[at];
+          k = &tb->cold[at];
+        }
+      }
     }
-    Entry fresh;
-    if (x != nullptr && (x->flags & kCleared) && t_s - x->end_s > hyst_s) {
+    Hot fresh_hot;
+    Cold fresh_cold;
+    bool opened = false;
+    if (h == nullptr) {
+      h = &fresh_hot;
+      k = &fresh_cold;
+      open_event(*h, *k, t_s, tick, c0, phase_by_slot);
+      ++onsets;
+      opened = true;
+    } else if ((h->state & kCleared) && t_s - k->end_s > hyst_s) {
       // Not reached with step 1 having aged every unseen entry; kept for the rule's sake.
-      tick_closed_.push_back(event_of(i, *x, kind));
-      *x = opened<Entry>(t_s, c0, phase_by_slot);
+      tick_closed_.push_back(event_of(i, *h, *k, kind));
+      open_event(*h, *k, t_s, tick, c0, phase_by_slot);
       ++onsets;
-    } else if (x == nullptr) {
-      fresh = opened<Entry>(t_s, c0, phase_by_slot);
-      ++onsets;
-      x = &fresh;
+      opened = true;
     }
-    for (; u < u1; ++u) sight(*x, conflicts[unmatched_[u]], los_kind, severe_h_m,
-                              counters_.severe_los);
+    for (; u < u1; ++u) {
+      if (opened) {
+        opened = false;  // the streak just begun counts this sighting
+      } else if (h->state & kCleared) {
+        h->state = streak_state(tick, h->state & kFlags & ~kCleared);
+      } else {
+        h->samples += 1;  // already seen in this update (step 1 ages every unseen entry)
+      }
+      take_minima(*h, conflicts[unmatched_[u]], los_kind, severe_h_m, counters_.severe_los);
+    }
     if (moved) {
-      fr.push(s, i, moved_[r].e);
+      fr.set(w++, s, i, moved_[r].hot, moved_[r].cold);
       ++r;
-    } else if (x == &fresh) {
-      fr.push(s, i, fresh);
+    } else if (h == &fresh_hot) {
+      fr.set(w++, s, i, fresh_hot, fresh_cold);
     }
   }
-  for (; r < moved_.size(); ++r) fr.push(moved_[r].sk, moved_[r].ik, moved_[r].e);
+  for (; r < moved_.size(); ++r)
+    fr.set(w++, moved_[r].sk, moved_[r].ik, moved_[r].hot, moved_[r].cold);
+  fr.resize(w);
 
   // This detection time's closed events of the kind, by id key.
   std::sort(tick_closed_.begin(), tick_closed_.end(), [](const PairEvent& x, const PairEvent& y) {
@@ -436,20 +507,21 @@ void EventTracker::resolve(Kind& k, PairEventKind kind, double t_s,
   });
   closed_.insert(closed_.end(), tick_closed_.begin(), tick_closed_.end());
 
-  if (!fr.sk.empty() || k.side.dead > 0) {
-    merge_live(k.spare, k.side, fr, kDead);
-    std::swap(k.side, k.spare);
+  if (fr.size() > 0 || kd.side.dead > 0) {
+    merge_live(kd.spare, kd.side, fr);
+    std::swap(kd.side, kd.spare);
   }
   // The main table is rewritten when the side table or the dead entries reach a quarter of it.
-  if (4 * (k.side.size() + k.main.dead) > k.main.size()) {
-    merge_live(k.spare, k.main, k.side, kDead);
-    std::swap(k.main, k.spare);
-    k.side.clear();
+  if (4 * (kd.side.size() + kd.main.dead) > kd.main.size()) {
+    merge_live(kd.spare, kd.main, kd.side);
+    std::swap(kd.main, kd.spare);
+    kd.side.clear();
   }
 }
 
 void EventTracker::update(double t_s, std::span<const Conflict> conflicts,
                           std::span<const std::uint8_t> phase_by_slot, WorkerPool* pool) {
+  tick_ = (tick_ + 1) & kTickMask;
   // Conflicts first, then LoS: each kind closes its expired events in id-key order.
   pass(kinds_[0], PairEventKind::kConflict, t_s, conflicts, {}, phase_by_slot, pool);
   resolve(kinds_[0], PairEventKind::kConflict, t_s, conflicts, phase_by_slot, pool);
@@ -471,10 +543,10 @@ void EventTracker::finish(double t_s) {
     tick_closed_.clear();
     for (const Table* tb : {&k.main, &k.side})
       for (std::size_t i = 0; i < tb->size(); ++i) {
-        const Entry& x = tb->e[i];
-        if (x.flags & kDead) continue;
-        PairEvent ev = event_of(tb->ik[i], x, static_cast<PairEventKind>(kind));
-        if (!(x.flags & kCleared)) {
+        const Hot& h = tb->hot[i];
+        if (h.state & kDead) continue;
+        PairEvent ev = event_of(tb->ik[i], h, tb->cold[i], static_cast<PairEventKind>(kind));
+        if (!(h.state & kCleared)) {
           ev.end_s = t_s;
           ev.open_at_end = true;
         }
@@ -495,8 +567,9 @@ std::vector<PairEvent> EventTracker::events() const {
   for (int kind = 0; kind < 2; ++kind)
     for (const Table* tb : {&kinds_[kind].main, &kinds_[kind].side})
       for (std::size_t i = 0; i < tb->size(); ++i)
-        if (!(tb->e[i].flags & kDead))
-          all.push_back(event_of(tb->ik[i], tb->e[i], static_cast<PairEventKind>(kind)));
+        if (!(tb->hot[i].state & kDead))
+          all.push_back(
+              event_of(tb->ik[i], tb->hot[i], tb->cold[i], static_cast<PairEventKind>(kind)));
   std::sort(all.begin(), all.end(), [](const PairEvent& x, const PairEvent& y) {
     return std::tie(x.start_s, x.kind, x.id_a, x.id_b) <
            std::tie(y.start_s, y.kind, y.id_a, y.id_b);

@@ -72,16 +72,22 @@ class EventTracker {
   std::size_t open_count() const { return kinds_[0].live() + kinds_[1].live(); }
 
  private:
-  // One live event, without its keys (48 bytes). An event not cleared was seen at the last
-  // update, so its end is that update's time (last_t_): end_s is written only when it clears.
-  struct Entry {
+  // One live event, without its keys, in the part every update reads (Hot, 32 bytes) and the
+  // part read or written only at its onset, clearance and close (Cold): an update that changes
+  // nothing in an event does not write it. A sighting streak (the consecutive updates it was
+  // seen at) is counted from its first update index, so a sighting writes nothing unless it
+  // lowers a minimum or starts a streak; an event not cleared was seen at the last update, so
+  // its end is that update's time.
+  struct Hot {
     double min_h_m = std::numeric_limits<double>::infinity();
     double min_v_m = std::numeric_limits<double>::infinity();
     double min_dcpa_m = std::numeric_limits<double>::infinity();
-    double start_s = 0, end_s = 0;
-    std::uint32_t samples = 0;
+    std::uint32_t samples = 0;  // sightings before the current streak, and repeats in one update
+    std::uint32_t state = 0;    // (streak's first update index mod 2^29) << 3 | flags
+  };
+  struct Cold {
+    double start_s = 0, end_s = 0;  // end_s: the clearance time (cleared events only)
     std::uint8_t phase_a = 0, phase_b = 0;
-    std::uint8_t flags = 0;  // kCleared, kSevere, kDead (see event_tracker.cpp)
   };
   // Live events of one kind in (slot key, id key) order, struct of arrays: the slot key is
   // (lower slot << 32) | higher slot where the pair's UAVs were last seen, the order of a
@@ -90,12 +96,14 @@ class EventTracker {
   // next compaction.
   struct Table {
     std::vector<std::uint64_t> sk, ik;  // slot key; id key (id_a << 32) | id_b, id_a < id_b
-    std::vector<Entry> e;
+    std::vector<Hot> hot;
+    std::vector<Cold> cold;
     std::size_t dead = 0;
     std::size_t size() const { return sk.size(); }
     std::size_t live() const { return sk.size() - dead; }
     void clear();
-    void push(std::uint64_t s, std::uint64_t i, const Entry& x);
+    void resize(std::size_t n);
+    void set(std::size_t at, std::uint64_t s, std::uint64_t i, const Hot& h, const Cold& c);
   };
   // One event kind: a large table updated in place and a small one (the pairs opened or moved
   // since the last compaction) rewritten each update; both are merged with the observations.
@@ -105,7 +113,8 @@ class EventTracker {
   };
   struct Moved {  // an entry whose UAVs changed slots: its new slot key and its entry
     std::uint64_t sk, ik;
-    Entry e;
+    Hot hot;
+    Cold cold;
   };
   // One share's findings in a pass, joined in share order.
   struct Share {
@@ -124,12 +133,13 @@ class EventTracker {
   void rekey(Kind& k, WorkerPool* pool);
   void resolve(Kind& k, PairEventKind kind, double t_s, std::span<const Conflict> conflicts,
                std::span<const std::uint8_t> phase_by_slot, WorkerPool* pool);
-  PairEvent event_of(std::uint64_t ik, const Entry& x, PairEventKind kind) const;
+  PairEvent event_of(std::uint64_t ik, const Hot& h, const Cold& c, PairEventKind kind) const;
 
   SeparationSpec sep_;
   EventCounters counters_;
   Kind kinds_[2];  // conflict events, LoS events
   double last_t_ = 0;
+  std::uint32_t tick_ = 0;  // index of the current (or last) update, mod 2^29
   std::vector<Share> shares_;                  // pass scratch, one per share
   std::vector<std::uint64_t> bound_;           // pass scratch: the shares' first slot keys
   std::vector<std::size_t> range_;             // pass scratch: the shares' index ranges
