@@ -35,6 +35,9 @@ constexpr std::uint32_t kNoSlot = 0xffffffffu;
 // Items per share of the parallel passes (below it the hand-over costs more).
 constexpr std::size_t kMinShare = 8192;
 
+// Observations (and main entries) ahead of the pass whose memory is prefetched.
+constexpr std::size_t kAhead = 8;
+
 std::uint64_t slot_key(const Conflict& c) {
   return (std::uint64_t{std::min(c.slot_a, c.slot_b)} << 32) | std::max(c.slot_a, c.slot_b);
 }
@@ -55,19 +58,11 @@ void EventTracker::Table::clear() {
   dead = 0;
 }
 
-void EventTracker::Table::resize(std::size_t n) {
-  sk.resize(n);
-  ik.resize(n);
-  hot.resize(n);
-  cold.resize(n);
-}
-
-void EventTracker::Table::set(std::size_t at, std::uint64_t s, std::uint64_t i, const Hot& h,
-                              const Cold& c) {
-  sk[at] = s;
-  ik[at] = i;
-  hot[at] = h;
-  cold[at] = c;
+void EventTracker::Table::reserve(std::size_t n) {
+  sk.reserve(n);
+  ik.reserve(n);
+  hot.reserve(n);
+  cold.reserve(n);
 }
 
 namespace {
@@ -76,18 +71,21 @@ namespace {
 template <class Table>
 void merge_live(Table& out, const Table& a, const Table& b) {
   out.clear();
-  out.resize(a.live() + b.live());
-  std::size_t i = 0, j = 0, w = 0;
+  // A quarter more when it must grow, so that buffers are rarely replaced: fresh memory costs a
+  // page fault per 4 KiB on first write (measured: 40 ms for a 180k-entry table here).
+  const std::size_t n = a.live() + b.live();
+  if (out.sk.capacity() < n) out.reserve(n + n / 4);
+  std::size_t i = 0, j = 0;
   while (i < a.size() || j < b.size()) {
     if (i < a.size() && (a.hot[i].state & kDead)) {
       ++i;
     } else if (j < b.size() && (b.hot[j].state & kDead)) {
       ++j;
     } else if (j >= b.size() || (i < a.size() && key_less(a.sk[i], a.ik[i], b.sk[j], b.ik[j]))) {
-      out.set(w++, a.sk[i], a.ik[i], a.hot[i], a.cold[i]);
+      out.push(a.sk[i], a.ik[i], a.hot[i], a.cold[i]);
       ++i;
     } else {
-      out.set(w++, b.sk[j], b.ik[j], b.hot[j], b.cold[j]);
+      out.push(b.sk[j], b.ik[j], b.hot[j], b.cold[j]);
       ++j;
     }
   }
@@ -185,65 +183,70 @@ std::size_t split_at(std::size_t lo, std::size_t hi, std::uint64_t key, const Ke
 
 }  // namespace
 
-// Step 1 for one kind: each share takes a slot-key range, its entries of both tables and the
-// observations (the conflict pass: every conflict; the LoS pass: obs) of that range; an
-// observation out of order or out of its share's range is set aside as unsorted (step 3 looks
-// its entry up). Outputs joined in share order.
-void EventTracker::pass(Kind& k, PairEventKind kind, double t_s,
-                        std::span<const Conflict> conflicts, std::span<const std::uint32_t> obs,
+// Step 1, both kinds in one pass over the conflicts (the LoS ones are a subset, in the same
+// order): each share takes a slot-key range, its entries of the four tables and the observations
+// of that range; an observation out of order or out of its share's range is set aside as
+// unsorted (step 3 looks its entry up). Outputs joined in share order.
+void EventTracker::pass(double t_s, std::span<const Conflict> conflicts,
                         std::span<const std::uint8_t> phase_by_slot, WorkerPool* pool) {
-  const bool all = kind == PairEventKind::kConflict;
-  const bool los_kind = !all;
   const double hyst_s = sep_.hysteresis_s;
   const double severe_h_m = 0.5 * sep_.rpz_m;
-  const std::size_t m = all ? conflicts.size() : obs.size();
-  const auto at = [&](std::size_t j) {
-    return all ? static_cast<std::uint32_t>(j) : obs[j];
-  };
-  const std::size_t n = k.main.size();
+  const std::size_t m = conflicts.size();
+  const std::size_t n = kinds_[0].main.size();
   const std::size_t parts = pool != nullptr ? static_cast<std::size_t>(pool->size()) : 1;
   const std::size_t p = parts > 1 && std::max(m, n) >= kMinShare * parts ? parts : 1;
   if (shares_.size() < p) shares_.resize(p);
-  // Share kk: slot keys [bound_[kk], bound_[kk + 1]) (the last one unbounded), main entries
-  // range_[3 kk] .., side entries range_[3 kk + 1] .., observations range_[3 kk + 2] .. (each up
-  // to the next share's start). The bounds split the larger of the table and the observations.
+  // Share kk: slot keys [bound_[kk], bound_[kk + 1]) (the last one unbounded); its start in the
+  // four tables (conflict main, side, LoS main, side) and the observations: range_[5 kk ..]
+  // (each up to the next share's start). The bounds split the larger of the conflict table and
+  // the observations evenly.
+  constexpr std::size_t kR = 5;
+  Table* tables[4] = {&kinds_[0].main, &kinds_[0].side, &kinds_[1].main, &kinds_[1].side};
   bound_.assign(p + 1, 0);
-  range_.assign(3 * (p + 1), 0);
-  range_[3 * p] = n;
-  range_[3 * p + 1] = k.side.size();
-  range_[3 * p + 2] = m;
+  range_.assign(kR * (p + 1), 0);
+  for (std::size_t t = 0; t < 4; ++t) range_[kR * p + t] = tables[t]->size();
+  range_[kR * p + 4] = m;
   for (std::size_t kk = 1; kk < p; ++kk) {
-    const std::uint64_t key =
-        m >= n ? slot_key(conflicts[at(m * kk / p)]) : k.main.sk[n * kk / p];
+    const std::uint64_t key = m >= n ? slot_key(conflicts[m * kk / p]) : kinds_[0].main.sk[n * kk / p];
     bound_[kk] = std::max(bound_[kk - 1], key);
-    range_[3 * kk] = split_at(0, n, bound_[kk], [&](std::size_t i) { return k.main.sk[i]; });
-    range_[3 * kk + 1] =
-        split_at(0, k.side.size(), bound_[kk], [&](std::size_t i) { return k.side.sk[i]; });
-    range_[3 * kk + 2] =
-        std::max(range_[3 * kk - 1], split_at(0, m, bound_[kk], [&](std::size_t j) {
-                   return slot_key(conflicts[at(j)]);
-                 }));
+    for (std::size_t t = 0; t < 4; ++t)
+      range_[kR * kk + t] = split_at(0, tables[t]->size(), bound_[kk],
+                                     [&](std::size_t i) { return tables[t]->sk[i]; });
+    range_[kR * kk + 4] = std::max(range_[kR * kk - 1], split_at(0, m, bound_[kk], [&](std::size_t j) {
+                                     return slot_key(conflicts[j]);
+                                   }));
   }
+  const std::uint32_t tick = tick_;
   const auto share = [&](int kk_) {
     const auto kk = static_cast<std::size_t>(kk_);
     Share& sh = shares_[kk];
-    sh.unmatched.clear();
-    sh.los.clear();
-    sh.closed.clear();
-    sh.onsets = sh.severe = 0;
-    sh.dead_main = sh.dead_side = 0;
-    sh.unsorted = false;
+    for (Found& f : sh.kind) {
+      f.unmatched.clear();
+      f.closed.clear();
+      f.onsets = f.severe = 0;
+      f.dead_main = f.dead_side = 0;
+      f.unsorted = false;
+    }
     const std::uint64_t lo = bound_[kk], hi = bound_[kk + 1];
     const bool last = kk + 1 == p;
-    Table& mt = k.main;
-    Table& st = k.side;
-    std::size_t mi = range_[3 * kk], me = range_[3 * kk + 3];
-    std::size_t si = range_[3 * kk + 1], se = range_[3 * kk + 4];
-    const std::size_t ob = range_[3 * kk + 2], oe = range_[3 * kk + 5];
-    const std::uint32_t tick = tick_;
+    // One kind's cursors in its two tables, and the last observation taken in order.
+    struct Cursor {
+      Table* mt;
+      Table* st;
+      std::size_t mi, me, si, se;
+      std::uint64_t psk = 0, pik = 0;
+      bool have_prev = false;
+      Hot* target = nullptr;  // the last observation's entry (null: set aside)
+    };
+    Cursor cur[2];
+    for (std::size_t q = 0; q < 2; ++q)
+      cur[q] = {tables[2 * q], tables[2 * q + 1], range_[kR * kk + 2 * q],
+                range_[kR * (kk + 1) + 2 * q], range_[kR * kk + 2 * q + 1],
+                range_[kR * (kk + 1) + 2 * q + 1]};
     // Not seen at this detection time: clear from now on (its streak joins its samples), or
     // closed once the hysteresis ran out.
-    const auto age = [&](Table& tb, std::size_t i, std::size_t& dead) {
+    const auto age = [&](Table& tb, std::size_t i, std::size_t& dead, Found& f,
+                         PairEventKind kind) {
       Hot& h = tb.hot[i];
       if (h.state & kDead) return;
       if (!(h.state & kCleared)) {
@@ -251,112 +254,136 @@ void EventTracker::pass(Kind& k, PairEventKind kind, double t_s,
         h.state = (h.state & kFlags) | kCleared;
         tb.cold[i].end_s = t_s;
       } else if (t_s - tb.cold[i].end_s > hyst_s) {
-        sh.closed.push_back(event_of(tb.ik[i], h, tb.cold[i], kind));
+        f.closed.push_back(event_of(tb.ik[i], h, tb.cold[i], kind));
         h.state |= kDead;
         ++dead;
       }
     };
-    std::uint64_t psk = 0, pik = 0;  // keys of the last observation taken in order
-    bool have_prev = false;
-    Hot* target = nullptr;  // its entry (null: set aside)
-    for (std::size_t j = ob; j < oe; ++j) {
-      const std::uint32_t ci = at(j);
-      const Conflict& c = conflicts[ci];
-      if (all && c.geo.los) sh.los.push_back(ci);
-      const std::uint64_t s = slot_key(c), i = id_key(c);
-      if (have_prev && s == psk && i == pik) {  // the same pair again in this update
-        if (target != nullptr) {
-          target->samples += 1;
-          take_minima(*target, c, los_kind, severe_h_m, sh.severe);
+    // One observation for one kind.
+    const auto take = [&](std::size_t q, const Conflict& c, std::uint32_t ci, std::uint64_t s,
+                          std::uint64_t i, bool out_of_order) {
+      Cursor& cu = cur[q];
+      Found& f = sh.kind[q];
+      const bool los_kind = q == 1;
+      const auto kind = los_kind ? PairEventKind::kLoS : PairEventKind::kConflict;
+      if (cu.have_prev && s == cu.psk && i == cu.pik) {  // the same pair again in this update
+        if (cu.target != nullptr) {
+          cu.target->samples += 1;
+          take_minima(*cu.target, c, los_kind, severe_h_m, f.severe);
         } else {
-          sh.unmatched.push_back(ci);
+          f.unmatched.push_back(ci);
         }
-        continue;
+        return;
       }
-      if ((have_prev && key_less(s, i, psk, pik)) || s < lo || (!last && s >= hi)) {
-        sh.unsorted = true;
-        sh.unmatched.push_back(ci);
-        continue;
+      if (out_of_order) {
+        f.unsorted = true;
+        f.unmatched.push_back(ci);
+        return;
       }
-      have_prev = true;
-      psk = s;
-      pik = i;
-      while (mi < me && key_less(mt.sk[mi], mt.ik[mi], s, i)) age(mt, mi++, sh.dead_main);
-      while (si < se && key_less(st.sk[si], st.ik[si], s, i)) age(st, si++, sh.dead_side);
-      target = nullptr;
+      cu.have_prev = true;
+      cu.psk = s;
+      cu.pik = i;
+      Table& mt = *cu.mt;
+      Table& st = *cu.st;
+      if (cu.mi + kAhead < cu.me) __builtin_prefetch(&mt.hot[cu.mi + kAhead]);
+      // Mostly the next main entry is the pair, live (then no side entry is: the side ones
+      // below it are aged by a later observation or at the end).
+      if (!(cu.mi < cu.me && mt.sk[cu.mi] == s && mt.ik[cu.mi] == i &&
+            !(mt.hot[cu.mi].state & kDead))) {
+        while (cu.mi < cu.me && key_less(mt.sk[cu.mi], mt.ik[cu.mi], s, i))
+          age(mt, cu.mi++, f.dead_main, f, kind);
+        while (cu.si < cu.se && key_less(st.sk[cu.si], st.ik[cu.si], s, i))
+          age(st, cu.si++, f.dead_side, f, kind);
+      }
+      cu.target = nullptr;
       Table* tb = nullptr;
       std::size_t at_i = 0;
-      if (mi < me && mt.sk[mi] == s && mt.ik[mi] == i) {
-        if (!(mt.hot[mi].state & kDead)) {
+      if (cu.mi < cu.me && mt.sk[cu.mi] == s && mt.ik[cu.mi] == i) {
+        if (!(mt.hot[cu.mi].state & kDead)) {
           tb = &mt;
-          at_i = mi;
+          at_i = cu.mi;
         }
-        ++mi;
+        ++cu.mi;
       }
-      if (tb == nullptr && si < se && st.sk[si] == s && st.ik[si] == i) {
-        if (!(st.hot[si].state & kDead)) {
+      if (tb == nullptr && cu.si < cu.se && st.sk[cu.si] == s && st.ik[cu.si] == i) {
+        if (!(st.hot[cu.si].state & kDead)) {
           tb = &st;
-          at_i = si;
+          at_i = cu.si;
         }
-        ++si;
+        ++cu.si;
       }
       if (tb == nullptr) {
-        sh.unmatched.push_back(ci);
-        continue;
+        f.unmatched.push_back(ci);
+        return;
       }
       Hot& h = tb->hot[at_i];
-      target = &h;
+      cu.target = &h;
       if (h.state & kCleared) {
         Cold& k = tb->cold[at_i];
         if (t_s - k.end_s > hyst_s) {
           // Expired: the hysteresis ran out while clear; this onset opens a new event in its
           // place.
-          sh.closed.push_back(event_of(i, h, k, kind));
+          f.closed.push_back(event_of(i, h, k, kind));
           open_event(h, k, t_s, tick, c, phase_by_slot);
-          ++sh.onsets;
+          ++f.onsets;
         } else {
           h.state = streak_state(tick, h.state & kFlags & ~kCleared);  // a re-onset continues
         }
       }
-      take_minima(h, c, los_kind, severe_h_m, sh.severe);
+      take_minima(h, c, los_kind, severe_h_m, f.severe);
+    };
+    const std::size_t ob = range_[kR * kk + 4], oe = range_[kR * (kk + 1) + 4];
+    for (std::size_t j = ob; j < oe; ++j) {
+      const Conflict& c = conflicts[j];
+      const std::uint64_t s = slot_key(c), i = id_key(c);
+      const auto ci = static_cast<std::uint32_t>(j);
+      const bool out_of_order = (cur[0].have_prev && key_less(s, i, cur[0].psk, cur[0].pik)) ||
+                                s < lo || (!last && s >= hi);
+      take(0, c, ci, s, i, out_of_order);
+      if (c.geo.los) take(1, c, ci, s, i, out_of_order);
     }
-    while (mi < me) age(mt, mi++, sh.dead_main);
-    while (si < se) age(st, si++, sh.dead_side);
+    for (std::size_t q = 0; q < 2; ++q) {
+      Cursor& cu = cur[q];
+      const auto kind = q == 1 ? PairEventKind::kLoS : PairEventKind::kConflict;
+      while (cu.mi < cu.me) age(*cu.mt, cu.mi++, sh.kind[q].dead_main, sh.kind[q], kind);
+      while (cu.si < cu.se) age(*cu.st, cu.si++, sh.kind[q].dead_side, sh.kind[q], kind);
+    }
   };
   if (p > 1)
     pool->run(share);
   else
     share(0);
 
-  unmatched_.clear();
-  tick_closed_.clear();
-  if (all) los_obs_.clear();
-  bool unsorted = false;
-  for (std::size_t kk = 0; kk < p; ++kk) {
-    const Share& sh = shares_[kk];
-    unmatched_.insert(unmatched_.end(), sh.unmatched.begin(), sh.unmatched.end());
-    tick_closed_.insert(tick_closed_.end(), sh.closed.begin(), sh.closed.end());
-    if (all) los_obs_.insert(los_obs_.end(), sh.los.begin(), sh.los.end());
-    (all ? counters_.conflicts : counters_.los) += sh.onsets;
-    counters_.severe_los += sh.severe;
-    k.main.dead += sh.dead_main;
-    k.side.dead += sh.dead_side;
-    unsorted = unsorted || sh.unsorted;
+  for (std::size_t q = 0; q < 2; ++q) {
+    unmatched_[q].clear();
+    tick_closed_[q].clear();
+    bool unsorted = false;
+    for (std::size_t kk = 0; kk < p; ++kk) {
+      const Found& f = shares_[kk].kind[q];
+      unmatched_[q].insert(unmatched_[q].end(), f.unmatched.begin(), f.unmatched.end());
+      tick_closed_[q].insert(tick_closed_[q].end(), f.closed.begin(), f.closed.end());
+      (q == 0 ? counters_.conflicts : counters_.los) += f.onsets;
+      counters_.severe_los += f.severe;
+      kinds_[q].main.dead += f.dead_main;
+      kinds_[q].side.dead += f.dead_side;
+      unsorted = unsorted || f.unsorted;
+    }
+    // Set aside in order, unless some were out of order: then by keys, then input order.
+    if (unsorted)
+      std::sort(unmatched_[q].begin(), unmatched_[q].end(),
+                [&](std::uint32_t x, std::uint32_t y) {
+                  const std::uint64_t sx = slot_key(conflicts[x]), sy = slot_key(conflicts[y]);
+                  const std::uint64_t ix = id_key(conflicts[x]), iy = id_key(conflicts[y]);
+                  return std::tie(sx, ix, x) < std::tie(sy, iy, y);
+                });
+    unsorted_[q] = unsorted;
   }
-  // Set aside in order, unless some were out of order: then by keys, then input order.
-  if (unsorted)
-    std::sort(unmatched_.begin(), unmatched_.end(), [&](std::uint32_t x, std::uint32_t y) {
-      const std::uint64_t sx = slot_key(conflicts[x]), sy = slot_key(conflicts[y]);
-      const std::uint64_t ix = id_key(conflicts[x]), iy = id_key(conflicts[y]);
-      return std::tie(sx, ix, x) < std::tie(sy, iy, y);
-    });
-  unsorted_ = unsorted;
 }
 
 // Step 2a: the UAVs of the set-aside observations that are not at their last slot moved (an id
 // seen for the first time has no entries yet and only takes its slot).
 void EventTracker::note_moves(std::span<const Conflict> conflicts) {
-  for (const std::uint32_t ci : unmatched_) {
+  for (const std::uint32_t ci : unmatched_[0]) {
     const Conflict& c = conflicts[ci];
     for (const auto& [id, slot] : {std::pair{c.id_a, c.slot_a}, std::pair{c.id_b, c.slot_b}}) {
       if (id >= last_slot_.size()) {
@@ -418,36 +445,39 @@ void EventTracker::rekey(Kind& k, WorkerPool* pool) {
 // Step 3 for one kind: each group of set-aside observations of one pair (in key order) goes to
 // its moved entry, or (when some were out of order) to its entry in the tables, or opens a new
 // event; the new and moved entries join the side table, which joins the main one when large.
-void EventTracker::resolve(Kind& kd, PairEventKind kind, double t_s,
+void EventTracker::resolve(std::size_t q, double t_s,
                            std::span<const Conflict> conflicts,
                            std::span<const std::uint8_t> phase_by_slot, WorkerPool* pool) {
-  const bool los_kind = kind == PairEventKind::kLoS;
+  Kind& kd = kinds_[q];
+  const bool los_kind = q == 1;
+  const auto kind = los_kind ? PairEventKind::kLoS : PairEventKind::kConflict;
+  std::vector<std::uint32_t>& unmatched = unmatched_[q];
+  std::vector<PairEvent>& tick_closed = tick_closed_[q];
   const double hyst_s = sep_.hysteresis_s;
   const double severe_h_m = 0.5 * sep_.rpz_m;
   std::uint64_t& onsets = los_kind ? counters_.los : counters_.conflicts;
   if (!los_kind) note_moves(conflicts);
   rekey(kd, pool);
-  // The new and moved entries, in key order, counted first (the pushes are index writes).
+  // The new and moved entries, in key order (counted first, for one reservation).
   Table& fr = fresh_;
   std::size_t groups = 0;
-  for (std::size_t u = 0; u < unmatched_.size(); ++u)
+  for (std::size_t u = 0; u < unmatched.size(); ++u)
     groups += u == 0 ||
-              slot_key(conflicts[unmatched_[u]]) != slot_key(conflicts[unmatched_[u - 1]]) ||
-              id_key(conflicts[unmatched_[u]]) != id_key(conflicts[unmatched_[u - 1]]);
+              slot_key(conflicts[unmatched[u]]) != slot_key(conflicts[unmatched[u - 1]]) ||
+              id_key(conflicts[unmatched[u]]) != id_key(conflicts[unmatched[u - 1]]);
   fr.clear();
-  fr.resize(groups + moved_.size());
-  std::size_t w = 0;
+  fr.reserve(groups + moved_.size());
   std::size_t r = 0;  // moved_ cursor
   const std::uint32_t tick = tick_;
-  for (std::size_t u = 0; u < unmatched_.size();) {
-    const Conflict& c0 = conflicts[unmatched_[u]];
+  for (std::size_t u = 0; u < unmatched.size();) {
+    const Conflict& c0 = conflicts[unmatched[u]];
     const std::uint64_t s = slot_key(c0), i = id_key(c0);
     std::size_t u1 = u + 1;
-    while (u1 < unmatched_.size() && slot_key(conflicts[unmatched_[u1]]) == s &&
-           id_key(conflicts[unmatched_[u1]]) == i)
+    while (u1 < unmatched.size() && slot_key(conflicts[unmatched[u1]]) == s &&
+           id_key(conflicts[unmatched[u1]]) == i)
       ++u1;
     for (; r < moved_.size() && key_less(moved_[r].sk, moved_[r].ik, s, i); ++r)
-      fr.set(w++, moved_[r].sk, moved_[r].ik, moved_[r].hot, moved_[r].cold);
+      fr.push(moved_[r].sk, moved_[r].ik, moved_[r].hot, moved_[r].cold);
     // The pair's entry: moved here, or (observations out of order) in place in a table, or new.
     Hot* h = nullptr;
     Cold* k = nullptr;
@@ -455,7 +485,7 @@ void EventTracker::resolve(Kind& kd, PairEventKind kind, double t_s,
     if (moved) {
       h = &moved_[r].hot;
       k = &moved_[r].cold;
-    } else if (unsorted_) {
+    } else if (unsorted_[q]) {
       for (Table* tb : {&kd.main, &kd.side}) {
         const std::size_t at = find_live(*tb, s, i);
         if (h == nullptr && at < tb->size()) {
@@ -475,7 +505,7 @@ void EventTracker::resolve(Kind& kd, PairEventKind kind, double t_s,
       opened = true;
     } else if ((h->state & kCleared) && t_s - k->end_s > hyst_s) {
       // Not reached with step 1 having aged every unseen entry; kept for the rule's sake.
-      tick_closed_.push_back(event_of(i, *h, *k, kind));
+      tick_closed.push_back(event_of(i, *h, *k, kind));
       open_event(*h, *k, t_s, tick, c0, phase_by_slot);
       ++onsets;
       opened = true;
@@ -488,33 +518,39 @@ void EventTracker::resolve(Kind& kd, PairEventKind kind, double t_s,
       } else {
         h->samples += 1;  // already seen in this update (step 1 ages every unseen entry)
       }
-      take_minima(*h, conflicts[unmatched_[u]], los_kind, severe_h_m, counters_.severe_los);
+      take_minima(*h, conflicts[unmatched[u]], los_kind, severe_h_m, counters_.severe_los);
     }
     if (moved) {
-      fr.set(w++, s, i, moved_[r].hot, moved_[r].cold);
+      fr.push(s, i, moved_[r].hot, moved_[r].cold);
       ++r;
     } else if (h == &fresh_hot) {
-      fr.set(w++, s, i, fresh_hot, fresh_cold);
+      fr.push(s, i, fresh_hot, fresh_cold);
     }
   }
   for (; r < moved_.size(); ++r)
-    fr.set(w++, moved_[r].sk, moved_[r].ik, moved_[r].hot, moved_[r].cold);
-  fr.resize(w);
+    fr.push(moved_[r].sk, moved_[r].ik, moved_[r].hot, moved_[r].cold);
 
   // This detection time's closed events of the kind, by id key.
-  std::sort(tick_closed_.begin(), tick_closed_.end(), [](const PairEvent& x, const PairEvent& y) {
+  std::sort(tick_closed.begin(), tick_closed.end(), [](const PairEvent& x, const PairEvent& y) {
     return std::tie(x.id_a, x.id_b) < std::tie(y.id_a, y.id_b);
   });
-  closed_.insert(closed_.end(), tick_closed_.begin(), tick_closed_.end());
+  closed_.insert(closed_.end(), tick_closed.begin(), tick_closed.end());
 
-  if (fr.size() > 0 || kd.side.dead > 0) {
-    merge_live(kd.spare, kd.side, fr);
-    std::swap(kd.side, kd.spare);
+  if (kd.main.live() == 0 && kd.side.live() == 0) {  // e.g. the first detection time
+    std::swap(kd.main, fr);
+    kd.side.clear();
+    return;
   }
-  // The main table is rewritten when the side table or the dead entries reach a quarter of it.
-  if (4 * (kd.side.size() + kd.main.dead) > kd.main.size()) {
-    merge_live(kd.spare, kd.main, kd.side);
-    std::swap(kd.main, kd.spare);
+  if (fr.size() > 0 || kd.side.dead > 0) {
+    merge_live(kd.side_spare, kd.side, fr);
+    std::swap(kd.side, kd.side_spare);
+  }
+  // The main table is rewritten when the side table reaches an eighth of it (the side table is
+  // rewritten at every update, the main one only here) or its dead entries a quarter. Each
+  // table has its own spare, so that the large buffers stay with the main one.
+  if (8 * kd.side.size() > kd.main.size() || 4 * kd.main.dead > kd.main.size()) {
+    merge_live(kd.main_spare, kd.main, kd.side);
+    std::swap(kd.main, kd.main_spare);
     kd.side.clear();
   }
 }
@@ -523,10 +559,9 @@ void EventTracker::update(double t_s, std::span<const Conflict> conflicts,
                           std::span<const std::uint8_t> phase_by_slot, WorkerPool* pool) {
   tick_ = (tick_ + 1) & kTickMask;
   // Conflicts first, then LoS: each kind closes its expired events in id-key order.
-  pass(kinds_[0], PairEventKind::kConflict, t_s, conflicts, {}, phase_by_slot, pool);
-  resolve(kinds_[0], PairEventKind::kConflict, t_s, conflicts, phase_by_slot, pool);
-  pass(kinds_[1], PairEventKind::kLoS, t_s, conflicts, los_obs_, phase_by_slot, pool);
-  resolve(kinds_[1], PairEventKind::kLoS, t_s, conflicts, phase_by_slot, pool);
+  pass(t_s, conflicts, phase_by_slot, pool);
+  resolve(0, t_s, conflicts, phase_by_slot, pool);
+  resolve(1, t_s, conflicts, phase_by_slot, pool);
   for (const std::uint32_t id : moved_ids_) moved_id_[id] = 0;
   moved_ids_.clear();
   last_t_ = t_s;
@@ -540,7 +575,8 @@ void EventTracker::record_collision(double t_s, std::uint32_t id_a, std::uint32_
 void EventTracker::finish(double t_s) {
   for (int kind = 0; kind < 2; ++kind) {
     Kind& k = kinds_[kind];
-    tick_closed_.clear();
+    std::vector<PairEvent>& tick_closed = tick_closed_[0];
+    tick_closed.clear();
     for (const Table* tb : {&k.main, &k.side})
       for (std::size_t i = 0; i < tb->size(); ++i) {
         const Hot& h = tb->hot[i];
@@ -550,13 +586,13 @@ void EventTracker::finish(double t_s) {
           ev.end_s = t_s;
           ev.open_at_end = true;
         }
-        tick_closed_.push_back(ev);
+        tick_closed.push_back(ev);
       }
-    std::sort(tick_closed_.begin(), tick_closed_.end(),
+    std::sort(tick_closed.begin(), tick_closed.end(),
               [](const PairEvent& x, const PairEvent& y) {
                 return std::tie(x.id_a, x.id_b) < std::tie(y.id_a, y.id_b);
               });
-    closed_.insert(closed_.end(), tick_closed_.begin(), tick_closed_.end());
+    closed_.insert(closed_.end(), tick_closed.begin(), tick_closed.end());
     k.main.clear();
     k.side.clear();
   }

@@ -102,13 +102,18 @@ class EventTracker {
     std::size_t size() const { return sk.size(); }
     std::size_t live() const { return sk.size() - dead; }
     void clear();
-    void resize(std::size_t n);
-    void set(std::size_t at, std::uint64_t s, std::uint64_t i, const Hot& h, const Cold& c);
+    void reserve(std::size_t n);
+    void push(std::uint64_t s, std::uint64_t i, const Hot& h, const Cold& c) {
+      sk.push_back(s);
+      ik.push_back(i);
+      hot.push_back(h);
+      cold.push_back(c);
+    }
   };
   // One event kind: a large table updated in place and a small one (the pairs opened or moved
   // since the last compaction) rewritten each update; both are merged with the observations.
   struct Kind {
-    Table main, side, spare;
+    Table main, side, main_spare, side_spare;
     std::size_t live() const { return main.live() + side.live(); }
   };
   struct Moved {  // an entry whose UAVs changed slots: its new slot key and its entry
@@ -116,22 +121,24 @@ class EventTracker {
     Hot hot;
     Cold cold;
   };
-  // One share's findings in a pass, joined in share order.
-  struct Share {
+  // One share's findings for one kind in a pass, joined in share order.
+  struct Found {
     std::vector<std::uint32_t> unmatched;  // observations (conflict indices) with no entry
-    std::vector<std::uint32_t> los;        // the LoS observations (conflict pass only)
     std::vector<PairEvent> closed;
-    std::vector<Moved> moved;
     std::uint64_t onsets = 0, severe = 0;
     std::size_t dead_main = 0, dead_side = 0;
     bool unsorted = false;
   };
-  void pass(Kind& k, PairEventKind kind, double t_s, std::span<const Conflict> conflicts,
-            std::span<const std::uint32_t> obs, std::span<const std::uint8_t> phase_by_slot,
-            WorkerPool* pool);
+  struct Share {
+    Found kind[2];
+    std::vector<Moved> moved;  // rekey()'s
+    std::size_t dead_main = 0, dead_side = 0;
+  };
+  void pass(double t_s, std::span<const Conflict> conflicts,
+            std::span<const std::uint8_t> phase_by_slot, WorkerPool* pool);
   void note_moves(std::span<const Conflict> conflicts);
   void rekey(Kind& k, WorkerPool* pool);
-  void resolve(Kind& k, PairEventKind kind, double t_s, std::span<const Conflict> conflicts,
+  void resolve(std::size_t kind, double t_s, std::span<const Conflict> conflicts,
                std::span<const std::uint8_t> phase_by_slot, WorkerPool* pool);
   PairEvent event_of(std::uint64_t ik, const Hot& h, const Cold& c, PairEventKind kind) const;
 
@@ -144,10 +151,9 @@ class EventTracker {
   std::vector<std::uint64_t> bound_;           // pass scratch: the shares' first slot keys
   std::vector<std::size_t> range_;             // pass scratch: the shares' index ranges
   Table fresh_;                                // this pass's new and moved entries (scratch)
-  bool unsorted_ = false;                      // this pass set observations aside out of order
-  std::vector<std::uint32_t> unmatched_;       // this pass's unmatched observations (scratch)
-  std::vector<std::uint32_t> los_obs_;         // this update's LoS observations (scratch)
-  std::vector<PairEvent> tick_closed_;         // this pass's closed events (scratch)
+  bool unsorted_[2] = {false, false};          // per kind: some were set aside out of order
+  std::vector<std::uint32_t> unmatched_[2];    // per kind: the pass's set-aside observations
+  std::vector<PairEvent> tick_closed_[2];      // per kind: the pass's closed events (scratch)
   std::vector<Moved> moved_;                   // this pass's moved entries (scratch)
   std::vector<std::uint32_t> last_slot_;       // (ids) slot where each id was last seen
   std::vector<std::uint8_t> moved_id_;         // (ids) 1: the id changed slots at this update
