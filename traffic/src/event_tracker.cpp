@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <tuple>
+#include <type_traits>
 
 // How an update works. The tables are kept in the detector's output order, by the slots where
 // each pair's UAVs were last seen (slot key), then by id key; from one detection time to the
@@ -91,6 +92,47 @@ void merge_live(Table& out, const Table& a, const Table& b) {
   }
 }
 
+// The main table's compaction, in place (no second buffer, so no fresh pages to fault in): its
+// dead entries dropped (forward), then the side table's live entries merged in from the back.
+template <class Table>
+void absorb(Table& main, const Table& side) {
+  std::size_t w = 0;
+  for (std::size_t i = 0; i < main.size(); ++i) {
+    if (main.hot[i].state & kDead) continue;
+    if (w != i) {
+      main.sk[w] = main.sk[i];
+      main.ik[w] = main.ik[i];
+      main.hot[w] = main.hot[i];
+      main.cold[w] = main.cold[i];
+    }
+    ++w;
+  }
+  const std::size_t n = w + side.live();
+  if (main.sk.capacity() < n) main.reserve(n + n / 4);  // a quarter more: rarely replaced
+  main.sk.resize(n);
+  main.ik.resize(n);
+  main.hot.resize(n);
+  main.cold.resize(n);
+  main.dead = 0;
+  std::size_t i = w, out = n;
+  for (std::size_t j = side.size(); j-- > 0;) {
+    if (side.hot[j].state & kDead) continue;
+    while (i > 0 && key_less(side.sk[j], side.ik[j], main.sk[i - 1], main.ik[i - 1])) {
+      --i;
+      --out;
+      main.sk[out] = main.sk[i];
+      main.ik[out] = main.ik[i];
+      main.hot[out] = main.hot[i];
+      main.cold[out] = main.cold[i];
+    }
+    --out;
+    main.sk[out] = side.sk[j];
+    main.ik[out] = side.ik[j];
+    main.hot[out] = side.hot[j];
+    main.cold[out] = side.cold[j];
+  }
+}
+
 std::uint32_t since(std::uint32_t state) { return state >> 3; }
 std::uint32_t streak_state(std::uint32_t tick, std::uint32_t flags) {
   return (tick & kTickMask) << 3 | flags;
@@ -136,19 +178,18 @@ void open_event(Hot& h, Cold& k, double t_s, std::uint32_t tick, const Conflict&
   k.phase_b = swap ? pa : pb;
 }
 
-// The minima of one sighting (written only when lowered).
+// The minima of one sighting. Branch-free (minsd): whether a sighting lowers a minimum is a coin
+// toss for converging pairs, and the mispredicted branches cost more than the stores.
 template <class Hot>
-void take_minima(Hot& h, const Conflict& c, bool los_kind, double severe_h_m,
-                 std::uint64_t& severe) {
-  if (c.geo.dist_h_m < h.min_h_m) {
-    h.min_h_m = c.geo.dist_h_m;
-    if (los_kind && !(h.state & kSevere) && h.min_h_m < severe_h_m) {
-      h.state |= kSevere;
-      ++severe;
-    }
+[[gnu::always_inline]] inline void take_minima(Hot& h, const Conflict& c, bool los_kind,
+                                               double severe_h_m, std::uint64_t& severe) {
+  h.min_h_m = std::min(h.min_h_m, c.geo.dist_h_m);
+  h.min_v_m = std::min(h.min_v_m, c.geo.dist_v_m);
+  h.min_dcpa_m = std::min(h.min_dcpa_m, c.geo.dcpa_m);
+  if (los_kind && !(h.state & kSevere) && h.min_h_m < severe_h_m) {
+    h.state |= kSevere;
+    ++severe;
   }
-  if (c.geo.dist_v_m < h.min_v_m) h.min_v_m = c.geo.dist_v_m;
-  if (c.geo.dcpa_m < h.min_dcpa_m) h.min_dcpa_m = c.geo.dcpa_m;
 }
 
 // The live entry with keys (s, i) in a table in key order, or its size.
@@ -260,8 +301,9 @@ void EventTracker::pass(double t_s, std::span<const Conflict> conflicts,
       }
     };
     // One observation for one kind.
-    const auto take = [&](std::size_t q, const Conflict& c, std::uint32_t ci, std::uint64_t s,
+    const auto take = [&](auto kind_index, const Conflict& c, std::uint32_t ci, std::uint64_t s,
                           std::uint64_t i, bool out_of_order) {
+      constexpr std::size_t q = decltype(kind_index)::value;
       Cursor& cu = cur[q];
       Found& f = sh.kind[q];
       const bool los_kind = q == 1;
@@ -286,31 +328,39 @@ void EventTracker::pass(double t_s, std::span<const Conflict> conflicts,
       Table& mt = *cu.mt;
       Table& st = *cu.st;
       if (cu.mi + kAhead < cu.me) __builtin_prefetch(&mt.hot[cu.mi + kAhead]);
-      // Mostly the next main entry is the pair, live (then no side entry is: the side ones
-      // below it are aged by a later observation or at the end).
-      if (!(cu.mi < cu.me && mt.sk[cu.mi] == s && mt.ik[cu.mi] == i &&
-            !(mt.hot[cu.mi].state & kDead))) {
+      // Mostly the next entry of one table is the pair, live: then the other table holds no
+      // live entry of it, and its entries below the pair are aged later (by a later
+      // observation's advance or at the end); the order entries are aged in does not matter.
+      cu.target = nullptr;
+      Table* tb = nullptr;
+      std::size_t at_i = 0;
+      if (cu.mi < cu.me && mt.sk[cu.mi] == s && mt.ik[cu.mi] == i &&
+          !(mt.hot[cu.mi].state & kDead)) {
+        tb = &mt;
+        at_i = cu.mi++;
+      } else if (cu.si < cu.se && st.sk[cu.si] == s && st.ik[cu.si] == i &&
+                 !(st.hot[cu.si].state & kDead)) {
+        tb = &st;
+        at_i = cu.si++;
+      } else {
         while (cu.mi < cu.me && key_less(mt.sk[cu.mi], mt.ik[cu.mi], s, i))
           age(mt, cu.mi++, f.dead_main, f, kind);
         while (cu.si < cu.se && key_less(st.sk[cu.si], st.ik[cu.si], s, i))
           age(st, cu.si++, f.dead_side, f, kind);
-      }
-      cu.target = nullptr;
-      Table* tb = nullptr;
-      std::size_t at_i = 0;
-      if (cu.mi < cu.me && mt.sk[cu.mi] == s && mt.ik[cu.mi] == i) {
-        if (!(mt.hot[cu.mi].state & kDead)) {
-          tb = &mt;
-          at_i = cu.mi;
+        if (cu.mi < cu.me && mt.sk[cu.mi] == s && mt.ik[cu.mi] == i) {
+          if (!(mt.hot[cu.mi].state & kDead)) {
+            tb = &mt;
+            at_i = cu.mi;
+          }
+          ++cu.mi;
         }
-        ++cu.mi;
-      }
-      if (tb == nullptr && cu.si < cu.se && st.sk[cu.si] == s && st.ik[cu.si] == i) {
-        if (!(st.hot[cu.si].state & kDead)) {
-          tb = &st;
-          at_i = cu.si;
+        if (tb == nullptr && cu.si < cu.se && st.sk[cu.si] == s && st.ik[cu.si] == i) {
+          if (!(st.hot[cu.si].state & kDead)) {
+            tb = &st;
+            at_i = cu.si;
+          }
+          ++cu.si;
         }
-        ++cu.si;
       }
       if (tb == nullptr) {
         f.unmatched.push_back(ci);
@@ -339,8 +389,8 @@ void EventTracker::pass(double t_s, std::span<const Conflict> conflicts,
       const auto ci = static_cast<std::uint32_t>(j);
       const bool out_of_order = (cur[0].have_prev && key_less(s, i, cur[0].psk, cur[0].pik)) ||
                                 s < lo || (!last && s >= hi);
-      take(0, c, ci, s, i, out_of_order);
-      if (c.geo.los) take(1, c, ci, s, i, out_of_order);
+      take(std::integral_constant<std::size_t, 0>{}, c, ci, s, i, out_of_order);
+      if (c.geo.los) take(std::integral_constant<std::size_t, 1>{}, c, ci, s, i, out_of_order);
     }
     for (std::size_t q = 0; q < 2; ++q) {
       Cursor& cu = cur[q];
@@ -546,11 +596,9 @@ void EventTracker::resolve(std::size_t q, double t_s,
     std::swap(kd.side, kd.side_spare);
   }
   // The main table is rewritten when the side table reaches an eighth of it (the side table is
-  // rewritten at every update, the main one only here) or its dead entries a quarter. Each
-  // table has its own spare, so that the large buffers stay with the main one.
+  // rewritten at every update, the main one only here) or its dead entries a quarter.
   if (8 * kd.side.size() > kd.main.size() || 4 * kd.main.dead > kd.main.size()) {
-    merge_live(kd.main_spare, kd.main, kd.side);
-    std::swap(kd.main, kd.main_spare);
+    absorb(kd.main, kd.side);
     kd.side.clear();
   }
 }

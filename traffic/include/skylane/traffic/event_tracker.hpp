@@ -113,7 +113,7 @@ class EventTracker {
   // One event kind: a large table updated in place and a small one (the pairs opened or moved
   // since the last compaction) rewritten each update; both are merged with the observations.
   struct Kind {
-    Table main, side, main_spare, side_spare;
+    Table main, side, side_spare;
     std::size_t live() const { return main.live() + side.live(); }
   };
   struct Moved {  // an entry whose UAVs changed slots: its new slot key and its entry
