@@ -2,10 +2,12 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <map>
 #include <memory>
 #include <set>
+#include <tuple>
 #include <vector>
 
 #include "skylane/traffic/random_stream.hpp"
@@ -341,4 +343,166 @@ TEST(EventTracker, InPlaceMergeMatchesAPlainMapOracle) { expect_same_as_oracle(6
 // least 8,192 live entries, so 3 shares need more than 24,576).
 TEST(EventTracker, ShareParallelMergeMatchesTheOracle) {
   EXPECT_GT(expect_same_as_oracle(600, 30, 60000, {1, 2, 3}), 3u * 8192u);
+}
+
+namespace {
+
+// A fleet whose slots move as the simulation's do: each detection time some UAVs leave
+// (swap-remove: the last slot moves into theirs) and new ones arrive at the end, so the same id
+// pair shows up under other slots. Conflicts are drawn among pairs of nearby ids, so that pairs
+// persist, clear, re-onset inside and after the hysteresis, and re-appear under moved slots.
+// `shuffle`: the observations come in a random order with some repeated (the tracker's slow
+// path); otherwise in (slot_a, slot_b) order as a detector gives them. Every tracker (one per
+// thread count) must match the oracle; returns the peak number of open conflict events.
+std::size_t expect_moving_slots_match_oracle(std::size_t uavs, int ticks, bool shuffle,
+                                             std::vector<int> thread_counts) {
+  RandomStream rng(777);
+  SeparationSpec sep;
+  sep.hysteresis_s = 1.0;
+  std::vector<std::unique_ptr<WorkerPool>> pools;
+  std::vector<EventTracker> trs;
+  for (int th : thread_counts) {
+    pools.push_back(th > 1 ? std::make_unique<WorkerPool>(th) : nullptr);
+    trs.emplace_back(sep);
+  }
+  ReferenceTracker ref;
+  ref.sep = sep;
+  std::vector<std::uint32_t> slot_id;
+  std::uint32_t next_id = 0;
+  for (std::size_t i = 0; i < uavs; ++i) slot_id.push_back(next_id++);
+  std::size_t peak = 0, moves = 0;
+  for (int tick = 0; tick < ticks; ++tick) {
+    const double t = 0.25 * tick;
+    const std::size_t leave = rng.below(4), arrive = rng.below(4);
+    for (std::size_t k = 0; k < leave && slot_id.size() > 10; ++k) {
+      const std::size_t s = rng.below(slot_id.size());
+      moves += s + 1 < slot_id.size();
+      slot_id[s] = slot_id.back();
+      slot_id.pop_back();
+    }
+    for (std::size_t k = 0; k < arrive; ++k) slot_id.push_back(next_id++);
+    std::vector<std::uint8_t> phase(slot_id.size());
+    for (auto& p : phase) p = static_cast<std::uint8_t>(rng.below(7));
+    // Pairs (id, id + d) for d in 1..3 that hold now, the slots where they are.
+    std::vector<std::uint32_t> slot_of(next_id, ~0u);
+    for (std::size_t s = 0; s < slot_id.size(); ++s)
+      slot_of[slot_id[s]] = static_cast<std::uint32_t>(s);
+    std::vector<Conflict> cs;
+    for (std::uint32_t a = 0; a < next_id; ++a)
+      for (std::uint32_t d = 1; d <= 3 && a + d < next_id; ++d) {
+        const std::uint32_t b = a + d;
+        if (slot_of[a] == ~0u || slot_of[b] == ~0u) continue;
+        // Most pairs hold for long stretches; some flicker.
+        const std::uint64_t phase_of_pair =
+            (a * 7 + d * 13 + static_cast<std::uint32_t>(tick) / 9) % 5;
+        if (phase_of_pair == 0 || rng.below(10) == 0) continue;
+        Conflict c;
+        c.slot_a = std::min(slot_of[a], slot_of[b]);
+        c.slot_b = std::max(slot_of[a], slot_of[b]);
+        c.id_a = slot_id[c.slot_a];
+        c.id_b = slot_id[c.slot_b];
+        c.geo.dist_h_m = rng.uniform(0, 40);
+        c.geo.dist_v_m = rng.uniform(0, 10);
+        c.geo.dcpa_m = rng.uniform(0, 30);
+        c.geo.los = c.geo.dist_h_m < 32 && c.geo.dist_v_m < 7.62;
+        cs.push_back(c);
+      }
+    if (shuffle) {
+      for (std::size_t k = 0; k < cs.size() / 20; ++k) cs.push_back(cs[rng.below(cs.size())]);
+      for (std::size_t k = cs.size(); k > 1; --k) std::swap(cs[k - 1], cs[rng.below(k)]);
+    } else {
+      std::sort(cs.begin(), cs.end(), [](const Conflict& x, const Conflict& y) {
+        return std::tie(x.slot_a, x.slot_b) < std::tie(y.slot_a, y.slot_b);
+      });
+    }
+    ref.update(t, cs, phase);
+    for (std::size_t i = 0; i < trs.size(); ++i) {
+      trs[i].update(t, cs, phase, pools[i].get());
+      EXPECT_EQ(trs[i].closed_events().size(), ref.closed.size())
+          << "t=" << t << " threads=" << thread_counts[i];
+    }
+    peak = std::max(peak, ref.live[0].size());
+  }
+  EXPECT_GT(moves, static_cast<std::size_t>(ticks));  // slots really moved
+  EXPECT_GT(ref.closed.size(), 200u);
+  std::size_t open = 0;
+  for (const auto& m : ref.live) open += m.size();
+  for (std::size_t i = 0; i < trs.size(); ++i) {
+    EventTracker& tr = trs[i];
+    EXPECT_EQ(tr.counters().conflicts, ref.onsets[0]);
+    EXPECT_EQ(tr.counters().los, ref.onsets[1]);
+    EXPECT_EQ(tr.open_count(), open);
+    if (tr.closed_events().size() != ref.closed.size()) continue;  // reported above
+    for (std::size_t k = 0; k < ref.closed.size(); ++k)
+      if (!same(tr.closed_events()[k], ref.closed[k])) {
+        ADD_FAILURE() << "closed event " << k << " threads=" << thread_counts[i];
+        break;
+      }
+    EXPECT_EQ(tr.events().size(), ref.closed.size() + open);
+  }
+  return peak;
+}
+
+}  // namespace
+
+// Slots renumbered by swap-removes while pairs are in conflict: the same events as the oracle,
+// in detector order on one thread.
+TEST(EventTracker, MovedSlotsKeepTheirEvents) {
+  expect_moving_slots_match_oracle(300, 300, false, {1});
+}
+
+// The same with the observations shuffled and some repeated (the out-of-order path).
+TEST(EventTracker, ShuffledObservationsGiveTheSameEvents) {
+  expect_moving_slots_match_oracle(300, 150, true, {1, 2});
+}
+
+// Tables of tens of thousands of pairs with moving slots, in 1, 2 and 3 slot-range shares (a
+// share takes at least 8,192 observations or live entries).
+TEST(EventTracker, MovedSlotsInSharesMatchTheOracle) {
+  EXPECT_GT(expect_moving_slots_match_oracle(12000, 40, false, {1, 2, 3}), 3u * 8192u);
+}
+
+// A pair whose UAVs both moved while it was clear, seen again within the hysteresis (the same
+// event) and after it (a new one), with the ids in either slot order.
+TEST(EventTracker, PairReappearingUnderNewSlotsAroundTheHysteresis) {
+  SeparationSpec sep;  // hysteresis 5 s
+  EventTracker tr(sep);
+  auto conflict = [](std::uint32_t sa, std::uint32_t sb, std::uint32_t ia, std::uint32_t ib,
+                     double h) {
+    Conflict c;
+    c.slot_a = sa;
+    c.slot_b = sb;
+    c.id_a = ia;
+    c.id_b = ib;
+    c.geo.dist_h_m = h;
+    c.geo.dist_v_m = 1;
+    c.geo.dcpa_m = h;
+    return c;
+  };
+  const std::vector<std::uint8_t> ph = {1, 2, 3, 4, 5, 6};
+  tr.update(0, std::vector{conflict(4, 5, 40, 41, 50), conflict(0, 1, 10, 11, 60)}, ph);
+  tr.update(1, std::vector{conflict(0, 1, 10, 11, 61)}, ph);  // 40-41 clear at 1
+  // 41 moved to slot 2 and 40 to slot 3 (ids now in the other slot order); 10-11 stay.
+  tr.update(2, std::vector{conflict(0, 1, 10, 11, 62), conflict(2, 3, 41, 40, 45)}, ph);
+  EXPECT_EQ(tr.counters().conflicts, 2u);                     // the same event continues
+  tr.update(3, std::vector{conflict(0, 1, 10, 11, 63)}, ph);  // clear at 3
+  // Moved again (40 to slot 0, 10-11's pair now elsewhere), after the hysteresis: a new event.
+  tr.update(8.5, std::vector{conflict(0, 5, 40, 41, 30), conflict(1, 4, 11, 10, 64)}, ph);
+  tr.finish(9);
+  const auto ev = tr.events();
+  ASSERT_EQ(ev.size(), 3u);
+  EXPECT_EQ(ev[0].id_a, 10u);    // both start at 0: by ids
+  EXPECT_EQ(ev[0].samples, 5u);  // 0, 1, 2, 3 and 8.5 (under other slots, never clear)
+  EXPECT_DOUBLE_EQ(ev[0].min_h_m, 60);
+  EXPECT_TRUE(ev[0].open_at_end);
+  EXPECT_EQ(ev[1].id_a, 40u);
+  EXPECT_DOUBLE_EQ(ev[1].end_s, 3);
+  EXPECT_DOUBLE_EQ(ev[1].min_h_m, 45);
+  EXPECT_EQ(ev[1].samples, 2u);
+  EXPECT_FALSE(ev[1].open_at_end);
+  EXPECT_EQ(ev[2].id_a, 40u);
+  EXPECT_DOUBLE_EQ(ev[2].start_s, 8.5);
+  EXPECT_EQ(ev[2].phase_a, 1);  // id 40 in slot 0
+  EXPECT_EQ(ev[2].phase_b, 6);  // id 41 in slot 5
+  EXPECT_EQ(tr.counters().conflicts, 3u);
 }

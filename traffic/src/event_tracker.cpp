@@ -203,8 +203,7 @@ std::size_t find_live(const Table& tb, std::uint64_t s, std::uint64_t i) {
     else
       hi = mid;
   }
-  if (lo < tb.size() && tb.sk[lo] == s && tb.ik[lo] == i && !(tb.hot[lo].state & kDead))
-    return lo;
+  if (lo < tb.size() && tb.sk[lo] == s && tb.ik[lo] == i && !(tb.hot[lo].state & kDead)) return lo;
   return tb.size();
 }
 
@@ -248,14 +247,15 @@ void EventTracker::pass(double t_s, std::span<const Conflict> conflicts,
   for (std::size_t t = 0; t < 4; ++t) range_[kR * p + t] = tables[t]->size();
   range_[kR * p + 4] = m;
   for (std::size_t kk = 1; kk < p; ++kk) {
-    const std::uint64_t key = m >= n ? slot_key(conflicts[m * kk / p]) : kinds_[0].main.sk[n * kk / p];
+    const std::uint64_t key =
+        m >= n ? slot_key(conflicts[m * kk / p]) : kinds_[0].main.sk[n * kk / p];
     bound_[kk] = std::max(bound_[kk - 1], key);
     for (std::size_t t = 0; t < 4; ++t)
       range_[kR * kk + t] = split_at(0, tables[t]->size(), bound_[kk],
                                      [&](std::size_t i) { return tables[t]->sk[i]; });
-    range_[kR * kk + 4] = std::max(range_[kR * kk - 1], split_at(0, m, bound_[kk], [&](std::size_t j) {
-                                     return slot_key(conflicts[j]);
-                                   }));
+    range_[kR * kk + 4] =
+        std::max(range_[kR * kk - 1],
+                 split_at(0, m, bound_[kk], [&](std::size_t j) { return slot_key(conflicts[j]); }));
   }
   const std::uint32_t tick = tick_;
   const auto share = [&](int kk_) {
@@ -281,8 +281,11 @@ void EventTracker::pass(double t_s, std::span<const Conflict> conflicts,
     };
     Cursor cur[2];
     for (std::size_t q = 0; q < 2; ++q)
-      cur[q] = {tables[2 * q], tables[2 * q + 1], range_[kR * kk + 2 * q],
-                range_[kR * (kk + 1) + 2 * q], range_[kR * kk + 2 * q + 1],
+      cur[q] = {tables[2 * q],
+                tables[2 * q + 1],
+                range_[kR * kk + 2 * q],
+                range_[kR * (kk + 1) + 2 * q],
+                range_[kR * kk + 2 * q + 1],
                 range_[kR * (kk + 1) + 2 * q + 1]};
     // Not seen at this detection time: clear from now on (its streak joins its samples), or
     // closed once the hysteresis ran out.
@@ -420,12 +423,11 @@ void EventTracker::pass(double t_s, std::span<const Conflict> conflicts,
     }
     // Set aside in order, unless some were out of order: then by keys, then input order.
     if (unsorted)
-      std::sort(unmatched_[q].begin(), unmatched_[q].end(),
-                [&](std::uint32_t x, std::uint32_t y) {
-                  const std::uint64_t sx = slot_key(conflicts[x]), sy = slot_key(conflicts[y]);
-                  const std::uint64_t ix = id_key(conflicts[x]), iy = id_key(conflicts[y]);
-                  return std::tie(sx, ix, x) < std::tie(sy, iy, y);
-                });
+      std::sort(unmatched_[q].begin(), unmatched_[q].end(), [&](std::uint32_t x, std::uint32_t y) {
+        const std::uint64_t sx = slot_key(conflicts[x]), sy = slot_key(conflicts[y]);
+        const std::uint64_t ix = id_key(conflicts[x]), iy = id_key(conflicts[y]);
+        return std::tie(sx, ix, x) < std::tie(sy, iy, y);
+      });
     unsorted_[q] = unsorted;
   }
 }
@@ -459,8 +461,8 @@ void EventTracker::rekey(Kind& k, WorkerPool* pool) {
   const std::size_t n = k.main.size(), total = n + k.side.size();
   const std::size_t parts = pool != nullptr ? static_cast<std::size_t>(pool->size()) : 1;
   if (shares_.size() < parts) shares_.resize(parts);
-  const int used = WorkerPool::for_shares(
-      pool, total, kMinShare, [&](int kk, std::size_t b, std::size_t e) {
+  const int used =
+      WorkerPool::for_shares(pool, total, kMinShare, [&](int kk, std::size_t b, std::size_t e) {
         Share& sh = shares_[static_cast<std::size_t>(kk)];
         sh.moved.clear();
         sh.dead_main = sh.dead_side = 0;
@@ -487,16 +489,14 @@ void EventTracker::rekey(Kind& k, WorkerPool* pool) {
     k.main.dead += sh.dead_main;
     k.side.dead += sh.dead_side;
   }
-  std::sort(moved_.begin(), moved_.end(), [](const Moved& x, const Moved& y) {
-    return key_less(x.sk, x.ik, y.sk, y.ik);
-  });
+  std::sort(moved_.begin(), moved_.end(),
+            [](const Moved& x, const Moved& y) { return key_less(x.sk, x.ik, y.sk, y.ik); });
 }
 
 // Step 3 for one kind: each group of set-aside observations of one pair (in key order) goes to
 // its moved entry, or (when some were out of order) to its entry in the tables, or opens a new
 // event; the new and moved entries join the side table, which joins the main one when large.
-void EventTracker::resolve(std::size_t q, double t_s,
-                           std::span<const Conflict> conflicts,
+void EventTracker::resolve(std::size_t q, double t_s, std::span<const Conflict> conflicts,
                            std::span<const std::uint8_t> phase_by_slot, WorkerPool* pool) {
   Kind& kd = kinds_[q];
   const bool los_kind = q == 1;
@@ -577,8 +577,7 @@ void EventTracker::resolve(std::size_t q, double t_s,
       fr.push(s, i, fresh_hot, fresh_cold);
     }
   }
-  for (; r < moved_.size(); ++r)
-    fr.push(moved_[r].sk, moved_[r].ik, moved_[r].hot, moved_[r].cold);
+  for (; r < moved_.size(); ++r) fr.push(moved_[r].sk, moved_[r].ik, moved_[r].hot, moved_[r].cold);
 
   // This detection time's closed events of the kind, by id key.
   std::sort(tick_closed.begin(), tick_closed.end(), [](const PairEvent& x, const PairEvent& y) {
@@ -636,10 +635,9 @@ void EventTracker::finish(double t_s) {
         }
         tick_closed.push_back(ev);
       }
-    std::sort(tick_closed.begin(), tick_closed.end(),
-              [](const PairEvent& x, const PairEvent& y) {
-                return std::tie(x.id_a, x.id_b) < std::tie(y.id_a, y.id_b);
-              });
+    std::sort(tick_closed.begin(), tick_closed.end(), [](const PairEvent& x, const PairEvent& y) {
+      return std::tie(x.id_a, x.id_b) < std::tie(y.id_a, y.id_b);
+    });
     closed_.insert(closed_.end(), tick_closed.begin(), tick_closed.end());
     k.main.clear();
     k.side.clear();

@@ -146,18 +146,18 @@ class EventTracker {
   EventCounters counters_;
   Kind kinds_[2];  // conflict events, LoS events
   double last_t_ = 0;
-  std::uint32_t tick_ = 0;  // index of the current (or last) update, mod 2^29
-  std::vector<Share> shares_;                  // pass scratch, one per share
-  std::vector<std::uint64_t> bound_;           // pass scratch: the shares' first slot keys
-  std::vector<std::size_t> range_;             // pass scratch: the shares' index ranges
-  Table fresh_;                                // this pass's new and moved entries (scratch)
-  bool unsorted_[2] = {false, false};          // per kind: some were set aside out of order
-  std::vector<std::uint32_t> unmatched_[2];    // per kind: the pass's set-aside observations
-  std::vector<PairEvent> tick_closed_[2];      // per kind: the pass's closed events (scratch)
-  std::vector<Moved> moved_;                   // this pass's moved entries (scratch)
-  std::vector<std::uint32_t> last_slot_;       // (ids) slot where each id was last seen
-  std::vector<std::uint8_t> moved_id_;         // (ids) 1: the id changed slots at this update
-  std::vector<std::uint32_t> moved_ids_;       // the ids marked in moved_id_
+  std::uint32_t tick_ = 0;                   // index of the current (or last) update, mod 2^29
+  std::vector<Share> shares_;                // pass scratch, one per share
+  std::vector<std::uint64_t> bound_;         // pass scratch: the shares' first slot keys
+  std::vector<std::size_t> range_;           // pass scratch: the shares' index ranges
+  Table fresh_;                              // this pass's new and moved entries (scratch)
+  bool unsorted_[2] = {false, false};        // per kind: some were set aside out of order
+  std::vector<std::uint32_t> unmatched_[2];  // per kind: the pass's set-aside observations
+  std::vector<PairEvent> tick_closed_[2];    // per kind: the pass's closed events (scratch)
+  std::vector<Moved> moved_;                 // this pass's moved entries (scratch)
+  std::vector<std::uint32_t> last_slot_;     // (ids) slot where each id was last seen
+  std::vector<std::uint8_t> moved_id_;       // (ids) 1: the id changed slots at this update
+  std::vector<std::uint32_t> moved_ids_;     // the ids marked in moved_id_
   std::vector<PairEvent> closed_;
   std::vector<CollisionRecord> collisions_;
 };
