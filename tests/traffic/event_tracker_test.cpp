@@ -268,26 +268,62 @@ bool same(const PairEvent& x, const PairEvent& y) {
          x.samples == y.samples && x.severe == y.severe;
 }
 
+// One tracker per thread count (1 = no pool) fed the same detection times as the plain map
+// oracle; each must close the same events, in the same order, with the same counts.
+struct OracleRun {
+  std::vector<int> thread_counts;
+  std::vector<std::unique_ptr<WorkerPool>> pools;
+  std::vector<EventTracker> trs;
+  ReferenceTracker ref;
+  std::size_t peak = 0;  // the largest conflict table seen (open events)
+
+  OracleRun(const SeparationSpec& sep, std::vector<int> threads)
+      : thread_counts(std::move(threads)) {
+    for (int th : thread_counts) {
+      pools.push_back(th > 1 ? std::make_unique<WorkerPool>(th) : nullptr);
+      trs.emplace_back(sep);
+    }
+    ref.sep = sep;
+  }
+  void update(double t, const std::vector<Conflict>& cs, const std::vector<std::uint8_t>& phase) {
+    ref.update(t, cs, phase);
+    for (std::size_t i = 0; i < trs.size(); ++i) {
+      trs[i].update(t, cs, phase, pools[i].get());
+      EXPECT_EQ(trs[i].closed_events().size(), ref.closed.size())
+          << "t=" << t << " threads=" << thread_counts[i];
+    }
+    peak = std::max(peak, ref.live[0].size());
+  }
+  void check_end() const {
+    std::size_t open = 0;
+    for (const auto& m : ref.live) open += m.size();
+    for (std::size_t i = 0; i < trs.size(); ++i) {
+      const EventTracker& tr = trs[i];
+      EXPECT_EQ(tr.counters().conflicts, ref.onsets[0]);
+      EXPECT_EQ(tr.counters().los, ref.onsets[1]);
+      EXPECT_EQ(tr.open_count(), open);
+      EXPECT_EQ(tr.events().size(), ref.closed.size() + open);
+      if (tr.closed_events().size() != ref.closed.size()) continue;  // reported by update()
+      for (std::size_t k = 0; k < ref.closed.size(); ++k)
+        if (!same(tr.closed_events()[k], ref.closed[k])) {
+          ADD_FAILURE() << "closed event " << k << " threads=" << thread_counts[i];
+          break;
+        }
+    }
+  }
+};
+
 // Random churn over `ids` UAVs: every pair can appear, vanish, re-onset inside or after the
 // hysteresis window, in either slot order, sometimes twice in one detection; bursts make the
-// tables both grow and drain. A tracker per thread count (1 = no pool) must close the same
-// events, in the same order, as the plain map oracle, with the same counts. Returns the largest
-// conflict table seen (open events), so callers can check the shares were really used.
+// tables both grow and drain (OracleRun's checks). Returns the largest conflict table seen (open
+// events), so callers can check the shares were really used.
 std::size_t expect_same_as_oracle(std::uint32_t ids, int ticks, std::uint64_t burst,
                                   std::vector<int> thread_counts) {
   RandomStream rng(4242);
   SeparationSpec sep;
   sep.hysteresis_s = 1.0;
-  std::vector<std::unique_ptr<WorkerPool>> pools;
-  std::vector<EventTracker> trs;
-  for (int th : thread_counts) {
-    pools.push_back(th > 1 ? std::make_unique<WorkerPool>(th) : nullptr);
-    trs.emplace_back(sep);
-  }
-  ReferenceTracker ref;
-  ref.sep = sep;
+  OracleRun run(sep, std::move(thread_counts));
   std::vector<std::uint8_t> phase(ids);
-  std::size_t peak = 0;
   for (int tick = 0; tick < ticks; ++tick) {
     const double t = 0.25 * tick;
     for (auto& p : phase) p = static_cast<std::uint8_t>(rng.below(7));
@@ -309,30 +345,11 @@ std::size_t expect_same_as_oracle(std::uint32_t ids, int ticks, std::uint64_t bu
       c.geo.los = c.geo.dist_h_m < 32 && c.geo.dist_v_m < 7.62;
       cs.push_back(c);
     }
-    ref.update(t, cs, phase);
-    for (std::size_t i = 0; i < trs.size(); ++i) {
-      trs[i].update(t, cs, phase, pools[i].get());
-      EXPECT_EQ(trs[i].closed_events().size(), ref.closed.size())
-          << "t=" << t << " threads=" << thread_counts[i];
-    }
-    peak = std::max(peak, ref.live[0].size());
+    run.update(t, cs, phase);
   }
-  EXPECT_GT(ref.closed.size(), 500u);
-  std::size_t open = 0;
-  for (const auto& m : ref.live) open += m.size();
-  for (std::size_t i = 0; i < trs.size(); ++i) {
-    const EventTracker& tr = trs[i];
-    if (tr.closed_events().size() != ref.closed.size()) continue;  // reported above
-    for (std::size_t k = 0; k < ref.closed.size(); ++k)
-      if (!same(tr.closed_events()[k], ref.closed[k])) {
-        ADD_FAILURE() << "closed event " << k << " threads=" << thread_counts[i];
-        break;
-      }
-    EXPECT_EQ(tr.counters().conflicts, ref.onsets[0]);
-    EXPECT_EQ(tr.counters().los, ref.onsets[1]);
-    EXPECT_EQ(tr.open_count(), open);
-  }
-  return peak;
+  EXPECT_GT(run.ref.closed.size(), 500u);
+  run.check_end();
+  return run.peak;
 }
 
 }  // namespace
@@ -359,18 +376,11 @@ std::size_t expect_moving_slots_match_oracle(std::size_t uavs, int ticks, bool s
   RandomStream rng(777);
   SeparationSpec sep;
   sep.hysteresis_s = 1.0;
-  std::vector<std::unique_ptr<WorkerPool>> pools;
-  std::vector<EventTracker> trs;
-  for (int th : thread_counts) {
-    pools.push_back(th > 1 ? std::make_unique<WorkerPool>(th) : nullptr);
-    trs.emplace_back(sep);
-  }
-  ReferenceTracker ref;
-  ref.sep = sep;
+  OracleRun run(sep, std::move(thread_counts));
   std::vector<std::uint32_t> slot_id;
   std::uint32_t next_id = 0;
   for (std::size_t i = 0; i < uavs; ++i) slot_id.push_back(next_id++);
-  std::size_t peak = 0, moves = 0;
+  std::size_t moves = 0;
   for (int tick = 0; tick < ticks; ++tick) {
     const double t = 0.25 * tick;
     const std::size_t leave = rng.below(4), arrive = rng.below(4);
@@ -415,32 +425,12 @@ std::size_t expect_moving_slots_match_oracle(std::size_t uavs, int ticks, bool s
         return std::tie(x.slot_a, x.slot_b) < std::tie(y.slot_a, y.slot_b);
       });
     }
-    ref.update(t, cs, phase);
-    for (std::size_t i = 0; i < trs.size(); ++i) {
-      trs[i].update(t, cs, phase, pools[i].get());
-      EXPECT_EQ(trs[i].closed_events().size(), ref.closed.size())
-          << "t=" << t << " threads=" << thread_counts[i];
-    }
-    peak = std::max(peak, ref.live[0].size());
+    run.update(t, cs, phase);
   }
   EXPECT_GT(moves, static_cast<std::size_t>(ticks));  // slots really moved
-  EXPECT_GT(ref.closed.size(), 200u);
-  std::size_t open = 0;
-  for (const auto& m : ref.live) open += m.size();
-  for (std::size_t i = 0; i < trs.size(); ++i) {
-    EventTracker& tr = trs[i];
-    EXPECT_EQ(tr.counters().conflicts, ref.onsets[0]);
-    EXPECT_EQ(tr.counters().los, ref.onsets[1]);
-    EXPECT_EQ(tr.open_count(), open);
-    if (tr.closed_events().size() != ref.closed.size()) continue;  // reported above
-    for (std::size_t k = 0; k < ref.closed.size(); ++k)
-      if (!same(tr.closed_events()[k], ref.closed[k])) {
-        ADD_FAILURE() << "closed event " << k << " threads=" << thread_counts[i];
-        break;
-      }
-    EXPECT_EQ(tr.events().size(), ref.closed.size() + open);
-  }
-  return peak;
+  EXPECT_GT(run.ref.closed.size(), 200u);
+  run.check_end();
+  return run.peak;
 }
 
 }  // namespace
