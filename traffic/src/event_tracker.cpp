@@ -516,7 +516,10 @@ void EventTracker::resolve(std::size_t q, double t_s, std::span<const Conflict> 
               slot_key(conflicts[unmatched[u]]) != slot_key(conflicts[unmatched[u - 1]]) ||
               id_key(conflicts[unmatched[u]]) != id_key(conflicts[unmatched[u - 1]]);
   fr.clear();
-  fr.reserve(groups + moved_.size());
+  // With empty tables (the first detection time) this becomes the main table: a quarter more
+  // room, so that its first compaction does not move it to fresh pages.
+  const std::size_t need = groups + moved_.size();
+  fr.reserve(kd.main.live() == 0 && kd.side.live() == 0 ? need + need / 4 : need);
   std::size_t r = 0;  // moved_ cursor
   const std::uint32_t tick = tick_;
   for (std::size_t u = 0; u < unmatched.size();) {
