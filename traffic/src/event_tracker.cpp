@@ -1,364 +1,620 @@
 #include "skylane/traffic/event_tracker.hpp"
 
 #include <algorithm>
-#include <array>
-#include <bit>
 #include <tuple>
+#include <type_traits>
+
+// How an update works. The tables are kept in the detector's output order, by the slots where
+// each pair's UAVs were last seen (slot key), then by id key; from one detection time to the
+// next the same pairs are mostly in conflict and the slots mostly stay, so:
+//  1. pass(): one merge of the observations (in slot order, read once, sequentially) with the
+//     tables (in place): a pair seen at its slot key takes the sample; an entry not seen clears
+//     or, its hysteresis run out, closes. An observation with no entry at its slot key is set
+//     aside: a new pair, or a pair whose UAVs changed slots (swap-remove when a UAV leaves).
+//  2. note_moves(), rekey(): a UAV seen at a slot other than its last one moved (every one of
+//     its observations is set aside, as its entries are at its old slots): the entries with a
+//     moved UAV (found by one scan of the id keys) take their new slot key.
+//  3. resolve(): the set-aside observations go to their moved entry, or open a new one.
+// Moved and new entries go to a small side table, merged into the main one when it has grown
+// (or the main one has many dead entries). Ageing an entry in step 1 that is then claimed in
+// step 3 gives the same result as the plain rules: a clear mark is undone by the sighting (an
+// open event's end is the last update's time), and an entry that expired is closed either way
+// before the sighting opens a new event. Closed events are sorted by id key per kind and
+// detection time, which is the order a table in id-key order would close them in.
 
 namespace skylane::traffic {
 
 namespace {
 
-using Keyed = std::pair<std::uint64_t, std::uint32_t>;
-
-// Marks a LoS observation in its conflict index while the observations are sorted (so that the
-// LoS subset is taken without reading the conflicts again); a span of conflicts is far shorter.
-constexpr std::uint32_t kLosBit = std::uint32_t{1} << 31;
+constexpr std::uint8_t kCleared = 1;  // not seen since end_s, within the hysteresis window
+constexpr std::uint8_t kSevere = 2;   // LoS whose min_h_m went below rpz / 2
+constexpr std::uint8_t kDead = 4;     // closed or moved to the side table: skipped until dropped
+constexpr std::uint32_t kFlags = 7;
+constexpr std::uint32_t kTickMask = (std::uint32_t{1} << 29) - 1;  // update indices, mod 2^29
+constexpr std::uint32_t kNoSlot = 0xffffffffu;
 
 // Items per share of the parallel passes (below it the hand-over costs more).
 constexpr std::size_t kMinShare = 8192;
 
-// Observations ahead of the merge whose conflict is prefetched.
-constexpr std::size_t kAhead = 16;
+// Observations (and main entries) ahead of the pass whose memory is prefetched.
+constexpr std::size_t kAhead = 8;
 
-// Stable LSD radix sort of (key, index) pairs by key, where key = (id_a << 32) | id_b with both
-// ids below 2^id_bits: it sorts on the packed key (id_a << id_bits) | id_b (same order, no gap
-// of always-zero bits), in as few passes as digits of up to 16 bits (11 for short inputs) allow,
-// only over the bits that vary between keys (`varying`, of the packed keys). Each pass counts
-// the digits per share of the input (in parallel), takes the prefix sums bucket by bucket over
-// the shares in share order, then scatters each share (in parallel): share k's items go after
-// share k-1's in every bucket, so the order is the serial stable sort's whatever the shares.
-// `count` is caller-owned scratch (one table per share).
-void radix_sort(std::vector<Keyed>& v, std::vector<Keyed>& tmp,
-                std::vector<std::vector<std::uint32_t>>& count, int id_bits, std::uint64_t varying,
-                WorkerPool* pool) {
-  if (v.size() < 64) {
-    std::stable_sort(v.begin(), v.end(),
-                     [](const Keyed& x, const Keyed& y) { return x.first < y.first; });
-    return;
-  }
-  const auto packed = [id_bits](std::uint64_t key) {
-    return ((key >> 32) << id_bits) | (key & 0xffffffffu);
-  };
-  const int top = 64 - std::countl_zero(varying);  // bits above the last varying one are equal
-  const int low = varying == 0 ? top : std::countr_zero(varying);
-  const int width = top - low;
-  if (width == 0) return;
-  const int max_digit = v.size() >= 32768 ? 16 : 11;
-  const int passes = (width + max_digit - 1) / max_digit;
-  const int bits = (width + passes - 1) / passes;
-  const std::size_t buckets = std::size_t{1} << bits;
-  const std::uint64_t mask = buckets - 1;
-  const std::size_t parts = pool != nullptr ? static_cast<std::size_t>(pool->size()) : 1;
-  if (count.size() < parts) count.resize(parts);
-  tmp.resize(v.size());
-  for (int shift = low; shift < top; shift += bits) {
-    const int used =
-        WorkerPool::for_shares(pool, v.size(), kMinShare, [&](int k, std::size_t b, std::size_t e) {
-          auto& c = count[static_cast<std::size_t>(k)];
-          c.assign(buckets, 0u);
-          for (std::size_t i = b; i < e; ++i) ++c[(packed(v[i].first) >> shift) & mask];
-        });
-    std::uint32_t sum = 0;
-    for (std::size_t d = 0; d < buckets; ++d)
-      for (int k = 0; k < used; ++k) {
-        std::uint32_t& c = count[static_cast<std::size_t>(k)][d];
-        const std::uint32_t n = c;
-        c = sum;
-        sum += n;
-      }
-    WorkerPool::for_shares(pool, v.size(), kMinShare, [&](int k, std::size_t b, std::size_t e) {
-      auto& c = count[static_cast<std::size_t>(k)];
-      for (std::size_t i = b; i < e; ++i) tmp[c[(packed(v[i].first) >> shift) & mask]++] = v[i];
-    });
-    v.swap(tmp);
-  }
+std::uint64_t slot_key(const Conflict& c) {
+  return (std::uint64_t{std::min(c.slot_a, c.slot_b)} << 32) | std::max(c.slot_a, c.slot_b);
+}
+std::uint64_t id_key(const Conflict& c) {
+  return (std::uint64_t{std::min(c.id_a, c.id_b)} << 32) | std::max(c.id_a, c.id_b);
+}
+bool key_less(std::uint64_t s0, std::uint64_t i0, std::uint64_t s1, std::uint64_t i1) {
+  return s0 < s1 || (s0 == s1 && i0 < i1);
 }
 
 }  // namespace
 
-std::size_t EventTracker::Table::size() const {
-  std::size_t n = 0;
-  for (const auto& s : segs) n += s.size();
-  return n;
+void EventTracker::Table::clear() {
+  sk.clear();
+  ik.clear();
+  hot.clear();
+  cold.clear();
+  dead = 0;
 }
 
-PairEvent EventTracker::event_of(const Live& l, PairEventKind kind) {
+void EventTracker::Table::reserve(std::size_t n) {
+  sk.reserve(n);
+  ik.reserve(n);
+  hot.reserve(n);
+  cold.reserve(n);
+}
+
+namespace {
+
+// `out` = the live entries of a and b (both in key order, keys disjoint), in key order.
+template <class Table>
+void merge_live(Table& out, const Table& a, const Table& b) {
+  out.clear();
+  // A quarter more when it must grow, so that buffers are rarely replaced: fresh memory costs a
+  // page fault per 4 KiB on first write (measured: 40 ms for a 180k-entry table here).
+  const std::size_t n = a.live() + b.live();
+  if (out.sk.capacity() < n) out.reserve(n + n / 4);
+  std::size_t i = 0, j = 0;
+  while (i < a.size() || j < b.size()) {
+    if (i < a.size() && (a.hot[i].state & kDead)) {
+      ++i;
+    } else if (j < b.size() && (b.hot[j].state & kDead)) {
+      ++j;
+    } else if (j >= b.size() || (i < a.size() && key_less(a.sk[i], a.ik[i], b.sk[j], b.ik[j]))) {
+      out.push(a.sk[i], a.ik[i], a.hot[i], a.cold[i]);
+      ++i;
+    } else {
+      out.push(b.sk[j], b.ik[j], b.hot[j], b.cold[j]);
+      ++j;
+    }
+  }
+}
+
+// The main table's compaction, in place (no second buffer, so no fresh pages to fault in): its
+// dead entries dropped (forward), then the side table's live entries merged in from the back.
+template <class Table>
+void absorb(Table& main, const Table& side) {
+  std::size_t w = 0;
+  for (std::size_t i = 0; i < main.size(); ++i) {
+    if (main.hot[i].state & kDead) continue;
+    if (w != i) {
+      main.sk[w] = main.sk[i];
+      main.ik[w] = main.ik[i];
+      main.hot[w] = main.hot[i];
+      main.cold[w] = main.cold[i];
+    }
+    ++w;
+  }
+  const std::size_t n = w + side.live();
+  if (main.sk.capacity() < n) main.reserve(n + n / 4);  // a quarter more: rarely replaced
+  main.sk.resize(n);
+  main.ik.resize(n);
+  main.hot.resize(n);
+  main.cold.resize(n);
+  main.dead = 0;
+  std::size_t i = w, out = n;
+  for (std::size_t j = side.size(); j-- > 0;) {
+    if (side.hot[j].state & kDead) continue;
+    while (i > 0 && key_less(side.sk[j], side.ik[j], main.sk[i - 1], main.ik[i - 1])) {
+      --i;
+      --out;
+      main.sk[out] = main.sk[i];
+      main.ik[out] = main.ik[i];
+      main.hot[out] = main.hot[i];
+      main.cold[out] = main.cold[i];
+    }
+    --out;
+    main.sk[out] = side.sk[j];
+    main.ik[out] = side.ik[j];
+    main.hot[out] = side.hot[j];
+    main.cold[out] = side.cold[j];
+  }
+}
+
+std::uint32_t since(std::uint32_t state) { return state >> 3; }
+std::uint32_t streak_state(std::uint32_t tick, std::uint32_t flags) {
+  return (tick & kTickMask) << 3 | flags;
+}
+
+}  // namespace
+
+PairEvent EventTracker::event_of(std::uint64_t ik, const Hot& h, const Cold& c,
+                                 PairEventKind kind) const {
+  const bool cleared = (h.state & kCleared) != 0;
   PairEvent ev;
   ev.kind = kind;
-  ev.id_a = static_cast<std::uint32_t>(l.key >> 32);
-  ev.id_b = static_cast<std::uint32_t>(l.key & 0xffffffffu);
-  ev.start_s = l.start_s;
-  ev.end_s = l.end_s;
-  ev.min_h_m = l.min_h_m;
-  ev.min_v_m = l.min_v_m;
-  ev.min_dcpa_m = l.min_dcpa_m;
-  ev.phase_a = l.phase_a;
-  ev.phase_b = l.phase_b;
-  ev.samples = l.samples;
-  ev.severe = l.severe;
+  ev.id_a = static_cast<std::uint32_t>(ik >> 32);
+  ev.id_b = static_cast<std::uint32_t>(ik & 0xffffffffu);
+  ev.start_s = c.start_s;
+  ev.end_s = cleared ? c.end_s : last_t_;
+  ev.min_h_m = h.min_h_m;
+  ev.min_v_m = h.min_v_m;
+  ev.min_dcpa_m = h.min_dcpa_m;
+  ev.phase_a = c.phase_a;
+  ev.phase_b = c.phase_b;
+  ev.samples = h.samples + (cleared ? 0 : ((tick_ - since(h.state)) & kTickMask) + 1);
+  ev.severe = (h.state & kSevere) != 0;
   return ev;
 }
 
-// One linear pass over the sorted live table and the sorted observations: observed entries take
-// the sample, unobserved ones start (or keep) their clear time, entries whose hysteresis ran out
-// are closed (in key order) and dropped; an expired entry observed again is closed and reopened
-// in its own place, new pairs are opened in key order. Each share reads a contiguous part of the
-// table (with the observations of its key range) and writes its part of the new table into its
-// own segment, which becomes the table's segment k: the table is rewritten once, in parallel,
-// and its segments joined in share order are in key order. Closed events and counters are joined
-// in share order (= key order): the result is the same whatever the number of shares.
-void EventTracker::merge(Table& live, PairEventKind kind, double t_s,
-                         std::span<const Conflict> conflicts, std::span<const Keyed> obs,
-                         std::span<const std::uint8_t> phase_by_slot, WorkerPool* pool) {
+namespace {
+
+// A new event at t_s (update `tick`), its phases those of the UAVs of observation c (id_a's
+// first), its first sighting's streak begun (the minima still to take).
+template <class Hot, class Cold>
+void open_event(Hot& h, Cold& k, double t_s, std::uint32_t tick, const Conflict& c,
+                std::span<const std::uint8_t> phase_by_slot) {
+  const bool swap = c.id_b < c.id_a;
+  const std::uint8_t pa = phase_by_slot.empty() ? 0 : phase_by_slot[c.slot_a];
+  const std::uint8_t pb = phase_by_slot.empty() ? 0 : phase_by_slot[c.slot_b];
+  h = Hot{};
+  h.state = streak_state(tick, 0);
+  k = Cold{};
+  k.start_s = t_s;
+  k.end_s = t_s;
+  k.phase_a = swap ? pb : pa;
+  k.phase_b = swap ? pa : pb;
+}
+
+// The minima of one sighting. Branch-free (minsd): whether a sighting lowers a minimum is a coin
+// toss for converging pairs, and the mispredicted branches cost more than the stores.
+template <class Hot>
+[[gnu::always_inline]] inline void take_minima(Hot& h, const Conflict& c, bool los_kind,
+                                               double severe_h_m, std::uint64_t& severe) {
+  h.min_h_m = std::min(h.min_h_m, c.geo.dist_h_m);
+  h.min_v_m = std::min(h.min_v_m, c.geo.dist_v_m);
+  h.min_dcpa_m = std::min(h.min_dcpa_m, c.geo.dcpa_m);
+  if (los_kind && !(h.state & kSevere) && h.min_h_m < severe_h_m) {
+    h.state |= kSevere;
+    ++severe;
+  }
+}
+
+// The live entry with keys (s, i) in a table in key order, or its size.
+template <class Table>
+std::size_t find_live(const Table& tb, std::uint64_t s, std::uint64_t i) {
+  std::size_t lo = 0, hi = tb.size();
+  while (lo < hi) {
+    const std::size_t mid = lo + (hi - lo) / 2;
+    if (key_less(tb.sk[mid], tb.ik[mid], s, i))
+      lo = mid + 1;
+    else
+      hi = mid;
+  }
+  if (lo < tb.size() && tb.sk[lo] == s && tb.ik[lo] == i && !(tb.hot[lo].state & kDead)) return lo;
+  return tb.size();
+}
+
+// First index in [lo, hi) of `keys` (any order) not below `key` by a binary search; in key order
+// it splits them, otherwise it is just some split point.
+template <class KeyAt>
+std::size_t split_at(std::size_t lo, std::size_t hi, std::uint64_t key, const KeyAt& key_at) {
+  while (lo < hi) {
+    const std::size_t mid = lo + (hi - lo) / 2;
+    if (key_at(mid) < key)
+      lo = mid + 1;
+    else
+      hi = mid;
+  }
+  return lo;
+}
+
+}  // namespace
+
+// Step 1, both kinds in one pass over the conflicts (the LoS ones are a subset, in the same
+// order): each share takes a slot-key range, its entries of the four tables and the observations
+// of that range; an observation out of order or out of its share's range is set aside as
+// unsorted (step 3 looks its entry up). Outputs joined in share order.
+void EventTracker::pass(double t_s, std::span<const Conflict> conflicts,
+                        std::span<const std::uint8_t> phase_by_slot, WorkerPool* pool) {
   const double hyst_s = sep_.hysteresis_s;
   const double severe_h_m = 0.5 * sep_.rpz_m;
-  const std::size_t n = live.size();
+  const std::size_t m = conflicts.size();
+  const std::size_t n = kinds_[0].main.size();
   const std::size_t parts = pool != nullptr ? static_cast<std::size_t>(pool->size()) : 1;
-  if (live.shares.size() < parts) live.shares.resize(parts);
-
-  // Segment starts (global index of each segment's first entry) for the share cursors.
-  std::vector<std::size_t> seg_start(live.segs.size() + 1, 0);
-  for (std::size_t s = 0; s < live.segs.size(); ++s)
-    seg_start[s + 1] = seg_start[s] + live.segs[s].size();
-  // The entry at global index i (i < n).
-  auto locate = [&](std::size_t i) {
-    std::size_t s =
-        static_cast<std::size_t>(std::upper_bound(seg_start.begin(), seg_start.end(), i) -
-                                 seg_start.begin()) -
-        1;
-    return std::pair<std::size_t, std::size_t>{s, i - seg_start[s]};
-  };
-  auto key_at = [&](std::size_t i) {
-    const auto [s, o] = locate(i);
-    return live.segs[s][o].key;
-  };
-  // Share k owns the keys [K_k, K_k+1): table entries live[lbs[k], lbs[k+1]) and observations
-  // obs[obs_at[k], obs_at[k+1]). The boundary keys split the larger of the table and the
-  // observations evenly, so that a first detection time (empty table, every pair new) is split as
-  // well as a steady one. Fixed before any share runs.
-  const std::size_t m = obs.size();
-  const std::size_t p =
-      parts > 1 && std::max(n, m) >= kMinShare * parts ? parts : 1;  // shares used
-  auto& lbs = live.bounds;
-  auto& obs_at = live.obs_bounds;
-  lbs.assign(p + 1, n);
-  obs_at.assign(p + 1, m);
-  lbs[0] = obs_at[0] = 0;
-  for (std::size_t k = 1; k < p; ++k) {
-    const std::uint64_t key = n >= m ? key_at(n * k / p) : obs[m * k / p].first;
-    std::size_t lo = 0, hi = n;  // first table entry with a key >= key
-    while (lo < hi) {
-      const std::size_t mid = lo + (hi - lo) / 2;
-      if (key_at(mid) < key)
-        lo = mid + 1;
-      else
-        hi = mid;
-    }
-    lbs[k] = lo;
-    obs_at[k] = static_cast<std::size_t>(
-        std::lower_bound(obs.begin(), obs.end(), key,
-                         [](const Keyed& o, std::uint64_t x) { return o.first < x; }) -
-        obs.begin());
+  const std::size_t p = parts > 1 && std::max(m, n) >= kMinShare * parts ? parts : 1;
+  if (shares_.size() < p) shares_.resize(p);
+  // Share kk: slot keys [bound_[kk], bound_[kk + 1]) (the last one unbounded); its start in the
+  // four tables (conflict main, side, LoS main, side) and the observations: range_[5 kk ..]
+  // (each up to the next share's start). The bounds split the larger of the conflict table and
+  // the observations evenly.
+  constexpr std::size_t kR = 5;
+  Table* tables[4] = {&kinds_[0].main, &kinds_[0].side, &kinds_[1].main, &kinds_[1].side};
+  bound_.assign(p + 1, 0);
+  range_.assign(kR * (p + 1), 0);
+  for (std::size_t t = 0; t < 4; ++t) range_[kR * p + t] = tables[t]->size();
+  range_[kR * p + 4] = m;
+  for (std::size_t kk = 1; kk < p; ++kk) {
+    const std::uint64_t key =
+        m >= n ? slot_key(conflicts[m * kk / p]) : kinds_[0].main.sk[n * kk / p];
+    bound_[kk] = std::max(bound_[kk - 1], key);
+    for (std::size_t t = 0; t < 4; ++t)
+      range_[kR * kk + t] = split_at(0, tables[t]->size(), bound_[kk],
+                                     [&](std::size_t i) { return tables[t]->sk[i]; });
+    range_[kR * kk + 4] =
+        std::max(range_[kR * kk - 1],
+                 split_at(0, m, bound_[kk], [&](std::size_t j) { return slot_key(conflicts[j]); }));
   }
-  const auto share = [&](int k) {
-    const auto ku = static_cast<std::size_t>(k);
-    Share& sh = live.shares[ku];
-    sh.out.clear();
-    sh.closed.clear();
-    sh.onsets = 0;
-    sh.severe = 0;
-    const std::size_t lb = lbs[ku], le = lbs[ku + 1];
-    const std::size_t ob = obs_at[ku], oe = obs_at[ku + 1];
-    // Room for every entry the share can write (its entries and all its observations new):
-    // the buffer never grows during the pass. With a quarter more when it must grow, so that
-    // buffers are rarely replaced: fresh memory costs a page fault per 4 KiB on first write
-    // (measured: most of the merge at 100,000 UAVs when every tick reserved the exact size).
-    const std::size_t need = le - lb + oe - ob;
-    if (sh.out.capacity() < need) sh.out.reserve(need + need / 4);
-
-    // The share's table entries, in order, across segments.
-    auto [seg, off] = lb < n ? locate(lb) : std::pair<std::size_t, std::size_t>{0, 0};
-    std::size_t li = lb;
-    auto next = [&]() -> const Live& {
-      while (off >= live.segs[seg].size()) {
-        ++seg;
-        off = 0;
-      }
-      ++li;
-      return live.segs[seg][off++];
-    };
-    auto peek_key = [&] {
-      while (off >= live.segs[seg].size()) {
-        ++seg;
-        off = 0;
-      }
-      return live.segs[seg][off].key;
-    };
-    // Not seen at this detection time: clear from now on, or closed once the hysteresis ran
-    // out.
-    auto age = [&](const Live& l) {
-      if (!l.cleared) {
-        Live& c = sh.out.emplace_back(l);
-        c.cleared = true;
-        c.end_s = t_s;
-      } else if (t_s - l.end_s > hyst_s) {
-        sh.closed.push_back(event_of(l, kind));
-      } else {
-        sh.out.push_back(l);
-      }
-    };
-    auto open = [&](Live& l, std::uint64_t key, const Conflict& c) {
-      const bool swap = c.id_b < c.id_a;
-      const std::uint8_t pa = phase_by_slot.empty() ? 0 : phase_by_slot[c.slot_a];
-      const std::uint8_t pb = phase_by_slot.empty() ? 0 : phase_by_slot[c.slot_b];
-      l = Live{};
-      l.key = key;
-      l.start_s = t_s;
-      l.phase_a = swap ? pb : pa;
-      l.phase_b = swap ? pa : pb;
-      ++sh.onsets;
-    };
-
-    std::size_t oi = ob;
-    while (oi < oe) {
-      // The observations are in key order, their conflicts in slot order: each read of a
-      // conflict is a cache miss on large fleets, so it is fetched well ahead.
-      if (oi + kAhead < oe) {
-        const PairGeometry& g = conflicts[obs[oi + kAhead].second].geo;
-        __builtin_prefetch(&g.dcpa_m);  // the three fields read, maybe two cache lines
-        __builtin_prefetch(&g.dist_v_m);
-      }
-      const std::uint64_t key = obs[oi].first;
-      while (li < le && peek_key() < key) age(next());
-      Live& l = sh.out.emplace_back();
-      if (li < le && peek_key() == key) {
-        l = next();
-        // Expired: the hysteresis ran out while clear; this onset opens a new event in its
-        // place.
-        if (l.cleared && t_s - l.end_s > hyst_s) {
-          sh.closed.push_back(event_of(l, kind));
-          open(l, key, conflicts[obs[oi].second]);
-        }
-      } else {
-        open(l, key, conflicts[obs[oi].second]);
-      }
-      for (; oi < oe && obs[oi].first == key; ++oi) {
-        const Conflict& c = conflicts[obs[oi].second];
-        l.cleared = false;  // a re-onset inside the hysteresis window continues the event
-        l.end_s = t_s;
-        l.samples += 1;
-        l.min_h_m = std::min(l.min_h_m, c.geo.dist_h_m);
-        l.min_v_m = std::min(l.min_v_m, c.geo.dist_v_m);
-        l.min_dcpa_m = std::min(l.min_dcpa_m, c.geo.dcpa_m);
-        if (kind == PairEventKind::kLoS && !l.severe && l.min_h_m < severe_h_m) {
-          l.severe = true;
-          ++sh.severe;
-        }
-      }
+  const std::uint32_t tick = tick_;
+  const auto share = [&](int kk_) {
+    const auto kk = static_cast<std::size_t>(kk_);
+    Share& sh = shares_[kk];
+    for (Found& f : sh.kind) {
+      f.unmatched.clear();
+      f.closed.clear();
+      f.onsets = f.severe = 0;
+      f.dead_main = f.dead_side = 0;
+      f.unsorted = false;
     }
-    while (li < le) age(next());
+    const std::uint64_t lo = bound_[kk], hi = bound_[kk + 1];
+    const bool last = kk + 1 == p;
+    // One kind's cursors in its two tables, and the last observation taken in order.
+    struct Cursor {
+      Table* mt;
+      Table* st;
+      std::size_t mi, me, si, se;
+      std::uint64_t psk = 0, pik = 0;
+      bool have_prev = false;
+      Hot* target = nullptr;  // the last observation's entry (null: set aside)
+    };
+    Cursor cur[2];
+    for (std::size_t q = 0; q < 2; ++q)
+      cur[q] = {tables[2 * q],
+                tables[2 * q + 1],
+                range_[kR * kk + 2 * q],
+                range_[kR * (kk + 1) + 2 * q],
+                range_[kR * kk + 2 * q + 1],
+                range_[kR * (kk + 1) + 2 * q + 1]};
+    // Not seen at this detection time: clear from now on (its streak joins its samples), or
+    // closed once the hysteresis ran out.
+    const auto age = [&](Table& tb, std::size_t i, std::size_t& dead, Found& f,
+                         PairEventKind kind) {
+      Hot& h = tb.hot[i];
+      if (h.state & kDead) return;
+      if (!(h.state & kCleared)) {
+        h.samples += (tick - since(h.state)) & kTickMask;
+        h.state = (h.state & kFlags) | kCleared;
+        tb.cold[i].end_s = t_s;
+      } else if (t_s - tb.cold[i].end_s > hyst_s) {
+        f.closed.push_back(event_of(tb.ik[i], h, tb.cold[i], kind));
+        h.state |= kDead;
+        ++dead;
+      }
+    };
+    // One observation for one kind.
+    const auto take = [&](auto kind_index, const Conflict& c, std::uint32_t ci, std::uint64_t s,
+                          std::uint64_t i, bool out_of_order) {
+      constexpr std::size_t q = decltype(kind_index)::value;
+      Cursor& cu = cur[q];
+      Found& f = sh.kind[q];
+      const bool los_kind = q == 1;
+      const auto kind = los_kind ? PairEventKind::kLoS : PairEventKind::kConflict;
+      if (cu.have_prev && s == cu.psk && i == cu.pik) {  // the same pair again in this update
+        if (cu.target != nullptr) {
+          cu.target->samples += 1;
+          take_minima(*cu.target, c, los_kind, severe_h_m, f.severe);
+        } else {
+          f.unmatched.push_back(ci);
+        }
+        return;
+      }
+      if (out_of_order) {
+        f.unsorted = true;
+        f.unmatched.push_back(ci);
+        return;
+      }
+      cu.have_prev = true;
+      cu.psk = s;
+      cu.pik = i;
+      Table& mt = *cu.mt;
+      Table& st = *cu.st;
+      if (cu.mi + kAhead < cu.me) __builtin_prefetch(&mt.hot[cu.mi + kAhead]);
+      // Mostly the next entry of one table is the pair, live: then the other table holds no
+      // live entry of it, and its entries below the pair are aged later (by a later
+      // observation's advance or at the end); the order entries are aged in does not matter.
+      cu.target = nullptr;
+      Table* tb = nullptr;
+      std::size_t at_i = 0;
+      if (cu.mi < cu.me && mt.sk[cu.mi] == s && mt.ik[cu.mi] == i &&
+          !(mt.hot[cu.mi].state & kDead)) {
+        tb = &mt;
+        at_i = cu.mi++;
+      } else if (cu.si < cu.se && st.sk[cu.si] == s && st.ik[cu.si] == i &&
+                 !(st.hot[cu.si].state & kDead)) {
+        tb = &st;
+        at_i = cu.si++;
+      } else {
+        while (cu.mi < cu.me && key_less(mt.sk[cu.mi], mt.ik[cu.mi], s, i))
+          age(mt, cu.mi++, f.dead_main, f, kind);
+        while (cu.si < cu.se && key_less(st.sk[cu.si], st.ik[cu.si], s, i))
+          age(st, cu.si++, f.dead_side, f, kind);
+        if (cu.mi < cu.me && mt.sk[cu.mi] == s && mt.ik[cu.mi] == i) {
+          if (!(mt.hot[cu.mi].state & kDead)) {
+            tb = &mt;
+            at_i = cu.mi;
+          }
+          ++cu.mi;
+        }
+        if (tb == nullptr && cu.si < cu.se && st.sk[cu.si] == s && st.ik[cu.si] == i) {
+          if (!(st.hot[cu.si].state & kDead)) {
+            tb = &st;
+            at_i = cu.si;
+          }
+          ++cu.si;
+        }
+      }
+      if (tb == nullptr) {
+        f.unmatched.push_back(ci);
+        return;
+      }
+      Hot& h = tb->hot[at_i];
+      cu.target = &h;
+      if (h.state & kCleared) {
+        Cold& k = tb->cold[at_i];
+        if (t_s - k.end_s > hyst_s) {
+          // Expired: the hysteresis ran out while clear; this onset opens a new event in its
+          // place.
+          f.closed.push_back(event_of(i, h, k, kind));
+          open_event(h, k, t_s, tick, c, phase_by_slot);
+          ++f.onsets;
+        } else {
+          h.state = streak_state(tick, h.state & kFlags & ~kCleared);  // a re-onset continues
+        }
+      }
+      take_minima(h, c, los_kind, severe_h_m, f.severe);
+    };
+    const std::size_t ob = range_[kR * kk + 4], oe = range_[kR * (kk + 1) + 4];
+    for (std::size_t j = ob; j < oe; ++j) {
+      const Conflict& c = conflicts[j];
+      const std::uint64_t s = slot_key(c), i = id_key(c);
+      const auto ci = static_cast<std::uint32_t>(j);
+      const bool out_of_order = (cur[0].have_prev && key_less(s, i, cur[0].psk, cur[0].pik)) ||
+                                s < lo || (!last && s >= hi);
+      take(std::integral_constant<std::size_t, 0>{}, c, ci, s, i, out_of_order);
+      if (c.geo.los) take(std::integral_constant<std::size_t, 1>{}, c, ci, s, i, out_of_order);
+    }
+    for (std::size_t q = 0; q < 2; ++q) {
+      Cursor& cu = cur[q];
+      const auto kind = q == 1 ? PairEventKind::kLoS : PairEventKind::kConflict;
+      while (cu.mi < cu.me) age(*cu.mt, cu.mi++, sh.kind[q].dead_main, sh.kind[q], kind);
+      while (cu.si < cu.se) age(*cu.st, cu.si++, sh.kind[q].dead_side, sh.kind[q], kind);
+    }
   };
   if (p > 1)
     pool->run(share);
   else
     share(0);
-  const int used = static_cast<int>(p);
 
-  // The shares' outputs become the table's segments; the old segments are the next merge's
-  // output buffers (their capacity is kept).
-  live.segs.resize(std::max(live.segs.size(), static_cast<std::size_t>(used)));
-  for (int k = 0; k < used; ++k) {
-    Share& sh = live.shares[static_cast<std::size_t>(k)];
-    live.segs[static_cast<std::size_t>(k)].swap(sh.out);
-    closed_.insert(closed_.end(), sh.closed.begin(), sh.closed.end());
-    (kind == PairEventKind::kConflict ? counters_.conflicts : counters_.los) += sh.onsets;
-    counters_.severe_los += sh.severe;
+  for (std::size_t q = 0; q < 2; ++q) {
+    unmatched_[q].clear();
+    tick_closed_[q].clear();
+    bool unsorted = false;
+    for (std::size_t kk = 0; kk < p; ++kk) {
+      const Found& f = shares_[kk].kind[q];
+      unmatched_[q].insert(unmatched_[q].end(), f.unmatched.begin(), f.unmatched.end());
+      tick_closed_[q].insert(tick_closed_[q].end(), f.closed.begin(), f.closed.end());
+      (q == 0 ? counters_.conflicts : counters_.los) += f.onsets;
+      counters_.severe_los += f.severe;
+      kinds_[q].main.dead += f.dead_main;
+      kinds_[q].side.dead += f.dead_side;
+      unsorted = unsorted || f.unsorted;
+    }
+    // Set aside in order, unless some were out of order: then by keys, then input order.
+    if (unsorted)
+      std::sort(unmatched_[q].begin(), unmatched_[q].end(), [&](std::uint32_t x, std::uint32_t y) {
+        const std::uint64_t sx = slot_key(conflicts[x]), sy = slot_key(conflicts[y]);
+        const std::uint64_t ix = id_key(conflicts[x]), iy = id_key(conflicts[y]);
+        return std::tie(sx, ix, x) < std::tie(sy, iy, y);
+      });
+    unsorted_[q] = unsorted;
   }
-  live.segs.resize(static_cast<std::size_t>(used));
+}
+
+// Step 2a: the UAVs of the set-aside observations that are not at their last slot moved (an id
+// seen for the first time has no entries yet and only takes its slot).
+void EventTracker::note_moves(std::span<const Conflict> conflicts) {
+  for (const std::uint32_t ci : unmatched_[0]) {
+    const Conflict& c = conflicts[ci];
+    for (const auto& [id, slot] : {std::pair{c.id_a, c.slot_a}, std::pair{c.id_b, c.slot_b}}) {
+      if (id >= last_slot_.size()) {
+        last_slot_.resize(std::size_t{id} + 1, kNoSlot);
+        moved_id_.resize(std::size_t{id} + 1, 0);
+      }
+      const std::uint32_t old = last_slot_[id];
+      if (old == slot) continue;
+      last_slot_[id] = slot;
+      if (old != kNoSlot && !moved_id_[id]) {
+        moved_id_[id] = 1;
+        moved_ids_.push_back(id);
+      }
+    }
+  }
+}
+
+// Step 2b: every live entry with a moved UAV leaves its table (dead there) for moved_, with the
+// slot key of its UAVs' current slots; moved_ in key order.
+void EventTracker::rekey(Kind& k, WorkerPool* pool) {
+  moved_.clear();
+  if (moved_ids_.empty()) return;
+  const std::size_t n = k.main.size(), total = n + k.side.size();
+  const std::size_t parts = pool != nullptr ? static_cast<std::size_t>(pool->size()) : 1;
+  if (shares_.size() < parts) shares_.resize(parts);
+  const int used =
+      WorkerPool::for_shares(pool, total, kMinShare, [&](int kk, std::size_t b, std::size_t e) {
+        Share& sh = shares_[static_cast<std::size_t>(kk)];
+        sh.moved.clear();
+        sh.dead_main = sh.dead_side = 0;
+        for (std::size_t g = b; g < e; ++g) {
+          Table& tb = g < n ? k.main : k.side;
+          const std::size_t i = g < n ? g : g - n;
+          const std::uint64_t ik = tb.ik[i];
+          const auto ia = static_cast<std::uint32_t>(ik >> 32);
+          const auto ib = static_cast<std::uint32_t>(ik & 0xffffffffu);
+          if (!moved_id_[ia] && !moved_id_[ib]) continue;
+          Hot& h = tb.hot[i];
+          if (h.state & kDead) continue;
+          const std::uint32_t sa = last_slot_[ia], sb = last_slot_[ib];
+          const std::uint64_t sk = (std::uint64_t{std::min(sa, sb)} << 32) | std::max(sa, sb);
+          if (sk == tb.sk[i]) continue;
+          sh.moved.push_back({sk, ik, h, tb.cold[i]});
+          h.state |= kDead;
+          ++(g < n ? sh.dead_main : sh.dead_side);
+        }
+      });
+  for (int kk = 0; kk < used; ++kk) {
+    const Share& sh = shares_[static_cast<std::size_t>(kk)];
+    moved_.insert(moved_.end(), sh.moved.begin(), sh.moved.end());
+    k.main.dead += sh.dead_main;
+    k.side.dead += sh.dead_side;
+  }
+  std::sort(moved_.begin(), moved_.end(),
+            [](const Moved& x, const Moved& y) { return key_less(x.sk, x.ik, y.sk, y.ik); });
+}
+
+// Step 3 for one kind: each group of set-aside observations of one pair (in key order) goes to
+// its moved entry, or (when some were out of order) to its entry in the tables, or opens a new
+// event; the new and moved entries join the side table, which joins the main one when large.
+void EventTracker::resolve(std::size_t q, double t_s, std::span<const Conflict> conflicts,
+                           std::span<const std::uint8_t> phase_by_slot, WorkerPool* pool) {
+  Kind& kd = kinds_[q];
+  const bool los_kind = q == 1;
+  const auto kind = los_kind ? PairEventKind::kLoS : PairEventKind::kConflict;
+  std::vector<std::uint32_t>& unmatched = unmatched_[q];
+  std::vector<PairEvent>& tick_closed = tick_closed_[q];
+  const double hyst_s = sep_.hysteresis_s;
+  const double severe_h_m = 0.5 * sep_.rpz_m;
+  std::uint64_t& onsets = los_kind ? counters_.los : counters_.conflicts;
+  if (!los_kind) note_moves(conflicts);
+  rekey(kd, pool);
+  // The new and moved entries, in key order (counted first, for one reservation).
+  Table& fr = fresh_;
+  std::size_t groups = 0;
+  for (std::size_t u = 0; u < unmatched.size(); ++u)
+    groups += u == 0 ||
+              slot_key(conflicts[unmatched[u]]) != slot_key(conflicts[unmatched[u - 1]]) ||
+              id_key(conflicts[unmatched[u]]) != id_key(conflicts[unmatched[u - 1]]);
+  fr.clear();
+  // With empty tables (the first detection time) this becomes the main table: a quarter more
+  // room, so that its first compaction does not move it to fresh pages.
+  const std::size_t need = groups + moved_.size();
+  fr.reserve(kd.main.live() == 0 && kd.side.live() == 0 ? need + need / 4 : need);
+  std::size_t r = 0;  // moved_ cursor
+  const std::uint32_t tick = tick_;
+  for (std::size_t u = 0; u < unmatched.size();) {
+    const Conflict& c0 = conflicts[unmatched[u]];
+    const std::uint64_t s = slot_key(c0), i = id_key(c0);
+    std::size_t u1 = u + 1;
+    while (u1 < unmatched.size() && slot_key(conflicts[unmatched[u1]]) == s &&
+           id_key(conflicts[unmatched[u1]]) == i)
+      ++u1;
+    for (; r < moved_.size() && key_less(moved_[r].sk, moved_[r].ik, s, i); ++r)
+      fr.push(moved_[r].sk, moved_[r].ik, moved_[r].hot, moved_[r].cold);
+    // The pair's entry: moved here, or (observations out of order) in place in a table, or new.
+    Hot* h = nullptr;
+    Cold* k = nullptr;
+    const bool moved = r < moved_.size() && moved_[r].sk == s && moved_[r].ik == i;
+    if (moved) {
+      h = &moved_[r].hot;
+      k = &moved_[r].cold;
+    } else if (unsorted_[q]) {
+      for (Table* tb : {&kd.main, &kd.side}) {
+        const std::size_t at = find_live(*tb, s, i);
+        if (h == nullptr && at < tb->size()) {
+          h = &tb->hot[at];
+          k = &tb->cold[at];
+        }
+      }
+    }
+    Hot fresh_hot;
+    Cold fresh_cold;
+    bool opened = false;
+    if (h == nullptr) {
+      h = &fresh_hot;
+      k = &fresh_cold;
+      open_event(*h, *k, t_s, tick, c0, phase_by_slot);
+      ++onsets;
+      opened = true;
+    } else if ((h->state & kCleared) && t_s - k->end_s > hyst_s) {
+      // Not reached with step 1 having aged every unseen entry; kept for the rule's sake.
+      tick_closed.push_back(event_of(i, *h, *k, kind));
+      open_event(*h, *k, t_s, tick, c0, phase_by_slot);
+      ++onsets;
+      opened = true;
+    }
+    for (; u < u1; ++u) {
+      if (opened) {
+        opened = false;  // the streak just begun counts this sighting
+      } else if (h->state & kCleared) {
+        h->state = streak_state(tick, h->state & kFlags & ~kCleared);
+      } else {
+        h->samples += 1;  // already seen in this update (step 1 ages every unseen entry)
+      }
+      take_minima(*h, conflicts[unmatched[u]], los_kind, severe_h_m, counters_.severe_los);
+    }
+    if (moved) {
+      fr.push(s, i, moved_[r].hot, moved_[r].cold);
+      ++r;
+    } else if (h == &fresh_hot) {
+      fr.push(s, i, fresh_hot, fresh_cold);
+    }
+  }
+  for (; r < moved_.size(); ++r) fr.push(moved_[r].sk, moved_[r].ik, moved_[r].hot, moved_[r].cold);
+
+  // This detection time's closed events of the kind, by id key.
+  std::sort(tick_closed.begin(), tick_closed.end(), [](const PairEvent& x, const PairEvent& y) {
+    return std::tie(x.id_a, x.id_b) < std::tie(y.id_a, y.id_b);
+  });
+  closed_.insert(closed_.end(), tick_closed.begin(), tick_closed.end());
+
+  if (kd.main.live() == 0 && kd.side.live() == 0) {  // e.g. the first detection time
+    std::swap(kd.main, fr);
+    kd.side.clear();
+    return;
+  }
+  if (fr.size() > 0 || kd.side.dead > 0) {
+    merge_live(kd.side_spare, kd.side, fr);
+    std::swap(kd.side, kd.side_spare);
+  }
+  // The main table is rewritten when the side table reaches an eighth of it (the side table is
+  // rewritten at every update, the main one only here) or its dead entries a quarter.
+  if (8 * kd.side.size() > kd.main.size() || 4 * kd.main.dead > kd.main.size()) {
+    absorb(kd.main, kd.side);
+    kd.side.clear();
+  }
 }
 
 void EventTracker::update(double t_s, std::span<const Conflict> conflicts,
                           std::span<const std::uint8_t> phase_by_slot, WorkerPool* pool) {
-  // This tick's observations, keyed by id pair (the smaller id is "a" whatever the slot order),
-  // in input order within a key; sorted once; the LoS table reads the LoS subset of them.
-  // Built in contiguous shares on the pool (each writes its own range), each share also noting
-  // whether its part is in key order, its largest id and which id bits vary.
-  if (pool != nullptr && pool->size() > 64) pool = nullptr;
-  const std::size_t m = conflicts.size();
-  obs_.resize(m);
-  struct Summary {
-    std::uint32_t max_id = 0, or_a = 0, and_a = ~0u, or_b = 0, and_b = ~0u;
-    std::uint64_t first = 0, last = 0;
-    bool sorted = true;
-    std::size_t los = 0;
-  };
-  std::array<Summary, 64> sum{};
-  const int used =
-      WorkerPool::for_shares(pool, m, kMinShare, [&](int k, std::size_t b, std::size_t e) {
-        Summary& su = sum[static_cast<std::size_t>(k)];
-        std::uint64_t prev = 0;
-        for (std::size_t i = b; i < e; ++i) {
-          const Conflict& c = conflicts[i];
-          const std::uint32_t ia = std::min(c.id_a, c.id_b), ib = std::max(c.id_a, c.id_b);
-          su.max_id = std::max(su.max_id, ib);
-          su.or_a |= ia;
-          su.and_a &= ia;
-          su.or_b |= ib;
-          su.and_b &= ib;
-          const std::uint64_t key = (static_cast<std::uint64_t>(ia) << 32) | ib;
-          if (i > b && key < prev) su.sorted = false;
-          prev = key;
-          su.los += c.geo.los ? 1 : 0;
-          obs_[i] = {key, static_cast<std::uint32_t>(i) | (c.geo.los ? kLosBit : 0u)};
-        }
-        if (e > b) {
-          su.first = obs_[b].first;
-          su.last = prev;
-        }
-      });
-  std::uint32_t max_id = 0, or_a = 0, and_a = ~0u, or_b = 0, and_b = ~0u;
-  // A detector's output is in slot order; where the ids grow with the slots (a fleet before
-  // its first swap-remove) it is in key order already, and sorting it is the identity.
-  bool sorted = true;
-  std::size_t los = 0;
-  for (int k = 0; k < used; ++k) {
-    const Summary& su = sum[static_cast<std::size_t>(k)];
-    max_id = std::max(max_id, su.max_id);
-    or_a |= su.or_a;
-    and_a &= su.and_a;
-    or_b |= su.or_b;
-    and_b &= su.and_b;
-    sorted =
-        sorted && su.sorted && (k == 0 || sum[static_cast<std::size_t>(k - 1)].last <= su.first);
-    los += su.los;
-  }
-  if (!sorted) {
-    const int id_bits = std::bit_width(max_id);
-    const std::uint64_t varying =
-        (static_cast<std::uint64_t>(or_a ^ and_a) << id_bits) | (or_b ^ and_b);
-    radix_sort(obs_, tmp_, count_, id_bits, varying, pool);
-  }
-  // The LoS subset, in order: each share counts its own, then writes them at its offset.
-  los_obs_.resize(los);
-  std::array<std::size_t, 65> at{};
-  WorkerPool::for_shares(pool, m, kMinShare, [&](int k, std::size_t b, std::size_t e) {
-    std::size_t c = 0;
-    for (std::size_t i = b; i < e; ++i) c += (obs_[i].second & kLosBit) != 0;
-    at[static_cast<std::size_t>(k) + 1] = c;
-  });
-  for (std::size_t k = 1; k < at.size(); ++k) at[k] += at[k - 1];
-  WorkerPool::for_shares(pool, m, kMinShare, [&](int k, std::size_t b, std::size_t e) {
-    std::size_t w = at[static_cast<std::size_t>(k)];
-    for (std::size_t i = b; i < e; ++i) {
-      Keyed& o = obs_[i];
-      if (o.second & kLosBit) los_obs_[w++] = {o.first, o.second & ~kLosBit};
-      o.second &= ~kLosBit;
-    }
-  });
-  // Conflicts first, then LoS: each table closes its expired events in key order.
-  merge(conflict_, PairEventKind::kConflict, t_s, conflicts, obs_, phase_by_slot, pool);
-  merge(los_, PairEventKind::kLoS, t_s, conflicts, los_obs_, phase_by_slot, pool);
+  tick_ = (tick_ + 1) & kTickMask;
+  // Conflicts first, then LoS: each kind closes its expired events in id-key order.
+  pass(t_s, conflicts, phase_by_slot, pool);
+  resolve(0, t_s, conflicts, phase_by_slot, pool);
+  resolve(1, t_s, conflicts, phase_by_slot, pool);
+  for (const std::uint32_t id : moved_ids_) moved_id_[id] = 0;
+  moved_ids_.clear();
+  last_t_ = t_s;
 }
 
 void EventTracker::record_collision(double t_s, std::uint32_t id_a, std::uint32_t id_b) {
@@ -367,28 +623,38 @@ void EventTracker::record_collision(double t_s, std::uint32_t id_a, std::uint32_
 }
 
 void EventTracker::finish(double t_s) {
-  for (Table* m : {&conflict_, &los_}) {
-    const auto kind = m == &conflict_ ? PairEventKind::kConflict : PairEventKind::kLoS;
-    for (const auto& seg : m->segs)
-      for (const Live& live : seg) {
-        PairEvent ev = event_of(live, kind);
-        if (!live.cleared) {
+  for (int kind = 0; kind < 2; ++kind) {
+    Kind& k = kinds_[kind];
+    std::vector<PairEvent>& tick_closed = tick_closed_[0];
+    tick_closed.clear();
+    for (const Table* tb : {&k.main, &k.side})
+      for (std::size_t i = 0; i < tb->size(); ++i) {
+        const Hot& h = tb->hot[i];
+        if (h.state & kDead) continue;
+        PairEvent ev = event_of(tb->ik[i], h, tb->cold[i], static_cast<PairEventKind>(kind));
+        if (!(h.state & kCleared)) {
           ev.end_s = t_s;
           ev.open_at_end = true;
         }
-        closed_.push_back(ev);
+        tick_closed.push_back(ev);
       }
-    m->segs.clear();
+    std::sort(tick_closed.begin(), tick_closed.end(), [](const PairEvent& x, const PairEvent& y) {
+      return std::tie(x.id_a, x.id_b) < std::tie(y.id_a, y.id_b);
+    });
+    closed_.insert(closed_.end(), tick_closed.begin(), tick_closed.end());
+    k.main.clear();
+    k.side.clear();
   }
 }
 
 std::vector<PairEvent> EventTracker::events() const {
   std::vector<PairEvent> all(closed_.begin(), closed_.end());
-  for (const Table* m : {&conflict_, &los_}) {
-    const auto kind = m == &conflict_ ? PairEventKind::kConflict : PairEventKind::kLoS;
-    for (const auto& seg : m->segs)
-      for (const Live& live : seg) all.push_back(event_of(live, kind));
-  }
+  for (int kind = 0; kind < 2; ++kind)
+    for (const Table* tb : {&kinds_[kind].main, &kinds_[kind].side})
+      for (std::size_t i = 0; i < tb->size(); ++i)
+        if (!(tb->hot[i].state & kDead))
+          all.push_back(
+              event_of(tb->ik[i], tb->hot[i], tb->cold[i], static_cast<PairEventKind>(kind)));
   std::sort(all.begin(), all.end(), [](const PairEvent& x, const PairEvent& y) {
     return std::tie(x.start_s, x.kind, x.id_a, x.id_b) <
            std::tie(y.start_s, y.kind, y.id_a, y.id_b);
