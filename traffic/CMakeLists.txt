@@ -4,7 +4,8 @@ add_library(skylane_traffic STATIC ${SKYLANE_TRAFFIC_SOURCES})
 add_library(skylane::traffic ALIAS skylane_traffic)
 target_include_directories(skylane_traffic PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(skylane_traffic PUBLIC skylane::planner Eigen3::Eigen skylane_flags)
-# The grid detector's box-overlap scan is a plain loop over float arrays: let GCC vectorise it at
-# -O2 too (IEEE semantics are kept: no fast-math, no reassociation).
-set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/src/conflict_detector.cpp PROPERTIES
+# The detectors' box-overlap scans and batch loops are plain loops over arrays: let GCC vectorise
+# them at -O2 too (IEEE semantics are kept: no fast-math, no reassociation).
+set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/src/conflict_detector.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/src/coherent_conflict_detector.cpp PROPERTIES
   COMPILE_OPTIONS "-ftree-vectorize;-fvect-cost-model=dynamic")
