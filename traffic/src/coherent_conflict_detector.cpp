@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 
 #include "narrow_phase.hpp"
 
@@ -23,6 +25,7 @@ CoherentOptions checked(CoherentOptions o) {
   if (!(o.skin_m > 0)) o.skin_m = 2.0;
   if (!(o.rebuild_s > 0)) o.rebuild_s = 2.0;
   if (!(o.repair_fraction >= 0)) o.repair_fraction = 0.125;
+  o.max_skin_m = std::max(o.max_skin_m, o.skin_m);
   return o;
 }
 
@@ -73,7 +76,7 @@ CoherentConflictDetector::CoherentConflictDetector(SeparationSpec sep, CoherentO
   window_s_ = big.lookahead_s;
 }
 
-CoherentConflictDetector::~CoherentConflictDetector() = default;
+CoherentConflictDetector::~CoherentConflictDetector() { if (getenv("CCD_DEBUG")) fprintf(stderr, "calls %zu rebuilds %zu repairs %zu\n", stats_.calls, stats_.rebuilds, stats_.repairs); }
 
 std::span<const Conflict> CoherentConflictDetector::detect(const TrafficView& t, double t_s) {
   ++stats_.calls;
@@ -93,7 +96,9 @@ std::span<const Conflict> CoherentConflictDetector::detect(const TrafficView& t,
       return stateless_.detect(t);
     }
   }
-  return narrow(t);
+  auto r = narrow(t);
+  if (getenv("CCD_DEBUG")) fprintf(stderr, "n %zu present %zu rebuilt %d repaired %zu cand %zu out %zu\n", t.size(), stats_.present, (int)stats_.rebuilt, stats_.repaired, stats_.candidates, r.size());
+  return r;
 }
 
 bool CoherentConflictDetector::reconcile(const TrafficView& t) {
@@ -179,7 +184,6 @@ bool CoherentConflictDetector::reconcile(const TrafficView& t) {
     h_id_.push_back(id);
     h_moved_.push_back(0);
     seen_.push_back(stamp_);
-    mark_.push_back(0);
     h_of_id_[id] = h;
     slot_h_[s] = h;
   }
@@ -211,15 +215,17 @@ bool CoherentConflictDetector::full_rebuild(const TrafficView& t, double t_s) {
     h_of_id_[id] = h;
     const Eigen::Vector3d& p = t.pos_m[s];
     const Eigen::Vector3d& v = t.vel_mps[s];
-    stored_.push_back({{p.x(), p.y(), p.z()}, {v.x(), v.y(), v.z()}});
+    stored_.push_back({{p.x(), p.y(), p.z()}, {v.x(), v.y(), v.z()}, opt_.skin_m});
     h_slot_.push_back(static_cast<std::uint32_t>(s));
     h_id_.push_back(id);
     h_moved_.push_back(0);
     slot_h_[s] = h;
   }
   seen_.assign(stored_.size(), stamp_);
-  mark_.assign(stored_.size(), 0);
-  mark_stamp_ = 0;
+  for (Share& sh : shares_) {
+    sh.mark.assign(stored_.size(), 0);
+    sh.mark_stamp = 0;
+  }
   t_ref_ = t_s;
   t_exp_ = t_s + opt_.rebuild_s;
   stats_.present = stored_.size();
@@ -252,7 +258,7 @@ void CoherentConflictDetector::slice_boxes(std::uint32_t h, double start_s, floa
     }
     for (int c = 0; c < 3; ++c) {
       const double q0 = st.q[c] + st.v[c] * t0 - lo_[c], q1 = st.q[c] + st.v[c] * t1 - lo_[c];
-      const double half = c < 2 ? 0.5 * rpz_i_ : 0.5 * hpz_i_;
+      const double half = (c < 2 ? 0.5 * sep_.rpz_m : 0.5 * sep_.hpz_m) + st.skin + 0.5 * kMargin_m;
       const double rmin = std::min(q0, q1), rmax = std::max(q0, q1);
       b[c] = static_cast<float>(rmin - half - slack(rmin));
       b[c + 3] = static_cast<float>(rmax + half + slack(rmax));
@@ -324,7 +330,13 @@ void CoherentConflictDetector::build_query_grid() {
   });
   for (std::size_t c = 0; c < kSlices * volume; ++c) begin_[c + 1] += begin_[c];
   entry_.resize(entries);
-  for_each_entry([&](std::uint32_t h, std::size_t c) { entry_[begin_[c]++] = h; });
+  entry_box_.resize(6 * entries);
+  for_each_entry([&](std::uint32_t h, std::size_t c) {
+    const std::uint32_t q = begin_[c]++;
+    entry_[q] = h;
+    const std::size_t k = c / volume;
+    std::copy_n(&box_[(h * kSlices + k) * 6], 6, &entry_box_[6 * std::size_t{q}]);
+  });
   for (std::size_t c = kSlices * volume; c > 0; --c) begin_[c] = begin_[c - 1];
   begin_[0] = 0;
 }
@@ -339,9 +351,11 @@ bool CoherentConflictDetector::inflated_pair(std::uint32_t hx, std::uint32_t hj,
     d[c] = (b.q[c] + b.v[c] * dt) - (a.q[c] + a.v[c] * dt);
     dv[c] = b.v[c] - a.v[c];
   }
-  if (d[0] * d[0] + d[1] * d[1] < rpz_i_ * rpz_i_ && std::abs(d[2]) < hpz_i_) return true;
+  const double grow = a.skin + b.skin + kMargin_m;
+  const double rpz = sep_.rpz_m + grow, hpz = sep_.hpz_m + grow;
+  if (d[0] * d[0] + d[1] * d[1] < rpz * rpz && std::abs(d[2]) < hpz) return true;
   double t_in = 0, t_out = 0;
-  if (!intrusion_core(d[0], d[1], d[2], dv[0], dv[1], dv[2], rpz_i_, hpz_i_, t_in, t_out))
+  if (!intrusion_core(d[0], d[1], d[2], dv[0], dv[1], dv[2], rpz, hpz, t_in, t_out))
     return false;
   return t_in < window_s_ - dt && t_out > -kTimeMargin_s;
 }
@@ -350,34 +364,43 @@ bool CoherentConflictDetector::repair(const TrafficView& t, double t_s) {
   const std::size_t n = t.size();
   const double dt = t_s - t_ref_;
   const double T = std::max(0.0, sep_.lookahead_s);
-  const double skin2 = opt_.skin_m * opt_.skin_m;
-  // The UAVs to repair: the new ones, and those whose current extrapolation over
-  // [t, t + lookahead] leaves their skin (checked at both ends: the gap is linear in time).
+  WorkerPool* pool = rebuild_.pool();
+  const std::size_t workers = pool ? static_cast<std::size_t>(pool->size()) : 1;
+  if (shares_.size() < workers) shares_.resize(workers);
   if (slot_mark_.size() < n) slot_mark_.resize(n, 0);
   const std::uint32_t in_repair = ++stamp_;  // slot_mark_ value of the slots to repair
-  repair_ = fresh_;
   for (std::uint32_t s : fresh_) slot_mark_[s] = in_repair;
+  // The UAVs whose current extrapolation over [t, t + lookahead] leaves their skin (checked at
+  // both ends: the gap is linear in time), in contiguous shares.
+  const int used = WorkerPool::for_shares(pool, n, 2048, [&](int w, std::size_t b, std::size_t e) {
+    Share& sh = shares_[static_cast<std::size_t>(w)];
+    sh.list.clear();
+    sh.present = 0;
+    for (std::size_t s = b; s < e; ++s) {
+      const std::uint32_t h = slot_h_[s];
+      if (h == kNone) continue;
+      ++sh.present;
+      if (slot_mark_[s] == in_repair) continue;  // new this call
+      const Stored& st = stored_[h];
+      const Eigen::Vector3d& p = t.pos_m[s];
+      const Eigen::Vector3d& v = t.vel_mps[s];
+      double d0[3], d1[3];
+      for (int c = 0; c < 3; ++c) {
+        d0[c] = p[c] - (st.q[c] + st.v[c] * dt);
+        d1[c] = d0[c] + (v[c] - st.v[c]) * T;
+      }
+      const double skin2 = st.skin * st.skin;
+      if (d0[0] * d0[0] + d0[1] * d0[1] > skin2 || d1[0] * d1[0] + d1[1] * d1[1] > skin2 ||
+          std::abs(d0[2]) > st.skin || std::abs(d1[2]) > st.skin)
+        sh.list.push_back(static_cast<std::uint32_t>(s));
+    }
+  });
+  repair_ = fresh_;
   std::size_t present = 0;
-  for (std::size_t s = 0; s < n; ++s) {
-    const std::uint32_t h = slot_h_[s];
-    if (h == kNone) continue;
-    ++present;
-    if (slot_mark_[s] == in_repair) continue;  // new this call (already listed)
-    const Stored& st = stored_[h];
-    const Eigen::Vector3d& p = t.pos_m[s];
-    const Eigen::Vector3d& v = t.vel_mps[s];
-    double d0[3], d1[3];
-    for (int c = 0; c < 3; ++c) {
-      d0[c] = p[c] - (st.q[c] + st.v[c] * dt);
-      d1[c] = d0[c] + (v[c] - st.v[c]) * T;
-    }
-    const bool out = d0[0] * d0[0] + d0[1] * d0[1] > skin2 ||
-                     d1[0] * d1[0] + d1[1] * d1[1] > skin2 || std::abs(d0[2]) > opt_.skin_m ||
-                     std::abs(d1[2]) > opt_.skin_m;
-    if (out) {
-      repair_.push_back(static_cast<std::uint32_t>(s));
-      slot_mark_[s] = in_repair;
-    }
+  for (int w = 0; w < used; ++w) {
+    const Share& sh = shares_[static_cast<std::size_t>(w)];
+    present += sh.present;
+    repair_.insert(repair_.end(), sh.list.begin(), sh.list.end());
   }
   stats_.present = present;
   if (static_cast<double>(repair_.size()) > opt_.repair_fraction * static_cast<double>(present))
@@ -385,9 +408,11 @@ bool CoherentConflictDetector::repair(const TrafficView& t, double t_s) {
   stats_.repaired = repair_.size();
   stats_.repairs += repair_.size();
   if (repair_.empty()) return true;
-  // Drop the repaired UAVs' pairs, store their current trajectories.
+  // Drop the repaired UAVs' pairs, store their current trajectories. A UAV that left its skin
+  // gets a wider one (up to max_skin_m): a turning UAV then needs fewer repairs.
   box_.resize(stored_.size() * kSlices * 6);
   for (std::uint32_t s : repair_) {
+    slot_mark_[s] = in_repair;
     for (std::uint32_t y : nbr_[s]) {
       auto& list = nbr_[y];
       list.erase(std::lower_bound(list.begin(), list.end(), s));
@@ -396,56 +421,68 @@ bool CoherentConflictDetector::repair(const TrafficView& t, double t_s) {
     const std::uint32_t h = slot_h_[s];
     const Eigen::Vector3d& p = t.pos_m[s];
     const Eigen::Vector3d& v = t.vel_mps[s];
+    const bool fresh = !h_moved_[h] && stored_[h].skin == 0;
+    const double skin =
+        fresh ? opt_.skin_m : std::min(opt_.max_skin_m, std::max(opt_.skin_m, 4 * stored_[h].skin));
     stored_[h] = {{p.x() - v.x() * dt, p.y() - v.y() * dt, p.z() - v.z() * dt},
-                  {v.x(), v.y(), v.z()}};
+                  {v.x(), v.y(), v.z()},
+                  skin};
     if (!h_moved_[h]) {
       h_moved_[h] = 1;
       moved_.push_back(h);
     }
     slice_boxes(h, dt, &box_[std::size_t{h} * kSlices * 6]);
   }
-  // Query each against the rebuild's grid (UAVs not repaired since) and the repaired ones.
-  // A pair of two repaired this call is taken by the lower slot's query.
-  found_.clear();
+  // Query each against the rebuild's grid (UAVs not repaired since) and the repaired ones, in
+  // shares of the repairs. A pair of two repaired this call is taken by the lower slot's query.
   const std::size_t volume = nx_ * ny_ * nz_;
-  for (std::uint32_t s : repair_) {
-    const std::uint32_t hx = slot_h_[s];
-    const float* bx = &box_[std::size_t{hx} * kSlices * 6];
-    const std::uint32_t mark = ++mark_stamp_;
-    for (int k = 0; k < kSlices; ++k) {
-      const float* b = bx + 6 * k;
-      if (!(b[0] <= b[3])) continue;  // before the window
-      const std::uint32_t x0 = bin(b[0], inv_h_, nx_), x1 = bin(b[3], inv_h_, nx_);
-      const std::uint32_t y0 = bin(b[1], inv_h_, ny_), y1 = bin(b[4], inv_h_, ny_);
-      const std::uint32_t z0 = bin(b[2], inv_v_, nz_), z1 = bin(b[5], inv_v_, nz_);
-      for (std::uint32_t z = z0; z <= z1; ++z)
-        for (std::uint32_t y = y0; y <= y1; ++y)
-          for (std::uint32_t x = x0; x <= x1; ++x) {
-            const std::size_t c = k * volume + (std::size_t{z} * ny_ + y) * nx_ + x;
-            for (std::uint32_t e = begin_[c]; e < begin_[c + 1]; ++e) {
-              const std::uint32_t hj = entry_[e];
-              if (mark_[hj] == mark || h_moved_[hj] || h_slot_[hj] == kNone) continue;
-              if (!boxes_overlap(b, &box_[(std::size_t{hj} * kSlices + k) * 6])) continue;
-              mark_[hj] = mark;  // tested exactly: not again in a later slice
-              if (inflated_pair(hx, hj, t_s)) found_.push_back(pack(s, h_slot_[hj]));
-            }
+  const int q_used = WorkerPool::for_shares(
+      pool, repair_.size(), 64, [&](int w, std::size_t b, std::size_t e) {
+        Share& sh = shares_[static_cast<std::size_t>(w)];
+        sh.found.clear();
+        if (sh.mark.size() < stored_.size()) sh.mark.resize(stored_.size(), 0);
+        for (std::size_t r = b; r < e; ++r) {
+          const std::uint32_t s = repair_[r];
+          const std::uint32_t hx = slot_h_[s];
+          const float* bx = &box_[std::size_t{hx} * kSlices * 6];
+          const std::uint32_t mark = ++sh.mark_stamp;
+          for (int k = 0; k < kSlices; ++k) {
+            const float* bk = bx + 6 * k;
+            if (!(bk[0] <= bk[3])) continue;  // before the window
+            const std::uint32_t x0 = bin(bk[0], inv_h_, nx_), x1 = bin(bk[3], inv_h_, nx_);
+            const std::uint32_t y0 = bin(bk[1], inv_h_, ny_), y1 = bin(bk[4], inv_h_, ny_);
+            const std::uint32_t z0 = bin(bk[2], inv_v_, nz_), z1 = bin(bk[5], inv_v_, nz_);
+            for (std::uint32_t z = z0; z <= z1; ++z)
+              for (std::uint32_t y = y0; y <= y1; ++y)
+                for (std::uint32_t x = x0; x <= x1; ++x) {
+                  const std::size_t c = k * volume + (std::size_t{z} * ny_ + y) * nx_ + x;
+                  for (std::uint32_t q = begin_[c]; q < begin_[c + 1]; ++q) {
+                    if (!boxes_overlap(bk, &entry_box_[6 * std::size_t{q}])) continue;
+                    const std::uint32_t hj = entry_[q];
+                    if (sh.mark[hj] == mark) continue;
+                    sh.mark[hj] = mark;  // tested exactly: not again in a later slice
+                    if (h_moved_[hj] || h_slot_[hj] == kNone) continue;
+                    if (inflated_pair(hx, hj, t_s)) sh.found.push_back(pack(s, h_slot_[hj]));
+                  }
+                }
           }
+          for (std::uint32_t hj : moved_) {
+            const std::uint32_t sj = h_slot_[hj];
+            if (hj == hx || sj == kNone || (slot_mark_[sj] == in_repair && sj < s)) continue;
+            const float* bj = &box_[std::size_t{hj} * kSlices * 6];
+            bool near = false;
+            for (int k = 0; k < kSlices && !near; ++k) near = boxes_overlap(bx + 6 * k, bj + 6 * k);
+            if (near && inflated_pair(hx, hj, t_s)) sh.found.push_back(pack(s, sj));
+          }
+        }
+      });
+  for (int w = 0; w < q_used; ++w)
+    for (std::uint64_t f : shares_[static_cast<std::size_t>(w)].found) {
+      const auto s = static_cast<std::uint32_t>(f >> 32), j = static_cast<std::uint32_t>(f);
+      nbr_[s].push_back(j);
+      auto& list = nbr_[j];
+      list.insert(std::upper_bound(list.begin(), list.end(), s), s);
     }
-    for (std::uint32_t hj : moved_) {
-      const std::uint32_t sj = h_slot_[hj];
-      if (hj == hx || sj == kNone || (slot_mark_[sj] == in_repair && sj < s)) continue;
-      const float* bj = &box_[std::size_t{hj} * kSlices * 6];
-      bool near = false;
-      for (int k = 0; k < kSlices && !near; ++k) near = boxes_overlap(bx + 6 * k, bj + 6 * k);
-      if (near && inflated_pair(hx, hj, t_s)) found_.push_back(pack(s, sj));
-    }
-  }
-  for (std::uint64_t f : found_) {
-    const auto s = static_cast<std::uint32_t>(f >> 32), j = static_cast<std::uint32_t>(f);
-    nbr_[s].push_back(j);
-    auto& list = nbr_[j];
-    list.insert(std::upper_bound(list.begin(), list.end(), s), s);
-  }
   for (std::uint32_t s : repair_) std::sort(nbr_[s].begin(), nbr_[s].end());
   return true;
 }

@@ -37,6 +37,9 @@ struct CoherentOptions {
   // caps the narrow phase's width). The output does not depend on any of these.
   GridOptions grid;
   double skin_m = 2.0;     // allowed deviation of a UAV from its stored trajectory (m, > 0)
+  // A repaired UAV's skin grows fourfold per repair up to this (m; turning UAVs then need fewer
+  // repairs); back to skin_m at each rebuild.
+  double max_skin_m = 16.0;
   double rebuild_s = 2.0;  // sim time between full rebuilds (s, > 0)
   // More UAVs to repair in one tick than this fraction of those present: a full rebuild instead.
   double repair_fraction = 0.125;
@@ -64,8 +67,9 @@ class CoherentConflictDetector {
   WorkerPool* pool() const { return rebuild_.pool(); }
 
  private:
-  struct Stored {  // a UAV's stored trajectory: position at t_ref_ (m) and velocity (m/s)
+  struct Stored {  // a UAV's stored trajectory: position at t_ref_ (m), velocity (m/s), skin (m)
     double q[3], v[3];
+    double skin = 0;  // 0: not stored yet (a new UAV)
   };
   struct Share {  // one worker's scratch and findings in the narrow phase
     std::vector<double> rel[6];         // (batch + 4) relative states
@@ -73,6 +77,11 @@ class CoherentConflictDetector {
     std::vector<std::uint32_t> ok;      // (batch) narrow-phase flags
     std::vector<std::uint64_t> keys;    // accepted pairs, in (slot_a, slot_b) order
     std::size_t n_keys = 0, candidates = 0;
+    std::vector<std::uint32_t> list;   // the skin check's slots to repair
+    std::size_t present = 0;
+    std::vector<std::uint32_t> mark;   // (handles) query stamps (dedupe)
+    std::uint32_t mark_stamp = 0;
+    std::vector<std::uint64_t> found;  // (slot_x << 32 | slot_j) pairs found by the repairs
   };
   // Matches this view's slots to the handles by id and remaps the lists; false: ids unusable.
   bool reconcile(const TrafficView& t);
@@ -115,13 +124,11 @@ class CoherentConflictDetector {
   std::vector<float> box_;             // (handles x K x 6) slice boxes, grid frame
   std::vector<std::uint32_t> begin_;   // (K x volume + 1) CSR
   std::vector<std::uint32_t> entry_;   // handles
+  std::vector<float> entry_box_;       // (entries x 6) their boxes in the entry's slice
   std::vector<std::uint32_t> moved_;   // handles repaired since the rebuild (tested directly)
   std::size_t nx_ = 0, ny_ = 0, nz_ = 0;
   double lo_[3] = {0, 0, 0};
   float inv_h_ = 0, inv_v_ = 0;
-  std::vector<std::uint32_t> mark_;      // (handles) query stamps (dedupe)
-  std::uint32_t mark_stamp_ = 0;
-  std::vector<std::uint64_t> found_;     // (slot_x << 32 | slot_j) pairs found by repairs
 
   std::vector<Share> shares_;
   std::vector<Conflict> out_;
