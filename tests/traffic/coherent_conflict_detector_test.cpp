@@ -93,6 +93,7 @@ struct Script {
   int ticks = 60;
   double dt_s = 0.1, p_turn = 0.01, p_jump = 0.002;
   int departures = 3, removals = 3;
+  bool waves = false;  // alternately 40 removals and 40 departures (the view shrinks and grows)
 };
 
 // Every tick of a run compared with the all-pairs detector; returns the detector's totals.
@@ -110,7 +111,10 @@ CoherentConflictDetector::Stats run_against_brute(std::uint64_t seed, int n, dou
     pairs += b.size();
     expect_same(coherent.detect(tr.view(), r.dt_s * k), b);
     if (testing::Test::HasFatalFailure()) break;
-    tr.step(r.dt_s, r.p_turn, r.p_jump, r.departures, r.removals);
+    if (r.waves)
+      tr.step(r.dt_s, r.p_turn, r.p_jump, k % 2 ? 40 : 0, k % 2 ? 0 : 40);
+    else
+      tr.step(r.dt_s, r.p_turn, r.p_jump, r.departures, r.removals);
   }
   EXPECT_GT(pairs, 0u);
   return coherent.stats();
@@ -156,6 +160,17 @@ TEST(CoherentConflictDetector, SuddenTurnsJumpsAndChurn) {
   EXPECT_GT(st.repairs, 1000u);
 }
 
+TEST(CoherentConflictDetector, ViewShrinksAndGrowsAgain) {
+  CoherentOptions opt;
+  opt.repair_fraction = 0.5;
+  Script r;
+  r.ticks = 40;
+  r.waves = true;
+  r.p_turn = 0.03;
+  const auto st = run_against_brute(9, 1000, 350, opt, r);
+  EXPECT_LE(st.rebuilds, 3u);
+}
+
 TEST(CoherentConflictDetector, RebuildsWhenTimeJumpsOrGoesBack) {
   Traffic tr(5, 500, 15);
   for (int i = 0; i < 800; ++i) tr.depart();
@@ -171,7 +186,7 @@ TEST(CoherentConflictDetector, RebuildsWhenTimeJumpsOrGoesBack) {
   EXPECT_EQ(coherent.stats().rebuilds, 4u);  // 0.0, back to 0.1, 5.0, 100.0
 }
 
-TEST(CoherentConflictDetector, RepeatedOrHugeIdsFallBackToStatelessDetection) {
+TEST(CoherentConflictDetector, IdsOnlyLabelTheOutput) {
   Traffic tr(6, 400, 15);
   for (int i = 0; i < 600; ++i) tr.depart();
   const SeparationSpec sep{};

@@ -2,8 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
-#include <cstdlib>
 
 #include "narrow_phase.hpp"
 
@@ -18,8 +16,6 @@ namespace {
 // window by kTimeMargin_s.
 constexpr double kMargin_m = 0.01;
 constexpr double kTimeMargin_s = 0.5;
-// Ids at most this far above the view's size are mapped densely; larger ones: stateless.
-constexpr std::size_t kIdSlack = std::size_t{1} << 22;
 
 CoherentOptions checked(CoherentOptions o) {
   if (!(o.skin_m > 0)) o.skin_m = 2.0;
@@ -36,11 +32,6 @@ SeparationSpec inflated(SeparationSpec s, const CoherentOptions& o) {
   s.hpz_m += 2 * o.skin_m + kMargin_m;
   s.lookahead_s = std::max(0.0, s.lookahead_s) + o.rebuild_s + kTimeMargin_s;
   return s;
-}
-
-GridOptions sharing(GridOptions g, WorkerPool* pool) {
-  if (pool) g.pool = pool;
-  return g;
 }
 
 // Outward slack of the float boxes (as GridConflictDetector's).
@@ -65,18 +56,12 @@ inline bool boxes_overlap(const float* a, const float* b) {
 }  // namespace
 
 CoherentConflictDetector::CoherentConflictDetector(SeparationSpec sep, CoherentOptions opt)
-    : sep_(sep),
-      opt_(checked(opt)),
-      rebuild_(inflated(sep, opt_), opt_.grid),
-      stateless_(sep, sharing(opt_.grid, rebuild_.pool())) {
+    : sep_(sep), opt_(checked(opt)), rebuild_(inflated(sep, opt_), opt_.grid) {
   lanes_ = scan_lanes_for(opt_.grid.scan_lanes);
-  const SeparationSpec big = inflated(sep, opt_);
-  rpz_i_ = big.rpz_m;
-  hpz_i_ = big.hpz_m;
-  window_s_ = big.lookahead_s;
+  window_s_ = inflated(sep, opt_).lookahead_s;
 }
 
-CoherentConflictDetector::~CoherentConflictDetector() { if (getenv("CCD_DEBUG")) fprintf(stderr, "calls %zu rebuilds %zu repairs %zu\n", stats_.calls, stats_.rebuilds, stats_.repairs); }
+CoherentConflictDetector::~CoherentConflictDetector() = default;
 
 std::span<const Conflict> CoherentConflictDetector::detect(const TrafficView& t, double t_s) {
   ++stats_.calls;
@@ -88,163 +73,52 @@ std::span<const Conflict> CoherentConflictDetector::detect(const TrafficView& t,
     valid_ = false;
     return {};
   }
-  ++stamp_;
   const bool in_window = valid_ && t_s >= t_ref_ && t_s <= t_exp_;
-  if (!in_window || !reconcile(t) || !repair(t, t_s)) {
-    if (!full_rebuild(t, t_s)) {
-      valid_ = false;
-      return stateless_.detect(t);
-    }
-  }
-  auto r = narrow(t);
-  if (getenv("CCD_DEBUG")) fprintf(stderr, "n %zu present %zu rebuilt %d repaired %zu cand %zu out %zu\n", t.size(), stats_.present, (int)stats_.rebuilt, stats_.repaired, stats_.candidates, r.size());
-  return r;
+  if (!in_window || !repair(t, t_s)) full_rebuild(t, t_s);
+  return narrow(t);
 }
 
-bool CoherentConflictDetector::reconcile(const TrafficView& t) {
-  const std::size_t n = t.size();
-  const std::size_t n_prev = slot_h_.size();
-  prev_slot_h_.swap(slot_h_);
-  slot_h_.assign(n, kNone);
-  fresh_.clear();
-  bool changed = n != n_prev;
-  for (std::size_t s = 0; s < n; ++s) {
-    if (!slot_active(t, s)) continue;
-    const std::uint32_t id = t.ids[s];
-    if (id >= h_of_id_.size()) {
-      if (id > n + kIdSlack) return false;
-      h_of_id_.resize(std::size_t{id} + 1, kNone);
-    }
-    const std::uint32_t h = h_of_id_[id];
-    if (h == kNone) {
-      fresh_.push_back(static_cast<std::uint32_t>(s));
-      continue;
-    }
-    if (seen_[h] == stamp_) return false;  // the id twice in one view
-    seen_[h] = stamp_;
-    slot_h_[s] = h;
-    changed |= h_slot_[h] != s;
-    h_slot_[h] = static_cast<std::uint32_t>(s);
-  }
-  // Handles not seen: their UAV left (or is inactive now).
-  for (std::size_t p = 0; p < n_prev; ++p) {
-    const std::uint32_t h = prev_slot_h_[p];
-    if (h == kNone || seen_[h] == stamp_) continue;
-    changed = true;
-    h_slot_[h] = kNone;
-    h_of_id_[h_id_[h]] = kNone;
-  }
-  if (changed) {
-    // Old slot -> new slot; the lists holding a slot that moved or left are remapped.
-    fwd_.resize(n_prev);
-    for (std::size_t p = 0; p < n_prev; ++p) {
-      const std::uint32_t h = prev_slot_h_[p];
-      fwd_[p] = h == kNone ? kNone : h_slot_[h];
-    }
-    if (slot_mark_.size() < n) slot_mark_.resize(n, 0);
-    touched_.clear();
-    std::size_t n_moved = 0;
-    if (nbr_next_.size() < n_prev) nbr_next_.resize(n_prev);
-    for (std::size_t p = 0; p < n_prev; ++p) {
-      if (fwd_[p] == p) continue;
-      for (std::uint32_t q : nbr_[p]) {
-        const std::uint32_t s = fwd_[q];
-        if (s == kNone || slot_mark_[s] == stamp_) continue;
-        slot_mark_[s] = stamp_;
-        touched_.push_back(s);
-      }
-      nbr_next_[n_moved].clear();
-      std::swap(nbr_next_[n_moved++], nbr_[p]);  // taken out; nbr_[p] is now empty
-    }
-    if (nbr_.size() < n) nbr_.resize(n);
-    n_moved = 0;
-    for (std::size_t p = 0; p < n_prev; ++p) {
-      if (fwd_[p] == p) continue;
-      if (fwd_[p] != kNone) std::swap(nbr_[fwd_[p]], nbr_next_[n_moved]);
-      ++n_moved;
-    }
-    for (std::size_t s = n; s < nbr_.size(); ++s) nbr_[s].clear();
-    nbr_.resize(n);
-    for (std::uint32_t s : touched_) {
-      auto& list = nbr_[s];
-      std::size_t w = 0;
-      for (std::uint32_t q : list)
-        if (fwd_[q] != kNone) list[w++] = fwd_[q];
-      list.resize(w);
-      std::sort(list.begin(), list.end());
-    }
-  }
-  // Handles for the new UAVs (their stored trajectories are set by the repair).
-  for (std::uint32_t s : fresh_) {
-    const std::uint32_t id = t.ids[s];
-    if (h_of_id_[id] != kNone) return false;  // the id twice in one view
-    const auto h = static_cast<std::uint32_t>(stored_.size());
-    stored_.push_back({});
-    h_slot_.push_back(s);
-    h_id_.push_back(id);
-    h_moved_.push_back(0);
-    seen_.push_back(stamp_);
-    h_of_id_[id] = h;
-    slot_h_[s] = h;
-  }
-  return true;
-}
-
-bool CoherentConflictDetector::full_rebuild(const TrafficView& t, double t_s) {
-  valid_ = false;
+void CoherentConflictDetector::full_rebuild(const TrafficView& t, double t_s) {
   ++stats_.rebuilds;
   stats_.rebuilt = true;
-  for (std::uint32_t id : h_id_)
-    if (id < h_of_id_.size()) h_of_id_[id] = kNone;
-  stored_.clear();
-  h_slot_.clear();
-  h_id_.clear();
-  h_moved_.clear();
-  moved_.clear();
   const std::size_t n = t.size();
-  slot_h_.assign(n, kNone);
+  stored_.resize(n);
+  present_.assign(n, 0);
+  dirty_.assign(n, 0);
+  state_.resize(8 * n);
+  moved_.clear();
+  std::size_t present = 0;
   for (std::size_t s = 0; s < n; ++s) {
     if (!slot_active(t, s)) continue;
-    const std::uint32_t id = t.ids[s];
-    if (id >= h_of_id_.size()) {
-      if (id > n + kIdSlack) return false;
-      h_of_id_.resize(std::size_t{id} + 1, kNone);
-    }
-    if (h_of_id_[id] != kNone) return false;  // the id twice in one view
-    const auto h = static_cast<std::uint32_t>(stored_.size());
-    h_of_id_[id] = h;
+    ++present;
+    present_[s] = 1;
     const Eigen::Vector3d& p = t.pos_m[s];
     const Eigen::Vector3d& v = t.vel_mps[s];
-    stored_.push_back({{p.x(), p.y(), p.z()}, {v.x(), v.y(), v.z()}, opt_.skin_m});
-    h_slot_.push_back(static_cast<std::uint32_t>(s));
-    h_id_.push_back(id);
-    h_moved_.push_back(0);
-    slot_h_[s] = h;
+    stored_[s] = {{p.x(), p.y(), p.z()}, {v.x(), v.y(), v.z()}, opt_.skin_m};
+    double* rec = &state_[8 * s];
+    for (int c = 0; c < 3; ++c) {
+      rec[c] = p[c];
+      rec[c + 3] = v[c];
+    }
   }
-  seen_.assign(stored_.size(), stamp_);
-  for (Share& sh : shares_) {
-    sh.mark.assign(stored_.size(), 0);
-    sh.mark_stamp = 0;
-  }
+  stats_.present = present;
   t_ref_ = t_s;
   t_exp_ = t_s + opt_.rebuild_s;
-  stats_.present = stored_.size();
   build_query_grid();
-  // The candidate lists: the inflated pairs come sorted by (slot_a, slot_b), so appending them
-  // in that order leaves every list sorted (a slot's lower partners all come before its own).
-  if (nbr_.size() < n) nbr_.resize(n);
-  for (auto& list : nbr_) list.clear();
-  nbr_.resize(n);
-  for (const Conflict& c : rebuild_.detect(t)) {
-    nbr_[c.slot_a].push_back(c.slot_b);
-    nbr_[c.slot_b].push_back(c.slot_a);
+  // The candidate lists: the inflated pairs come sorted by (slot_a, slot_b).
+  if (up_.size() < n) up_.resize(n);
+  for (auto& list : up_) list.clear();
+  up_.resize(n);
+  for (const Conflict& c : rebuild_.detect(t)) up_[c.slot_a].push_back(c.slot_b);
+  for (Share& sh : shares_) {
+    sh.mark.assign(n, 0);
+    sh.mark_stamp = 0;
   }
   valid_ = true;
-  return true;
 }
 
-void CoherentConflictDetector::slice_boxes(std::uint32_t h, double start_s, float* box) const {
-  const Stored& st = stored_[h];
+void CoherentConflictDetector::slice_boxes(std::uint32_t s, double start_s, float* box) const {
+  const Stored& st = stored_[s];
   const double hs = window_s_ / kSlices;
   for (int k = 0; k < kSlices; ++k) {
     float* b = box + 6 * k;
@@ -258,7 +132,8 @@ void CoherentConflictDetector::slice_boxes(std::uint32_t h, double start_s, floa
     }
     for (int c = 0; c < 3; ++c) {
       const double q0 = st.q[c] + st.v[c] * t0 - lo_[c], q1 = st.q[c] + st.v[c] * t1 - lo_[c];
-      const double half = (c < 2 ? 0.5 * sep_.rpz_m : 0.5 * sep_.hpz_m) + st.skin + 0.5 * kMargin_m;
+      const double half =
+          (c < 2 ? 0.5 * sep_.rpz_m : 0.5 * sep_.hpz_m) + st.skin + 0.5 * kMargin_m;
       const double rmin = std::min(q0, q1), rmax = std::max(q0, q1);
       b[c] = static_cast<float>(rmin - half - slack(rmin));
       b[c + 3] = static_cast<float>(rmax + half + slack(rmax));
@@ -267,30 +142,30 @@ void CoherentConflictDetector::slice_boxes(std::uint32_t h, double start_s, floa
 }
 
 void CoherentConflictDetector::build_query_grid() {
-  const std::size_t m = stored_.size();
+  const std::size_t n = stored_.size();
   // Grid frame: the bounds of every stored trajectory over the window (boxes of trajectories
   // repaired later may leave it: their bins are clamped, as the entries' are).
-  double lo[3], hi[3], vmax_h = 0;
-  for (int c = 0; c < 3; ++c) {
-    lo[c] = 0;
-    hi[c] = 1;
-  }
-  for (std::size_t h = 0; h < m; ++h) {
-    const Stored& st = stored_[h];
+  double lo[3] = {kInf, kInf, kInf}, hi[3] = {-kInf, -kInf, -kInf}, vmax_h = 0;
+  for (std::size_t s = 0; s < n; ++s) {
+    if (!present_[s]) continue;
+    const Stored& st = stored_[s];
     for (int c = 0; c < 3; ++c) {
       const double a = st.q[c], b = st.q[c] + st.v[c] * window_s_;
-      lo[c] = h == 0 ? std::min(a, b) : std::min({lo[c], a, b});
-      hi[c] = h == 0 ? std::max(a, b) : std::max({hi[c], a, b});
+      lo[c] = std::min({lo[c], a, b});
+      hi[c] = std::max({hi[c], a, b});
     }
     vmax_h = std::max({vmax_h, std::abs(st.v[0]), std::abs(st.v[1])});
   }
+  const double rpz_i = sep_.rpz_m + 2 * opt_.skin_m + kMargin_m;
+  const double hpz_i = sep_.hpz_m + 2 * opt_.skin_m + kMargin_m;
   for (int c = 0; c < 3; ++c) {
-    const double pad = (c < 2 ? rpz_i_ : hpz_i_) + 1.0;
+    if (!(lo[c] <= hi[c])) lo[c] = hi[c] = 0;
+    const double pad = (c < 2 ? rpz_i : hpz_i) + 1.0;
     lo_[c] = lo[c] - pad;
     hi[c] += pad;
   }
-  double cell_h = rpz_i_ + vmax_h * window_s_ / kSlices + 0.01, cell_v = 2 * hpz_i_;
-  const double cap = static_cast<double>(std::max<std::size_t>(4096, 4 * m));
+  double cell_h = rpz_i + vmax_h * window_s_ / kSlices + 0.01, cell_v = 2 * hpz_i;
+  const double cap = static_cast<double>(std::max<std::size_t>(4096, 4 * n));
   for (;;) {
     nx_ = static_cast<std::size_t>((hi[0] - lo_[0]) / cell_h) + 1;
     ny_ = static_cast<std::size_t>((hi[1] - lo_[1]) / cell_h) + 1;
@@ -304,47 +179,47 @@ void CoherentConflictDetector::build_query_grid() {
   inv_h_ = static_cast<float>(1.0 / cell_h);
   inv_v_ = static_cast<float>(1.0 / cell_v);
   const std::size_t volume = nx_ * ny_ * nz_;
-  box_.resize(m * kSlices * 6);
-  for (std::size_t h = 0; h < m; ++h)
-    slice_boxes(static_cast<std::uint32_t>(h), 0.0, &box_[h * kSlices * 6]);
-  // Entries (handle per covered cell of each slice), counting-sorted by (slice, cell).
+  box_.resize(n * kSlices * 6);
+  for (std::size_t s = 0; s < n; ++s)
+    if (present_[s]) slice_boxes(static_cast<std::uint32_t>(s), 0.0, &box_[s * kSlices * 6]);
+  // Entries (slot per covered cell of each slice), counting-sorted by (slice, cell), each with
+  // its box in that slice (the queries read them in sequence).
   const auto for_each_entry = [&](auto&& f) {
-    for (std::size_t h = 0; h < m; ++h)
+    for (std::size_t s = 0; s < n; ++s) {
+      if (!present_[s]) continue;
       for (int k = 0; k < kSlices; ++k) {
-        const float* b = &box_[(h * kSlices + k) * 6];
+        const float* b = &box_[(s * kSlices + k) * 6];
         const std::uint32_t x0 = bin(b[0], inv_h_, nx_), x1 = bin(b[3], inv_h_, nx_);
         const std::uint32_t y0 = bin(b[1], inv_h_, ny_), y1 = bin(b[4], inv_h_, ny_);
         const std::uint32_t z0 = bin(b[2], inv_v_, nz_), z1 = bin(b[5], inv_v_, nz_);
         for (std::uint32_t z = z0; z <= z1; ++z)
           for (std::uint32_t y = y0; y <= y1; ++y)
             for (std::uint32_t x = x0; x <= x1; ++x)
-              f(static_cast<std::uint32_t>(h),
-                k * volume + (std::size_t{z} * ny_ + y) * nx_ + x);
+              f(static_cast<std::uint32_t>(s), k, k * volume + (std::size_t{z} * ny_ + y) * nx_ + x);
       }
+    }
   };
   begin_.assign(kSlices * volume + 1, 0);
   std::size_t entries = 0;
-  for_each_entry([&](std::uint32_t, std::size_t c) {
+  for_each_entry([&](std::uint32_t, int, std::size_t c) {
     ++begin_[c + 1];
     ++entries;
   });
   for (std::size_t c = 0; c < kSlices * volume; ++c) begin_[c + 1] += begin_[c];
   entry_.resize(entries);
   entry_box_.resize(6 * entries);
-  for_each_entry([&](std::uint32_t h, std::size_t c) {
+  for_each_entry([&](std::uint32_t s, int k, std::size_t c) {
     const std::uint32_t q = begin_[c]++;
-    entry_[q] = h;
-    const std::size_t k = c / volume;
-    std::copy_n(&box_[(h * kSlices + k) * 6], 6, &entry_box_[6 * std::size_t{q}]);
+    entry_[q] = s;
+    std::copy_n(&box_[(std::size_t{s} * kSlices + k) * 6], 6, &entry_box_[6 * std::size_t{q}]);
   });
   for (std::size_t c = kSlices * volume; c > 0; --c) begin_[c] = begin_[c - 1];
   begin_[0] = 0;
 }
 
-bool CoherentConflictDetector::inflated_pair(std::uint32_t hx, std::uint32_t hj,
-                                             double t_s) const {
-  const Stored& a = stored_[hx];
-  const Stored& b = stored_[hj];
+bool CoherentConflictDetector::inflated_pair(std::uint32_t x, std::uint32_t j, double t_s) const {
+  const Stored& a = stored_[x];
+  const Stored& b = stored_[j];
   const double dt = t_s - t_ref_;
   double d[3], dv[3];
   for (int c = 0; c < 3; ++c) {
@@ -355,8 +230,7 @@ bool CoherentConflictDetector::inflated_pair(std::uint32_t hx, std::uint32_t hj,
   const double rpz = sep_.rpz_m + grow, hpz = sep_.hpz_m + grow;
   if (d[0] * d[0] + d[1] * d[1] < rpz * rpz && std::abs(d[2]) < hpz) return true;
   double t_in = 0, t_out = 0;
-  if (!intrusion_core(d[0], d[1], d[2], dv[0], dv[1], dv[2], rpz, hpz, t_in, t_out))
-    return false;
+  if (!intrusion_core(d[0], d[1], d[2], dv[0], dv[1], dv[2], rpz, hpz, t_in, t_out)) return false;
   return t_in < window_s_ - dt && t_out > -kTimeMargin_s;
 }
 
@@ -367,23 +241,44 @@ bool CoherentConflictDetector::repair(const TrafficView& t, double t_s) {
   WorkerPool* pool = rebuild_.pool();
   const std::size_t workers = pool ? static_cast<std::size_t>(pool->size()) : 1;
   if (shares_.size() < workers) shares_.resize(workers);
+  // Slots past the last call's are new (inactive until now). dirty_ never shrinks before the
+  // rebuild: a slot in moved_ keeps its flag when the view shrinks and grows again.
+  stored_.resize(n);
+  present_.resize(n, 0);
+  if (dirty_.size() < n) dirty_.resize(n, 0);
+  state_.resize(8 * n);
+  if (up_.size() < n) up_.resize(n);
+  for (std::size_t s = n; s < up_.size(); ++s) up_[s].clear();
+  up_.resize(n);
   if (slot_mark_.size() < n) slot_mark_.resize(n, 0);
-  const std::uint32_t in_repair = ++stamp_;  // slot_mark_ value of the slots to repair
-  for (std::uint32_t s : fresh_) slot_mark_[s] = in_repair;
-  // The UAVs whose current extrapolation over [t, t + lookahead] leaves their skin (checked at
-  // both ends: the gap is linear in time), in contiguous shares.
+  // This call's states and presence; the slots that became active, and those whose current
+  // extrapolation over [t, t + lookahead] leaves their skin (checked at both ends: the gap is
+  // linear in time), in contiguous shares.
   const int used = WorkerPool::for_shares(pool, n, 2048, [&](int w, std::size_t b, std::size_t e) {
     Share& sh = shares_[static_cast<std::size_t>(w)];
-    sh.list.clear();
+    sh.fresh.clear();
+    sh.off_skin.clear();
     sh.present = 0;
     for (std::size_t s = b; s < e; ++s) {
-      const std::uint32_t h = slot_h_[s];
-      if (h == kNone) continue;
+      const bool was = present_[s] != 0;
+      if (!slot_active(t, s)) {
+        present_[s] = 0;
+        continue;
+      }
+      present_[s] = 1;
       ++sh.present;
-      if (slot_mark_[s] == in_repair) continue;  // new this call
-      const Stored& st = stored_[h];
       const Eigen::Vector3d& p = t.pos_m[s];
       const Eigen::Vector3d& v = t.vel_mps[s];
+      double* rec = &state_[8 * s];
+      for (int c = 0; c < 3; ++c) {
+        rec[c] = p[c];
+        rec[c + 3] = v[c];
+      }
+      if (!was) {
+        sh.fresh.push_back(static_cast<std::uint32_t>(s));
+        continue;
+      }
+      const Stored& st = stored_[s];
       double d0[3], d1[3];
       for (int c = 0; c < 3; ++c) {
         d0[c] = p[c] - (st.q[c] + st.v[c] * dt);
@@ -392,15 +287,20 @@ bool CoherentConflictDetector::repair(const TrafficView& t, double t_s) {
       const double skin2 = st.skin * st.skin;
       if (d0[0] * d0[0] + d0[1] * d0[1] > skin2 || d1[0] * d1[0] + d1[1] * d1[1] > skin2 ||
           std::abs(d0[2]) > st.skin || std::abs(d1[2]) > st.skin)
-        sh.list.push_back(static_cast<std::uint32_t>(s));
+        sh.off_skin.push_back(static_cast<std::uint32_t>(s));
     }
   });
-  repair_ = fresh_;
-  std::size_t present = 0;
+  repair_.clear();
+  std::size_t present = 0, n_fresh = 0;
   for (int w = 0; w < used; ++w) {
     const Share& sh = shares_[static_cast<std::size_t>(w)];
     present += sh.present;
-    repair_.insert(repair_.end(), sh.list.begin(), sh.list.end());
+    repair_.insert(repair_.end(), sh.fresh.begin(), sh.fresh.end());
+    n_fresh += sh.fresh.size();
+  }
+  for (int w = 0; w < used; ++w) {
+    const Share& sh = shares_[static_cast<std::size_t>(w)];
+    repair_.insert(repair_.end(), sh.off_skin.begin(), sh.off_skin.end());
   }
   stats_.present = present;
   if (static_cast<double>(repair_.size()) > opt_.repair_fraction * static_cast<double>(present))
@@ -408,43 +308,38 @@ bool CoherentConflictDetector::repair(const TrafficView& t, double t_s) {
   stats_.repaired = repair_.size();
   stats_.repairs += repair_.size();
   if (repair_.empty()) return true;
-  // Drop the repaired UAVs' pairs, store their current trajectories. A UAV that left its skin
-  // gets a wider one (up to max_skin_m): a turning UAV then needs fewer repairs.
-  box_.resize(stored_.size() * kSlices * 6);
-  for (std::uint32_t s : repair_) {
+  // Reset the repaired slots' trajectories and drop their own lists (their entries in lower
+  // slots' lists stay: extra candidates until the rebuild). A slot that left its skin gets a
+  // wider one (up to max_skin_m): a turning UAV then needs fewer repairs.
+  const std::uint32_t in_repair = ++stamp_;
+  box_.resize(n * kSlices * 6);
+  for (std::size_t r = 0; r < repair_.size(); ++r) {
+    const std::uint32_t s = repair_[r];
     slot_mark_[s] = in_repair;
-    for (std::uint32_t y : nbr_[s]) {
-      auto& list = nbr_[y];
-      list.erase(std::lower_bound(list.begin(), list.end(), s));
-    }
-    nbr_[s].clear();
-    const std::uint32_t h = slot_h_[s];
-    const Eigen::Vector3d& p = t.pos_m[s];
-    const Eigen::Vector3d& v = t.vel_mps[s];
-    const bool fresh = !h_moved_[h] && stored_[h].skin == 0;
+    up_[s].clear();
     const double skin =
-        fresh ? opt_.skin_m : std::min(opt_.max_skin_m, std::max(opt_.skin_m, 4 * stored_[h].skin));
-    stored_[h] = {{p.x() - v.x() * dt, p.y() - v.y() * dt, p.z() - v.z() * dt},
-                  {v.x(), v.y(), v.z()},
+        r < n_fresh ? opt_.skin_m : std::min(opt_.max_skin_m, 4 * stored_[s].skin);
+    const double* rec = &state_[8 * std::size_t{s}];
+    stored_[s] = {{rec[0] - rec[3] * dt, rec[1] - rec[4] * dt, rec[2] - rec[5] * dt},
+                  {rec[3], rec[4], rec[5]},
                   skin};
-    if (!h_moved_[h]) {
-      h_moved_[h] = 1;
-      moved_.push_back(h);
+    if (!dirty_[s]) {
+      dirty_[s] = 1;
+      moved_.push_back(s);
     }
-    slice_boxes(h, dt, &box_[std::size_t{h} * kSlices * 6]);
+    slice_boxes(s, dt, &box_[std::size_t{s} * kSlices * 6]);
   }
-  // Query each against the rebuild's grid (UAVs not repaired since) and the repaired ones, in
+  // Query each against the rebuild's grid (slots not repaired since) and the repaired ones, in
   // shares of the repairs. A pair of two repaired this call is taken by the lower slot's query.
   const std::size_t volume = nx_ * ny_ * nz_;
   const int q_used = WorkerPool::for_shares(
-      pool, repair_.size(), 64, [&](int w, std::size_t b, std::size_t e) {
+      pool, repair_.size(), 32, [&](int w, std::size_t b, std::size_t e) {
         Share& sh = shares_[static_cast<std::size_t>(w)];
         sh.found.clear();
-        if (sh.mark.size() < stored_.size()) sh.mark.resize(stored_.size(), 0);
+        if (sh.mark.size() < n) sh.mark.resize(n, 0);
         for (std::size_t r = b; r < e; ++r) {
-          const std::uint32_t s = repair_[r];
-          const std::uint32_t hx = slot_h_[s];
-          const float* bx = &box_[std::size_t{hx} * kSlices * 6];
+          const std::uint32_t x = repair_[r];
+          const float* bx = &box_[std::size_t{x} * kSlices * 6];
           const std::uint32_t mark = ++sh.mark_stamp;
           for (int k = 0; k < kSlices; ++k) {
             const float* bk = bx + 6 * k;
@@ -454,36 +349,41 @@ bool CoherentConflictDetector::repair(const TrafficView& t, double t_s) {
             const std::uint32_t z0 = bin(bk[2], inv_v_, nz_), z1 = bin(bk[5], inv_v_, nz_);
             for (std::uint32_t z = z0; z <= z1; ++z)
               for (std::uint32_t y = y0; y <= y1; ++y)
-                for (std::uint32_t x = x0; x <= x1; ++x) {
-                  const std::size_t c = k * volume + (std::size_t{z} * ny_ + y) * nx_ + x;
+                for (std::uint32_t xx = x0; xx <= x1; ++xx) {
+                  const std::size_t c = k * volume + (std::size_t{z} * ny_ + y) * nx_ + xx;
                   for (std::uint32_t q = begin_[c]; q < begin_[c + 1]; ++q) {
                     if (!boxes_overlap(bk, &entry_box_[6 * std::size_t{q}])) continue;
-                    const std::uint32_t hj = entry_[q];
-                    if (sh.mark[hj] == mark) continue;
-                    sh.mark[hj] = mark;  // tested exactly: not again in a later slice
-                    if (h_moved_[hj] || h_slot_[hj] == kNone) continue;
-                    if (inflated_pair(hx, hj, t_s)) sh.found.push_back(pack(s, h_slot_[hj]));
+                    const std::uint32_t j = entry_[q];
+                    if (j >= n || sh.mark[j] == mark) continue;
+                    sh.mark[j] = mark;  // tested exactly: not again in a later slice
+                    if (dirty_[j] || !present_[j]) continue;
+                    if (inflated_pair(x, j, t_s)) sh.found.push_back(pack(x, j));
                   }
                 }
           }
-          for (std::uint32_t hj : moved_) {
-            const std::uint32_t sj = h_slot_[hj];
-            if (hj == hx || sj == kNone || (slot_mark_[sj] == in_repair && sj < s)) continue;
-            const float* bj = &box_[std::size_t{hj} * kSlices * 6];
+          for (std::uint32_t j : moved_) {
+            if (j >= n || j == x || !present_[j] || (slot_mark_[j] == in_repair && j < x))
+              continue;
+            const float* bj = &box_[std::size_t{j} * kSlices * 6];
             bool near = false;
             for (int k = 0; k < kSlices && !near; ++k) near = boxes_overlap(bx + 6 * k, bj + 6 * k);
-            if (near && inflated_pair(hx, hj, t_s)) sh.found.push_back(pack(s, sj));
+            if (near && inflated_pair(x, j, t_s)) sh.found.push_back(pack(x, j));
           }
         }
       });
+  // Into the lower slot's list, once (a stale entry of the pair may be there already).
   for (int w = 0; w < q_used; ++w)
     for (std::uint64_t f : shares_[static_cast<std::size_t>(w)].found) {
-      const auto s = static_cast<std::uint32_t>(f >> 32), j = static_cast<std::uint32_t>(f);
-      nbr_[s].push_back(j);
-      auto& list = nbr_[j];
-      list.insert(std::upper_bound(list.begin(), list.end(), s), s);
+      const auto x = static_cast<std::uint32_t>(f >> 32), j = static_cast<std::uint32_t>(f);
+      if (j > x) {
+        up_[x].push_back(j);
+        continue;
+      }
+      auto& list = up_[j];
+      const auto it = std::lower_bound(list.begin(), list.end(), x);
+      if (it == list.end() || *it != x) list.insert(it, x);
     }
-  for (std::uint32_t s : repair_) std::sort(nbr_[s].begin(), nbr_[s].end());
+  for (std::uint32_t s : repair_) std::sort(up_[s].begin(), up_[s].end());
   return true;
 }
 
@@ -514,7 +414,8 @@ std::span<const Conflict> CoherentConflictDetector::narrow(const TrafficView& t)
   const std::size_t workers = pool ? static_cast<std::size_t>(pool->size()) : 1;
   if (shares_.size() < workers) shares_.resize(workers);
   constexpr std::size_t kMinShare = 1024;
-  // The candidates (slot_a < slot_b) of contiguous slot shares, in slot order.
+  // The candidates of contiguous slot shares, in (slot_a, slot_b) order, through the exact
+  // decision (batches of relative states from the per-slot records).
   const int used = WorkerPool::for_shares(pool, n, kMinShare, [&](int w, std::size_t b,
                                                                   std::size_t e) {
     Share& sh = shares_[static_cast<std::size_t>(w)];
@@ -525,13 +426,19 @@ std::span<const Conflict> CoherentConflictDetector::narrow(const TrafficView& t)
     sh.candidates = 0;
     double* const rel[6] = {sh.rel[0].data(), sh.rel[1].data(), sh.rel[2].data(),
                             sh.rel[3].data(), sh.rel[4].data(), sh.rel[5].data()};
+    const double* __restrict st = state_.data();
+    const std::uint8_t* __restrict on = present_.data();
     std::uint32_t count = 0;
     for (std::size_t a = b; a < e; ++a) {
-      const auto& list = nbr_[a];
-      const auto sa = static_cast<std::uint32_t>(a);
-      for (auto it = std::upper_bound(list.begin(), list.end(), sa); it != list.end(); ++it) {
-        put_relative(rel, count, t, a, *it);
-        sh.cand[count] = pack(sa, *it);
+      if (!on[a]) continue;
+      const double* __restrict sa = st + 8 * a;
+      const auto hi = static_cast<std::uint64_t>(a) << 32;
+      for (const std::uint32_t j : up_[a]) {
+        if (j >= n) break;  // sorted: the rest are past the view too
+        if (!on[j]) continue;
+        const double* __restrict sb = st + 8 * std::size_t{j};
+        for (int c = 0; c < 6; ++c) rel[c][count] = sb[c] - sa[c];
+        sh.cand[count] = hi | j;
         if (++count == kWriteBatch) {
           flush(sh, count);
           sh.candidates += count;
