@@ -35,8 +35,8 @@ struct Traffic {
   }
   void depart() {
     const double layer = 30 + 15 * static_cast<double>(rng.below(4));
-    pos.push_back({rng.uniform(-half_m, half_m), rng.uniform(-half_m, half_m),
-                   layer + rng.uniform(-2, 2)});
+    pos.push_back(
+        {rng.uniform(-half_m, half_m), rng.uniform(-half_m, half_m), layer + rng.uniform(-2, 2)});
     vel.push_back(random_velocity());
     ids.push_back(next_id);
     next_id += 1 + static_cast<std::uint32_t>(rng.below(3));  // ids with gaps

@@ -44,9 +44,7 @@ inline std::uint32_t bin(float x, float inv_cell, std::size_t count) {
   return static_cast<std::uint32_t>(f < top ? f : top);
 }
 
-inline std::uint64_t pack(std::uint32_t a, std::uint32_t b) {
-  return (std::uint64_t{a} << 32) | b;
-}
+inline std::uint64_t pack(std::uint32_t a, std::uint32_t b) { return (std::uint64_t{a} << 32) | b; }
 
 inline bool boxes_overlap(const float* a, const float* b) {
   return a[0] <= b[3] && b[0] <= a[3] && a[1] <= b[4] && b[1] <= a[4] && a[2] <= b[5] &&
@@ -69,6 +67,7 @@ std::span<const Conflict> CoherentConflictDetector::detect(const TrafficView& t,
   stats_.repaired = 0;
   stats_.candidates = 0;
   stats_.present = 0;
+  stats_.scanned = 0;
   if (!valid_zone(sep_)) {
     valid_ = false;
     return {};
@@ -117,8 +116,13 @@ void CoherentConflictDetector::full_rebuild(const TrafficView& t, double t_s) {
   valid_ = true;
 }
 
-void CoherentConflictDetector::slice_boxes(std::uint32_t s, double start_s, float* box) const {
+void CoherentConflictDetector::slice_boxes(std::uint32_t s, double start_s, float* box) {
   const Stored& st = stored_[s];
+  float* all = &span_box_[6 * std::size_t{s}];  // the union of the slices' boxes
+  for (int c = 0; c < 3; ++c) {
+    all[c] = std::numeric_limits<float>::infinity();
+    all[c + 3] = -std::numeric_limits<float>::infinity();
+  }
   const double hs = window_s_ / kSlices;
   for (int k = 0; k < kSlices; ++k) {
     float* b = box + 6 * k;
@@ -132,11 +136,12 @@ void CoherentConflictDetector::slice_boxes(std::uint32_t s, double start_s, floa
     }
     for (int c = 0; c < 3; ++c) {
       const double q0 = st.q[c] + st.v[c] * t0 - lo_[c], q1 = st.q[c] + st.v[c] * t1 - lo_[c];
-      const double half =
-          (c < 2 ? 0.5 * sep_.rpz_m : 0.5 * sep_.hpz_m) + st.skin + 0.5 * kMargin_m;
+      const double half = (c < 2 ? 0.5 * sep_.rpz_m : 0.5 * sep_.hpz_m) + st.skin + 0.5 * kMargin_m;
       const double rmin = std::min(q0, q1), rmax = std::max(q0, q1);
       b[c] = static_cast<float>(rmin - half - slack(rmin));
       b[c + 3] = static_cast<float>(rmax + half + slack(rmax));
+      all[c] = std::min(all[c], b[c]);
+      all[c + 3] = std::max(all[c + 3], b[c + 3]);
     }
   }
 }
@@ -164,7 +169,8 @@ void CoherentConflictDetector::build_query_grid() {
     lo_[c] = lo[c] - pad;
     hi[c] += pad;
   }
-  double cell_h = rpz_i + vmax_h * window_s_ / kSlices + 0.01, cell_v = 2 * hpz_i;
+  // Cells of about a slice box (smaller ones made the entries, and the scans, larger).
+  double cell_h = rpz_i + vmax_h * window_s_ / kSlices + 0.01, cell_v = hpz_i;
   const double cap = static_cast<double>(std::max<std::size_t>(4096, 4 * n));
   for (;;) {
     nx_ = static_cast<std::size_t>((hi[0] - lo_[0]) / cell_h) + 1;
@@ -180,6 +186,7 @@ void CoherentConflictDetector::build_query_grid() {
   inv_v_ = static_cast<float>(1.0 / cell_v);
   const std::size_t volume = nx_ * ny_ * nz_;
   box_.resize(n * kSlices * 6);
+  span_box_.resize(n * 6);
   for (std::size_t s = 0; s < n; ++s)
     if (present_[s]) slice_boxes(static_cast<std::uint32_t>(s), 0.0, &box_[s * kSlices * 6]);
   // Entries (slot per covered cell of each slice), counting-sorted by (slice, cell), each with
@@ -195,7 +202,8 @@ void CoherentConflictDetector::build_query_grid() {
         for (std::uint32_t z = z0; z <= z1; ++z)
           for (std::uint32_t y = y0; y <= y1; ++y)
             for (std::uint32_t x = x0; x <= x1; ++x)
-              f(static_cast<std::uint32_t>(s), k, k * volume + (std::size_t{z} * ny_ + y) * nx_ + x);
+              f(static_cast<std::uint32_t>(s), k,
+                k * volume + (std::size_t{z} * ny_ + y) * nx_ + x);
       }
     }
   };
@@ -313,12 +321,12 @@ bool CoherentConflictDetector::repair(const TrafficView& t, double t_s) {
   // wider one (up to max_skin_m): a turning UAV then needs fewer repairs.
   const std::uint32_t in_repair = ++stamp_;
   box_.resize(n * kSlices * 6);
+  span_box_.resize(n * 6);
   for (std::size_t r = 0; r < repair_.size(); ++r) {
     const std::uint32_t s = repair_[r];
     slot_mark_[s] = in_repair;
     up_[s].clear();
-    const double skin =
-        r < n_fresh ? opt_.skin_m : std::min(opt_.max_skin_m, 4 * stored_[s].skin);
+    const double skin = r < n_fresh ? opt_.skin_m : std::min(opt_.max_skin_m, 4 * stored_[s].skin);
     const double* rec = &state_[8 * std::size_t{s}];
     stored_[s] = {{rec[0] - rec[3] * dt, rec[1] - rec[4] * dt, rec[2] - rec[5] * dt},
                   {rec[3], rec[4], rec[5]},
@@ -332,10 +340,11 @@ bool CoherentConflictDetector::repair(const TrafficView& t, double t_s) {
   // Query each against the rebuild's grid (slots not repaired since) and the repaired ones, in
   // shares of the repairs. A pair of two repaired this call is taken by the lower slot's query.
   const std::size_t volume = nx_ * ny_ * nz_;
-  const int q_used = WorkerPool::for_shares(
-      pool, repair_.size(), 32, [&](int w, std::size_t b, std::size_t e) {
+  const int q_used =
+      WorkerPool::for_shares(pool, repair_.size(), 32, [&](int w, std::size_t b, std::size_t e) {
         Share& sh = shares_[static_cast<std::size_t>(w)];
         sh.found.clear();
+        sh.scanned = 0;
         if (sh.mark.size() < n) sh.mark.resize(n, 0);
         for (std::size_t r = b; r < e; ++r) {
           const std::uint32_t x = repair_[r];
@@ -351,6 +360,7 @@ bool CoherentConflictDetector::repair(const TrafficView& t, double t_s) {
               for (std::uint32_t y = y0; y <= y1; ++y)
                 for (std::uint32_t xx = x0; xx <= x1; ++xx) {
                   const std::size_t c = k * volume + (std::size_t{z} * ny_ + y) * nx_ + xx;
+                  sh.scanned += begin_[c + 1] - begin_[c];
                   for (std::uint32_t q = begin_[c]; q < begin_[c + 1]; ++q) {
                     if (!boxes_overlap(bk, &entry_box_[6 * std::size_t{q}])) continue;
                     const std::uint32_t j = entry_[q];
@@ -362,7 +372,8 @@ bool CoherentConflictDetector::repair(const TrafficView& t, double t_s) {
                 }
           }
           for (std::uint32_t j : moved_) {
-            if (j >= n || j == x || !present_[j] || (slot_mark_[j] == in_repair && j < x))
+            if (j >= n || j == x || !present_[j] || (slot_mark_[j] == in_repair && j < x)) continue;
+            if (!boxes_overlap(&span_box_[6 * std::size_t{x}], &span_box_[6 * std::size_t{j}]))
               continue;
             const float* bj = &box_[std::size_t{j} * kSlices * 6];
             bool near = false;
@@ -371,6 +382,7 @@ bool CoherentConflictDetector::repair(const TrafficView& t, double t_s) {
           }
         }
       });
+  for (int w = 0; w < q_used; ++w) stats_.scanned += shares_[static_cast<std::size_t>(w)].scanned;
   // Into the lower slot's list, once (a stale entry of the pair may be there already).
   for (int w = 0; w < q_used; ++w)
     for (std::uint64_t f : shares_[static_cast<std::size_t>(w)].found) {
@@ -416,39 +428,39 @@ std::span<const Conflict> CoherentConflictDetector::narrow(const TrafficView& t)
   constexpr std::size_t kMinShare = 1024;
   // The candidates of contiguous slot shares, in (slot_a, slot_b) order, through the exact
   // decision (batches of relative states from the per-slot records).
-  const int used = WorkerPool::for_shares(pool, n, kMinShare, [&](int w, std::size_t b,
-                                                                  std::size_t e) {
-    Share& sh = shares_[static_cast<std::size_t>(w)];
-    for (auto& row : sh.rel) row.resize(kWriteBatch + 4);
-    sh.cand.resize(kWriteBatch);
-    sh.ok.resize(kWriteBatch);
-    sh.n_keys = 0;
-    sh.candidates = 0;
-    double* const rel[6] = {sh.rel[0].data(), sh.rel[1].data(), sh.rel[2].data(),
-                            sh.rel[3].data(), sh.rel[4].data(), sh.rel[5].data()};
-    const double* __restrict st = state_.data();
-    const std::uint8_t* __restrict on = present_.data();
-    std::uint32_t count = 0;
-    for (std::size_t a = b; a < e; ++a) {
-      if (!on[a]) continue;
-      const double* __restrict sa = st + 8 * a;
-      const auto hi = static_cast<std::uint64_t>(a) << 32;
-      for (const std::uint32_t j : up_[a]) {
-        if (j >= n) break;  // sorted: the rest are past the view too
-        if (!on[j]) continue;
-        const double* __restrict sb = st + 8 * std::size_t{j};
-        for (int c = 0; c < 6; ++c) rel[c][count] = sb[c] - sa[c];
-        sh.cand[count] = hi | j;
-        if (++count == kWriteBatch) {
-          flush(sh, count);
-          sh.candidates += count;
-          count = 0;
+  const int used =
+      WorkerPool::for_shares(pool, n, kMinShare, [&](int w, std::size_t b, std::size_t e) {
+        Share& sh = shares_[static_cast<std::size_t>(w)];
+        for (auto& row : sh.rel) row.resize(kWriteBatch + 4);
+        sh.cand.resize(kWriteBatch);
+        sh.ok.resize(kWriteBatch);
+        sh.n_keys = 0;
+        sh.candidates = 0;
+        double* const rel[6] = {sh.rel[0].data(), sh.rel[1].data(), sh.rel[2].data(),
+                                sh.rel[3].data(), sh.rel[4].data(), sh.rel[5].data()};
+        const double* __restrict st = state_.data();
+        const std::uint8_t* __restrict on = present_.data();
+        std::uint32_t count = 0;
+        for (std::size_t a = b; a < e; ++a) {
+          if (!on[a]) continue;
+          const double* __restrict sa = st + 8 * a;
+          const auto hi = static_cast<std::uint64_t>(a) << 32;
+          for (const std::uint32_t j : up_[a]) {
+            if (j >= n) break;  // sorted: the rest are past the view too
+            if (!on[j]) continue;
+            const double* __restrict sb = st + 8 * std::size_t{j};
+            for (int c = 0; c < 6; ++c) rel[c][count] = sb[c] - sa[c];
+            sh.cand[count] = hi | j;
+            if (++count == kWriteBatch) {
+              flush(sh, count);
+              sh.candidates += count;
+              count = 0;
+            }
+          }
         }
-      }
-    }
-    flush(sh, count);
-    sh.candidates += count;
-  });
+        flush(sh, count);
+        sh.candidates += count;
+      });
   std::size_t total = 0;
   for (int w = 0; w < used; ++w) {
     total += shares_[static_cast<std::size_t>(w)].n_keys;

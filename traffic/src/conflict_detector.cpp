@@ -1,13 +1,13 @@
 #include "skylane/traffic/conflict_detector.hpp"
 
-#include "narrow_phase.hpp"
-
 #include <algorithm>
 #include <array>
 #include <atomic>
 #include <cmath>
 #include <cstdlib>
 #include <limits>
+
+#include "narrow_phase.hpp"
 
 #if defined(__SSE2__)
 #include <emmintrin.h>

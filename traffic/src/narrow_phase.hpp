@@ -24,7 +24,6 @@
 
 namespace skylane::traffic::detail {
 
-
 inline constexpr double kInf = std::numeric_limits<double>::infinity();
 
 inline bool finite_state(const Eigen::Vector3d& p, const Eigen::Vector3d& v) {
@@ -148,7 +147,7 @@ inline Intrusion2 intrusion2(__m128d dx, __m128d dy, __m128d dz, __m128d dvx, __
 // unpredictable, and with SSE2 two pairs go through each instruction. The rows must have room for
 // n + 1 values (an odd batch is padded with a copy of its last pair).
 inline void accept_batch(double* const (&rel)[6], std::uint32_t n, const SeparationSpec& sep,
-                  std::uint32_t* __restrict ok) {
+                         std::uint32_t* __restrict ok) {
   if (n == 0) return;
 #if defined(__SSE2__)
   pad_odd_batch(rel, n);
@@ -244,7 +243,7 @@ inline void store_lanes(const double (&lane)[6][L], int los, std::uint32_t q, st
 // max placed so that ties and signed zeros resolve as std::min, std::max and std::clamp do
 // (std::max(a, b) is _mm_max_pd(b, a)), so every field is bit-identical to the scalar path.
 inline void geometry_batch(double* const (&rel)[6], std::uint32_t n, const SeparationSpec& sep,
-                    Conflict* __restrict out) {
+                           Conflict* __restrict out) {
   if (n == 0) return;
 #if defined(__SSE2__)
   pad_odd_batch(rel, n);
@@ -348,8 +347,8 @@ __attribute__((target("avx"))) inline Intrusion4 intrusion4(__m256d dx, __m256d 
 }
 // accept_batch() four pairs at a time; the rows must have room for n rounded up to 4.
 __attribute__((target("avx"))) inline void accept_batch4(double* const (&rel)[6], std::uint32_t n,
-                                                  const SeparationSpec& sep,
-                                                  std::uint32_t* __restrict ok) {
+                                                         const SeparationSpec& sep,
+                                                         std::uint32_t* __restrict ok) {
   if (n == 0) return;
   pad_batch4(rel, n);
   const AvxConsts k(sep);
@@ -369,8 +368,8 @@ __attribute__((target("avx"))) inline void accept_batch4(double* const (&rel)[6]
 }
 // geometry_batch() four pairs at a time; the rows must have room for n rounded up to 4.
 __attribute__((target("avx"))) inline void geometry_batch4(double* const (&rel)[6], std::uint32_t n,
-                                                    const SeparationSpec& sep,
-                                                    Conflict* __restrict out) {
+                                                           const SeparationSpec& sep,
+                                                           Conflict* __restrict out) {
   if (n == 0) return;
   pad_batch4(rel, n);
   const AvxConsts k(sep);
@@ -429,8 +428,6 @@ inline Conflict make_conflict(const TrafficView& t, std::uint32_t a, std::uint32
   return c;
 }
 
-
-
 // Records [b, e) of the output: the conflicts of the accepted pairs keys[b, e) (each
 // (slot_a << 32) | slot_b of the view, slot_a < slot_b) with their geometry, written into
 // out[b, e). rel: one worker's scratch rows (room for kWriteBatch + 4 values each).
@@ -463,7 +460,6 @@ inline void write_conflicts(const std::uint64_t* __restrict keys, std::size_t b,
     }
   }
 }
-
 
 // The widest SIMD variant this CPU runs, at most `cap` lanes wide (GridOptions::scan_lanes; 0 =
 // no cap): 8 (AVX2 box scan, AVX narrow phase), 4 (SSE2) or 1 (scalar).

@@ -27,6 +27,7 @@ class ConflictStage {
   // next call.
   std::span<const traffic::Conflict> run(const TickView& v);
 
+  const traffic::CoherentConflictDetector& detector() const { return detector_; }
   traffic::EventTracker& tracker() { return tracker_; }
   const traffic::EventTracker& tracker() const { return tracker_; }
 

@@ -37,7 +37,7 @@ struct CoherentOptions {
   // The rebuilds' grid (GridOptions::pool / threads also serve the per-tick loops, scan_lanes
   // caps the narrow phase's width). The output does not depend on any of these.
   GridOptions grid;
-  double skin_m = 2.0;     // allowed deviation of a UAV from its stored trajectory (m, > 0)
+  double skin_m = 2.0;  // allowed deviation of a UAV from its stored trajectory (m, > 0)
   // A repaired UAV's skin grows fourfold per repair up to this (m; turning UAVs then need fewer
   // repairs); back to skin_m at each rebuild.
   double max_skin_m = 16.0;
@@ -60,6 +60,7 @@ class CoherentConflictDetector {
     std::size_t present = 0;     // slots taking part this call
     std::size_t candidates = 0;  // candidate pairs evaluated this call
     std::size_t repaired = 0;    // slots repaired this call
+    std::size_t scanned = 0;     // query-grid entries the repairs looked at this call
     bool rebuilt = false;        // this call was a full rebuild
     std::size_t rebuilds = 0, repairs = 0, calls = 0;  // totals since construction
   };
@@ -80,13 +81,14 @@ class CoherentConflictDetector {
     std::size_t n_keys = 0, candidates = 0;
     std::vector<std::uint32_t> fresh, off_skin;  // the skin check's slots to repair
     std::size_t present = 0;
-    std::vector<std::uint32_t> mark;   // (n) query stamps (dedupe)
+    std::size_t scanned = 0;
+    std::vector<std::uint32_t> mark;  // (n) query stamps (dedupe)
     std::uint32_t mark_stamp = 0;
     std::vector<std::uint64_t> found;  // (slot_x << 32 | slot_j) pairs found by the repairs
   };
   void full_rebuild(const TrafficView& t, double t_s);
   void build_query_grid();
-  void slice_boxes(std::uint32_t s, double start_s, float* box) const;
+  void slice_boxes(std::uint32_t s, double start_s, float* box);
   // Checks every skin and repairs; false: too many to repair (a full rebuild is due).
   bool repair(const TrafficView& t, double t_s);
   bool inflated_pair(std::uint32_t x, std::uint32_t j, double t_s) const;
@@ -102,10 +104,10 @@ class CoherentConflictDetector {
   double t_ref_ = 0, t_exp_ = 0;  // last rebuild's time, and when it expires
   Stats stats_;
 
-  std::vector<Stored> stored_;                // (n)
-  std::vector<std::uint8_t> present_;         // (n) taking part this call
-  std::vector<std::uint8_t> dirty_;           // (n) stored trajectory reset since the rebuild
-  std::vector<double> state_;                 // (n x 8) this call's px, py, pz, vx, vy, vz
+  std::vector<Stored> stored_;                  // (n)
+  std::vector<std::uint8_t> present_;           // (n) taking part this call
+  std::vector<std::uint8_t> dirty_;             // (n) stored trajectory reset since the rebuild
+  std::vector<double> state_;                   // (n x 8) this call's px, py, pz, vx, vy, vz
   std::vector<std::vector<std::uint32_t>> up_;  // (n) sorted candidate partners of higher slot
   std::vector<std::uint32_t> repair_, moved_;   // slots repaired this call / since the rebuild
   std::vector<std::uint32_t> slot_mark_;        // (n) stamps of the slots being repaired
@@ -113,10 +115,11 @@ class CoherentConflictDetector {
 
   // Query grid over the stored trajectories of the rebuild, K slices of window_s_ / K.
   static constexpr int kSlices = 4;
-  std::vector<float> box_;             // (n x K x 6) slice boxes, grid frame
-  std::vector<std::uint32_t> begin_;   // (K x volume + 1) CSR
-  std::vector<std::uint32_t> entry_;   // slots
-  std::vector<float> entry_box_;       // (entries x 6) their boxes in the entry's slice
+  std::vector<float> box_;            // (n x K x 6) slice boxes, grid frame
+  std::vector<float> span_box_;       // (n x 6) the union of each slot's slice boxes
+  std::vector<std::uint32_t> begin_;  // (K x volume + 1) CSR
+  std::vector<std::uint32_t> entry_;  // slots
+  std::vector<float> entry_box_;      // (entries x 6) their boxes in the entry's slice
   std::size_t nx_ = 0, ny_ = 0, nz_ = 0;
   double lo_[3] = {0, 0, 0};
   float inv_h_ = 0, inv_v_ = 0;
