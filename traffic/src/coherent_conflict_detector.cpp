@@ -403,12 +403,7 @@ void CoherentConflictDetector::flush(Share& sh, std::uint32_t n) const {
   double* const rel[6] = {sh.rel[0].data(), sh.rel[1].data(), sh.rel[2].data(),
                           sh.rel[3].data(), sh.rel[4].data(), sh.rel[5].data()};
   std::uint32_t* __restrict ok = sh.ok.data();
-#if defined(SKYLANE_HAVE_AVX_NARROW)
-  if (lanes_ == 8)
-    accept_batch4(rel, n, sep_, ok);
-  else
-#endif
-    accept_batch(rel, n, sep_, ok);
+  accept_any(lanes_, rel, n, sep_, ok);
   if (sh.keys.size() < sh.n_keys + n) sh.keys.resize(std::max(2 * sh.keys.size(), sh.n_keys + n));
   std::uint64_t* __restrict keys = sh.keys.data();
   const std::uint64_t* __restrict cand = sh.cand.data();

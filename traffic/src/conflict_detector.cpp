@@ -372,12 +372,7 @@ void GridConflictDetector::flush(Scan& out) const {
     for (int c = 0; c < 6; ++c) rel[c][q] = hi[c] - lo[c];
   }
   std::uint32_t* __restrict ok = out.accepted.data();
-#if defined(SKYLANE_HAVE_AVX_NARROW)
-  if (lanes_ == 8)
-    accept_batch4(rel, n, sep_, ok);
-  else
-#endif
-    accept_batch(rel, n, sep_, ok);
+  accept_any(lanes_, rel, n, sep_, ok);
   // Branch-free append (about a third of the candidates are accepted, unpredictably).
   if (out.keys.size() < out.n_keys + n)
     out.keys.resize(std::max(2 * out.keys.size(), out.n_keys + n));

@@ -428,6 +428,20 @@ inline Conflict make_conflict(const TrafficView& t, std::uint32_t a, std::uint32
   return c;
 }
 
+// The narrow-phase decision over a batch with the widest kernel `lanes` allows (8: AVX, four
+// pairs per instruction; else SSE2 or scalar); every width decides the same (rows as in
+// accept_batch(), room for n rounded up to 4).
+inline void accept_any(int lanes, double* const (&rel)[6], std::uint32_t n,
+                       const SeparationSpec& sep, std::uint32_t* __restrict ok) {
+#if defined(SKYLANE_HAVE_AVX_NARROW)
+  if (lanes == 8) {
+    accept_batch4(rel, n, sep, ok);
+    return;
+  }
+#endif
+  accept_batch(rel, n, sep, ok);
+}
+
 // Records [b, e) of the output: the conflicts of the accepted pairs keys[b, e) (each
 // (slot_a << 32) | slot_b of the view, slot_a < slot_b) with their geometry, written into
 // out[b, e). rel: one worker's scratch rows (room for kWriteBatch + 4 values each).
