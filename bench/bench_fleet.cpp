@@ -151,23 +151,14 @@ class DetectHook final : public sim::TickHook {
       : stage_(sep, 1, pool) {}
   void on_tick(const sim::TickView& v, sim::Simulation&) override {
     pairs_ += stage_.run(v).size();
-    const auto& st = stage_.detector().stats();
-    candidates_ += st.candidates;
-    scanned_ += st.scanned;
   }
   const traffic::EventTracker& events() const { return stage_.tracker(); }
   const sim::ConflictStage::Times& times() const { return stage_.times(); }
   std::uint64_t pairs() const { return pairs_; }  // conflict pairs detected, summed over ticks
-  // Candidate pairs the detector tested exactly, and query-grid entries its repairs scanned.
-  std::uint64_t candidates() const { return candidates_; }
-  std::uint64_t scanned() const { return scanned_; }
-  const traffic::CoherentConflictDetector::Stats& detector_stats() const {
-    return stage_.detector().stats();
-  }
 
  private:
   sim::ConflictStage stage_;
-  std::uint64_t pairs_ = 0, candidates_ = 0, scanned_ = 0;
+  std::uint64_t pairs_ = 0;
 };
 
 // One UAV to place: a cruise start point on a route and the rest of that route.
@@ -343,10 +334,6 @@ void fleet_step(benchmark::State& state, bool detection, int tiles = 0) {
   for (int k = 0; k < detect_warmup; ++k) simu->step();
   const sim::ConflictStage::Times before = hook ? hook->times() : sim::ConflictStage::Times{};
   const std::uint64_t pairs_before = hook ? hook->pairs() : 0;
-  const std::uint64_t cand_before = hook ? hook->candidates() : 0;
-  const std::uint64_t scanned_before = hook ? hook->scanned() : 0;
-  const auto det_before =
-      hook ? hook->detector_stats() : traffic::CoherentConflictDetector::Stats{};
   const auto airborne_start = static_cast<double>(simu->airborne());
   const auto t0 = std::chrono::steady_clock::now();
   const std::clock_t c0 = std::clock();  // process CPU time, all threads
@@ -364,16 +351,6 @@ void fleet_step(benchmark::State& state, bool detection, int tiles = 0) {
   if (hook) {
     state.counters["conflicts"] = static_cast<double>(hook->events().counters().conflicts);
     state.counters["pairs_per_step"] = static_cast<double>(hook->pairs() - pairs_before) / steps;
-    // The coherent detector's work per step: candidate pairs tested, UAVs repaired, query-grid
-    // entries scanned by the repairs, and full rebuilds (per step, so 0.05 = one in 20).
-    const auto& det = hook->detector_stats();
-    state.counters["cand_per_step"] = static_cast<double>(hook->candidates() - cand_before) / steps;
-    state.counters["repairs_per_step"] =
-        static_cast<double>(det.repairs - det_before.repairs) / steps;
-    state.counters["scanned_per_step"] =
-        static_cast<double>(hook->scanned() - scanned_before) / steps;
-    state.counters["rebuilds_per_step"] =
-        static_cast<double>(det.rebuilds - det_before.rebuilds) / steps;
     detect_s = hook->times().detect_s - before.detect_s;
     track_s = hook->times().track_s - before.track_s;
     state.counters["detect_ms"] = 1e3 * detect_s / steps;

@@ -14,10 +14,10 @@ double process_cpu_s() {
   return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
 }
 
-traffic::CoherentOptions detector_options(int threads, traffic::WorkerPool* pool) {
-  traffic::CoherentOptions o;
-  o.grid.threads = threads;
-  o.grid.pool = pool;
+traffic::GridOptions grid_options(int threads, traffic::WorkerPool* pool) {
+  traffic::GridOptions o;
+  o.threads = threads;
+  o.pool = pool;
   return o;
 }
 
@@ -25,7 +25,7 @@ traffic::CoherentOptions detector_options(int threads, traffic::WorkerPool* pool
 
 ConflictStage::ConflictStage(const traffic::SeparationSpec& sep, int threads,
                              traffic::WorkerPool* pool)
-    : detector_(sep, detector_options(threads, pool)), tracker_(sep) {}
+    : detector_(sep, grid_options(threads, pool)), tracker_(sep) {}
 
 std::span<const traffic::Conflict> ConflictStage::run(const TickView& v) {
   const std::size_t n = v.ids.size();
@@ -34,7 +34,7 @@ std::span<const traffic::Conflict> ConflictStage::run(const TickView& v) {
   using Clock = std::chrono::steady_clock;
   const auto t0 = Clock::now();
   const double c0 = process_cpu_s();
-  const auto conflicts = detector_.detect({v.pos_m, v.vel_mps, v.ids, {}}, v.t_s);
+  const auto conflicts = detector_.detect({v.pos_m, v.vel_mps, v.ids, {}});
   const auto t1 = Clock::now();
   const double c1 = process_cpu_s();
   tracker_.update(v.t_s, conflicts, phase_, detector_.pool());

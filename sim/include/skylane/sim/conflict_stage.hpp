@@ -1,7 +1,6 @@
 #pragma once
 // The detection stage of a tick, as the traffic hook runs it (and bench_fleet, without the
-// avoidance that follows): the coherent conflict detector over the tick's true states (a Verlet
-// list kept across ticks, the grid detector's output bit for bit), then the
+// avoidance that follows): the grid conflict detector over the tick's true states, then the
 // event tracker's merge of its output, both on one worker pool (the simulation's: see
 // Simulation::pool()). Avoidance and the other traffic rules read the returned conflicts.
 #include <cstdint>
@@ -9,7 +8,7 @@
 #include <vector>
 
 #include "skylane/sim/simulation.hpp"
-#include "skylane/traffic/coherent_conflict_detector.hpp"
+#include "skylane/traffic/conflict_detector.hpp"
 #include "skylane/traffic/event_tracker.hpp"
 #include "skylane/traffic/worker_pool.hpp"
 
@@ -21,13 +20,11 @@ class ConflictStage {
   // The output does not depend on either.
   ConflictStage(const traffic::SeparationSpec& sep, int threads, traffic::WorkerPool* pool);
 
-  // Detects the conflicts among every slot of the view (state-based, see GridConflictDetector;
-  // CoherentConflictDetector reuses the last ticks' candidates, so call it once per tick)
+  // Detects the conflicts among every slot of the view (state-based, see GridConflictDetector)
   // and merges them into the events at v.t_s with the slots' phases. The span is valid until the
   // next call.
   std::span<const traffic::Conflict> run(const TickView& v);
 
-  const traffic::CoherentConflictDetector& detector() const { return detector_; }
   traffic::EventTracker& tracker() { return tracker_; }
   const traffic::EventTracker& tracker() const { return tracker_; }
 
@@ -41,7 +38,7 @@ class ConflictStage {
   const Times& times() const { return times_; }
 
  private:
-  traffic::CoherentConflictDetector detector_;
+  traffic::GridConflictDetector detector_;
   traffic::EventTracker tracker_;
   std::vector<std::uint8_t> phase_;  // (n) scratch: the view's phases as the tracker's codes
   Times times_;
