@@ -1051,13 +1051,15 @@ class TrafficHook::Impl {
         landing_first_.resize(id + 1, -1.0);
       }
       double& since = landing_since_[id];
+      const Phase ph = v.phase[s];
+      // Neither held nor landing: nothing to look at (most slots, every tick).
+      if (since < 0 && ph != Phase::kLanding) continue;
       const auto& r = sim.route(id);
       const std::size_t n = r.size();
       if (n < 2 || (r[n - 1] - r[n - 2]).head<2>().norm() > 1e-6) {
         since = -1;
         continue;
       }
-      const Phase ph = v.phase[s];
       if (since >= 0) {
         if (ph != Phase::kAvoiding || (id < state_.size() && state_[id].active)) {
           since = -1;  // something else flies it now
