@@ -127,14 +127,14 @@ Route RoutePlanner::plan(const RouteRequest& req) {
   const int kz = std::clamp(static_cast<int>(std::floor((mid_m - grid.origin_m.z()) / grid.res_m)),
                             0, grid.nz - 1);
   const double cruise_z = grid.center(0, 0, kz).z();
-  const Eigen::Vector3d o_ground(req.origin_m.x(), req.origin_m.y(), 0.0);
+  const Eigen::Vector3d o_ground(req.origin_m.x(), req.origin_m.y(), req.origin_alt_m);
   const Eigen::Vector3d d_ground(req.destination_m.x(), req.destination_m.y(), 0.0);
   const Eigen::Vector3d o_c(o_ground.x(), o_ground.y(), cruise_z);
   const Eigen::Vector3d d_c(d_ground.x(), d_ground.y(), cruise_z);
   const Cell start = cell_of(grid, o_c);
   const Cell goal = cell_of(grid, d_c);
 
-  if (!im.airspace->column_free(req.origin_m, 0.0, cruise_z, req.t_s) ||
+  if (!im.airspace->column_free(req.origin_m, req.origin_alt_m, cruise_z, req.t_s) ||
       grid.is_blocked(start.x, start.y, start.z)) {
     return finish(PlanStatus::kStartBlocked,
                   "the climb column at the origin is blocked (building, zone or its buffer)");
@@ -219,7 +219,9 @@ Route RoutePlanner::plan(const RouteRequest& req) {
   route.waypoints_m.reserve(cruise.size() + 2);
   route.waypoints_m.push_back(o_ground);
   for (const auto& p : cruise) {
-    if (route.waypoints_m.back() == p) continue;
+    // Waypoint 1 is the top of the climb even when the route starts at the cruise height
+    // (origin_alt_m): a zero-length climb, so the route keeps its shape.
+    if (route.waypoints_m.back() == p && route.waypoints_m.size() > 1) continue;
     // A grid path is a staircase of cell centres with long straight runs: a waypoint in the
     // middle of a straight run (same direction in and out) adds nothing to the polyline.
     const std::size_t n = route.waypoints_m.size();

@@ -872,7 +872,8 @@ class TrafficHook::Impl {
     sim.queue(make_command(v.tick + 1, v.ids[s], CommandKind::kHold));
   }
 
-  // The route from the ground point below the UAV to its destination in `echelon`: round every
+  // The route from where the UAV is (the point below it at its height) to its destination in
+  // `echelon`: round every
   // zone first when zones switch (a route through a zone that opens later would need replanning
   // again), else round those active now.
   planner::Route plan_from_here(const TickView& v, std::size_t s, const Simulation& sim,
@@ -884,6 +885,10 @@ class TrafficHook::Impl {
     const UavId id = v.ids[s];
     planner::RouteRequest req;
     req.origin_m = origin_m;
+    // From the UAV's height: a UAV above a roof lower than the layer (most of downtown-dense's
+    // blocks) has no free column from the ground, and planned from there every replan and layer
+    // change was kStartBlocked (session 6: UAVs 1 and 25 there held until the hold limit).
+    req.origin_alt_m = std::max(0.0, v.pos_m[s].z());
     req.destination_m = sim.route(id).back().head<2>();
     req.echelon = echelon;
     req.planner = cfg_.planner_name;
@@ -895,8 +900,8 @@ class TrafficHook::Impl {
     return r;
   }
 
-  // A fresh route from where the UAV hovers: planned from the ground point below it (the
-  // planner's contract), flown from the current position onto the new cruise.
+  // A fresh route from where the UAV hovers (planned from its height, RouteRequest::
+  // origin_alt_m), flown from the current position onto the new cruise.
   bool replan(const TickView& v, std::size_t s, Simulation& sim, AvoidState& st) {
     st.hold_since_s = v.t_s;  // next attempt after another timeout
     const UavId id = v.ids[s];

@@ -138,6 +138,44 @@ TEST(RoutePlanner, ClearStatusesForBadRequests) {
   EXPECT_EQ(rp.plan({{-500, 0}, {500, 0}, 0, "nope", 0, 10}).status, PlanStatus::kUnknownPlanner);
 }
 
+// A UAV in the air above a roof lower than its echelon replans from its own height: the column
+// from there up to the cruise is free, while the one from the ground runs through the building.
+TEST(RoutePlanner, AirborneOriginAboveARoof) {
+  auto spec = blocked_spec();
+  Building low;
+  low.id = "low";
+  low.footprint.outer = square(-450, 200, 30);  // 60 m square, roof at 40 m (echelon 0: 60-72 m)
+  low.height_m = 40;
+  spec.buildings.push_back(low);
+  auto air = Airspace::build(spec);
+  ASSERT_TRUE(air.ok()) << air.error();
+  RoutePlanner rp(*air);
+  RouteRequest req{{-450, 200}, {500, 300}, 0, "astar", 0, 10};
+  EXPECT_EQ(rp.plan(req).status, PlanStatus::kStartBlocked);  // from the ground: through the roof
+  // From 66 m: the column 66 m -> cruise is 26 m above the roof.
+  req.origin_alt_m = 66;
+  const Route r = rp.plan(req);
+  ASSERT_EQ(r.status, PlanStatus::kOk) << r.detail;
+  ASSERT_GE(r.waypoints_m.size(), 4u);
+  EXPECT_EQ(r.waypoints_m.front(), Eigen::Vector3d(-450, 200, 66));
+  // The cruise is the grid layer at 66 m: waypoint 1, the top of a zero-length climb.
+  EXPECT_EQ(r.waypoints_m[1], Eigen::Vector3d(-450, 200, 66));
+  EXPECT_EQ(r.waypoints_m.back(), Eigen::Vector3d(500, 300, 0));
+  // The whole route keeps every clearance (the validator's check, exact).
+  RouteValidator check(*air);
+  EXPECT_FALSE(check.check(r.waypoints_m, 0).has_value());
+  // From 50 m: a climb of 16 m.
+  req.origin_alt_m = 50;
+  const Route up = rp.plan(req);
+  ASSERT_EQ(up.status, PlanStatus::kOk) << up.detail;
+  EXPECT_EQ(up.waypoints_m[0], Eigen::Vector3d(-450, 200, 50));
+  EXPECT_EQ(up.waypoints_m[1], Eigen::Vector3d(-450, 200, 66));
+  EXPECT_NEAR(up.length_enu_m, r.length_enu_m + 16.0, 1e-9);
+  // From 40.3 m the column starts within the UAV radius (0.5 m) of the roof.
+  req.origin_alt_m = 40.3;
+  EXPECT_EQ(rp.plan(req).status, PlanStatus::kStartBlocked);
+}
+
 TEST(RoutePlanner, EnclosedDestinationIsUnreachable) {
   auto spec = blocked_spec();
   // A ring of zone around (400, 200): the destination inside is free but cut off.

@@ -464,4 +464,28 @@ TEST(TrafficHook, AHolderInAirTheGridBlocksChangesLayerFromTheNearestFreePoint) 
   EXPECT_EQ(s->sim.records()[0].echelon, 1);
 }
 
+// A holder above a roof lower than its layer changes layer (downtown-dense, session 6: UAVs 1
+// and 25 held over 30 m and 72 m roofs until the hold limit). A street 16 m wide between walls
+// above both layers, paved with a 40 m building below the layers; a balloon of radius 5 m stays
+// on the route at 66 m over it. R_a = 10.5 m does not fit between the walls, so the UAV holds
+// and, yielding to an obstacle, changes layer after yield_after_s: at 78 m it is 12 m above the
+// balloon, outside its 10.5 m half-height with margin. Replans are off. Before, every route was
+// planned from the ground below the UAV, whose column runs through the roof: kStartBlocked in
+// both layers (the hop points are on the roof too), and the hold ran into the hold limit.
+TEST(TrafficHook, AHolderAboveALowRoofChangesLayer) {
+  Scenario sc = load(std::string(kOpen) + R"(
+obstacles:
+  - {id: balloon, radius_m: 5, start_m: [0, 0, 66], velocity_mps: [0, 0, 0]}
+)");
+  skylane::planner::Building paving = wall("paving", -250, -8, 250, 8);
+  paving.height_m = 40;
+  sc.airspace.buildings = {wall("north", -250, 8, 250, 60), wall("south", -250, -60, 250, -8),
+                           paving};
+  auto s = make_scene(std::move(sc));
+  EXPECT_FALSE(s->air.column_free({-20, 0}, 0, 66, 0));  // the roof is under the hold
+  s->sim.add_flight(flight({-450, 0}, {450, 0}, 66, 0));
+  fly_out(*s, 100, 1000);
+  EXPECT_EQ(s->sim.records()[0].echelon, 1);
+}
+
 }  // namespace

@@ -51,6 +51,11 @@ struct RouteRequest {
   std::string planner = "lining-smoothed";
   double t_s = 0;                // zones active at this time are avoided
   double cruise_speed_mps = 10;  // lining-smoothed: sets the turn radius
+  // Height (ENU up, m, >= 0) the route starts at above origin_m: its first waypoint, and the
+  // bottom of the climb column that must be free. 0: a departure from the ground. A UAV already
+  // in the air replans from its own height, so a roof below it does not block the route (the
+  // column from the roof's top up is what it flies).
+  double origin_alt_m = 0;
 };
 
 const char* to_string(PlanStatus s);
