@@ -312,13 +312,14 @@ class TrafficHook::Impl {
           }
         }
         const double r_a = traffic::avoidance_radius(me, o, cfg_.params.margin_m);
-        Eigen::Vector3d vel =
-            traffic::circle_velocity(me.pos_m, o, r_a, cruise, st.dir, cfg_.params.max_speed_mps);
+        const Circle c = circle_of(st.target, id, sim, o, cruise);
+        Eigen::Vector3d vel = traffic::circle_velocity(me.pos_m, c.centre, r_a, c.speed_mps, st.dir,
+                                                       cfg_.params.max_speed_mps);
         // The next second of flight must stay in free cells; else the other way round, else hold.
         if (!step_free(g, me, vel)) {
           const auto other = traffic::opposite(st.dir);
-          const Eigen::Vector3d v2 =
-              traffic::circle_velocity(me.pos_m, o, r_a, cruise, other, cfg_.params.max_speed_mps);
+          const Eigen::Vector3d v2 = traffic::circle_velocity(me.pos_m, c.centre, r_a, c.speed_mps,
+                                                              other, cfg_.params.max_speed_mps);
           if (step_free(g, me, v2)) {
             st.dir = other;
             vel = v2;
@@ -386,11 +387,12 @@ class TrafficHook::Impl {
       st.holding = false;
       if (d.action == traffic::AvoidanceAction::kCircle) {
         const double r_a = traffic::avoidance_radius(me, obs, cfg_.params.margin_m);
-        Eigen::Vector3d vel =
-            traffic::circle_velocity(me.pos_m, obs, r_a, cruise, st.dir, cfg_.params.max_speed_mps);
+        const Circle c = circle_of(target, id, sim, obs, cruise);
+        Eigen::Vector3d vel = traffic::circle_velocity(me.pos_m, c.centre, r_a, c.speed_mps, st.dir,
+                                                       cfg_.params.max_speed_mps);
         if (!step_free(g, me, vel)) {
           st.dir = traffic::opposite(st.dir);
-          vel = traffic::circle_velocity(me.pos_m, obs, r_a, cruise, st.dir,
+          vel = traffic::circle_velocity(me.pos_m, c.centre, r_a, c.speed_mps, st.dir,
                                          cfg_.params.max_speed_mps);
         }
         if (step_free(g, me, vel)) {
@@ -401,6 +403,37 @@ class TrafficHook::Impl {
       hold(v, s, sim, st);
     }
     fresh_ = false;
+  }
+
+  // Is the target a UAV of ours circling `me` (not holding) while `me` circles it?
+  bool mutual(const Target& t, UavId me, const Simulation& sim) const {
+    if (!t.uav || t.index >= state_.size()) return false;
+    const std::uint32_t so = sim.world().slot(t.index);
+    if (so == kNoSlot || external(sim, so)) return false;
+    const AvoidState& o = state_[t.index];
+    return o.active && !o.holding && o.target.uav && o.target.index == me;
+  }
+
+  // The circle a UAV flies round its target: the target's moving centre at cruise speed
+  // (Algorithm 2: the target's velocity is added to the circle's), except for a pair circling
+  // each other. There each velocity holds the other's circle, which holds the first velocity:
+  // their common velocity is a loop with no fixed point, and each mismatch of the two circles
+  // adds to it, so the pair sped up to the 20 m/s limit together and drifted 300-400 m off its
+  // routes (session 6); one such pair came in at 18 m/s on a UAV it met on the way (a collision
+  // in random-fleet-medium). Each of such a pair circles the other's present position (no
+  // velocity added: the common velocity is at most the cruise speed) at half its cruise speed,
+  // so their relative velocity, the two circles' sum, is the cruise speed as before. (At the
+  // full cruise speed each, their relative circle needed 2.7 m/s^2 x 4 at 10 m/s: more than the
+  // 4 m/s^2 budget, and LoS in random-fleet-medium went 155 -> 697.)
+  struct Circle {
+    CircularObstacle centre;
+    double speed_mps;
+  };
+  Circle circle_of(const Target& t, UavId me, const Simulation& sim, CircularObstacle o,
+                   double cruise_mps) const {
+    if (!mutual(t, me, sim)) return {o, cruise_mps};
+    o.vel_mps.setZero();
+    return {o, 0.5 * cruise_mps};
   }
 
   // Algorithm 2's decision against one target; for a UAV, with the pair rule's direction.

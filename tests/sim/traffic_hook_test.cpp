@@ -488,4 +488,56 @@ obstacles:
   EXPECT_EQ(s->sim.records()[0].echelon, 1);
 }
 
+// Per flight: the fastest horizontal speed while AVOIDING and the farthest horizontal distance
+// from its planned straight cruise line (from -> to).
+struct DriftWatch final : skylane::sim::TickHook {
+  std::vector<Eigen::Vector2d> from, to;
+  std::vector<double> max_avoid_speed_mps, max_off_m;
+  void on_tick(const skylane::sim::TickView& v, Simulation&) override {
+    for (std::size_t k = 0; k < v.ids.size(); ++k) {
+      const auto id = v.ids[k];
+      if (id >= from.size()) continue;
+      const Eigen::Vector2d d = (to[id] - from[id]).normalized();
+      const Eigen::Vector2d r = v.pos_m[k].head<2>() - from[id];
+      max_off_m[id] = std::max(max_off_m[id], std::abs(d.x() * r.y() - d.y() * r.x()));
+      if (v.phase[k] == Phase::kAvoiding)
+        max_avoid_speed_mps[id] = std::max(max_avoid_speed_mps[id], v.vel_mps[k].head<2>().norm());
+    }
+  }
+};
+
+// Two UAVs of ours that meet circle each other. Before, each added the other's velocity to its
+// circle, and the other's velocity holds its own circle round the first: a loop with no fixed
+// common velocity, so each mismatch of the two circles added to it (session 6: pairs at the
+// 20 m/s limit, 300-400 m off their routes in random-fleet-medium). Here, in open air, one
+// flight east along n = 0 and one from (200, -250) to (-200, 250) meet at 129 degrees: before,
+// both flew at 20 m/s while avoiding and left their lines by 258 m and 309 m. Now each of such a
+// pair circles the other's present position at half its cruise speed: neither flies faster than
+// its cruise speed (10 m/s) while avoiding, neither drifts 150 m from its line, and both land
+// with no LoS.
+TEST(TrafficHook, APairCirclingEachOtherDoesNotSpeedUpOrDrift) {
+  Scenario sc = load(kOpen);
+  auto s = make_scene(std::move(sc));
+  const Eigen::Vector2d a0(-250, 0), a1(250, 0), b0(200, -250), b1(-200, 250);
+  s->sim.add_flight(flight(a0, a1, 66, 0));
+  s->sim.add_flight(flight(b0, b1, 66, 0));
+  s->start(skylane::sim::traffic_config(s->sc));
+  DriftWatch watch;
+  watch.from = {a0, b0};
+  watch.to = {a1, b1};
+  watch.max_avoid_speed_mps.assign(2, 0.0);
+  watch.max_off_m.assign(2, 0.0);
+  s->sim.add_hook(HookStage::kTraffic, &watch);
+  s->run();
+  const auto& r = s->sim.records();
+  for (int k = 0; k < 2; ++k) {
+    EXPECT_EQ(r[k].phase, Phase::kLanded) << "uav " << k;
+    EXPECT_LE(watch.max_avoid_speed_mps[k], 10.5) << "uav " << k;
+    EXPECT_LE(watch.max_off_m[k], 150.0) << "uav " << k;
+  }
+  EXPECT_EQ(s->sim.collisions().size(), 0u);
+  for (const auto& e : s->hook->tracker().events())
+    EXPECT_NE(e.kind, skylane::traffic::PairEventKind::kLoS) << "LoS at " << e.start_s << " s";
+}
+
 }  // namespace
