@@ -17,6 +17,7 @@
 #include "skylane/sim/conflict_stage.hpp"
 #include "skylane/sim/scenario.hpp"
 #include "skylane/sim/simulation.hpp"
+#include "skylane/sim/slot_grid.hpp"
 #include "skylane/traffic/avoidance.hpp"
 #include "skylane/traffic/conflict_detector.hpp"
 #include "skylane/traffic/event_tracker.hpp"
@@ -1057,19 +1058,27 @@ class TrafficHook::Impl {
   bool path_meets(const TickView& v, const Eigen::Vector3d& o_m, double reach_m, double horizon_s,
                   At&& at, Skip&& skip) const {
     const double rpz = cfg_.sep.rpz_m, hpz = cfg_.sep.hpz_m;
-    for (std::size_t j = 0; j < v.ids.size(); ++j) {
-      if (skip(j)) continue;
+    // The slots' grid, once per tick (positions do not change within it): the queries come from
+    // every waiting departure and every landing at its column top, so a scan of every slot per
+    // query grew as N^2.
+    if (slot_grid_tick_ != v.tick) {
+      slot_grid_.build(v.pos_m, v.vel_mps);
+      slot_grid_tick_ = v.tick;
+    }
+    return slot_grid_.any_near(o_m, reach_m, horizon_s, [&](std::size_t j) {
+      if (skip(j)) return false;
       const Eigen::Vector3d& q = v.pos_m[j];
       const Eigen::Vector3d& u = v.vel_mps[j];
       // Too far to meet it within the horizon at the speeds involved.
-      if ((q.head<2>() - o_m.head<2>()).norm() > reach_m + u.head<2>().norm() * horizon_s) continue;
+      if ((q.head<2>() - o_m.head<2>()).norm() > reach_m + u.head<2>().norm() * horizon_s)
+        return false;
       for (double t = 0; t <= horizon_s; t += 0.5) {
         const Eigen::Vector3d p = at(t), qt = q + u * t;
         if ((p.head<2>() - qt.head<2>()).norm() < rpz && std::abs(p.z() - qt.z()) < hpz)
           return true;
       }
-    }
-    return false;
+      return false;
+    });
   }
 
   // Landings are held at the top of their descent column (a hover, AVOIDING) while the descent
@@ -1184,6 +1193,8 @@ class TrafficHook::Impl {
   std::vector<double> landing_first_;  // by id: start of its first landing hold, < 0: none
   std::uint64_t landing_holds_ = 0;
   std::uint64_t landing_hold_ticks_ = 0;
+  mutable SlotGrid slot_grid_;  // path_meets' index of this tick's slots
+  mutable std::int64_t slot_grid_tick_ = -1;
   double dt_s_ = 0.1;
   std::uint64_t replans_ = 0;
   std::uint64_t layer_changes_ = 0;
