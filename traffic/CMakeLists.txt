@@ -6,6 +6,5 @@ target_include_directories(skylane_traffic PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/in
 target_link_libraries(skylane_traffic PUBLIC skylane::planner Eigen3::Eigen skylane_flags)
 # The detectors' box-overlap scans and batch loops are plain loops over arrays: let GCC vectorise
 # them at -O2 too (IEEE semantics are kept: no fast-math, no reassociation).
-set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/src/conflict_detector.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/src/coherent_conflict_detector.cpp PROPERTIES
+set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/src/conflict_detector.cpp PROPERTIES
   COMPILE_OPTIONS "-ftree-vectorize;-fvect-cost-model=dynamic")

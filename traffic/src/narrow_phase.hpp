@@ -2,9 +2,9 @@
 // The conflict detectors' shared narrow phase (internal to skylane_traffic): the intrusion
 // interval, the branch-free batch decision and geometry (SSE2 two pairs, AVX four pairs per
 // instruction, bit-identical to each other and to the scalar intrusion_core()), and the writing
-// of accepted (slot_a, slot_b) keys into Conflict records. GridConflictDetector,
-// BruteForceConflictDetector and CoherentConflictDetector all decide and measure a pair here, so
-// their outputs are identical bit for bit.
+// of accepted (slot_a, slot_b) keys into Conflict records. GridConflictDetector and
+// BruteForceConflictDetector both decide and measure a pair here, so their outputs are identical
+// bit for bit.
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
