@@ -152,14 +152,22 @@ class DetectHook final : public sim::TickHook {
       : stage_(sep, 1, pool) {}
   void on_tick(const sim::TickView& v, sim::Simulation&) override {
     pairs_ += stage_.run(v).size();
+    const auto& st = stage_.detector_stats();
+    candidates_ += st.candidates;
+    visits_ += st.visits;
+    entries_ += st.entries;
   }
   const traffic::EventTracker& events() const { return stage_.tracker(); }
   const sim::ConflictStage::Times& times() const { return stage_.times(); }
   std::uint64_t pairs() const { return pairs_; }  // conflict pairs detected, summed over ticks
+  // The broadphase's unique candidate pairs, box tests and (UAV, cell) entries, summed likewise.
+  std::uint64_t candidates() const { return candidates_; }
+  std::uint64_t visits() const { return visits_; }
+  std::uint64_t entries() const { return entries_; }
 
  private:
   sim::ConflictStage stage_;
-  std::uint64_t pairs_ = 0;
+  std::uint64_t pairs_ = 0, candidates_ = 0, visits_ = 0, entries_ = 0;
 };
 
 // One UAV to place: a cruise start point on a route and the rest of that route.
@@ -317,7 +325,8 @@ std::unique_ptr<sim::Simulation> warm_fleet(benchmark::State& state, std::size_t
 // Counters per step (ms): detect_ms (the grid detector), track_ms (the event merge), rest_ms
 // (controller, Bullet, contact tests, bookkeeping: the step minus the two), as wall time, and
 // the same as process CPU time summed over the threads (*_cpu_ms: on a shared, loaded machine the
-// steadier figure for comparing builds).
+// steadier figure for comparing builds). Per step too: pairs_per_step (conflicts),
+// cand_per_step, visits_per_step and entries_per_step (the detector's broadphase figures).
 void fleet_step(benchmark::State& state, bool detection, int tiles = 0) {
   const auto n = static_cast<std::size_t>(state.range(0));
   const int threads = static_cast<int>(state.range(1));
@@ -335,6 +344,9 @@ void fleet_step(benchmark::State& state, bool detection, int tiles = 0) {
   for (int k = 0; k < detect_warmup; ++k) simu->step();
   const sim::ConflictStage::Times before = hook ? hook->times() : sim::ConflictStage::Times{};
   const std::uint64_t pairs_before = hook ? hook->pairs() : 0;
+  const std::uint64_t cand_before = hook ? hook->candidates() : 0;
+  const std::uint64_t visits_before = hook ? hook->visits() : 0;
+  const std::uint64_t entries_before = hook ? hook->entries() : 0;
   const auto airborne_start = static_cast<double>(simu->airborne());
   const auto t0 = std::chrono::steady_clock::now();
   const std::clock_t c0 = std::clock();  // process CPU time, all threads
@@ -352,6 +364,10 @@ void fleet_step(benchmark::State& state, bool detection, int tiles = 0) {
   if (hook) {
     state.counters["conflicts"] = static_cast<double>(hook->events().counters().conflicts);
     state.counters["pairs_per_step"] = static_cast<double>(hook->pairs() - pairs_before) / steps;
+    state.counters["cand_per_step"] = static_cast<double>(hook->candidates() - cand_before) / steps;
+    state.counters["visits_per_step"] = static_cast<double>(hook->visits() - visits_before) / steps;
+    state.counters["entries_per_step"] =
+        static_cast<double>(hook->entries() - entries_before) / steps;
     detect_s = hook->times().detect_s - before.detect_s;
     track_s = hook->times().track_s - before.track_s;
     state.counters["detect_ms"] = 1e3 * detect_s / steps;

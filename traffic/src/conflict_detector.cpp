@@ -290,27 +290,34 @@ void GridConflictDetector::build_slice(std::size_t k) {
   const std::size_t m = slots_.size();
   const std::size_t n_groups = nx_ * ny_ * nz_ * kClassGroups;
   const float* bk = &box_[k * 6 * m];  // row c of UAV a at bk[c * m + a]
-  // Two passes over the UAVs' boxes of this slice: count the (cell, class) groups' entries, then
-  // fill them (a counting sort; the entries of a group stay in ascending UAV order).
+  SliceGrid& grid = grids_[k];
+  // Each UAV's cell range on each axis, once (one flat loop per row, which GCC vectorises),
+  // then two passes over them: count the (cell, class) groups' entries, then fill them (a
+  // counting sort; the entries of a group stay in ascending UAV order).
+  grid.bins.resize(6 * m);
+  std::uint32_t* __restrict bins = grid.bins.data();
+  for (std::size_t c = 0; c < 6; ++c) {
+    const float inv = c % 3 < 2 ? inv_cell_h_ : inv_cell_v_;
+    const std::size_t cnt = c % 3 == 0 ? nx_ : c % 3 == 1 ? ny_ : nz_;
+    const float* __restrict src = bk + c * m;
+    std::uint32_t* __restrict dst = bins + c * m;
+    for (std::size_t a = 0; a < m; ++a) dst[a] = bin_of(src[a], inv, cnt);
+  }
   const auto for_each_entry = [&](auto&& f) {
     for (std::size_t a = 0; a < m; ++a) {
-      std::uint32_t b0[3], b1[3];
-      for (int ax = 0; ax < 3; ++ax) {
-        const float inv = ax < 2 ? inv_cell_h_ : inv_cell_v_;
-        const std::size_t cnt = ax == 0 ? nx_ : ax == 1 ? ny_ : nz_;
-        b0[ax] = bin_of(bk[ax * m + a], inv, cnt);
-        b1[ax] = bin_of(bk[(ax + 3) * m + a], inv, cnt);
-      }
-      for (std::uint32_t iz = b0[2]; iz <= b1[2]; ++iz)
-        for (std::uint32_t iy = b0[1]; iy <= b1[1]; ++iy)
-          for (std::uint32_t ix = b0[0]; ix <= b1[0]; ++ix) {
-            const std::uint32_t cls =
-                (ix != b0[0] ? 1u : 0u) | (iy != b0[1] ? 2u : 0u) | (iz != b0[2] ? 4u : 0u);
-            f(a, ((iz * ny_ + iy) * nx_ + ix) * kClassGroups + kClassRank[cls], cls);
+      const std::uint32_t x0 = bins[a], y0 = bins[m + a], z0 = bins[2 * m + a];
+      const std::uint32_t x1 = bins[3 * m + a], y1 = bins[4 * m + a], z1 = bins[5 * m + a];
+      for (std::uint32_t iz = z0; iz <= z1; ++iz)
+        for (std::uint32_t iy = y0; iy <= y1; ++iy) {
+          const std::size_t row = (std::size_t{iz} * ny_ + iy) * nx_;
+          const std::uint32_t cls_yz = (iy != y0 ? 2u : 0u) | (iz != z0 ? 4u : 0u);
+          for (std::uint32_t ix = x0; ix <= x1; ++ix) {
+            const std::uint32_t cls = (ix != x0 ? 1u : 0u) | cls_yz;
+            f(a, (row + ix) * kClassGroups + kClassRank[cls], cls);
           }
+        }
     }
   };
-  SliceGrid& grid = grids_[k];
   auto& begin = grid.begin;
   begin.assign(n_groups + 1, 0);
   std::size_t n_entries = 0;
@@ -327,14 +334,18 @@ void GridConflictDetector::build_slice(std::size_t k) {
   grid.stride = stride;
   grid.box.resize(rows * stride);
   grid.uav.resize(n_entries);
+  grid.slot.resize(n_entries);
   grid.cls.resize(stride);
   std::fill(grid.cls.begin() + static_cast<std::ptrdiff_t>(n_entries), grid.cls.end(), 0u);
   // begin[g] is the fill cursor, restored by shifting afterwards.
   std::uint32_t* __restrict uav = grid.uav.data();
+  std::uint32_t* __restrict slot = grid.slot.data();
   std::uint32_t* __restrict cls_of = grid.cls.data();
+  const std::uint32_t* __restrict slots = slots_.data();
   for_each_entry([&](std::size_t a, std::size_t g, std::uint32_t cls) {
     const std::uint32_t q = begin[g]++;
     uav[q] = static_cast<std::uint32_t>(a);
+    slot[q] = slots[a];
     cls_of[q] = cls;
   });
   for (std::size_t g = n_groups; g > 0; --g) begin[g] = begin[g - 1];
@@ -362,14 +373,31 @@ void GridConflictDetector::flush(Scan& out) const {
   }
   double* const rel[6] = {out.rel[0].data(), out.rel[1].data(), out.rel[2].data(),
                           out.rel[3].data(), out.rel[4].data(), out.rel[5].data()};
-  // From the per-UAV records (one cache line per UAV, not one per row).
+  // From the per-UAV records (one cache line per UAV, not one per row), fetched a few
+  // candidates ahead: the records are scattered and the loop otherwise waits on each.
   const double* __restrict st = state6_.data();
   const std::uint32_t* __restrict cand_lo = out.cand_lo.data();
   const std::uint32_t* __restrict cand_hi = out.cand_hi.data();
+  double* __restrict r0 = rel[0];
+  double* __restrict r1 = rel[1];
+  double* __restrict r2 = rel[2];
+  double* __restrict r3 = rel[3];
+  double* __restrict r4 = rel[4];
+  double* __restrict r5 = rel[5];
+  constexpr std::uint32_t kAhead = 8;
   for (std::uint32_t q = 0; q < n; ++q) {
+    if (q + kAhead < n) {
+      __builtin_prefetch(st + 8 * std::size_t{cand_lo[q + kAhead]});
+      __builtin_prefetch(st + 8 * std::size_t{cand_hi[q + kAhead]});
+    }
     const double* __restrict lo = st + 8 * std::size_t{cand_lo[q]};
     const double* __restrict hi = st + 8 * std::size_t{cand_hi[q]};
-    for (int c = 0; c < 6; ++c) rel[c][q] = hi[c] - lo[c];
+    r0[q] = hi[0] - lo[0];
+    r1[q] = hi[1] - lo[1];
+    r2[q] = hi[2] - lo[2];
+    r3[q] = hi[3] - lo[3];
+    r4[q] = hi[4] - lo[4];
+    r5[q] = hi[5] - lo[5];
   }
   std::uint32_t* __restrict ok = out.accepted.data();
   accept_any(lanes_, rel, n, sep_, ok);
@@ -378,9 +406,9 @@ void GridConflictDetector::flush(Scan& out) const {
     out.keys.resize(std::max(2 * out.keys.size(), out.n_keys + n));
   std::uint64_t* __restrict keys = out.keys.data();
   std::size_t n_keys = out.n_keys;
-  const std::uint32_t* __restrict slots = slots_.data();
+  const std::uint64_t* __restrict cand_key = out.cand_key.data();
   for (std::uint32_t q = 0; q < n; ++q) {
-    keys[n_keys] = (std::uint64_t{slots[cand_lo[q]]} << 32) | slots[cand_hi[q]];
+    keys[n_keys] = cand_key[q];
     n_keys += ok[q];
   }
   out.n_keys = n_keys;
@@ -403,6 +431,8 @@ void GridConflictDetector::scan_cells(std::size_t k, std::size_t c0, std::size_t
   // there), 8 entries per step with AVX2. The hits, appended branch-free (about one entry in
   // twelve, unpredictably), are the narrow phase's candidates.
   const BoxRows rows{lx, ly, lz, hx, hy, hz, cls, box, stride, static_cast<std::uint32_t>(k)};
+  const std::uint32_t* __restrict uav = grid.uav.data();
+  const std::uint32_t* __restrict slot = grid.slot.data();
   const auto test = [&](std::uint32_t i, std::uint32_t jb, std::uint32_t je) {
     out.visits += je - jb;
     if (out.hit.size() < je - jb + kPad) out.hit.resize(2 * (je - jb) + kPad);
@@ -411,18 +441,24 @@ void GridConflictDetector::scan_cells(std::size_t k, std::size_t c0, std::size_t
     if (out.cand_lo.size() < out.n_cand + n_hit) {
       out.cand_lo.resize(out.n_cand + n_hit);
       out.cand_hi.resize(out.n_cand + n_hit);
+      out.cand_key.resize(out.n_cand + n_hit);
     }
     std::uint32_t* __restrict cand_lo = out.cand_lo.data();
     std::uint32_t* __restrict cand_hi = out.cand_hi.data();
+    std::uint64_t* __restrict cand_key = out.cand_key.data();
     std::uint32_t n_cand = out.n_cand;
-    const std::uint32_t a = grid.uav[i];
-    const std::uint32_t slot_a = slots_[a];
+    const std::uint32_t a = uav[i];
+    const std::uint32_t slot_a = slot[i];
     for (std::uint32_t q = 0; q < n_hit; ++q) {
-      const std::uint32_t b = grid.uav[hit[q]];
-      // Lower slot first, exactly as the all-pairs detector evaluates the pair.
-      const bool fwd = slot_a < slots_[b];
-      cand_lo[n_cand] = fwd ? a : b;
-      cand_hi[n_cand] = fwd ? b : a;
+      const std::uint32_t b = uav[hit[q]], slot_b = slot[hit[q]];
+      // Lower slot first, exactly as the all-pairs detector evaluates the pair. Selected with
+      // masks, not a branch: which of the two has the lower slot is a coin toss.
+      const std::uint32_t fwd = 0u - static_cast<std::uint32_t>(slot_a < slot_b);
+      const std::uint32_t lo = b ^ ((a ^ b) & fwd);
+      cand_lo[n_cand] = lo;
+      cand_hi[n_cand] = a ^ b ^ lo;
+      const std::uint32_t slo = slot_b ^ ((slot_a ^ slot_b) & fwd);
+      cand_key[n_cand] = (std::uint64_t{slo} << 32) | (slot_a ^ slot_b ^ slo);
       ++n_cand;
     }
     out.candidates += n_cand - out.n_cand;
@@ -602,6 +638,7 @@ std::span<const Conflict> GridConflictDetector::detect(const TrafficView& t) {
     for (auto& row : sc.rel) row.resize(kBatch + 4);
     sc.cand_lo.resize(kBatch);
     sc.cand_hi.resize(kBatch);
+    sc.cand_key.resize(kBatch);
     sc.accepted.resize(kBatch);
     sc.n_cand = 0;
     sc.n_keys = 0;

@@ -36,6 +36,8 @@ class ConflictStage {
     double detect_cpu_s = 0, track_cpu_s = 0;
   };
   const Times& times() const { return times_; }
+  // The detector's broadphase figures of the last run() (bench_fleet's counters).
+  const traffic::GridConflictDetector::Stats& detector_stats() const { return detector_.stats(); }
 
  private:
   traffic::GridConflictDetector detector_;

@@ -138,12 +138,15 @@ class GridConflictDetector {
     std::vector<float> box;            // (6 (k + 1) x stride) boxes of slices 0..k, SoA:
                                        // [(slice x 6 + lo x, y, z, hi x, y, z) x stride + q]
     std::vector<std::uint32_t> uav;    // (entries) UAV index (spatial order)
+    std::vector<std::uint32_t> slot;   // (entries) that UAV's slot (slots_[uav]), read with uav
+    std::vector<std::uint32_t> bins;   // (6 x m) each UAV's cell range, SoA: x0 y0 z0 x1 y1 z1
     std::vector<std::uint32_t> cls;    // (stride) axes on which the box starts in an earlier cell
     std::size_t entries = 0, stride = 0;  // entries; row length (entries + spare columns)
   };
   struct Scan {                                   // one worker's scratch and findings
     std::vector<std::uint32_t> hit;               // box-test hits of one entry (entry indices)
     std::vector<std::uint32_t> cand_lo, cand_hi;  // (>= kBatch) candidate pairs (UAV indices)
+    std::vector<std::uint64_t> cand_key;          // (>= kBatch) their (slot_a << 32) | slot_b
     std::uint32_t n_cand = 0;                     // pending candidates
     std::vector<double> rel[6];                   // (>= kBatch + 4) their relative states
     std::vector<std::uint32_t> accepted;          // (>= kBatch) narrow-phase flags
