@@ -216,6 +216,18 @@ __attribute__((target("avx2,popcnt"))) std::uint32_t box_hits_avx2(const BoxRows
   const __m256 hiy = _mm256_set1_ps(r.hy[i]), hiz = _mm256_set1_ps(r.hz[i]);
   const __m256i ci = _mm256_set1_epi32(static_cast<int>(r.cls[i]));
   const __m256i zero = _mm256_setzero_si256();
+  // Entry i's box in slice 0, broadcast once (with the default two slices, slice 1's scans test
+  // only that earlier slice, and six broadcasts per step were a third of the loop's loads);
+  // unused when this is slice 0.
+  const std::size_t s0 = r.stride;
+  const bool has0 = r.n_prev > 0;
+  const float* p0 = r.prev;
+  const __m256 p0lx = _mm256_set1_ps(has0 ? p0[i] : 1.0f);
+  const __m256 p0ly = _mm256_set1_ps(has0 ? p0[s0 + i] : 1.0f);
+  const __m256 p0lz = _mm256_set1_ps(has0 ? p0[2 * s0 + i] : 1.0f);
+  const __m256 p0hx = _mm256_set1_ps(has0 ? p0[3 * s0 + i] : 0.0f);
+  const __m256 p0hy = _mm256_set1_ps(has0 ? p0[4 * s0 + i] : 0.0f);
+  const __m256 p0hz = _mm256_set1_ps(has0 ? p0[5 * s0 + i] : 0.0f);
   std::uint32_t n_hit = 0;
   for (std::uint32_t j = jb; j < je; j += 8) {
     const __m256 mx = _mm256_and_ps(_mm256_cmp_ps(_mm256_loadu_ps(r.lx + j), hix, _CMP_LE_OQ),
@@ -227,7 +239,19 @@ __attribute__((target("avx2,popcnt"))) std::uint32_t box_hits_avx2(const BoxRows
     const __m256i cj = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(r.cls + j));
     const __m256 mc = _mm256_castsi256_ps(_mm256_cmpeq_epi32(_mm256_and_si256(cj, ci), zero));
     __m256 keep = _mm256_and_ps(_mm256_and_ps(mx, my), _mm256_and_ps(mz, mc));
-    for (std::uint32_t kk = 0; kk < r.n_prev; ++kk) {
+    if (has0) {
+      const __m256 ox =
+          _mm256_and_ps(_mm256_cmp_ps(_mm256_loadu_ps(p0 + j), p0hx, _CMP_LE_OQ),
+                        _mm256_cmp_ps(_mm256_loadu_ps(p0 + 3 * s0 + j), p0lx, _CMP_GE_OQ));
+      const __m256 oy =
+          _mm256_and_ps(_mm256_cmp_ps(_mm256_loadu_ps(p0 + s0 + j), p0hy, _CMP_LE_OQ),
+                        _mm256_cmp_ps(_mm256_loadu_ps(p0 + 4 * s0 + j), p0ly, _CMP_GE_OQ));
+      const __m256 oz =
+          _mm256_and_ps(_mm256_cmp_ps(_mm256_loadu_ps(p0 + 2 * s0 + j), p0hz, _CMP_LE_OQ),
+                        _mm256_cmp_ps(_mm256_loadu_ps(p0 + 5 * s0 + j), p0lz, _CMP_GE_OQ));
+      keep = _mm256_andnot_ps(_mm256_and_ps(_mm256_and_ps(ox, oy), oz), keep);
+    }
+    for (std::uint32_t kk = 1; kk < r.n_prev; ++kk) {
       const float* p = r.prev + 6 * kk * r.stride;
       const std::size_t s = r.stride;
       const __m256 ox = _mm256_and_ps(
