@@ -88,9 +88,51 @@ double Controller::corner_speed(std::span<const Eigen::Vector3d> route, std::uin
   return std::min({v_in, v_out, v_turn});
 }
 
+// The route facts computed on each call.
+struct Controller::DirectFacts {
+  const Controller& c;
+  std::span<const Eigen::Vector3d> route;
+  double cruise_mps;
+  double corner(std::uint32_t j) const { return c.corner_speed(route, j, cruise_mps); }
+  double leg_in(std::uint32_t j) const { return (route[j] - route[j - 1]).norm(); }
+  TurnGeometry turn(std::uint32_t k) const { return turn_geometry(route, k); }
+};
+
+// The route facts memoised in a RouteMemo of this route and cruise speed (filled on first use).
+struct Controller::MemoFacts {
+  const Controller& c;
+  std::span<const Eigen::Vector3d> route;
+  double cruise_mps;
+  RouteMemo& m;
+  double corner(std::uint32_t j) const {
+    double& v = m.wp[j].corner_mps;
+    if (std::isnan(v)) v = c.corner_speed(route, j, cruise_mps);
+    return v;
+  }
+  double leg_in(std::uint32_t j) const {
+    double& l = m.wp[j].leg_in_m;
+    if (std::isnan(l)) l = (route[j] - route[j - 1]).norm();
+    return l;
+  }
+  TurnGeometry turn(std::uint32_t k) const {
+    if (m.turn_k != k) {
+      m.turn = turn_geometry(route, k);
+      m.turn_k = k;
+    }
+    return m.turn;
+  }
+};
+
 double Controller::approach_speed(std::span<const Eigen::Vector3d> route, std::uint32_t k,
                                   const Eigen::Vector3d& pos_m, double cruise_mps,
                                   double limit_mps) const {
+  return approach_speed_with(DirectFacts{*this, route, cruise_mps}, route, k, pos_m, limit_mps);
+}
+
+template <class Facts>
+double Controller::approach_speed_with(const Facts& f, std::span<const Eigen::Vector3d> route,
+                                       std::uint32_t k, const Eigen::Vector3d& pos_m,
+                                       double limit_mps) const {
   // Braking at half the max acceleration b: the speed now may be at most sqrt(v_j^2 + 2 b D_j)
   // for every waypoint j ahead (v_j its corner speed, D_j the distance along the route to it).
   // Only waypoints within the braking distance of the limit can bind, so the scan stops there:
@@ -101,8 +143,8 @@ double Controller::approach_speed(std::span<const Eigen::Vector3d> route, std::u
   double s = limit_mps;
   double d = (route[k] - pos_m).norm();
   for (std::uint32_t j = k; j < route.size() && d < horizon; ++j) {
-    if (j > k) d += (route[j] - route[j - 1]).norm();
-    const double v = corner_speed(route, j, cruise_mps);
+    if (j > k) d += f.leg_in(j);
+    const double v = f.corner(j);
     // Braking at b, the velocity loop lags the wanted speed by b / gain: ask that much less.
     s = std::min(s, std::max(v, std::sqrt(v * v + 2 * brake * d) - lag));
     if (j + 1 >= route.size()) break;
@@ -110,31 +152,49 @@ double Controller::approach_speed(std::span<const Eigen::Vector3d> route, std::u
   return s;
 }
 
-std::size_t Controller::turn_leg(std::span<const Eigen::Vector3d> route, std::uint32_t k,
-                                 const Eigen::Vector3d& pos_m, const Eigen::Vector3d& vel_mps,
-                                 double cruise_mps) const {
+Controller::TurnGeometry Controller::turn_geometry(std::span<const Eigen::Vector3d> route,
+                                                   std::uint32_t k) {
   const std::size_t n = route.size();
   // Cruise corners only: the climb top (k = 1) and the descent top (n - 2) are vertical columns
   // the UAV must reach, and the destination has no leg out.
-  if (k < 2 || static_cast<std::size_t>(k) + 2 >= n) return 0;
+  if (k < 2 || static_cast<std::size_t>(k) + 2 >= n) return {};
   constexpr double kSame = 1e-6;
   std::size_t b = k + 1;
   while (b + 1 < n && (route[b] - route[k]).norm() <= kSame) ++b;
   std::size_t a = k;
   while (a > 0 && (route[k] - route[a - 1]).norm() <= kSame) --a;
-  if (a == 0) return 0;
+  if (a == 0) return {};
   const Eigen::Vector3d in = route[k] - route[a - 1], out = route[b] - route[k];
   const double l_in = in.norm(), l_out = out.norm();
-  const double v = vel_mps.norm();
-  if (l_in <= kSame || l_out <= kSame || v < 0.5) return 0;
+  if (l_in <= kSame || l_out <= kSame) return {};
   const double c = std::clamp(in.dot(out) / (l_in * l_out), -1.0, 1.0);
   const double half = 0.5 * std::acos(c);
-  if (half < 1e-3) return 0;
+  if (half < 1e-3) return {};
+  // Turns beyond 120 degrees are flown slowly (corner_speed) and led as a 120-degree one.
+  return {static_cast<std::uint32_t>(a), static_cast<std::uint32_t>(b), l_in,
+          std::tan(std::min(half, 1.0471975511965976))};
+}
+
+std::size_t Controller::turn_leg(std::span<const Eigen::Vector3d> route, std::uint32_t k,
+                                 const Eigen::Vector3d& pos_m, const Eigen::Vector3d& vel_mps,
+                                 double cruise_mps) const {
+  return turn_leg_with(DirectFacts{*this, route, cruise_mps}, route, k, pos_m, vel_mps);
+}
+
+template <class Facts>
+std::size_t Controller::turn_leg_with(const Facts& f, std::span<const Eigen::Vector3d> route,
+                                      std::uint32_t k, const Eigen::Vector3d& pos_m,
+                                      const Eigen::Vector3d& vel_mps) const {
+  const TurnGeometry g = f.turn(k);
+  if (g.b == 0) return 0;
+  const double v = vel_mps.norm();
+  if (v < 0.5) return 0;
   // Only from the incoming leg itself (within two acceptance radii of it): the early turn then
   // stays in the corner the planner checked. A UAV off the leg (after a manoeuvre) is first
   // brought back onto it by the cross-track guidance.
-  const Eigen::Vector3d u = in / l_in;
-  const Eigen::Vector3d rel = pos_m - route[a - 1];
+  const Eigen::Vector3d in = route[k] - route[g.a - 1];
+  const Eigen::Vector3d u = in / g.l_in_m;
+  const Eigen::Vector3d rel = pos_m - route[g.a - 1];
   const double along = rel.dot(u);
   if ((rel - along * u).norm() > 2 * params_.acceptance_radius_m) return 0;
   // At lateral acceleration a_lat the turn is an arc of radius v^2 / a_lat, tangent to the legs
@@ -143,22 +203,30 @@ std::size_t Controller::turn_leg(std::span<const Eigen::Vector3d> route, std::ui
   // (cut by r (1 / cos(theta / 2) - 1), which corner_speed bounds, as it bounds r tan(theta / 2)
   // by half the shorter leg); beginning it at the acceptance radius swings the UAV outward of the
   // corner by metres, into what the outgoing leg runs beside. The speed is the one the UAV will
-  // turn at (it is still braking to the corner speed). Turns beyond 120 degrees are flown slowly
-  // (corner_speed) and led as a 120-degree one.
-  const double v_turn = std::min(v, corner_speed(route, k, cruise_mps));
+  // turn at (it is still braking to the corner speed).
+  const double v_turn = std::min(v, f.corner(k));
   const double r = v_turn * v_turn / (kLateralShare * params_.max_accel_mps2);
-  const double lead =
-      r * std::tan(std::min(half, 1.0471975511965976)) + v_turn / params_.velocity_gain_per_s;
-  return l_in - along <= lead ? b : 0;
+  const double lead = r * g.tan_lead + v_turn / params_.velocity_gain_per_s;
+  return g.l_in_m - along <= lead ? g.b : 0;
 }
 
 Eigen::Vector3d Controller::track_velocity(std::span<const Eigen::Vector3d> route, std::uint32_t k,
                                            const Eigen::Vector3d& pos_m,
                                            const Eigen::Vector3d& vel_mps,
                                            double cruise_mps) const {
+  return track_velocity_with(DirectFacts{*this, route, cruise_mps}, route, k, pos_m, vel_mps,
+                             cruise_mps);
+}
+
+template <class Facts>
+Eigen::Vector3d Controller::track_velocity_with(const Facts& f,
+                                                std::span<const Eigen::Vector3d> route,
+                                                std::uint32_t k, const Eigen::Vector3d& pos_m,
+                                                const Eigen::Vector3d& vel_mps,
+                                                double cruise_mps) const {
   // The leg flown: the one into waypoint k, or, once the turn at k must begin, the one out of it.
   std::size_t to = k;
-  if (const std::size_t b = turn_leg(route, k, pos_m, vel_mps, cruise_mps); b != 0) to = b;
+  if (const std::size_t b = turn_leg_with(f, route, k, pos_m, vel_mps); b != 0) to = b;
   const Eigen::Vector3d& target = route[to];
   Eigen::Vector3d aim = target;
   if (to > 0) {
@@ -180,7 +248,11 @@ Eigen::Vector3d Controller::track_velocity(std::span<const Eigen::Vector3d> rout
   const double dist = d.norm();
   if (dist <= 1e-9) return Eigen::Vector3d::Zero();
   const Eigen::Vector3d dir = d / dist;
-  return dir * approach_speed(route, k, pos_m, cruise_mps, speed_limit(dir, cruise_mps));
+  return dir * approach_speed_with(f, route, k, pos_m, speed_limit(dir, cruise_mps));
+}
+
+void Controller::route_changed(UavId id) {
+  if (id < memo_.size()) memo_[id] = RouteMemo{};
 }
 
 void Controller::gps(World& w, std::uint32_t s, std::int64_t tick) const {
@@ -201,6 +273,7 @@ void Controller::gps(World& w, std::uint32_t s, std::int64_t tick) const {
 
 void Controller::update(World& w, std::span<const std::vector<Eigen::Vector3d>> routes_m,
                         std::int64_t tick, ControllerEvents& events, traffic::WorkerPool* pool) {
+  if (memo_.size() < routes_m.size()) memo_.resize(routes_m.size());
   share_events_.resize(pool ? static_cast<std::size_t>(pool->size()) : 1);
   // Below a few hundred slots per share the hand-over costs more than it saves.
   const int shares = traffic::WorkerPool::for_shares(
@@ -220,7 +293,7 @@ void Controller::update(World& w, std::span<const std::vector<Eigen::Vector3d>> 
 
 void Controller::update_slots(World& w, std::span<const std::vector<Eigen::Vector3d>> routes_m,
                               std::int64_t tick, std::uint32_t begin, std::uint32_t end,
-                              ControllerEvents& events) const {
+                              ControllerEvents& events) {
   const double dt = config_.dt_s;
   const double m = params_.mass_kg;
   const bool gps_on = config_.gps_sigma_h_m > 0 || config_.gps_sigma_v_m > 0;
@@ -284,7 +357,17 @@ void Controller::update_slots(World& w, std::span<const std::vector<Eigen::Vecto
       v_want =
           clamp_velocity(w.cmd_vel_mps[s], std::max(cruise, w.cmd_vel_mps[s].head<2>().norm()));
     } else {
-      v_want = track_velocity(route, k, p, w.vel_mps[s], cruise);
+      RouteMemo& memo = memo_[w.id[s]];
+      if (memo.data != route.data() || memo.n != n || memo.cruise_mps != cruise) {
+        memo.data = route.data();
+        memo.n = n;
+        memo.cruise_mps = cruise;
+        const double nan = std::numeric_limits<double>::quiet_NaN();
+        memo.wp.assign(n, {nan, nan});
+        memo.turn_k = kNoTurn;
+      }
+      v_want = track_velocity_with(MemoFacts{*this, route, cruise, memo}, route, k, p,
+                                   w.vel_mps[s], cruise);
     }
 
     // Disturbance observer: the acceleration measured over the last tick minus the one asked.

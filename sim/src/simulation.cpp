@@ -130,6 +130,7 @@ void Simulation::leave(std::uint32_t s, Phase final_phase, AbortReason reason, d
   r.end_pos_m = world_.pos_m[s];
   dynamics_->remove_body(s);
   world_.remove(s);
+  controller_.route_changed(id);  // frees what the controller memoised about its route
 }
 
 void Simulation::leave_ids(std::vector<UavId>& ids, Phase final_phase, AbortReason reason,
@@ -178,6 +179,7 @@ void Simulation::apply_commands() {
       case CommandKind::kSetRoute:
         if (c.route.empty()) break;
         routes_[c.id] = std::move(c.route);
+        controller_.route_changed(c.id);
         if (c.echelon >= 0) world_.echelon[s] = records_[c.id].echelon = c.echelon;
         world_.waypoint[s] = 0;
         world_.flags[s] &= static_cast<std::uint8_t>(~kFlagApproach);
@@ -198,6 +200,7 @@ void Simulation::apply_commands() {
       case CommandKind::kApproach:
         if (routes_[c.id].empty()) break;
         routes_[c.id].back() = c.vec;
+        controller_.route_changed(c.id);
         world_.waypoint[s] = static_cast<std::uint32_t>(routes_[c.id].size() - 1);
         if (world_.phase[s] != Phase::kAvoiding) world_.phase[s] = Phase::kLanding;
         world_.cmd_vel_mps[s] = c.vec2;
@@ -231,6 +234,7 @@ void Simulation::apply_to_waiting(Command& c) {
     r.planned_length_m = len;
     r.nominal_time_s = nominal;
     routes_[c.id] = std::move(c.route);
+    controller_.route_changed(c.id);
   } else if (c.kind == CommandKind::kHold) {
     // Held on the ground: a departure due by now moves to the next tick.
     for (auto& p : pending_)

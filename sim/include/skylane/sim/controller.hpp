@@ -83,6 +83,13 @@ class Controller {
 
   const UavParams& params() const { return params_; }
 
+  // The route of `id` was replaced or changed in place (a waypoint moved): what update()
+  // memoised about it (corner speeds, leg lengths, the turn geometry of the next corner) is
+  // dropped, and its memory freed. Simulation calls it wherever it writes a route and when a
+  // flight leaves the air. A route found at another address or with another size, or flown at
+  // another cruise speed, is also noticed without it; a waypoint changed in place is not.
+  void route_changed(UavId id);
+
   // Share of the max acceleration a corner's turn may use (the rest: braking, tracking errors).
   static constexpr double kLateralShare = 0.6;
 
@@ -113,16 +120,58 @@ class Controller {
                                  double cruise_mps) const;
 
  private:
+  // What the route alone decides, memoised per flight (by id) as update() first needs it: each
+  // waypoint's corner speed at the flight's cruise speed and the length of the leg into it
+  // (NaN: not yet computed), and the turn geometry of the corner last approached. Each value
+  // comes from the same code as the pure functions above, so the memoised step is bit-identical
+  // to recomputing everything every tick. Written only by the share that flies the id's slot.
+  struct WaypointMemo {
+    double corner_mps;
+    double leg_in_m;
+  };
+  struct TurnGeometry {     // of cruise corner k, from turn_leg's route-only part
+    std::uint32_t a = 0;    // first index of the incoming leg's end point's run of repeats
+    std::uint32_t b = 0;    // the waypoint after the corner (repeats skipped); 0: no turn to lead
+    double l_in_m = 0;      // length of the incoming leg
+    double tan_lead = 0;    // tan(min(theta / 2, 60 degrees)), theta the turn angle
+  };
+  struct RouteMemo {
+    const Eigen::Vector3d* data = nullptr;  // the route the memo is of (address and size)
+    std::size_t n = 0;
+    double cruise_mps = 0;
+    std::vector<WaypointMemo> wp;  // (n)
+    std::uint32_t turn_k = kNoTurn;
+    TurnGeometry turn;
+  };
+  static constexpr std::uint32_t kNoTurn = 0xffffffffu;
+  static TurnGeometry turn_geometry(std::span<const Eigen::Vector3d> route, std::uint32_t k);
+  // The route facts the guidance reads: computed on each call (DirectFacts, the pure public
+  // functions) or memoised (MemoFacts, update()); the guidance itself is written once, below.
+  struct DirectFacts;
+  struct MemoFacts;
+  template <class Facts>
+  double approach_speed_with(const Facts& f, std::span<const Eigen::Vector3d> route,
+                             std::uint32_t k, const Eigen::Vector3d& pos_m, double limit_mps) const;
+  template <class Facts>
+  std::size_t turn_leg_with(const Facts& f, std::span<const Eigen::Vector3d> route,
+                            std::uint32_t k, const Eigen::Vector3d& pos_m,
+                            const Eigen::Vector3d& vel_mps) const;
+  template <class Facts>
+  Eigen::Vector3d track_velocity_with(const Facts& f, std::span<const Eigen::Vector3d> route,
+                                      std::uint32_t k, const Eigen::Vector3d& pos_m,
+                                      const Eigen::Vector3d& vel_mps, double cruise_mps) const;
+
   void gps(World& w, std::uint32_t s, std::int64_t tick) const;
   void update_slots(World& w, std::span<const std::vector<Eigen::Vector3d>> routes_m,
                     std::int64_t tick, std::uint32_t begin, std::uint32_t end,
-                    ControllerEvents& events) const;
+                    ControllerEvents& events);
 
   UavParams params_;
   ControllerConfig config_;
   double gps_decay_ = 0;                        // exp(-dt / tau)
   double gps_drive_ = 0;                        // sqrt(1 - decay^2)
   std::vector<ControllerEvents> share_events_;  // (pool size) scratch of the parallel update
+  std::vector<RouteMemo> memo_;                 // by id
 };
 
 }  // namespace skylane::sim
