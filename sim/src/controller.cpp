@@ -366,8 +366,8 @@ void Controller::update_slots(World& w, std::span<const std::vector<Eigen::Vecto
         memo.wp.assign(n, {nan, nan});
         memo.turn_k = kNoTurn;
       }
-      v_want = track_velocity_with(MemoFacts{*this, route, cruise, memo}, route, k, p,
-                                   w.vel_mps[s], cruise);
+      v_want = track_velocity_with(MemoFacts{*this, route, cruise, memo}, route, k, p, w.vel_mps[s],
+                                   cruise);
     }
 
     // Disturbance observer: the acceleration measured over the last tick minus the one asked.

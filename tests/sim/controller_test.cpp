@@ -198,6 +198,106 @@ TEST(Controller, NeverDescendsOnTheDiagonalFromOffTheColumn) {
   EXPECT_EQ(w.phase[s], Phase::kLanding);
 }
 
+// A point mass flown by the controller's thrust (gravity and the controller's own drag model
+// cancel what it adds), so two controllers can be compared tick by tick.
+struct PointMassFlight {
+  World w;
+  std::vector<std::vector<Eigen::Vector3d>> routes;
+  explicit PointMassFlight(std::vector<Eigen::Vector3d> route) : routes{std::move(route)} {
+    const std::uint32_t s = w.add(0);
+    w.pos_m[s] = w.seen_m[s] = routes[0][2];
+    w.cruise_speed_mps[s] = 10;
+    w.waypoint[s] = 3;
+    w.phase[s] = Phase::kCruise;
+  }
+  void step(Controller& c, std::int64_t tick, const UavParams& p, const ControllerConfig& cfg) {
+    ControllerEvents ev;
+    c.update(w, routes, tick, ev);
+    Eigen::Vector3d a = w.thrust_N[0] / p.mass_kg;
+    a.z() -= cfg.gravity_mps2;
+    a += p.drag_coeff_kg_m / p.mass_kg * (-w.vel_mps[0].norm() * w.vel_mps[0]);
+    w.vel_mps[0] += a * cfg.dt_s;
+    w.pos_m[0] += w.vel_mps[0] * cfg.dt_s;
+  }
+  bool same_as(const PointMassFlight& o) const {
+    return w.pos_m[0] == o.w.pos_m[0] && w.vel_mps[0] == o.w.vel_mps[0] &&
+           w.thrust_N[0] == o.w.thrust_N[0] && w.waypoint[0] == o.w.waypoint[0];
+  }
+};
+
+// The controller memoises each route's corner speeds, leg lengths and the next corner's turn
+// geometry. The reference drops the memo before every tick (everything recomputed, as before the
+// memo); a route changed in place mid-flight, with route_changed(), must give the same flight bit
+// for bit, and without it the memo would fly the old corner (shown by a third flight).
+TEST(Controller, MemoisedRouteFactsFollowARouteChangedMidFlight) {
+  UavParams p;
+  ControllerConfig cfg;
+  // Cruise legs with 90-degree corners every 40 m, then the descent column.
+  const std::vector<Eigen::Vector3d> zigzag = {{0, 0, 0},    {0, 0, 40},    {0, 0, 40},
+                                               {40, 0, 40},  {40, 40, 40},  {80, 40, 40},
+                                               {80, 80, 40}, {120, 80, 40}, {120, 80, 0}};
+  Controller memo(p, cfg), reference(p, cfg), stale(p, cfg);
+  PointMassFlight a(zigzag), b(zigzag), c(zigzag);
+  int changed_at = -1;
+  bool stale_differs = false;
+  for (int t = 0; t < 400; ++t) {
+    // Once 15 m before the corner at waypoint 4 (within braking reach, its corner speed already
+    // memoised), that corner becomes a 45-degree one: the leg out of it now runs to (70, 70).
+    if (changed_at < 0 && a.w.waypoint[0] == 4 && (a.w.pos_m[0] - zigzag[4]).norm() < 15) {
+      changed_at = t;
+      for (PointMassFlight* f : {&a, &b, &c}) f->routes[0][5] = {70, 70, 40};
+      memo.route_changed(0);
+    }
+    reference.route_changed(0);
+    a.step(memo, t, p, cfg);
+    b.step(reference, t, p, cfg);
+    c.step(stale, t, p, cfg);
+    ASSERT_TRUE(a.same_as(b)) << "tick " << t;
+    stale_differs = stale_differs || !c.same_as(b);
+  }
+  ASSERT_GT(changed_at, 0);
+  EXPECT_TRUE(stale_differs);
+  EXPECT_GE(a.w.waypoint[0], 6u);  // it flew on past the changed corner
+  // The changed corner's speed, by hand: level legs of 40 m and 42.4 m turning theta = 45
+  // degrees; r_fit = 0.5 * 40 / tan(22.5 deg) = 48.3 m, r_cut = 0.375 / (1 / cos(22.5 deg) - 1)
+  // = 4.55 m (a quarter of the acceptance radius), so sqrt(2.4 * 4.55) = 3.30 m/s (under the
+  // cruise speed), the speed the reference and the memoised flight both braked to.
+  const double half = 3.141592653589793 / 8;
+  const double r_cut = 0.375 / (1 / std::cos(half) - 1);
+  ASSERT_LT(r_cut, 20.0 / std::tan(half));
+  const double v = std::sqrt(Controller::kLateralShare * p.max_accel_mps2 * r_cut);
+  EXPECT_NEAR(v, 3.30, 0.01);
+  EXPECT_NEAR(memo.corner_speed(a.routes[0], 4, 10), v, 1e-9);
+}
+
+// A route replaced by another (a kSetRoute: a new vector) is noticed by the memo even without
+// route_changed(), as is a change of cruise speed.
+TEST(Controller, MemoNoticesAReplacedRouteAndAnotherCruiseSpeed) {
+  UavParams p;
+  ControllerConfig cfg;
+  const std::vector<Eigen::Vector3d> first = {{0, 0, 0},    {0, 0, 40},   {0, 0, 40}, {40, 0, 40},
+                                              {40, 40, 40}, {80, 40, 40}, {80, 40, 0}};
+  const std::vector<Eigen::Vector3d> second = {{0, 0, 0},     {0, 0, 40},   {0, 0, 40},
+                                               {40, 0, 40},   {60, 30, 40}, {60, 60, 40},
+                                               {100, 60, 40}, {100, 60, 0}};
+  Controller memo(p, cfg), reference(p, cfg);
+  PointMassFlight a(first), b(first);
+  for (int t = 0; t < 300; ++t) {
+    if (t == 40) {
+      for (PointMassFlight* f : {&a, &b}) {
+        f->routes[0] = second;
+        f->w.waypoint[0] = 3;
+      }
+    }
+    if (t == 120)
+      for (PointMassFlight* f : {&a, &b}) f->w.cruise_speed_mps[0] = 7;
+    reference.route_changed(0);
+    a.step(memo, t, p, cfg);
+    b.step(reference, t, p, cfg);
+    ASSERT_TRUE(a.same_as(b)) << "tick " << t;
+  }
+}
+
 TEST(Controller, GpsErrorHasTheGivenSigmaAndIsSeeded) {
   UavParams p;
   ControllerConfig cfg;

@@ -129,11 +129,11 @@ class Controller {
     double corner_mps;
     double leg_in_m;
   };
-  struct TurnGeometry {     // of cruise corner k, from turn_leg's route-only part
-    std::uint32_t a = 0;    // first index of the incoming leg's end point's run of repeats
-    std::uint32_t b = 0;    // the waypoint after the corner (repeats skipped); 0: no turn to lead
-    double l_in_m = 0;      // length of the incoming leg
-    double tan_lead = 0;    // tan(min(theta / 2, 60 degrees)), theta the turn angle
+  struct TurnGeometry {   // of cruise corner k, from turn_leg's route-only part
+    std::uint32_t a = 0;  // first index of the incoming leg's end point's run of repeats
+    std::uint32_t b = 0;  // the waypoint after the corner (repeats skipped); 0: no turn to lead
+    double l_in_m = 0;    // length of the incoming leg
+    double tan_lead = 0;  // tan(min(theta / 2, 60 degrees)), theta the turn angle
   };
   struct RouteMemo {
     const Eigen::Vector3d* data = nullptr;  // the route the memo is of (address and size)
@@ -153,9 +153,8 @@ class Controller {
   double approach_speed_with(const Facts& f, std::span<const Eigen::Vector3d> route,
                              std::uint32_t k, const Eigen::Vector3d& pos_m, double limit_mps) const;
   template <class Facts>
-  std::size_t turn_leg_with(const Facts& f, std::span<const Eigen::Vector3d> route,
-                            std::uint32_t k, const Eigen::Vector3d& pos_m,
-                            const Eigen::Vector3d& vel_mps) const;
+  std::size_t turn_leg_with(const Facts& f, std::span<const Eigen::Vector3d> route, std::uint32_t k,
+                            const Eigen::Vector3d& pos_m, const Eigen::Vector3d& vel_mps) const;
   template <class Facts>
   Eigen::Vector3d track_velocity_with(const Facts& f, std::span<const Eigen::Vector3d> route,
                                       std::uint32_t k, const Eigen::Vector3d& pos_m,
