@@ -94,6 +94,41 @@ TEST(EventTracker, ReOnsetAfterHysteresisIsANewEvent) {
   EXPECT_EQ(s.tr.counters().conflicts, 2u);
 }
 
+// A clear pair waits out its hysteresis however many updates that takes: here 5,000 (more than
+// the tracker keeps recent update times for) and 1,000. Each closes at the first update whose
+// time is more than the hysteresis after its clearance, by the plain rule.
+TEST(EventTracker, HysteresisRunsOutAfterManyUpdates) {
+  SeparationSpec sep;
+  sep.hysteresis_s = 500;
+  EventTracker tr(sep);
+  const auto time = [](int k) { return 0.1 * k; };
+  Conflict late = make(0, 1, 100), early = make(2, 3, 100);
+  tr.update(time(1), std::vector<Conflict>{late, early});
+  // Pair (2, 3) re-onsets 4,000 updates after clearing, pair (0, 1) never: both expire later.
+  int closed_late = -1, closed_early = -1;
+  for (int k = 2; k < 12000 && (closed_late < 0 || closed_early < 0); ++k) {
+    std::vector<Conflict> cs;
+    if (k == 4002) cs.push_back(early);
+    tr.update(time(k), cs);
+    for (const PairEvent& e : tr.closed_events()) {
+      if (e.id_a == 100 && closed_late < 0) closed_late = k;
+      if (e.id_a == 102 && closed_early < 0) closed_early = k;
+    }
+  }
+  // The plain rule: cleared at the first update without the pair, closed at the first update k
+  // with time(k) - clearance > 500 s.
+  int want_late = 2, want_early = 4003;
+  while (!(time(want_late) - time(2) > 500)) ++want_late;
+  while (!(time(want_early) - time(4003) > 500)) ++want_early;
+  EXPECT_EQ(closed_late, want_late);
+  EXPECT_EQ(closed_early, want_early);
+  ASSERT_EQ(tr.closed_events().size(), 2u);
+  EXPECT_DOUBLE_EQ(tr.closed_events()[0].end_s, time(2));
+  EXPECT_DOUBLE_EQ(tr.closed_events()[1].end_s, time(4003));
+  EXPECT_EQ(tr.closed_events()[1].samples, 2u);
+  EXPECT_EQ(tr.counters().conflicts, 2u);
+}
+
 TEST(EventTracker, LosAndSevereLos) {
   Script s;
   s.at(0, {make(0, 1, 40)});

@@ -39,6 +39,9 @@ constexpr std::size_t kMinShare = 8192;
 // Observations (and main entries) ahead of the pass whose memory is prefetched.
 constexpr std::size_t kAhead = 8;
 
+// Recent update times kept (a power of two dividing 2^29).
+constexpr std::uint32_t kTimeRing = 4096;
+
 std::uint64_t slot_key(const Conflict& c) {
   return (std::uint64_t{std::min(c.slot_a, c.slot_b)} << 32) | std::max(c.slot_a, c.slot_b);
 }
@@ -295,9 +298,17 @@ void EventTracker::pass(double t_s, std::span<const Conflict> conflicts,
       if (h.state & kDead) return;
       if (!(h.state & kCleared)) {
         h.samples += (tick - since(h.state)) & kTickMask;
-        h.state = (h.state & kFlags) | kCleared;
+        // The clearance's update index takes the streak's place (no streak runs while clear).
+        h.state = streak_state(tick, (h.state & kFlags) | kCleared);
         tb.cold[i].end_s = t_s;
-      } else if (t_s - tb.cold[i].end_s > hyst_s) {
+        return;
+      }
+      // Its end_s is the time of the update it cleared at: read from the ring of recent update
+      // times (so the cold part is not read every update while it waits), from cold when older.
+      const std::uint32_t at = since(h.state);
+      const double end_s =
+          ((tick - at) & kTickMask) < kTimeRing ? times_[at % kTimeRing] : tb.cold[i].end_s;
+      if (t_s - end_s > hyst_s) {
         f.closed.push_back(event_of(tb.ik[i], h, tb.cold[i], kind));
         h.state |= kDead;
         ++dead;
@@ -608,6 +619,8 @@ void EventTracker::resolve(std::size_t q, double t_s, std::span<const Conflict> 
 void EventTracker::update(double t_s, std::span<const Conflict> conflicts,
                           std::span<const std::uint8_t> phase_by_slot, WorkerPool* pool) {
   tick_ = (tick_ + 1) & kTickMask;
+  if (times_.empty()) times_.assign(kTimeRing, 0.0);
+  times_[tick_ % kTimeRing] = t_s;
   // Conflicts first, then LoS: each kind closes its expired events in id-key order.
   pass(t_s, conflicts, phase_by_slot, pool);
   resolve(0, t_s, conflicts, phase_by_slot, pool);

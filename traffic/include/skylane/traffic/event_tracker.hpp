@@ -83,7 +83,8 @@ class EventTracker {
     double min_v_m = std::numeric_limits<double>::infinity();
     double min_dcpa_m = std::numeric_limits<double>::infinity();
     std::uint32_t samples = 0;  // sightings before the current streak, and repeats in one update
-    std::uint32_t state = 0;    // (streak's first update index mod 2^29) << 3 | flags
+    std::uint32_t state = 0;    // (streak's first update index, or when cleared the clearance's,
+                                // mod 2^29) << 3 | flags
   };
   struct Cold {
     double start_s = 0, end_s = 0;  // end_s: the clearance time (cleared events only)
@@ -147,6 +148,7 @@ class EventTracker {
   Kind kinds_[2];  // conflict events, LoS events
   double last_t_ = 0;
   std::uint32_t tick_ = 0;                   // index of the current (or last) update, mod 2^29
+  std::vector<double> times_;                // t_s of the last updates, by index mod its size
   std::vector<Share> shares_;                // pass scratch, one per share
   std::vector<std::uint64_t> bound_;         // pass scratch: the shares' first slot keys
   std::vector<std::size_t> range_;           // pass scratch: the shares' index ranges
