@@ -8,6 +8,22 @@
 
 namespace skylane::sim {
 
+// std::remainder(x, 2 pi) (2 pi as the double 6.283185307179586, twice the double pi), exactly,
+// for the difference of two headings (atan2 values, so |x| <= 2 pi): x itself within [-pi, pi]
+// (a tie at +-pi goes to the even quotient, 0), else x -+ 2 pi, which is exact (Sterbenz: x and
+// 2 pi within a factor of two) and the quotient's only other choice; a zero result keeps the
+// sign of x, as remainder's does. Larger |x| is left to std::remainder.
+double wrap_turn_rad(double x) {
+  constexpr double kPi = 3.141592653589793, kTwoPi = 6.283185307179586;
+  if (x >= -kPi && x <= kPi) return x;
+  if (x > kPi && x <= kTwoPi) return x - kTwoPi;
+  if (x < -kPi && x >= -kTwoPi) {
+    const double r = x + kTwoPi;
+    return r == 0 ? -0.0 : r;
+  }
+  return std::remainder(x, kTwoPi);
+}
+
 Controller::Controller(const UavParams& params, const ControllerConfig& config)
     : params_(params), config_(config) {
   gps_decay_ = config.gps_tau_s > 0 ? std::exp(-config.dt_s / config.gps_tau_s) : 0.0;
@@ -386,8 +402,12 @@ void Controller::update_slots(World& w, std::span<const std::vector<Eigen::Vecto
     const double a_max = params_.max_accel_mps2;
     a.z() = std::clamp(a.z(), -a_max, a_max);
     const double h_budget = std::sqrt(std::max(0.0, a_max * a_max - a.z() * a.z()));
-    const double ah = std::hypot(a.x(), a.y());
-    if (ah > h_budget) a.head<2>() *= h_budget / ah;
+    // |a_h| is needed only when it may exceed the budget: its square, a few ulps off, says when
+    // it cannot (with a margin far beyond the rounding), which is the common case in cruise.
+    if (a.x() * a.x() + a.y() * a.y() >= h_budget * h_budget * (1 - 1e-9)) {
+      const double ah = std::hypot(a.x(), a.y());
+      if (ah > h_budget) a.head<2>() *= h_budget / ah;
+    }
     w.accel_cmd_mps2[s] = a;
     const Eigen::Vector3d drag_est = -params_.drag_coeff_kg_m * v.norm() * v;
     w.thrust_N[s] = m * (a - w.disturbance_mps2[s]) - drag_est;
@@ -398,7 +418,7 @@ void Controller::update_slots(World& w, std::span<const std::vector<Eigen::Vecto
     if (vh > 0.1) {
       const double heading = std::atan2(v.y(), v.x());
       double turn = heading - w.heading_rad[s];
-      turn = std::remainder(turn, 6.283185307179586);
+      turn = wrap_turn_rad(turn);
       const double bank = std::atan(vh * (turn / dt) / config_.gravity_mps2);
       w.roll_rate_rps[s] = (bank - w.bank_rad[s]) / dt;
       w.bank_rad[s] = bank;

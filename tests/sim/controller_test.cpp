@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <bit>
 #include <cmath>
 
 namespace skylane::sim {
@@ -295,6 +296,46 @@ TEST(Controller, MemoNoticesAReplacedRouteAndAnotherCruiseSpeed) {
     a.step(memo, t, p, cfg);
     b.step(reference, t, p, cfg);
     ASSERT_TRUE(a.same_as(b)) << "tick " << t;
+  }
+}
+
+// The heading difference wrap is std::remainder's result, bit for bit (sign of zero included),
+// at the ties, the ends and the zeros, and over random headings.
+TEST(Controller, TurnWrapIsTheLibraryRemainderBitForBit) {
+  const double pi = 3.141592653589793, two_pi = 6.283185307179586;
+  std::vector<double> xs = {0.0,
+                            -0.0,
+                            pi,
+                            -pi,
+                            two_pi,
+                            -two_pi,
+                            1.0,
+                            -1.0,
+                            4.0,
+                            -4.0,
+                            std::nextafter(pi, 10.0),
+                            std::nextafter(-pi, -10.0),
+                            std::nextafter(two_pi, 0.0),
+                            std::nextafter(-two_pi, 0.0),
+                            7.0,
+                            -7.0,
+                            100.0,
+                            std::nan("")};
+  std::uint64_t z = 12345;
+  for (int i = 0; i < 20000; ++i) {
+    const auto u = [&] {
+      z = z * 6364136223846793005ull + 1442695040888963407ull;
+      return static_cast<double>(z >> 11) * 0x1.0p-53;
+    };
+    xs.push_back(std::atan2(u() - 0.5, u() - 0.5) - std::atan2(u() - 0.5, u() - 0.5));
+  }
+  for (const double x : xs) {
+    const double want = std::remainder(x, two_pi), got = wrap_turn_rad(x);
+    if (std::isnan(want)) {
+      EXPECT_TRUE(std::isnan(got));
+      continue;
+    }
+    EXPECT_EQ(std::bit_cast<std::uint64_t>(got), std::bit_cast<std::uint64_t>(want)) << x;
   }
 }
 

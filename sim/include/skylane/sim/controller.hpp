@@ -54,6 +54,10 @@ struct ControllerEvents {
   std::vector<UavId> popped;  // ids that popped a waypoint this tick (one entry per pop)
 };
 
+// std::remainder(x, 6.283185307179586) bit for bit (the turn between two headings wrapped into
+// [-pi, pi]), without the library call for |x| <= 2 pi, the controller's case. Exposed for tests.
+double wrap_turn_rad(double x);
+
 class Controller {
  public:
   Controller(const UavParams& params, const ControllerConfig& config);
