@@ -293,6 +293,7 @@ Result<RunReport> run_scenario(const Scenario& scenario_in, const RunOptions& op
   ropt.stop = options.stop;  // a signal ends the route search in progress too, not just the loop
   std::vector<PlanOutcome> outcomes(jobs.size());
   std::atomic<std::size_t> next{0};
+  spdlog::info("{}: planning {} routes on {} threads", sc.name, jobs.size(), threads);
   auto worker = [&] {
     planner::RoutePlanner rp(*air, ropt);
     std::unique_ptr<planner::RoutePlanner> rp_all;

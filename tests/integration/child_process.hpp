@@ -3,10 +3,13 @@
 // of the multi-process DDS tests. Only the child this object started is ever signalled.
 #include <poll.h>
 #include <signal.h>
+#include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <chrono>
+#include <fstream>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -14,12 +17,14 @@ namespace skylane::test {
 
 class ChildProcess {
  public:
-  explicit ChildProcess(const std::vector<std::string>& args) {
+  // With merge_stderr, the child's stderr (its log) goes into the same captured stream.
+  explicit ChildProcess(const std::vector<std::string>& args, bool merge_stderr = false) {
     int fds[2];
     if (pipe(fds) != 0) return;
     pid_ = fork();
     if (pid_ == 0) {
       dup2(fds[1], STDOUT_FILENO);
+      if (merge_stderr) dup2(fds[1], STDERR_FILENO);
       close(fds[0]);
       close(fds[1]);
       std::vector<char*> argv;
@@ -60,8 +65,11 @@ class ChildProcess {
   bool finished() {
     if (done_) return true;
     int status = 0;
-    if (waitpid(pid_, &status, WNOHANG) == pid_) {
+    rusage ru{};
+    if (wait4(pid_, &status, WNOHANG, &ru) == pid_) {
       done_ = true;
+      cpu_s_ = static_cast<double>(ru.ru_utime.tv_sec + ru.ru_stime.tv_sec) +
+               1e-6 * static_cast<double>(ru.ru_utime.tv_usec + ru.ru_stime.tv_usec);
       code_ = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
       drain();
     }
@@ -76,6 +84,35 @@ class ChildProcess {
       drain(20);
     }
     return code_;
+  }
+
+  // Waits until the captured output contains `text` (true), or the child exits or timeout_s
+  // passes (false). For waiting on what a child says instead of guessing how long it takes.
+  bool wait_for_output(const std::string& text, double timeout_s) {
+    const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+    while (out_.find(text) == std::string::npos) {
+      if (finished() || std::chrono::steady_clock::now() > end) return false;
+      drain(20);
+    }
+    return true;
+  }
+
+  // CPU time (user + system, s) the child has used: all of it once it exited, else so far (from
+  // /proc, at clock-tick resolution). Unlike wall time, it does not stretch on a loaded machine.
+  double cpu_s() {
+    if (finished()) return cpu_s_;
+    std::ifstream in("/proc/" + std::to_string(pid_) + "/stat");
+    std::string stat((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    const auto paren = stat.rfind(')');  // the command name may hold spaces
+    if (paren == std::string::npos) return 0;
+    std::istringstream fields(stat.substr(paren + 2));
+    std::string f;
+    unsigned long long utime = 0, stime = 0;
+    for (int i = 3; i <= 15 && fields >> f; ++i) {  // fields 14 and 15: utime, stime (ticks)
+      if (i == 14) utime = std::stoull(f);
+      if (i == 15) stime = std::stoull(f);
+    }
+    return static_cast<double>(utime + stime) / static_cast<double>(sysconf(_SC_CLK_TCK));
   }
 
   void terminate(int sig) {
@@ -103,6 +140,7 @@ class ChildProcess {
   int out_fd_ = -1;
   bool done_ = false;
   int code_ = -1;
+  double cpu_s_ = 0;
   std::string out_;
 };
 

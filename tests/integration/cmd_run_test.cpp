@@ -154,9 +154,11 @@ TEST_F(CmdRun, SigtermExits143) {
 
 // A signal during route planning (a 3 km city at 2 m: 1,500 x 1,500 cells an echelon, 3,000
 // long trips, a walled square of zones in the middle so a third of the trips are unreachable)
-// ends the search in progress, not just the planning loop: the run exits within a couple of
-// seconds with the flights not yet planned reported as interrupted. Before, a search could not
-// be stopped (the 9ed680f build took 2.7 s here, 361 s on the 5 km benchmark fleet).
+// ends the search in progress, not just the planning loop: the run exits at once with the
+// flights not yet planned reported as interrupted. Before, a search could not be stopped (the
+// 9ed680f build took 2.7 s here, 361 s on the 5 km benchmark fleet, nearly all of it searching).
+// The signal is sent once the run logs that planning began, and the time to stop is the CPU the
+// child used after the signal: on a loaded machine wall time stretches, the work done does not.
 TEST_F(CmdRun, SignalDuringRoutePlanningStopsWithinSeconds) {
   std::ofstream(dir_ / "big.yaml") << R"(name: cli-big-planning
 seed: 11
@@ -177,17 +179,19 @@ dds: {enabled: false}
 )";
   for (int sig : {SIGTERM, SIGINT}) {
     const std::string report = path(sig == SIGTERM ? "big-term.json" : "big-int.json");
-    ChildProcess c({"run", path("big.yaml"), "--no-dds", "--threads", "1", "--report", report});
+    ChildProcess c({"run", path("big.yaml"), "--no-dds", "--threads", "1", "--report", report},
+                   /*merge_stderr=*/true);
     ASSERT_TRUE(c.started());
-    // The airspace takes about a second; planning 3,000 routes takes minutes.
-    std::this_thread::sleep_for(std::chrono::milliseconds(5000));
-    const auto t0 = std::chrono::steady_clock::now();
+    // The airspace and the fleet take seconds (more on a loaded machine); planning 3,000 routes
+    // takes minutes. Half a second into planning, a search is in progress.
+    ASSERT_TRUE(c.wait_for_output("planning 3000 routes on 1 threads", 120)) << c.output();
+    std::this_thread::sleep_for(std::chrono::milliseconds(500));
+    const double cpu0_s = c.cpu_s();
     c.terminate(sig);
     const int rc = c.wait(60);
-    const double stop_s =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    ASSERT_EQ(rc, 128 + sig);
-    EXPECT_LT(stop_s, 3.0) << "a signal during planning must stop the search in progress";
+    ASSERT_EQ(rc, 128 + sig) << c.output();
+    EXPECT_LT(c.cpu_s() - cpu0_s, 1.0)
+        << "a signal during planning must stop the search in progress";
     const auto r = read_report(report);
     EXPECT_TRUE(r.interrupted);
     ASSERT_EQ(r.unplanned.count("interrupted"), 1u) << "the signal came during planning";

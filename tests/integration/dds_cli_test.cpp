@@ -8,6 +8,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <set>
+#include <thread>
 
 #include "child_process.hpp"
 #include "dds_test_util.hpp"
@@ -184,6 +185,8 @@ TEST_F(DdsCli, LateJoiningEchoGetsTheCurrentRouteZoneAndStatus) {
 
 // A subscriber SIGKILLed mid-stream stays matched until its lease expires; publishing must keep
 // succeeding (no blocking timeouts) and a fresh subscriber must still get current states.
+// Every wait is on what the other process did (its output, its exit), bounded generously: on a
+// loaded machine a child takes seconds to start, discover and print.
 TEST_F(DdsCli, KilledSubscriberDoesNotStallPublishing) {
   std::vector<StateMsg> states(2000);
   for (std::uint32_t i = 0; i < states.size(); ++i) states[i].uav_id = i;
@@ -191,32 +194,66 @@ TEST_F(DdsCli, KilledSubscriberDoesNotStallPublishing) {
     for (auto& s : states) s.tick = t;
     return server_->publish_states(states);
   };
+  // Publishes ticks from `t` on, every 50 ms, until done() or kLongWait seconds have passed.
+  constexpr double kLongWait = 60.0;
+  auto publish_until = [&](std::uint64_t& t, auto done) {
+    const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(kLongWait);
+    while (!done() && std::chrono::steady_clock::now() < end) {
+      if (!tick(t++)) return false;
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+    return done();
+  };
+  std::uint64_t t = 1;
   {
     ChildProcess victim(
-        {"echo", "uav_state", "--timeout", "30", "--domain", dom(), "--dds-partition", part()});
-    ASSERT_TRUE(server_->wait_for_match(Topic::kUavState, 1, kWait));
-    ASSERT_TRUE(tick(1)) << server_->last_error();
-    victim.drain(200);
-    EXPECT_FALSE(victim.lines().empty()) << "the victim received nothing before being killed";
+        {"echo", "uav_state", "--timeout", "120", "--domain", dom(), "--dds-partition", part()});
+    ASSERT_TRUE(server_->wait_for_match(Topic::kUavState, 1, kLongWait));
+    // Mid-stream: the victim has printed states (a reader may match a moment after the writer
+    // does, so ticks are published until it has).
+    ASSERT_TRUE(publish_until(t,
+                              [&] {
+                                victim.drain();
+                                return !victim.lines().empty();
+                              }))
+        << "the victim received nothing before being killed: " << server_->last_error();
     victim.terminate(SIGKILL);
-    ASSERT_EQ(victim.wait(kWait), 128 + SIGKILL);
+    ASSERT_EQ(victim.wait(kLongWait), 128 + SIGKILL);
   }
-  EXPECT_EQ(server_->matched(Topic::kUavState), 1);  // the dead reader is still matched
-  for (std::uint64_t t = 2; t <= 30; ++t)
+  // The dead reader is still matched (its lease, 10 s by default, has not expired): publishing to
+  // it must not block or fail.
+  EXPECT_EQ(server_->matched(Topic::kUavState), 1);
+  for (const std::uint64_t end = t + 29; t < end; ++t)
     ASSERT_TRUE(tick(t)) << "tick " << t << ": " << server_->last_error();
   EXPECT_EQ(server_->error_count(), 0u);
 
-  ChildProcess fresh({"echo", "uav_state", "--count", "1", "--timeout", "20", "--domain", dom(),
+  // A fresh subscriber gets current states whether or not the dead reader's lease has expired
+  // by then (on a loaded machine its start may take longer than the lease): no wait on a matched
+  // count that depends on which comes first.
+  // States are handed to a writer thread; under load it may still be sending ticks published
+  // above when the fresh reader matches, and those would reach it. Wait until everything handed
+  // over is written (wait_for_acks with no time for the acks, which the dead reader never sends:
+  // false), bounded: a writer stalled by the dead reader would not get there.
+  const auto flush0 = std::chrono::steady_clock::now();
+  (void)server_->wait_for_acks(Topic::kUavState, 0.0);
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - flush0).count(),
+            kLongWait)
+      << "handing states over stalled on the dead reader";
+  EXPECT_EQ(server_->error_count(), 0u);
+  const std::uint64_t before_fresh = t;
+  ChildProcess fresh({"echo", "uav_state", "--count", "1", "--timeout", "120", "--domain", dom(),
                       "--dds-partition", part()});
-  ASSERT_TRUE(server_->wait_for_match(Topic::kUavState, 2, kWait));
-  for (std::uint64_t t = 31; t <= 300 && !fresh.finished(); ++t) {
-    ASSERT_TRUE(tick(t)) << server_->last_error();
-    fresh.drain(50);
-  }
+  ASSERT_TRUE(publish_until(t,
+                            [&] {
+                              fresh.drain();
+                              return fresh.finished();
+                            }))
+      << "the fresh subscriber got nothing: " << server_->last_error();
   ASSERT_EQ(fresh.wait(kWait), 0);
+  EXPECT_EQ(server_->error_count(), 0u);
   const auto lines = parse_lines(fresh);
   ASSERT_EQ(lines.size(), 1u);
-  EXPECT_GE(lines[0].at("tick").get<std::uint64_t>(), 31u);
+  EXPECT_GE(lines[0].at("tick").get<std::uint64_t>(), before_fresh);
 }
 
 TEST_F(DdsCli, EchoExitsNonZeroOnTimeoutAndTwoOnUnknownTopic) {

@@ -215,7 +215,10 @@ class Serve : public ::testing::Test {
 };
 
 TEST_F(Serve, SpawnPublishesARouteStatesAlongItAndLanded) {
-  start(kScenario, {"--fast"});
+  // Paced at 25x real time (the 68 s flight takes under 3 s) rather than --fast (0.3 s): the
+  // keep-last-1 state reader then sees its cruise even when this process is descheduled for a
+  // few hundred milliseconds on a loaded machine. The states are the same either way.
+  start(kScenario, {"--realtime", "--rate", "25"});
   const Eigen::Vector2d from{-200, -100}, to{200, 100};
   const ReplyMsg r = send(spawn(from, to));
   ASSERT_TRUE(r.accepted) << r.reason;
@@ -225,7 +228,7 @@ TEST_F(Serve, SpawnPublishesARouteStatesAlongItAndLanded) {
       if (s.uav_id == 0 && s.phase == Phase::kLanded) return true;
     return false;
   };
-  ASSERT_TRUE(wait_until(landed)) << states_.size() << " states, no LANDED";
+  ASSERT_TRUE(wait_until(landed, 120.0)) << states_.size() << " states, no LANDED";
   ASSERT_FALSE(routes_.empty());
   const RouteMsg& route = routes_.front();
   EXPECT_EQ(route.uav_id, 0u);
@@ -238,10 +241,12 @@ TEST_F(Serve, SpawnPublishesARouteStatesAlongItAndLanded) {
   int airborne = 0;
   for (const auto& s : states_) {
     if (s.uav_id != 0) continue;
-    // The controller cuts a corner by popping a cruise waypoint once passed within three
-    // acceptance radii (1.5 m here), so a state may lie up to ~4.5 m off the polyline there; which
-    // states the keep-last-1 reader sees varies from run to run.
-    EXPECT_LT(dist_to_polyline(w, enu(s)), 3 * 1.5 + 0.5) << "state off its route";
+    // The route is straight (ground, climb top, descent top, ground: no cruise corner, so
+    // neither the turn lead nor the passed-waypoint pop applies). The climb and descent tops are
+    // popped only within the acceptance radius (1.5 m), and the cross-track guidance holds the
+    // leg after them, so the UAV stays within the acceptance radius of the route (0.6 m at most
+    // here, at the climb top). Which states the keep-last-1 reader sees varies from run to run.
+    EXPECT_LT(dist_to_polyline(w, enu(s)), 1.5) << "state off its route";
     if (s.phase == Phase::kCruise) ++airborne;
     if (s.phase == Phase::kLanded) {
       EXPECT_LT((enu(s).head<2>() - to).norm(), 2.0);
