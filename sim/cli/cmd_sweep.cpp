@@ -36,7 +36,9 @@ std::function<int()> setup(CLI::App& app) {
   sub->add_option("--set", opts->sets,
                   "KEY=V1,V2,...: a dotted scenario key and its values (YAML; commas inside "
                   "brackets stay), e.g. echelon_policy=single,heading (repeatable)");
-  sub->add_option("--seeds", opts->seeds, "runs per combination (seeds base, base+1, ...)")
+  sub->add_option("--seeds", opts->seeds,
+                  "runs per combination, seeds base, base+1, ...; seed N is exactly `run --seed "
+                  "N` (fleet and GPS streams from N, the city as the scenario has it)")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
   auto* base =

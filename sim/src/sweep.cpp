@@ -143,14 +143,17 @@ Result<std::vector<SweepRun>> run_sweep(const SweepOptions& options, const Scena
   run_jobs(runs.size(), options.jobs, [&](std::size_t i) {
     SweepRun& r = runs[i];
     const auto t0 = std::chrono::steady_clock::now();
-    Overrides o = r.settings;
-    o.emplace_back("seed", std::to_string(r.seed));
-    auto sc = load_scenario(options.scenario, o);
+    auto sc = load_scenario(options.scenario, r.settings);
     if (!sc) {
       r.error = sc.error();
       return;
     }
+    // Seed N is exactly `skylane run --seed N`: the fleet and GPS streams derive from N, the city
+    // stays the scenario's (its own seed, as loaded), so the seeds of a sweep are traffic samples
+    // over one city. (Overriding the file's `seed` instead regenerated a procedural city per
+    // seed and kept a fleet or GPS seed the file sets explicitly, so the figures differed.)
     RunOptions ro;
+    ro.seed = r.seed;
     ro.threads = 1;  // the parallelism is across runs
     auto report = runner(*sc, ro);
     if (!report)

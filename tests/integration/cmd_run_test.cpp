@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <sstream>
 #include <thread>
 
@@ -198,6 +199,53 @@ dds: {enabled: false}
     EXPECT_GT(r.unplanned.at("interrupted"), 0u);
     EXPECT_EQ(r.ticks, 0);
   }
+}
+
+// `sweep --seeds 1 --seed-base N` is the run of `run --seed N`: the same checksum and figures.
+// The scenario sets its fleet seed and leaves the city's to be derived: before, sweep rewrote
+// the file's `seed`, which kept the fleet (explicit) and regenerated the city, while `run --seed`
+// redraws the fleet over the same city, so neither the traffic nor the city matched.
+TEST_F(CmdRun, SweepSeedNGivesTheFiguresOfRunSeedN) {
+  std::string yaml = kScenario;
+  yaml.replace(yaml.find("procedural: {seed: 2, "), 22, "procedural: {");
+  std::ofstream(dir_ / "seeded.yaml") << yaml;
+  std::string out;
+  ASSERT_EQ(
+      run_shell("run " + path("seeded.yaml") + " --no-dds --seed 9 --report " + path("run9.json"),
+                out),
+      0)
+      << out;
+  const auto run9 = read_report(path("run9.json"));
+  out.clear();
+  ASSERT_EQ(run_shell("sweep " + path("seeded.yaml") + " --seeds 1 --seed-base 9 --jobs 1 --out " +
+                          path("sweep9.csv"),
+                      out),
+            0)
+      << out;
+  std::ifstream csv(path("sweep9.csv"));
+  std::string header, row;
+  ASSERT_TRUE(std::getline(csv, header));
+  ASSERT_TRUE(std::getline(csv, row));
+  std::map<std::string, std::string> col;
+  std::istringstream hs(header), rs(row);
+  for (std::string h, v; std::getline(hs, h, ',') && std::getline(rs, v, ',');) col[h] = v;
+  EXPECT_EQ(col.at("seed"), "9");
+  EXPECT_EQ(col.at("status"), "ok");
+  EXPECT_EQ(run9.seed, 9u);
+  EXPECT_EQ(col.at("checksum"), skylane::sim::checksum_hex(run9.checksum));
+  EXPECT_EQ(std::stoull(col.at("planned")), run9.planned);
+  EXPECT_EQ(std::stoull(col.at("landed")), run9.landed);
+  EXPECT_EQ(std::stoull(col.at("conflicts")), run9.conflicts);
+  EXPECT_EQ(std::stoull(col.at("los")), run9.los);
+  EXPECT_EQ(std::stod(col.at("flown_length_m")), run9.flown_length_m);
+  // And the seed matters: seed 10 is another traffic sample.
+  out.clear();
+  ASSERT_EQ(
+      run_shell("run " + path("seeded.yaml") + " --no-dds --seed 10 --report " + path("run10.json"),
+                out),
+      0)
+      << out;
+  EXPECT_NE(read_report(path("run10.json")).checksum, run9.checksum);
 }
 
 TEST_F(CmdRun, BadScenarioExits2WithFileAndLine) {

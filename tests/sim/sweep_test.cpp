@@ -142,7 +142,9 @@ TEST(SweepRun, BadSettingsFailBeforeAnythingRuns) {
     ++calls;
     EXPECT_EQ(o.threads, 1);
     RunReport r = report_with(static_cast<std::uint64_t>(s.fleet.count), 1);
-    r.seed = s.seed;
+    // The seed reaches the run as `run --seed` passes it; the scenario itself is as loaded.
+    EXPECT_TRUE(o.seed.has_value());
+    r.seed = o.seed.value_or(~0ull);
     return skylane::Result<RunReport>(r);
   };
   skylane::sim::SweepOptions opts;

@@ -30,7 +30,9 @@ std::vector<Overrides> cross_product(const std::vector<SweepAxis>& axes);
 struct SweepOptions {
   std::filesystem::path scenario;
   std::vector<SweepAxis> axes;
-  int seeds = 1;                           // runs per combination, seeds base, base+1, ...
+  // Runs per combination, seeds base, base+1, ...; each run gets RunOptions::seed (what
+  // `run --seed` sets: fleet and GPS streams from it, the scenario's city unchanged).
+  int seeds = 1;
   std::optional<std::uint64_t> seed_base;  // default: the scenario's own seed
   int jobs = 0;                            // parallel runs; 0 = one per hardware thread
 };
