@@ -149,6 +149,8 @@ std::optional<std::string> spec_problem(const AirspaceSpec& s) {
     return "airspace.zone_buffer_m: must be >= 0";
   if (!finite(s.zone_margin_m) || s.zone_margin_m < 0)
     return "airspace.zone_margin_m: must be >= 0";
+  if (!finite(s.building_margin_m) || s.building_margin_m < 0)
+    return "airspace.building_margin_m: must be >= 0";
   const Area& a = s.area;
   if (!(a.max_e_m > a.min_e_m) || !(a.max_n_m > a.min_n_m) || !(a.max_alt_m > 0) ||
       !finite(a.min_e_m) || !finite(a.max_e_m) || !finite(a.min_n_m) || !finite(a.max_n_m) ||
@@ -278,7 +280,7 @@ Result<Airspace> Airspace::build(AirspaceSpec spec) {
   m.n_buildings = static_cast<int>(m.spec.buildings.size());
   for (int i = 0; i < m.n_buildings; ++i) {
     m.prisms.push_back(detail::make_building(m.spec.buildings[static_cast<std::size_t>(i)], i,
-                                             m.spec.uav_radius_m));
+                                             m.spec.building_inflate_m()));
   }
   for (int i = 0; i < static_cast<int>(m.spec.zones.size()); ++i) {
     m.prisms.push_back(detail::make_zone(m.spec.zones[static_cast<std::size_t>(i)], i,
@@ -289,7 +291,7 @@ Result<Airspace> Airspace::build(AirspaceSpec spec) {
   // Buckets over the buildings' inflated boxes.
   if (m.n_buildings > 0) {
     Eigen::Vector2d lo = Eigen::Vector2d::Constant(kInf), hi = Eigen::Vector2d::Constant(-kInf);
-    const double r = m.spec.uav_radius_m;
+    const double r = m.spec.building_inflate_m();
     for (int i = 0; i < m.n_buildings; ++i) {
       lo = lo.cwiseMin(m.prisms[i].lo_m - Eigen::Vector2d::Constant(r));
       hi = hi.cwiseMax(m.prisms[i].hi_m + Eigen::Vector2d::Constant(r));
@@ -367,7 +369,7 @@ double Airspace::clearance_m(const Eigen::Vector3d& p, double t_s) const {
   const Eigen::Vector2d u = (p.head<2>() - m.bucket_origin_m) / m.bucket_m;
   const int cx = std::clamp(static_cast<int>(std::floor(u.x())), 0, m.bucket_nx - 1);
   const int cy = std::clamp(static_cast<int>(std::floor(u.y())), 0, m.bucket_ny - 1);
-  const double r = m.spec.uav_radius_m;
+  const double r = m.spec.building_inflate_m();
   double best_building = kInf;
   const int max_ring = std::max(m.bucket_nx, m.bucket_ny);
   for (int k = 0; k <= max_ring; ++k) {

@@ -60,14 +60,14 @@ double segment_segment_distance(const Eigen::Vector2d& a, const Eigen::Vector2d&
                   std::min(point_segment_distance(c, a, b), point_segment_distance(d, a, b)));
 }
 
-Prism make_building(const Building& b, int index, double uav_radius_m) {
+Prism make_building(const Building& b, int index, double inflate_m) {
   Prism p;
   p.is_zone = false;
   p.index = index;
   p.poly = b.footprint;
   p.floor_m = 0;
   p.top_m = b.height_m;
-  p.inflate_m = uav_radius_m;
+  p.inflate_m = inflate_m;
   bbox(p.poly.outer, p.lo_m, p.hi_m);
   return p;
 }

@@ -18,15 +18,15 @@ struct Prism {
   bool is_zone = false;  // false: building (3D inflation, rounded top); true: zone (horizontal)
   int index = -1;        // into AirspaceSpec::buildings or ::zones
   bool circle = false;
-  Polygon poly;                            // !circle
-  Eigen::Vector2d center_m{0, 0};          // circle
-  double radius_m = 0;                     // circle
-  double floor_m = 0, top_m = 0;           // raw vertical extent
-  double inflate_m = 0;                    // building: uav radius (3D); zone: buffer (horizontal)
+  Polygon poly;                    // !circle
+  Eigen::Vector2d center_m{0, 0};  // circle
+  double radius_m = 0;             // circle
+  double floor_m = 0, top_m = 0;   // raw vertical extent
+  double inflate_m = 0;  // building: uav radius + building margin (3D); zone: buffer (horizontal)
   Eigen::Vector2d lo_m{0, 0}, hi_m{0, 0};  // raw footprint bounding box
 };
 
-Prism make_building(const Building& b, int index, double uav_radius_m);
+Prism make_building(const Building& b, int index, double inflate_m);
 Prism make_zone(const NoFlyZone& z, int index, double buffer_m);
 
 // Signed horizontal distance to the raw footprint (m): < 0 inside (minus the distance to the

@@ -13,7 +13,8 @@ LocalFrame::LocalFrame(const GeoOrigin& origin)
       impl_(std::make_unique<Impl>(Impl{GeographicLib::LocalCartesian(
           origin.lat_deg, origin.lon_deg, origin.ground_height_m)})) {}
 LocalFrame::~LocalFrame() = default;
-LocalFrame::LocalFrame(const LocalFrame& o) : origin_(o.origin_), impl_(std::make_unique<Impl>(*o.impl_)) {}
+LocalFrame::LocalFrame(const LocalFrame& o)
+    : origin_(o.origin_), impl_(std::make_unique<Impl>(*o.impl_)) {}
 LocalFrame& LocalFrame::operator=(const LocalFrame& o) {
   if (this != &o) {
     origin_ = o.origin_;

@@ -102,7 +102,8 @@ std::optional<std::string> ring_problem(const Ring& ring) {
   for (std::size_t i = 0; i < n; ++i) {
     for (std::size_t j = i + 1; j < n; ++j) {
       if (ring[i] == ring[j]) {
-        return "vertices " + std::to_string(i) + " and " + std::to_string(j) + " are the same point";
+        return "vertices " + std::to_string(i) + " and " + std::to_string(j) +
+               " are the same point";
       }
     }
   }

@@ -604,12 +604,13 @@ std::optional<std::filesystem::path> Loader::input_file(const Map& m,
 }
 
 std::optional<Scenario> Loader::load(const YAML::Node& root) {
-  const Map top(ctx(), root, "", {"name",          "seed",       "origin",          "area",
-                                  "city",          "zones",      "zone_files",      "zone_buffer_m",
-                                  "zone_margin_m", "echelons",   "resolution_m",    "fleet",
-                                  "uav",           "separation", "echelon_policy",  "avoidance",
-                                  "obstacles",     "targets",    "target_tracking", "sim",
-                                  "outputs",       "dds"});
+  const Map top(ctx(), root, "",
+                {"name",          "seed",       "origin",           "area",
+                 "city",          "zones",      "zone_files",       "zone_buffer_m",
+                 "zone_margin_m", "echelons",   "resolution_m",     "fleet",
+                 "uav",           "separation", "echelon_policy",   "avoidance",
+                 "obstacles",     "targets",    "target_tracking",  "sim",
+                 "outputs",       "dds",        "building_margin_m"});
   if (!root.IsDefined() || root.IsNull()) {
     diag_.add(file_.string(), YAML::Mark::null_mark(), "(top level)", "the scenario is empty");
     return std::nullopt;
@@ -630,6 +631,8 @@ std::optional<Scenario> Loader::load(const YAML::Node& root) {
   // is 0: the planner's contract is the buffer as given).
   s_.airspace.zone_margin_m = kZoneMarginDefault_m;
   top.number("zone_margin_m", s_.airspace.zone_margin_m, Range{0, 50, false, false});
+  // Buildings: no margin unless the scenario asks (the shipped goldens fly without one).
+  top.number("building_margin_m", s_.airspace.building_margin_m, Range{0, 20, false, false});
   top.number("resolution_m", s_.airspace.resolution_m, Range{0, 50, true, false});
   read_uav(top);  // before the city: buildings are inflated by the UAV radius
   // With a broken origin or area the sections below are still checked (every error at once),

@@ -162,6 +162,55 @@ TEST(Airspace, ZoneMarginGrowsTheZoneVolumeBeyondTheBuffer) {
   EXPECT_NE(bad.error().find("zone_margin_m"), std::string::npos) << bad.error();
 }
 
+// The building margin grows every building's volume beyond the UAV radius, walls and roof alike:
+// radius 0.5 m + margin 1.5 m puts the surface 2 m from the footprint, clearance_m counts from
+// there, columns and grids follow. Zones keep their own growth.
+TEST(Airspace, BuildingMarginGrowsTheBuildingVolumeBeyondTheUavRadius) {
+  AirspaceSpec s = base_spec();
+  s.buildings.push_back({"b0", {rect(-10, -10, 10, 10), {}}, 100});
+  NoFlyZone z;
+  z.polygon = {rect(100, 100, 200, 200), {}};
+  s.zones.push_back(z);
+  const auto cell_at = [](const VoxelGrid& g, double e_m, double n_m) {
+    return g.is_blocked(static_cast<int>(std::floor((e_m - g.origin_m.x()) / g.res_m)),
+                        static_cast<int>(std::floor((n_m - g.origin_m.y()) / g.res_m)), 0);
+  };
+  {
+    // Without a margin, the cell [12, 14) x [0, 2) grown by half a cell reaches 11 m: 1 m from
+    // the wall, outside the 0.5 m radius: free.
+    const Airspace air = make(s);
+    EXPECT_FALSE(cell_at(*air.grid_for_echelon(0, 0), 13, 1));
+  }
+  s.building_margin_m = 1.5;
+  const Airspace air = make(s);
+  EXPECT_FALSE(air.is_free({11.99, 0, 10}, 0));
+  EXPECT_TRUE(air.is_free({12.01, 0, 10}, 0));
+  EXPECT_FALSE(air.is_free({0, -11.99, 50}, 0));
+  EXPECT_FALSE(air.is_free({0, 0, 101.99}, 0));  // the roof cap is 2 m high
+  EXPECT_TRUE(air.is_free({0, 0, 102.01}, 0));
+  // Rounded corner: 1.40 * sqrt(2) = 1.980 inside, 1.42 * sqrt(2) = 2.008 outside.
+  EXPECT_FALSE(air.is_free({11.40, 11.40, 5}, 0));
+  EXPECT_TRUE(air.is_free({11.42, 11.42, 5}, 0));
+  EXPECT_EQ(air.occupant({11.5, 0, 10}, 0).kind, Occupant::Kind::kBuilding);
+  EXPECT_NEAR(air.clearance_m({15, 0, 10}, 0), 5.0 - 2.0, 1e-12);
+  EXPECT_NEAR(air.clearance_m({0, 0, 110}, 0), 10.0 - 2.0, 1e-12);
+  EXPECT_NEAR(air.clearance_m({13, 14, 100}, 0), 5.0 - 2.0, 1e-12);
+  EXPECT_FALSE(air.column_free({11.5, 0}, 0, 60, 0));
+  EXPECT_TRUE(air.column_free({12.5, 0}, 0, 60, 0));
+  // The zone's volume is the 20 m buffer as before.
+  EXPECT_FALSE(air.is_free({219.99, 150, 50}, 0));
+  EXPECT_TRUE(air.is_free({220.01, 150, 50}, 0));
+  // The echelon grid: [12, 14) grown to 11 m is now inside 2 m: blocked; [14, 16) reaches 13 m,
+  // 3 m from the wall: free.
+  const auto g = air.grid_for_echelon(0, 0);
+  EXPECT_TRUE(cell_at(*g, 13, 1));
+  EXPECT_FALSE(cell_at(*g, 15, 1));
+  s.building_margin_m = -0.5;
+  const auto bad = Airspace::build(s);
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.error().find("building_margin_m"), std::string::npos) << bad.error();
+}
+
 TEST(Airspace, ConcaveFootprintsAndHoles) {
   AirspaceSpec s = base_spec();
   // An L: the square [0, 40]^2 without its top-right quarter.

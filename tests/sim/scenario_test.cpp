@@ -96,7 +96,8 @@ TEST(Scenario, DefaultLoadsWithItsDocumentedContent) {
   EXPECT_DOUBLE_EQ(a.echelons.back().ceiling_m, 120);
   EXPECT_EQ(s.fleet.count, 200);
   EXPECT_DOUBLE_EQ(a.zone_buffer_m, 20);
-  EXPECT_DOUBLE_EQ(a.zone_margin_m, 2);  // the loader's default tracking margin
+  EXPECT_DOUBLE_EQ(a.zone_margin_m, 2);      // the loader's default tracking margin
+  EXPECT_DOUBLE_EQ(a.building_margin_m, 0);  // buildings: the UAV radius alone unless asked
   EXPECT_DOUBLE_EQ(a.resolution_m, 2);
   EXPECT_NEAR(s.uav.max_path_pitch_rad, 30 * kPi / 180, 1e-15);
   EXPECT_DOUBLE_EQ(s.uav.acceptance_radius_m, 1.5);
@@ -322,6 +323,8 @@ TEST(ScenarioErrors, NegativeHeightsAndSizes) {
   EXPECT_HAS(e2, "t.yaml:4:30: city.procedural.height_min_m: must be > 0, got -3");
   const auto e3 = errors_of(kBase + "zone_margin_m: -1\n");
   EXPECT_HAS(e3, "t.yaml:3:16: zone_margin_m: must be [0, 50], got -1");
+  const auto e4 = errors_of(kBase + "building_margin_m: 25\n");
+  EXPECT_HAS(e4, "t.yaml:3:20: building_margin_m: must be [0, 20], got 25");
 }
 
 TEST(ScenarioErrors, FloorAboveCeiling) {

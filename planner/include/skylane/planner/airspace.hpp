@@ -5,7 +5,8 @@
 // Frame: the scenario's local ENU frame, metres, z up from the scenario's ground (0).
 // Volumes (closed sets; a point on the surface is NOT free):
 //   building b: every point whose 3D distance to the extruded footprint (footprint x [0, height])
-//               is <= uav_radius_m (a footprint inflated horizontally, rounded over the roof);
+//               is <= uav_radius_m + building_margin_m (a footprint inflated horizontally,
+//               rounded over the roof);
 //   zone z:     every point with floor_m <= z <= ceiling_m whose horizontal distance to the zone
 //               polygon / circle is <= zone_buffer_m (buffer horizontal only, as specified);
 //               only while the zone is active (enabled and inside its time window);
@@ -82,9 +83,10 @@ class Airspace {
   // Which obstacle holds the point (kFree when is_free).
   Occupant occupant(const Eigen::Vector3d& enu_m, double t_s) const;
   // Margin to the nearest obstacle surface, metres: min over buildings of (3D distance to the raw
-  // prism - uav_radius_m) and over active zones whose [floor, ceiling] contains z of (horizontal
-  // distance to the raw zone - zone_buffer_m). Inside a raw volume the distance counts as 0, so
-  // the value is >= -max(uav_radius_m, zone_buffer_m). +inf when there is no obstacle. Does not
+  // prism - uav_radius_m - building_margin_m) and over active zones whose [floor, ceiling]
+  // contains z of (horizontal distance to the raw zone - zone_buffer_m - zone_margin_m). Inside a
+  // raw volume the distance counts as 0, so the value is >= -max(building inflation, zone
+  // growth). +inf when there is no obstacle. Does not
   // look at the area box. Free (inside the area) <=> clearance_m > 0.
   double clearance_m(const Eigen::Vector3d& enu_m, double t_s) const;
   // Is the vertical column at (e, n) free from z0_m to z1_m at t_s (exact, every height)?

@@ -76,6 +76,15 @@ struct AirspaceSpec {
   double zone_margin_m = 0.0;
   double resolution_m = 2.0;  // OctoMap / planning grid voxel edge
   double uav_radius_m = 0.5;  // buildings are inflated by this
+  // Building margin (m, >= 0): buildings are planned against (their volumes are) the footprint
+  // inflated by uav_radius_m plus this much more, over the walls and the roof, so a route that
+  // runs beside a wall leaves room for the controller's tracking error (corner cuts, the swing
+  // back onto a route after a manoeuvre). The building's Bullet shape (what counts as a
+  // collision) stays the real footprint.
+  double building_margin_m = 0.0;
+
+  // What a building's volume is inflated by: the UAV's radius and the margin.
+  double building_inflate_m() const { return uav_radius_m + building_margin_m; }
 };
 
 }  // namespace skylane::planner
