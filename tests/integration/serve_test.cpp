@@ -106,6 +106,12 @@ class Serve : public ::testing::Test {
     ASSERT_TRUE(server_->started());
     client_ = open_client();
     ASSERT_TRUE(client_->wait_for_match(Topic::kCommand, 1, kWait)) << "serve never subscribed";
+    // And this client's readers know the server's writers: discovery runs per topic, so on a
+    // loaded machine the command topic can match while the event writer is still unknown here,
+    // and a --fast flight's events published before then are lost to this volatile reader.
+    for (Topic t : {Topic::kUavState, Topic::kRoute, Topic::kEvent, Topic::kCommandReply})
+      ASSERT_TRUE(client_->wait_for_match(t, 1, kWait))
+          << "serve never published topic " << static_cast<int>(t);
   }
   std::unique_ptr<DdsBridge> open_client() {
     DdsOptions o;
