@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <sstream>
 #include <thread>
 
@@ -154,9 +155,11 @@ TEST_F(CmdRun, SigtermExits143) {
 
 // A signal during route planning (a 3 km city at 2 m: 1,500 x 1,500 cells an echelon, 3,000
 // long trips, a walled square of zones in the middle so a third of the trips are unreachable)
-// ends the search in progress, not just the planning loop: the run exits within a couple of
-// seconds with the flights not yet planned reported as interrupted. Before, a search could not
-// be stopped (the 9ed680f build took 2.7 s here, 361 s on the 5 km benchmark fleet).
+// ends the search in progress, not just the planning loop: the run exits at once with the
+// flights not yet planned reported as interrupted. Before, a search could not be stopped (the
+// 9ed680f build took 2.7 s here, 361 s on the 5 km benchmark fleet, nearly all of it searching).
+// The signal is sent once the run logs that planning began, and the time to stop is the CPU the
+// child used after the signal: on a loaded machine wall time stretches, the work done does not.
 TEST_F(CmdRun, SignalDuringRoutePlanningStopsWithinSeconds) {
   std::ofstream(dir_ / "big.yaml") << R"(name: cli-big-planning
 seed: 11
@@ -177,23 +180,72 @@ dds: {enabled: false}
 )";
   for (int sig : {SIGTERM, SIGINT}) {
     const std::string report = path(sig == SIGTERM ? "big-term.json" : "big-int.json");
-    ChildProcess c({"run", path("big.yaml"), "--no-dds", "--threads", "1", "--report", report});
+    ChildProcess c({"run", path("big.yaml"), "--no-dds", "--threads", "1", "--report", report},
+                   /*merge_stderr=*/true);
     ASSERT_TRUE(c.started());
-    // The airspace takes about a second; planning 3,000 routes takes minutes.
-    std::this_thread::sleep_for(std::chrono::milliseconds(5000));
-    const auto t0 = std::chrono::steady_clock::now();
+    // The airspace and the fleet take seconds (more on a loaded machine); planning 3,000 routes
+    // takes minutes. Half a second into planning, a search is in progress.
+    ASSERT_TRUE(c.wait_for_output("planning 3000 routes on 1 threads", 120)) << c.output();
+    std::this_thread::sleep_for(std::chrono::milliseconds(500));
+    const double cpu0_s = c.cpu_s();
     c.terminate(sig);
     const int rc = c.wait(60);
-    const double stop_s =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    ASSERT_EQ(rc, 128 + sig);
-    EXPECT_LT(stop_s, 3.0) << "a signal during planning must stop the search in progress";
+    ASSERT_EQ(rc, 128 + sig) << c.output();
+    EXPECT_LT(c.cpu_s() - cpu0_s, 1.0)
+        << "a signal during planning must stop the search in progress";
     const auto r = read_report(report);
     EXPECT_TRUE(r.interrupted);
     ASSERT_EQ(r.unplanned.count("interrupted"), 1u) << "the signal came during planning";
     EXPECT_GT(r.unplanned.at("interrupted"), 0u);
     EXPECT_EQ(r.ticks, 0);
   }
+}
+
+// `sweep --seeds 1 --seed-base N` is the run of `run --seed N`: the same checksum and figures.
+// The scenario sets its fleet seed and leaves the city's to be derived: before, sweep rewrote
+// the file's `seed`, which kept the fleet (explicit) and regenerated the city, while `run --seed`
+// redraws the fleet over the same city, so neither the traffic nor the city matched.
+TEST_F(CmdRun, SweepSeedNGivesTheFiguresOfRunSeedN) {
+  std::string yaml = kScenario;
+  yaml.replace(yaml.find("procedural: {seed: 2, "), 22, "procedural: {");
+  std::ofstream(dir_ / "seeded.yaml") << yaml;
+  std::string out;
+  ASSERT_EQ(
+      run_shell("run " + path("seeded.yaml") + " --no-dds --seed 9 --report " + path("run9.json"),
+                out),
+      0)
+      << out;
+  const auto run9 = read_report(path("run9.json"));
+  out.clear();
+  ASSERT_EQ(run_shell("sweep " + path("seeded.yaml") + " --seeds 1 --seed-base 9 --jobs 1 --out " +
+                          path("sweep9.csv"),
+                      out),
+            0)
+      << out;
+  std::ifstream csv(path("sweep9.csv"));
+  std::string header, row;
+  ASSERT_TRUE(std::getline(csv, header));
+  ASSERT_TRUE(std::getline(csv, row));
+  std::map<std::string, std::string> col;
+  std::istringstream hs(header), rs(row);
+  for (std::string h, v; std::getline(hs, h, ',') && std::getline(rs, v, ',');) col[h] = v;
+  EXPECT_EQ(col.at("seed"), "9");
+  EXPECT_EQ(col.at("status"), "ok");
+  EXPECT_EQ(run9.seed, 9u);
+  EXPECT_EQ(col.at("checksum"), skylane::sim::checksum_hex(run9.checksum));
+  EXPECT_EQ(std::stoull(col.at("planned")), run9.planned);
+  EXPECT_EQ(std::stoull(col.at("landed")), run9.landed);
+  EXPECT_EQ(std::stoull(col.at("conflicts")), run9.conflicts);
+  EXPECT_EQ(std::stoull(col.at("los")), run9.los);
+  EXPECT_EQ(std::stod(col.at("flown_length_m")), run9.flown_length_m);
+  // And the seed matters: seed 10 is another traffic sample.
+  out.clear();
+  ASSERT_EQ(
+      run_shell("run " + path("seeded.yaml") + " --no-dds --seed 10 --report " + path("run10.json"),
+                out),
+      0)
+      << out;
+  EXPECT_NE(read_report(path("run10.json")).checksum, run9.checksum);
 }
 
 TEST_F(CmdRun, BadScenarioExits2WithFileAndLine) {
