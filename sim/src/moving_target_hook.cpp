@@ -36,6 +36,9 @@ void MovingTargetHook::replan(const TickView& v, std::size_t s, Simulation& sim,
   const double t_fly = traffic::intercept_time(tgt, here, v.t_s, tr.cruise_mps / tr.detour);
   planner::RouteRequest req;
   req.origin_m = here;
+  // From the UAV's height, as the traffic layer's replans: over a roof lower than the layer the
+  // column from the ground is blocked, and every replan there failed (kStartBlocked).
+  req.origin_alt_m = std::max(0.0, v.pos_m[s].z());
   req.destination_m = tgt.position(v.t_s + t_fly);
   req.echelon = v.echelon[s];
   req.planner = cfg_.planner_name;

@@ -80,6 +80,35 @@ TEST(MovingTargetHook, LandsOnATargetOnAStraightLine) {
   EXPECT_GT(l.replans, 0u);
 }
 
+// A low roof (20 m, under the 40-50 m echelon) under most of the chase: the replans there are
+// planned from the UAV's height, so the roof below does not block them. Planned from the ground
+// point below the UAV, as before, each one was kStartBlocked and the UAV chased a stale
+// interception for the 400 m over the roof. The van runs beside the roof (n = 60), so the chase
+// is the same flight with or without it: it must replan as often (within one) as in open air.
+TEST(MovingTargetHook, ReplansOverALowRoof) {
+  Scenario sc = load();
+  sc.targets[0].start_m = {-200, 60};
+  RunOptions o;
+  o.intents = std::vector<FlightIntent>{flight({-700, 0}, 0, 12)};
+  auto open_air = run_scenario(sc, o);
+  ASSERT_TRUE(open_air.ok()) << open_air.error();
+  skylane::planner::Building roof;
+  roof.id = "roof";
+  roof.footprint.outer = {{-680, -30}, {-150, -30}, {-150, 30}, {-680, 30}};
+  roof.height_m = 20;
+  sc.airspace.buildings = {roof};
+  auto r = run_scenario(sc, o);
+  ASSERT_TRUE(r.ok()) << r.error();
+  ASSERT_EQ(r->target_landings.size(), 1u);
+  ASSERT_EQ(open_air->target_landings.size(), 1u);
+  const auto& l = r->target_landings[0];
+  ASSERT_TRUE(l.landed);
+  EXPECT_LT(l.miss_m, 1.5);
+  EXPECT_EQ(r->collisions, 0u);
+  EXPECT_GE(l.replans + 1, open_air->target_landings[0].replans);
+  EXPECT_GE(l.replans, 3u);
+}
+
 TEST(MovingTargetHook, LandsOnATargetOnACircle) {
   const Scenario sc = load();
   RunOptions o;
