@@ -906,10 +906,9 @@ class TrafficHook::Impl {
     sim.queue(make_command(v.tick + 1, v.ids[s], CommandKind::kHold));
   }
 
-  // The route from where the UAV is (the point below it at its height) to its destination in
-  // `echelon`: round every
-  // zone first when zones switch (a route through a zone that opens later would need replanning
-  // again), else round those active now.
+  // The route from where the UAV is (its height above the point below it) to its destination in
+  // `echelon`: round every zone first when zones switch (a route through a zone that opens later
+  // would need replanning again), else round those active now.
   planner::Route plan_from_here(const TickView& v, std::size_t s, const Simulation& sim,
                                 int echelon) {
     return plan_from(v, s, sim, echelon, v.pos_m[s].head<2>());
