@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "skylane/planner/line_of_sight.hpp"
+
 namespace skylane::sim {
 
 Eigen::Vector2d initial_destination(const traffic::MovingTargetSpec& target,
@@ -15,10 +17,13 @@ Eigen::Vector2d initial_destination(const traffic::MovingTargetSpec& target,
 MovingTargetHook::MovingTargetHook(const planner::Airspace& air,
                                    std::span<const traffic::MovingTargetSpec> targets,
                                    const MovingTargetConfig& config)
-    : targets_(targets),
+    : air_(air),
+      targets_(targets),
       cfg_(config),
       planner_(air, config.planner_options),
-      pos_m_(targets.size(), Eigen::Vector2d::Zero()) {
+      pos_m_(targets.size(), Eigen::Vector2d::Zero()),
+      lander_(targets.size(), kNoLander),
+      waiting_(targets.size()) {
   for (std::size_t k = 0; k < targets_.size(); ++k) pos_m_[k] = targets_[k].position(0);
 }
 
@@ -66,11 +71,47 @@ void MovingTargetHook::begin_approach(const TickView& v, std::size_t s, Simulati
   tr.hold_alt_m =
       route.size() >= 2 ? std::max(route[route.size() - 2].z(), v.pos_m[s].z()) : v.pos_m[s].z();
   tr.ground_z_m = route.empty() ? 0.0 : route.back().z();
+  const auto ti = static_cast<std::size_t>(tr.target);
+  if (lander_[ti] == kNoLander)
+    lander_[ti] = v.ids[s];
+  else if (lander_[ti] != v.ids[s])
+    waiting_[ti].push_back(v.ids[s]);
+}
+
+void MovingTargetHook::release_landers(const Simulation& sim) {
+  auto approaching = [&](UavId id, std::size_t k) {
+    return sim.world().active(id) && tracks_[id].mode == Mode::kApproach &&
+           tracks_[id].target == static_cast<int>(k);
+  };
+  for (std::size_t k = 0; k < targets_.size(); ++k) {
+    auto& w = waiting_[k];
+    w.erase(std::remove_if(w.begin(), w.end(), [&](UavId id) { return !approaching(id, k); }),
+            w.end());
+    if (lander_[k] != kNoLander && !approaching(lander_[k], k)) lander_[k] = kNoLander;
+    if (lander_[k] == kNoLander && !w.empty()) {
+      lander_[k] = w.front();
+      w.erase(w.begin());
+    }
+  }
+}
+
+bool MovingTargetHook::way_free(const Eigen::Vector3d& p_m, const Eigen::Vector3d& vel_mps,
+                                int echelon, double t_s) const {
+  if (echelon < 0) return false;
+  const auto g = air_.grid_for_echelon(echelon, t_s);
+  const double vh = vel_mps.head<2>().norm();
+  if (vh < 1e-9) return true;
+  const double len = std::max(vh, vh * vh / std::max(cfg_.max_accel_mps2, 0.1) + 3.0);
+  const double z_lo = g->origin_m.z() + 1e-6, z_hi = g->origin_m.z() + g->nz * g->res_m - 1e-6;
+  const Eigen::Vector3d a(p_m.x(), p_m.y(), std::clamp(p_m.z(), z_lo, z_hi));
+  const Eigen::Vector3d b(a.x() + vel_mps.x() / vh * len, a.y() + vel_mps.y() / vh * len, a.z());
+  return planner::segment_free(*g, a, b);
 }
 
 void MovingTargetHook::on_tick(const TickView& v, Simulation& sim) {
   for (std::size_t k = 0; k < targets_.size(); ++k) pos_m_[k] = targets_[k].position(v.t_s);
   const double accel = cfg_.approach.max_accel_mps2;
+  release_landers(sim);
   for (std::size_t s = 0; s < v.ids.size(); ++s) {
     const UavId id = v.ids[s];
     if (id >= tracks_.size() || tracks_[id].target < 0) continue;
@@ -85,8 +126,12 @@ void MovingTargetHook::on_tick(const TickView& v, Simulation& sim) {
     const double r_turn = traffic::turn_radius_m(tr.cruise_mps, accel);
     const auto& route = sim.route(id);
     const bool at_end = v.waypoint[s] + 1 >= route.size();
+    const UavId lander = lander_[ti];
+    // Another flight descends onto the target: this one waits its turn on the standoff ring.
+    const bool waits = lander != kNoLander && lander != id;
     if (tr.mode == Mode::kRoute) {
-      if (e <= r_turn || at_end) {
+      // Waiting, it begins its final approach where it can still brake onto the ring.
+      if (e <= (waits ? cfg_.standoff_m + r_turn : r_turn) || at_end) {
         begin_approach(v, s, sim, tr);
       } else {
         if (ph != Phase::kCruise || v.t_s < tr.next_check_s) continue;
@@ -99,7 +144,8 @@ void MovingTargetHook::on_tick(const TickView& v, Simulation& sim) {
           replan(v, s, sim, tr);
         continue;
       }
-    } else if (e > 2 * r_turn && v.t_s - tr.last_replan_s >= cfg_.tracking.replan_interval_s) {
+    } else if (e > 2 * r_turn + (waits ? cfg_.standoff_m : 0.0) &&
+               v.t_s - tr.last_replan_s >= cfg_.tracking.replan_interval_s) {
       // The target got away (it turned off a straight line, say): back to a planned route.
       tr.mode = Mode::kRoute;
       replan(v, s, sim, tr);
@@ -108,8 +154,14 @@ void MovingTargetHook::on_tick(const TickView& v, Simulation& sim) {
     const Eigen::Vector3d goal(pos_m_[ti].x(), pos_m_[ti].y(), tr.ground_z_m);
     traffic::ApproachParams ap = cfg_.approach;
     ap.cruise_mps = tr.cruise_mps;
-    const Eigen::Vector3d vel =
-        traffic::approach_velocity(p, tgt, v.t_s, tr.hold_alt_m, tr.ground_z_m, ap);
+    Eigen::Vector3d vel;
+    if (lander_[ti] == id) {
+      vel = traffic::approach_velocity(p, tgt, v.t_s, tr.hold_alt_m, tr.ground_z_m, ap);
+    } else {
+      // Waiting, off the planned route: where the way onto the ring is not free, a hover.
+      vel = traffic::standoff_velocity(p, tgt, v.t_s, tr.hold_alt_m, cfg_.standoff_m, ap);
+      if (!way_free(p, vel, v.echelon[s], v.t_s)) vel.setZero();
+    }
     sim.queue(make_command(v.tick + 1, id, CommandKind::kApproach, goal, vel));
   }
 }

@@ -382,6 +382,8 @@ Result<RunReport> run_scenario(const Scenario& scenario_in, const RunOptions& op
     mc.approach.acceptance_radius_m = sc.uav.acceptance_radius_m;
     mc.planner_name = sc.fleet.planner;
     mc.planner_options = ropt;
+    mc.standoff_m = sc.separation.rpz_m + sc.avoidance.margin_m;
+    mc.max_accel_mps2 = sc.uav.max_accel_mps2;
     target_hook = std::make_unique<MovingTargetHook>(*air, sc.targets, mc);
     for (const auto& [id, t] : target_by_id)
       target_hook->bind(id, static_cast<std::size_t>(t), cruise_by_id[id]);

@@ -195,11 +195,23 @@ class TrafficHook::Impl {
     auto vertical = [&](std::uint32_t s) {
       return v.phase[s] == Phase::kTakeoff || v.phase[s] == Phase::kLanding;
     };
+    // A landing held at its column top (hold_landings) takes no UAV of ours in the layers as a
+    // threat: those give way to it (it hovers, and to them it is a threat), and its own
+    // conflicts with them come from the sink of its braked descent (a conflict with the layer
+    // below) or from them closing on it. Circling one ended the hold; back in LANDING a little
+    // lower, it was held again, circled again, and so on, until it was 0.5 m below the top, past
+    // the hold's test, and descended onto the layer below while blocked (policies `length`,
+    // seed 809: a severe LoS, the lander against a UAV crossing 12 m below it).
+    auto held = [&](std::uint32_t s) {
+      return v.ids[s] < landing_since_.size() && landing_since_[v.ids[s]] >= 0;
+    };
     for (const auto& c : conflicts) {
       const bool xa = external(sim, c.slot_a), xb = external(sim, c.slot_b);
       const bool la = level(c.slot_a) && !xa, lb = level(c.slot_b) && !xb;
-      if (la && (lb || xb || vertical(c.slot_b))) offer(c.slot_a, c.id_b, c.geo);
-      if (lb && (la || xa || vertical(c.slot_a))) offer(c.slot_b, c.id_a, c.geo);
+      if (la && ((lb && !held(c.slot_a)) || xb || vertical(c.slot_b)))
+        offer(c.slot_a, c.id_b, c.geo);
+      if (lb && ((la && !held(c.slot_b)) || xa || vertical(c.slot_a)))
+        offer(c.slot_b, c.id_a, c.geo);
     }
     fresh_ = true;
   }

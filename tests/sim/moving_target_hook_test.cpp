@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 
@@ -124,6 +125,38 @@ TEST(MovingTargetHook, LandsOnATargetOnACircle) {
   // 800 m at <= 12 m/s after a climb: not before 40 / 5 + 740 / 12 + 40 / 3 s.
   EXPECT_GE(l.t_s, 8 + 740.0 / 12 + 40.0 / 3);
   EXPECT_LE(l.t_s, 200);
+}
+
+// Two flights bound for the van arrive together in two layers (40-50 m, 52-62 m): one chases it
+// from 500 m behind (landing at about 104 s alone), one departs at 42 s from 330 m north of its
+// track (57 s alone: it would arrive about 3 s earlier). Both flights track the van on its final
+// approach, so neither the layers nor the traffic layer (no manoeuvre in LANDING) keep them
+// apart: before, they came down onto the van together, met and crashed (at 40 s and 44 s: a
+// severe LoS). Now the first to begin its final approach lands first, the other waits its turn
+// on the ring 37 m round the van (rpz + margin) and lands after it: no LoS, no contact.
+TEST(MovingTargetHook, TwoFlightsForOneTargetLandOneAfterTheOther) {
+  Scenario sc = load();
+  sc.airspace.echelons = {{40, 50}, {52, 62}};
+  sc.echelon_policy = skylane::traffic::EchelonPolicy::kLength;
+  RunOptions o;
+  FlightIntent north = flight({-100, 330}, 0, 12);
+  north.index = 1;
+  north.departure_s = 42;
+  o.intents = std::vector<FlightIntent>{flight({-700, 0}, 0, 12), north};
+  auto r = run_scenario(sc, o);
+  ASSERT_TRUE(r.ok()) << r.error();
+  ASSERT_EQ(r->target_landings.size(), 2u);
+  EXPECT_EQ(r->landed, 2u);
+  EXPECT_EQ(r->collisions, 0u);
+  EXPECT_EQ(r->los, 0u);
+  const auto& a = r->target_landings[0];
+  const auto& b = r->target_landings[1];
+  ASSERT_TRUE(a.landed && b.landed);
+  EXPECT_LT(a.miss_m, 1.5);
+  EXPECT_LT(b.miss_m, 1.5);
+  // One after the other: the second touches down after the first, from the ring (37 m out at
+  // 12 m/s, then the descent of 40 m or more at <= 3 m/s: at least 13 s later).
+  EXPECT_GT(std::max(a.t_s, b.t_s) - std::min(a.t_s, b.t_s), 13.0);
 }
 
 TEST(MovingTargetHook, InitialDestinationIsTheInterception) {

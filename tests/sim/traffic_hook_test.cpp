@@ -8,6 +8,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 #include <vector>
@@ -164,7 +165,7 @@ TEST(TrafficHook, DepartureIsHeldOnTheGroundWhileTrafficCrossesItsColumn) {
 TEST(TrafficHook, ALandingIsHeldAtTheColumnTopWhileTrafficCrossesBelow) {
   Scenario sc = load(kOpen);
   auto s = make_scene(std::move(sc));
-  s->sim.add_flight(flight({-450, 0}, {450, 0}, 66, 0));
+  s->sim.add_flight(flight({-450, 0}, {450, 0}, 66, 6));
   s->sim.add_flight(flight({300, 300}, {0, 5}, 78, 0, 1));
   s->start(skylane::sim::traffic_config(s->sc));
   struct Watch final : skylane::sim::TickHook {
@@ -182,6 +183,47 @@ TEST(TrafficHook, ALandingIsHeldAtTheColumnTopWhileTrafficCrossesBelow) {
   EXPECT_EQ(r[0].phase, Phase::kLanded);
   EXPECT_EQ(r[1].phase, Phase::kLanded);
   EXPECT_GT(watch.top_s, 50.0);
+  EXPECT_EQ(s->sim.collisions().size(), 0u);
+  for (const auto& e : s->hook->tracker().events())
+    EXPECT_NE(e.kind, skylane::traffic::PairEventKind::kLoS) << "LoS at " << e.start_s << " s";
+}
+
+// The landing of the test above held for a UAV crossing under its column (UAV 0, departing at
+// 6 s: under the column at about 65 s) while a second one (UAV 2, departing at 16 s, 100 m
+// behind it on the same track) comes on 12 m below. The held UAV's braked descent (0.3 m/s)
+// makes a conflict with UAV 2 within the look-ahead (12 m - 0.3 m/s x 20 s < hpz). Before, the
+// hold took UAV 2 as a threat to circle: each circle ended the hold, the UAV was back in LANDING
+// lower down and held again, four times in a second, until it was 0.5 m below the top (past the
+// hold's test) with UAV 0 still blocking its descent. Now a held landing takes no UAV of ours in
+// the layers as a threat (they give way to it): one hold, ended once, with the UAV at the top,
+// and no LoS.
+TEST(TrafficHook, AHeldLandingDoesNotCircleTheLayerBelowOutOfItsHold) {
+  Scenario sc = load(kOpen);
+  auto s = make_scene(std::move(sc));
+  s->sim.add_flight(flight({-450, 0}, {450, 0}, 66, 6));
+  s->sim.add_flight(flight({300, 300}, {0, 5}, 78, 0, 1));
+  s->sim.add_flight(flight({-450, 0}, {450, 0}, 66, 16));
+  s->start(skylane::sim::traffic_config(s->sc));
+  struct Watch final : skylane::sim::TickHook {
+    Phase last = Phase::kWaiting;
+    int holds_left = 0;         // AVOIDING over the column, then not
+    double min_held_z_m = 1e9;  // its lowest height while AVOIDING over the column
+    void on_tick(const skylane::sim::TickView& v, Simulation& sim) override {
+      const auto s1 = sim.world().slot(1);
+      if (s1 == skylane::sim::kNoSlot) return;
+      const bool over = (v.pos_m[s1] - Vector3d(0, 5, 78)).head<2>().norm() < 10;
+      if (over && v.phase[s1] == Phase::kAvoiding)
+        min_held_z_m = std::min(min_held_z_m, v.pos_m[s1].z());
+      if (over && last == Phase::kAvoiding && v.phase[s1] != Phase::kAvoiding) ++holds_left;
+      last = v.phase[s1];
+    }
+  } watch;
+  s->sim.add_hook(HookStage::kTraffic, &watch);
+  s->run();
+  const auto& r = s->sim.records();
+  for (int k = 0; k < 3; ++k) EXPECT_EQ(r[k].phase, Phase::kLanded) << "uav " << k;
+  EXPECT_EQ(watch.holds_left, 1);
+  EXPECT_GT(watch.min_held_z_m, 78 - 0.5);
   EXPECT_EQ(s->sim.collisions().size(), 0u);
   for (const auto& e : s->hook->tracker().events())
     EXPECT_NE(e.kind, skylane::traffic::PairEventKind::kLoS) << "LoS at " << e.start_s << " s";

@@ -1,5 +1,5 @@
-// Moving targets: the tracks, the interception time and the approach law against hand
-// computations.
+// Moving targets: the tracks, the interception time, the approach law and the waiting ring's
+// law against hand computations.
 #include "skylane/traffic/moving_target.hpp"
 
 #include <gtest/gtest.h>
@@ -12,6 +12,7 @@ using skylane::traffic::approach_velocity;
 using skylane::traffic::ApproachParams;
 using skylane::traffic::intercept_time;
 using skylane::traffic::MovingTargetSpec;
+using skylane::traffic::standoff_velocity;
 using skylane::traffic::turn_radius_m;
 
 constexpr double kPi = 3.141592653589793;
@@ -100,6 +101,36 @@ TEST(MovingTarget, ApproachFollowsThenDescends) {
   v = approach_velocity({-150, 0, 55}, t, 10, 60, 0, p);
   EXPECT_NEAR(v.head<2>().norm(), 20, 1e-12);
   EXPECT_NEAR(v.z(), 3, 1e-12);  // 0.6 * 5 m below the hold altitude
+}
+
+// Waiting on the ring 37 m round a target at (50, 0) at t = 10 s moving east at 5 m/s.
+TEST(MovingTarget, StandoffKeepsToTheRingOnItsSideAndDoesNotDescend) {
+  const MovingTargetSpec t = line({0, 0}, {5, 0});
+  ApproachParams p;
+  p.max_speed_mps = 20;
+  p.max_accel_mps2 = 4;
+  p.max_descent_mps = 3;
+  p.lag_s = 0.5;
+  // 100 m north of it, 5 m below the hold altitude: the ring point (50, 37), 63 m south. Its
+  // velocity plus min(0.6 * 63, sqrt(2 * 2 * 63)) = 15.87 m/s south; climbing at 0.6 * 5 m/s.
+  Eigen::Vector3d v = standoff_velocity({50, 100, 55}, t, 10, 60, 37, p);
+  EXPECT_NEAR(v.x(), 5, 1e-12);
+  EXPECT_NEAR(v.y(), -std::sqrt(252.0), 1e-12);
+  EXPECT_NEAR(v.z(), 3, 1e-12);
+  // Inside the ring, 10 m west of it: out to (13, 0), 27 m west, at min(16.2, sqrt(108)); the
+  // feed-forward 5 m/s east. Right over it, the height held: no descent.
+  v = standoff_velocity({40, 0, 60}, t, 10, 60, 37, p);
+  EXPECT_NEAR(v.x(), 5 - std::sqrt(108.0), 1e-12);
+  EXPECT_NEAR(v.y(), 0, 1e-12);
+  EXPECT_NEAR(v.z(), 0, 1e-12);
+  // On the ring (37 m south-east of it, at 45 degrees): moves with it.
+  const double r = 37 / std::sqrt(2.0);
+  v = standoff_velocity({50 + r, -r, 60}, t, 10, 60, 37, p);
+  EXPECT_NEAR((v - Eigen::Vector3d(5, 0, 0)).norm(), 0, 1e-9);
+  // Right above it: due east of it, (87, 0): 37 m east, min(22.2, sqrt(148)) + 5, within 20 m/s.
+  v = standoff_velocity({50, 0, 60}, t, 10, 60, 37, p);
+  EXPECT_NEAR(v.x(), 5 + std::sqrt(148.0), 1e-12);
+  EXPECT_NEAR(v.y(), 0, 1e-12);
 }
 
 }  // namespace

@@ -46,27 +46,58 @@ double intercept_time(const MovingTargetSpec& target, const Eigen::Vector2d& fro
   return horizon_s;
 }
 
-Eigen::Vector3d approach_velocity(const Eigen::Vector3d& pos_m, const MovingTargetSpec& target,
-                                  double t_s, double hold_alt_m, double ground_alt_m,
-                                  const ApproachParams& p) {
-  constexpr double kCloseGain = 0.6;  // 1/s; well below the velocity loop's 2/s: no overshoot
-  const Eigen::Vector2d rel = target.position(t_s) - pos_m.head<2>();
+namespace {
+
+constexpr double kCloseGain = 0.6;  // 1/s; well below the velocity loop's 2/s: no overshoot
+
+// Horizontal guidance onto a point moving with the target: the target's velocity at t_s + lag_s
+// plus a closing velocity towards `goal_m` (kCloseGain times the distance, braking at half the
+// max acceleration to zero relative speed on it), within max_speed.
+Eigen::Vector2d track_point(const Eigen::Vector3d& pos_m, const Eigen::Vector2d& goal_m,
+                            const MovingTargetSpec& target, double t_s, const ApproachParams& p) {
+  const Eigen::Vector2d rel = goal_m - pos_m.head<2>();
   const double e = rel.norm();
   const double brake = 0.5 * p.max_accel_mps2;
   Eigen::Vector2d v = target.velocity(t_s + p.lag_s);
   if (e > 1e-9) v += rel / e * std::min(kCloseGain * e, std::sqrt(2 * brake * e));
   const double vh = v.norm();
   if (vh > p.max_speed_mps) v *= p.max_speed_mps / vh;
+  return v;
+}
+
+double to_height(double z_m, double hold_alt_m, const ApproachParams& p) {
+  return std::clamp(kCloseGain * (hold_alt_m - z_m), -p.max_descent_mps, p.max_descent_mps);
+}
+
+}  // namespace
+
+Eigen::Vector3d approach_velocity(const Eigen::Vector3d& pos_m, const MovingTargetSpec& target,
+                                  double t_s, double hold_alt_m, double ground_alt_m,
+                                  const ApproachParams& p) {
+  const Eigen::Vector2d v = track_point(pos_m, target.position(t_s), target, t_s, p);
+  const double e = (target.position(t_s) - pos_m.head<2>()).norm();
   double vz;
   if (e > 4 * p.acceptance_radius_m) {
-    vz = std::clamp(kCloseGain * (hold_alt_m - pos_m.z()), -p.max_descent_mps, p.max_descent_mps);
+    vz = to_height(pos_m.z(), hold_alt_m, p);
   } else if (e > 2 * p.acceptance_radius_m) {
     vz = 0;  // slipped off the target mid-descent: hover at this height until back over it
   } else {
     const double h = std::max(0.0, pos_m.z() - ground_alt_m);
+    const double brake = 0.5 * p.max_accel_mps2;
     vz = -std::min(p.max_descent_mps, std::sqrt(2 * brake * h));
   }
   return {v.x(), v.y(), vz};
+}
+
+Eigen::Vector3d standoff_velocity(const Eigen::Vector3d& pos_m, const MovingTargetSpec& target,
+                                  double t_s, double hold_alt_m, double standoff_m,
+                                  const ApproachParams& p) {
+  const Eigen::Vector2d tp = target.position(t_s);
+  const Eigen::Vector2d rel = pos_m.head<2>() - tp;
+  const double d = rel.norm();
+  const Eigen::Vector2d side = d > 1e-9 ? Eigen::Vector2d(rel / d) : Eigen::Vector2d(1, 0);
+  const Eigen::Vector2d v = track_point(pos_m, tp + side * standoff_m, target, t_s, p);
+  return {v.x(), v.y(), to_height(pos_m.z(), hold_alt_m, p)};
 }
 
 }  // namespace skylane::traffic

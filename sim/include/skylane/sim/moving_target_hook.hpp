@@ -12,6 +12,11 @@
 //     altitude, descend once within two acceptance radii); the controller lands it (LANDED) only
 //     within the acceptance radius of the moving target. A target that gets more than two turn
 //     radii away sends the flight back to a replanned route.
+//   - one flight at a time descends onto a target: the first to begin its final approach holds the
+//     target until it has landed (or left the air, or gone back to a route); the others bound
+//     for it wait their turn at standoff_m from it (traffic::standoff_velocity, at their cruise
+//     altitude; a hover where that way is not free of buildings and zones), then approach in
+//     the order they began waiting.
 // Deterministic: slots in order, the planner single-threaded, commands applied at tick boundaries.
 #include <Eigen/Core>
 #include <cstdint>
@@ -33,6 +38,11 @@ struct MovingTargetConfig {
   traffic::ApproachParams approach;  // cruise_mps is taken per flight
   std::string planner_name = "lining-smoothed";
   planner::RoutePlannerOptions planner_options;
+  // A flight waiting for another one to land on its target keeps this far from the target
+  // horizontally (m): the protected zone's radius plus the avoidance margin (rpz + margin_m),
+  // so the one descending through the layers below never meets it.
+  double standoff_m = 37.0;
+  double max_accel_mps2 = 4.0;  // UavModel::max_accel_mps2: the waiters' stopping distance
 };
 
 // Where a flight departing from origin_m at departure_s should plan to land: the target's
@@ -75,12 +85,25 @@ class MovingTargetHook final : public TickHook {
 
   void replan(const TickView& v, std::size_t s, Simulation& sim, Track& tr);
   void begin_approach(const TickView& v, std::size_t s, Simulation& sim, Track& tr);
+  // Frees the targets whose lander has landed, left the air or gone back to a route, and hands
+  // each to its first waiter.
+  void release_landers(const Simulation& sim);
+  // Does the level way from p_m along vel_mps (its stopping distance plus 3 m, at least one
+  // second of it) stay in free cells of the echelon's grid?
+  bool way_free(const Eigen::Vector3d& p_m, const Eigen::Vector3d& vel_mps, int echelon,
+                double t_s) const;
 
+  const planner::Airspace& air_;
   std::span<const traffic::MovingTargetSpec> targets_;
   MovingTargetConfig cfg_;
   planner::RoutePlanner planner_;
   std::vector<Track> tracks_;  // by id
   std::vector<Eigen::Vector2d> pos_m_;
+  // By target: the flight descending onto it (kNoLander: none), and those waiting their turn in
+  // the order they began to.
+  std::vector<UavId> lander_;
+  std::vector<std::vector<UavId>> waiting_;
+  static constexpr UavId kNoLander = ~UavId{0};
   std::uint64_t replans_ = 0;
 };
 

@@ -75,4 +75,13 @@ Eigen::Vector3d approach_velocity(const Eigen::Vector3d& pos_m, const MovingTarg
                                   double t_s, double hold_alt_m, double ground_alt_m,
                                   const ApproachParams& p);
 
+// The wanted velocity (m/s, ENU) of a UAV waiting its turn to land on `target` while another one
+// descends onto it: approach_velocity's horizontal guidance onto the point standoff_m from the
+// target on the UAV's side of it (the target's bearing from the UAV kept; due east of it when
+// the UAV is right above), so it follows the target on a ring round it, and no descent: it
+// climbs or descends to hold_alt_m (the cruise altitude) at the rate approach_velocity uses.
+Eigen::Vector3d standoff_velocity(const Eigen::Vector3d& pos_m, const MovingTargetSpec& target,
+                                  double t_s, double hold_alt_m, double standoff_m,
+                                  const ApproachParams& p);
+
 }  // namespace skylane::traffic
