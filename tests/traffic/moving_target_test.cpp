@@ -77,14 +77,20 @@ TEST(MovingTarget, InterceptTimeOnACircleFromItsCentre) {
 
 TEST(MovingTarget, TurnRadius) { EXPECT_DOUBLE_EQ(turn_radius_m(12, 4), 36); }
 
-TEST(MovingTarget, ApproachFollowsThenDescends) {
-  const MovingTargetSpec t = line({0, 0}, {5, 0});
+// The approach laws' parameters of the tests below (a target on a line east at 5 m/s).
+ApproachParams params() {
   ApproachParams p;
   p.max_speed_mps = 20;
   p.max_accel_mps2 = 4;
   p.max_descent_mps = 3;
   p.acceptance_radius_m = 1.5;
   p.lag_s = 0.5;
+  return p;
+}
+
+TEST(MovingTarget, ApproachFollowsThenDescends) {
+  const MovingTargetSpec t = line({0, 0}, {5, 0});
+  const ApproachParams p = params();
   // Right above it at 60 m: match its velocity, descend at the full rate (sqrt(2*2*60) > 3).
   Eigen::Vector3d v = approach_velocity({50, 0, 60}, t, 10, 60, 0, p);
   EXPECT_NEAR((v - Eigen::Vector3d(5, 0, -3)).norm(), 0, 1e-12);
@@ -106,11 +112,7 @@ TEST(MovingTarget, ApproachFollowsThenDescends) {
 // Waiting on the ring 37 m round a target at (50, 0) at t = 10 s moving east at 5 m/s.
 TEST(MovingTarget, StandoffKeepsToTheRingOnItsSideAndDoesNotDescend) {
   const MovingTargetSpec t = line({0, 0}, {5, 0});
-  ApproachParams p;
-  p.max_speed_mps = 20;
-  p.max_accel_mps2 = 4;
-  p.max_descent_mps = 3;
-  p.lag_s = 0.5;
+  const ApproachParams p = params();
   // 100 m north of it, 5 m below the hold altitude: the ring point (50, 37), 63 m south. Its
   // velocity plus min(0.6 * 63, sqrt(2 * 2 * 63)) = 15.87 m/s south; climbing at 0.6 * 5 m/s.
   Eigen::Vector3d v = standoff_velocity({50, 100, 55}, t, 10, 60, 37, p);
