@@ -108,6 +108,7 @@ constexpr std::array<Lanes, 16> kLanes = [] {
 // same axis) are then not visited at all, about 3 in 10 of a cell's pairs.
 constexpr std::size_t kClassGroups = 8;
 constexpr std::array<std::uint32_t, 8> kClassRank = {0, 1, 3, 6, 5, 4, 2, 7};
+constexpr std::array<std::uint32_t, 8> kClassOfRank = {0, 1, 6, 2, 5, 4, 3, 7};  // its inverse
 
 // Spare columns at the end of a slice grid's rows (loads of the 8-wide scan past the last entry).
 constexpr std::size_t kPad = 8;
@@ -315,9 +316,7 @@ void GridConflictDetector::build_slice(std::size_t k) {
   const std::size_t n_groups = nx_ * ny_ * nz_ * kClassGroups;
   const float* bk = &box_[k * 6 * m];  // row c of UAV a at bk[c * m + a]
   SliceGrid& grid = grids_[k];
-  // Each UAV's cell range on each axis, once (one flat loop per row, which GCC vectorises),
-  // then two passes over them: count the (cell, class) groups' entries, then fill them (a
-  // counting sort; the entries of a group stay in ascending UAV order).
+  // Each UAV's cell range on each axis, once (one flat loop per row, which GCC vectorises).
   grid.bins.resize(6 * m);
   std::uint32_t* __restrict bins = grid.bins.data();
   for (std::size_t c = 0; c < 6; ++c) {
@@ -327,28 +326,39 @@ void GridConflictDetector::build_slice(std::size_t k) {
     std::uint32_t* __restrict dst = bins + c * m;
     for (std::size_t a = 0; a < m; ++a) dst[a] = bin_of(src[a], inv, cnt);
   }
-  const auto for_each_entry = [&](auto&& f) {
-    for (std::size_t a = 0; a < m; ++a) {
-      const std::uint32_t x0 = bins[a], y0 = bins[m + a], z0 = bins[2 * m + a];
-      const std::uint32_t x1 = bins[3 * m + a], y1 = bins[4 * m + a], z1 = bins[5 * m + a];
-      for (std::uint32_t iz = z0; iz <= z1; ++iz)
-        for (std::uint32_t iy = y0; iy <= y1; ++iy) {
-          const std::size_t row = (std::size_t{iz} * ny_ + iy) * nx_;
-          const std::uint32_t cls_yz = (iy != y0 ? 2u : 0u) | (iz != z0 ? 4u : 0u);
-          for (std::uint32_t ix = x0; ix <= x1; ++ix) {
-            const std::uint32_t cls = (ix != x0 ? 1u : 0u) | cls_yz;
-            f(a, (row + ix) * kClassGroups + kClassRank[cls], cls);
-          }
-        }
-    }
-  };
+  // The entries' count first (branch-free), then one walk over each UAV's cells that records
+  // every entry's (cell, class) group and counts the groups, then a flat pass that places the
+  // entries (a counting sort; a group's entries stay in ascending UAV order). One walk, not two:
+  // its trip counts (1-3 cells per axis) mispredict.
+  std::size_t n_entries = 0;
+  for (std::size_t a = 0; a < m; ++a)
+    n_entries += std::size_t{bins[3 * m + a] - bins[a] + 1} * (bins[4 * m + a] - bins[m + a] + 1) *
+                 (bins[5 * m + a] - bins[2 * m + a] + 1);
+  grid.group.resize(std::max(grid.group.size(), n_entries));
+  grid.owner.resize(std::max(grid.owner.size(), n_entries));
   auto& begin = grid.begin;
   begin.assign(n_groups + 1, 0);
-  std::size_t n_entries = 0;
-  for_each_entry([&](std::size_t, std::size_t g, std::uint32_t) {
-    ++begin[g + 1];
-    ++n_entries;
-  });
+  std::uint32_t* __restrict group = grid.group.data();
+  std::uint32_t* __restrict owner = grid.owner.data();
+  std::uint32_t* __restrict count = begin.data() + 1;
+  std::size_t e = 0;
+  for (std::size_t a = 0; a < m; ++a) {
+    const std::uint32_t x0 = bins[a], y0 = bins[m + a], z0 = bins[2 * m + a];
+    const std::uint32_t x1 = bins[3 * m + a], y1 = bins[4 * m + a], z1 = bins[5 * m + a];
+    for (std::uint32_t iz = z0; iz <= z1; ++iz)
+      for (std::uint32_t iy = y0; iy <= y1; ++iy) {
+        const std::size_t row = (std::size_t{iz} * ny_ + iy) * nx_;
+        const std::uint32_t cls_yz = (iy != y0 ? 2u : 0u) | (iz != z0 ? 4u : 0u);
+        for (std::uint32_t ix = x0; ix <= x1; ++ix) {
+          const std::uint32_t cls = (ix != x0 ? 1u : 0u) | cls_yz;
+          const auto g = static_cast<std::uint32_t>((row + ix) * kClassGroups + kClassRank[cls]);
+          group[e] = g;
+          owner[e] = static_cast<std::uint32_t>(a);
+          ++count[g];
+          ++e;
+        }
+      }
+  }
   for (std::size_t g = 0; g < n_groups; ++g) begin[g + 1] += begin[g];
   grid.entries = n_entries;
   // The rows of slices 0..k are the first 6 (k + 1) rows of box_. Each row has kPad spare
@@ -366,12 +376,14 @@ void GridConflictDetector::build_slice(std::size_t k) {
   std::uint32_t* __restrict slot = grid.slot.data();
   std::uint32_t* __restrict cls_of = grid.cls.data();
   const std::uint32_t* __restrict slots = slots_.data();
-  for_each_entry([&](std::size_t a, std::size_t g, std::uint32_t cls) {
-    const std::uint32_t q = begin[g]++;
-    uav[q] = static_cast<std::uint32_t>(a);
+  std::uint32_t* __restrict cursor = begin.data();
+  for (std::size_t q0 = 0; q0 < n_entries; ++q0) {
+    const std::uint32_t g = group[q0], a = owner[q0];
+    const std::uint32_t q = cursor[g]++;
+    uav[q] = a;
     slot[q] = slots[a];
-    cls_of[q] = cls;
-  });
+    cls_of[q] = kClassOfRank[g % kClassGroups];
+  }
   for (std::size_t g = n_groups; g > 0; --g) begin[g] = begin[g - 1];
   begin[0] = 0;
 }

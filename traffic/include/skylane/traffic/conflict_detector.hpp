@@ -141,6 +141,8 @@ class GridConflictDetector {
     std::vector<std::uint32_t> slot;   // (entries) that UAV's slot (slots_[uav]), read with uav
     std::vector<std::uint32_t> bins;   // (6 x m) each UAV's cell range, SoA: x0 y0 z0 x1 y1 z1
     std::vector<std::uint32_t> cls;    // (stride) axes on which the box starts in an earlier cell
+    std::vector<std::uint32_t> group;  // (>= entries) scratch: each entry's (cell, class) group
+    std::vector<std::uint32_t> owner;  // (>= entries) scratch: its UAV, in walk order
     std::size_t entries = 0, stride = 0;  // entries; row length (entries + spare columns)
   };
   struct Scan {                                   // one worker's scratch and findings
