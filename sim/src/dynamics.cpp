@@ -76,8 +76,9 @@ constexpr int kLeft = 1;
 // as serial, so the results are bit-identical whatever the thread count.
 //
 // The UAV bodies have no broadphase proxy (add_flying): the broadphase holds the buildings only.
-// A UAV's candidates are found in Dynamics::step from its swept box of the step: the buildings by
-// querying the broadphase's trees (read-only, in parallel), the other UAVs by BoxOverlaps. That
+// A UAV's candidates are found in Dynamics::step from its swept box of the step: the buildings
+// among the broadphase's building boxes (BuildingCells, read-only, in parallel), the other UAVs by
+// BoxOverlaps. That
 // is the pair set Bullet's own dynamic tree gave before (pairs whose swept boxes overlap), without
 // its serial leaf re-insertion and per-leaf tree queries (measured: half the rest of a
 // 100,000-UAV step) and without a pair cache to keep.
@@ -133,78 +134,99 @@ class FlightWorld : public btDiscreteDynamicsWorld {
   }
 };
 
-// The tallest building box top over each cell of a ground grid: a UAV whose swept box is above
-// every building box overlapping its cells (most cruising UAVs) cannot meet one, so its query of
-// the broadphase's tree is skipped. A pure pre-filter: the candidates stay the same.
-class Skyline {
+// The buildings' broadphase boxes bucketed on a ground grid of 25 m cells (coarser if that would
+// take more than 4 M cells): each cell lists the boxes overlapping it and holds the tallest box
+// top over it. A UAV's building candidates are the boxes its swept box overlaps (closed boxes, as
+// Bullet's TestAabbAgainstAabb2), each reported once: from the cell holding the low corner of the
+// two boxes' intersection. A cruising UAV above every roof near it reads one cell's top and stops
+// there. This is the candidate set the broadphase's tree query gave (the tree's leaves are these
+// boxes), without walking the tree from its root for every UAV (measured: a quarter of the
+// per-slot pass at 100,000 UAVs, cache misses in the tree's nodes).
+class BuildingCells {
  public:
-  template <class Boxes>
-  void build(const Boxes& boxes) {  // boxes: (lo, hi) pairs of btVector3
-    top_.clear();
+  struct Box {
+    btVector3 lo, hi;
+    const btCollisionObject* object;
+  };
+  void build(std::vector<Box> boxes) {
+    cells_.clear();
+    entries_.clear();
     nx_ = ny_ = 0;
     if (boxes.empty()) return;
     x0_ = y0_ = std::numeric_limits<double>::max();
     double x1 = -x0_, y1 = -y0_;
-    for (const auto& [lo, hi] : boxes) {
-      x0_ = std::min<double>(x0_, lo.x());
-      y0_ = std::min<double>(y0_, lo.y());
-      x1 = std::max<double>(x1, hi.x());
-      y1 = std::max<double>(y1, hi.y());
+    for (const Box& b : boxes) {
+      x0_ = std::min<double>(x0_, b.lo.x());
+      y0_ = std::min<double>(y0_, b.lo.y());
+      x1 = std::max<double>(x1, b.hi.x());
+      y1 = std::max<double>(y1, b.hi.y());
     }
-    // 25 m cells (a block's side or less), coarser if that would take more than 4 M cells.
-    cell_ = std::max(25.0, std::sqrt((x1 - x0_) * (y1 - y0_) / 4e6));
-    nx_ = static_cast<int>((x1 - x0_) / cell_) + 1;
-    ny_ = static_cast<int>((y1 - y0_) / cell_) + 1;
-    top_.assign(static_cast<std::size_t>(nx_) * static_cast<std::size_t>(ny_),
-                -std::numeric_limits<float>::infinity());
-    for (const auto& [lo, hi] : boxes) {
-      const auto [i0, i1, j0, j1] = cells(lo, hi);
-      for (int j = j0; j <= j1; ++j)
-        for (int i = i0; i <= i1; ++i) {
-          float& t = top_[static_cast<std::size_t>(j) * static_cast<std::size_t>(nx_) +
-                          static_cast<std::size_t>(i)];
-          t = std::max(t, hi.z());
-        }
+    const double cell = std::max(25.0, std::sqrt((x1 - x0_) * (y1 - y0_) / 4e6));
+    inv_cell_ = 1.0 / cell;
+    nx_ = static_cast<int>((x1 - x0_) * inv_cell_) + 1;
+    ny_ = static_cast<int>((y1 - y0_) * inv_cell_) + 1;
+    const std::size_t ncells = static_cast<std::size_t>(nx_) * static_cast<std::size_t>(ny_);
+    cells_.assign(ncells + 1, {0, -std::numeric_limits<float>::infinity()});
+    // Counting sort of (cell, box) entries by cell, boxes in order within a cell.
+    for (const Box& b : boxes)
+      each_cell(b.lo, b.hi, [&](std::size_t c) {
+        ++cells_[c].begin;
+        cells_[c].top = std::max(cells_[c].top, b.hi.z());
+      });
+    std::uint32_t at = 0;
+    for (Cell& c : cells_) {
+      const std::uint32_t count = c.begin;
+      c.begin = at;
+      at += count;
     }
+    entries_.resize(at);
+    std::vector<std::uint32_t> next(ncells);
+    for (std::size_t c = 0; c < ncells; ++c) next[c] = cells_[c].begin;
+    for (const Box& b : boxes)
+      each_cell(b.lo, b.hi, [&](std::size_t c) { entries_[next[c]++] = b; });
   }
-  // Whether a building box may overlap the box [lo, hi] (false: none can).
-  bool may_touch(const btVector3& lo, const btVector3& hi) const {
-    if (nx_ == 0 || hi.x() < x0_ || hi.y() < y0_ || lo.x() > x0_ + nx_ * cell_ ||
-        lo.y() > y0_ + ny_ * cell_)
-      return false;
-    const auto [i0, i1, j0, j1] = cells(lo, hi);
+  // f(object) for every building box overlapping [lo, hi], once each.
+  template <class F>
+  void for_each_overlap(const btVector3& lo, const btVector3& hi, F&& f) const {
+    if (nx_ == 0) return;
+    const int i0 = ix(lo.x()), i1 = ix(hi.x()), j0 = iy(lo.y()), j1 = iy(hi.y());
     for (int j = j0; j <= j1; ++j)
-      for (int i = i0; i <= i1; ++i)
-        if (top_[static_cast<std::size_t>(j) * static_cast<std::size_t>(nx_) +
-                 static_cast<std::size_t>(i)] >= lo.z())
-          return true;
-    return false;
+      for (int i = i0; i <= i1; ++i) {
+        const std::size_t c = index(i, j);
+        if (cells_[c].top < lo.z()) continue;  // every box here is below the swept box
+        for (std::uint32_t e = cells_[c].begin; e < cells_[c + 1].begin; ++e) {
+          const Box& b = entries_[e];
+          if (!TestAabbAgainstAabb2(lo, hi, b.lo, b.hi)) continue;
+          // Only in the home cell of the intersection's low corner (it lies in both cell ranges).
+          if (ix(std::max(lo.x(), b.lo.x())) != i || iy(std::max(lo.y(), b.lo.y())) != j) continue;
+          f(b.object);
+        }
+      }
   }
 
  private:
-  // The cell ranges of a box's x and y extents, clamped to the grid (non-decreasing in the
-  // coordinate, so two overlapping boxes share the cell of their intersection's low corner).
-  std::array<int, 4> cells(const btVector3& lo, const btVector3& hi) const {
-    const auto ix = [&](double x) {
-      return std::clamp(static_cast<int>(std::floor((x - x0_) / cell_)), 0, nx_ - 1);
-    };
-    const auto iy = [&](double y) {
-      return std::clamp(static_cast<int>(std::floor((y - y0_) / cell_)), 0, ny_ - 1);
-    };
-    return {ix(lo.x()), ix(hi.x()), iy(lo.y()), iy(hi.y())};
+  struct Cell {
+    std::uint32_t begin;  // first entry; the next cell's begin ends it
+    float top;            // tallest box top over the cell, -inf: none
+  };
+  // The cell of a coordinate, clamped to the grid: non-decreasing in it, so two overlapping boxes
+  // share the cell of their intersection's low corner. A negative offset truncates towards 0, the
+  // same clamped cell as the floor.
+  int ix(double x) const { return std::clamp(static_cast<int>((x - x0_) * inv_cell_), 0, nx_ - 1); }
+  int iy(double y) const { return std::clamp(static_cast<int>((y - y0_) * inv_cell_), 0, ny_ - 1); }
+  std::size_t index(int i, int j) const {
+    return static_cast<std::size_t>(j) * static_cast<std::size_t>(nx_) +
+           static_cast<std::size_t>(i);
   }
-  double x0_ = 0, y0_ = 0, cell_ = 25;
+  template <class F>
+  void each_cell(const btVector3& lo, const btVector3& hi, F&& f) const {
+    for (int j = iy(lo.y()); j <= iy(hi.y()); ++j)
+      for (int i = ix(lo.x()); i <= ix(hi.x()); ++i) f(index(i, j));
+  }
+  double x0_ = 0, y0_ = 0, inv_cell_ = 1.0 / 25;
   int nx_ = 0, ny_ = 0;
-  std::vector<float> top_;  // (ny x nx) highest building box top over the cell, -inf: none
-};
-
-// Collects the building proxies whose boxes a query box overlaps (btDbvt's tree query).
-struct BuildingHits : btDbvt::ICollide {
-  std::vector<const btCollisionObject*>* out = nullptr;
-  void Process(const btDbvtNode* leaf) override {
-    const auto* proxy = static_cast<const btBroadphaseProxy*>(leaf->data);
-    out->push_back(static_cast<const btCollisionObject*>(proxy->m_clientObject));
-  }
+  std::vector<Cell> cells_;   // (ny x nx + 1)
+  std::vector<Box> entries_;  // by cell
 };
 
 }  // namespace
@@ -228,17 +250,22 @@ struct Dynamics::Impl {
   std::vector<std::unique_ptr<btRigidBody>> left;    // removed from the slots, still in the world
   std::vector<Eigen::Vector3d> start_m;              // (n) scratch: positions before the step
   std::vector<Eigen::AlignedBox3d> box_m;            // (n) scratch: swept boxes of the step
-  // Per share of slots: the (slot, building) candidates in slot order, the tree query's stack,
-  // the hits of one query, and the ground contacts.
+  // Per share of slots: the (slot, building) candidates in slot order, and the ground contacts.
   struct Share {
     std::vector<std::pair<std::uint32_t, const btCollisionObject*>> near_buildings;
-    btAlignedObjectArray<const btDbvtNode*> stack;
-    std::vector<const btCollisionObject*> hits;
     std::vector<Contact> ground;
   };
   std::vector<Share> shares;
   BoxOverlaps uav_pairs;
-  Skyline skyline;
+  BuildingCells building_cells;
+  // What every body has alike (they are made alike in add_body): Bullet's gravity force m g
+  // (btRigidBody::m_gravity), inverse mass, and whether Bullet integrates it (mass > 0).
+  btVector3 gravity_N{0, 0, 0};
+  btScalar inv_mass = 0;
+  bool integrated = true;
+  // Byte offsets in a btRigidBody of the first and last byte of each field the per-slot pass
+  // touches (the world and interpolation transforms' origins, the linear velocity): prefetched.
+  std::array<std::size_t, 6> touched_bytes{};
   FlightWorld world{&dispatcher, &broadphase, &solver, &collision_config};
 
   explicit Impl(double radius_m) : sphere(static_cast<btScalar>(radius_m)) {
@@ -283,12 +310,12 @@ void Dynamics::add_buildings(std::span<const planner::Building> buildings) {
     impl_->world.addCollisionObject(body.object.get(), kGroupBuilding, kGroupUav);
     impl_->buildings.push_back(std::move(body));
   }
-  std::vector<std::pair<btVector3, btVector3>> boxes;
+  std::vector<BuildingCells::Box> boxes;
   for (const auto& b : impl_->buildings) {
     const btBroadphaseProxy* p = b.object->getBroadphaseHandle();
-    boxes.emplace_back(p->m_aabbMin, p->m_aabbMax);
+    boxes.push_back({p->m_aabbMin, p->m_aabbMax, b.object.get()});
   }
-  impl_->skyline.build(boxes);
+  impl_->building_cells.build(std::move(boxes));
 }
 
 std::size_t Dynamics::building_count() const { return impl_->buildings.size(); }
@@ -313,6 +340,22 @@ void Dynamics::add_body(std::uint32_t slot, UavId id, const Eigen::Vector3d& pos
   body->setUserIndex(static_cast<int>(id));
   body->setUserIndex2(kTagUav);
   impl_->world.add_flying(body.get());
+  // btRigidBody::setGravity's m_gravity (getGravity() is the acceleration), in its arithmetic.
+  if (body->getInvMass() != btScalar(0))
+    impl_->gravity_N = body->getGravity() * (btScalar(1.0) / body->getInvMass());
+  impl_->inv_mass = body->getInvMass();
+  impl_->integrated = !body->isStaticOrKinematicObject();
+  const auto* base = reinterpret_cast<const char*>(body.get());
+  const auto offset = [&](const btVector3& v, std::size_t last) {
+    return static_cast<std::size_t>(reinterpret_cast<const char*>(&v) - base) + last;
+  };
+  impl_->touched_bytes = {
+      offset(body->getWorldTransform().getOrigin(), 0),
+      offset(body->getWorldTransform().getOrigin(), sizeof(btVector3) - 1),
+      offset(body->getInterpolationWorldTransform().getOrigin(), 0),
+      offset(body->getInterpolationWorldTransform().getOrigin(), sizeof(btVector3) - 1),
+      offset(body->getLinearVelocity(), 0),
+      offset(body->getLinearVelocity(), sizeof(btVector3) - 1)};
   if (slot != impl_->bodies.size()) std::abort();  // slots must mirror World::add
   impl_->bodies.push_back(std::move(body));
 }
@@ -363,53 +406,55 @@ void Dynamics::step(World& w, std::vector<Contact>& contacts, traffic::WorkerPoo
     sh.near_buildings.clear();
     sh.ground.clear();
   }
-  const btDbvt* trees = I.broadphase.m_sets;
+  // Bullet's integrateVelocities factor (m_inverseMass * step), alike for every body.
+  const btScalar inv_mass_dt = I.inv_mass * step_s;
+  const btScalar sphere_margin = I.sphere.getMargin();  // btSphereShape::getAabb's extent
+  const btVector3 extent(sphere_margin, sphere_margin, sphere_margin);
   traffic::WorkerPool::for_shares(
       pool, n, kMinShare, [&](int k, std::size_t begin, std::size_t end) {
         Impl::Share& sh = I.shares[static_cast<std::size_t>(k)];
-        BuildingHits hits;
-        hits.out = &sh.hits;
         for (std::size_t s = begin; s < end; ++s) {
           btRigidBody& b = *I.bodies[s];
-          // The bodies are separate allocations (744 bytes, 12 cache lines each) and, after
-          // swap-removes, not in slot order in memory: fetch a body a few slots ahead.
+          // The bodies are separate allocations and, after swap-removes, not in slot order in
+          // memory: fetch the fields this pass touches (the world and interpolation origins and
+          // the linear velocity: 3 to 6 of a btRigidBody's 12 cache lines) a few slots ahead.
           if (s + kPrefetchAhead < end) {
             const auto* ahead = reinterpret_cast<const char*>(I.bodies[s + kPrefetchAhead].get());
-            for (std::size_t off = 0; off < sizeof(btRigidBody); off += 64)
-              __builtin_prefetch(ahead + off, 1);
+            for (const std::size_t off : I.touched_bytes) __builtin_prefetch(ahead + off, 1);
           }
           I.start_m[s] = w.pos_m[s];
+          // Bullet's step for this body, field by field (the result is bit-identical to calling
+          // applyCentralForce, applyGravity, integrateVelocities, the predicted and end
+          // transforms and clearForces, as before, without reading what they leave unchanged):
+          // the total force is the one applied (from zero: forces were cleared) plus m g (linear
+          // factor 1); v += F (1/m dt); the angular velocity stays zero (no torque is ever
+          // applied, angular factor 0), so the basis stays the identity and only the origins of
+          // the world and interpolation transforms move, by v dt.
+          btVector3 force(0, 0, 0);
           if (w.flags[s] & kFlagExternal) {
             // Coasting on its telemetry: gravity cancelled, no thrust, no drag.
-            b.applyCentralForce(
-                btVector3(0, 0, static_cast<btScalar>(params_.mass_kg * config_.gravity_mps2)));
+            force += btVector3(0, 0, static_cast<btScalar>(params_.mass_kg * config_.gravity_mps2));
           } else {
-            const Eigen::Vector3d f =
-                w.thrust_N[s] + drag_N(params_.drag_coeff_kg_m, w.vel_mps[s], config_.wind_mps);
-            b.applyCentralForce(bt(f));
+            force +=
+                bt(w.thrust_N[s] + drag_N(params_.drag_coeff_kg_m, w.vel_mps[s], config_.wind_mps));
           }
-          // Bullet's applyGravity pass (every UAV is active: DISABLE_DEACTIVATION).
-          if (b.isActive()) b.applyGravity();
-          // predictUnconstraintMotion: v += F/m dt, then the predicted end transform. The spheres
-          // never rotate (angular factor 0), so the motion is a pure translation; that skips
-          // Bullet's quaternion integration.
-          b.integrateVelocities(step_s);
-          const btTransform from = b.getWorldTransform();
-          btTransform& next = b.getInterpolationWorldTransform();
-          next = from;
-          next.getOrigin() += b.getLinearVelocity() * step_s;
-          // integrateTransforms (the end of the step is the predicted transform: no constraints
-          // moved it) and clearForces.
-          b.setWorldTransform(next);
-          b.clearForces();
-          w.pos_m[s] = eig(b.getWorldTransform().getOrigin());
-          w.vel_mps[s] = eig(b.getLinearVelocity());
+          btVector3& origin = b.getWorldTransform().getOrigin();
+          const btVector3 from = origin;
+          btVector3 vel = b.getLinearVelocity();
+          if (I.integrated) {
+            force += I.gravity_N;
+            vel += force * inv_mass_dt;
+            b.setLinearVelocity(vel);
+          }
+          origin += vel * step_s;
+          b.getInterpolationWorldTransform().setOrigin(origin);
+          w.pos_m[s] = eig(origin);
+          w.vel_mps[s] = eig(vel);
           w.flown_m[s] += (w.pos_m[s] - I.start_m[s]).norm();
           // The swept box as Bullet's updateSingleAabb makes it (the sphere's boxes at the start
           // and the end of the step, grown by the contact threshold), in Bullet's float arithmetic.
-          btVector3 lo, hi, lo2, hi2;
-          I.sphere.getAabb(from, lo, hi);
-          I.sphere.getAabb(b.getWorldTransform(), lo2, hi2);
+          btVector3 lo = from - extent, hi = from + extent;
+          btVector3 lo2 = origin - extent, hi2 = origin + extent;
           lo -= margin;
           hi += margin;
           lo2 -= margin;
@@ -419,16 +464,9 @@ void Dynamics::step(World& w, std::vector<Contact>& contacts, traffic::WorkerPoo
           I.box_m[s] = Eigen::AlignedBox3d(eig(lo), eig(hi));
           if (w.pos_m[s].z() < -r && w.phase[s] != Phase::kLanding)
             sh.ground.push_back({w.id[s], ContactKind::kGround, 0, w.pos_m[s], 1});
-          if (!I.skyline.may_touch(lo, hi)) continue;
-          const btDbvtVolume volume = btDbvtVolume::FromMM(lo, hi);
-          sh.hits.clear();
-          for (int t = 0; t < 2; ++t)
-            if (trees[t].m_root)
-              trees[t].collideTVNoStackAlloc(trees[t].m_root, volume, sh.stack, hits);
-          for (const btCollisionObject* o : sh.hits)
-            if (TestAabbAgainstAabb2(lo, hi, o->getBroadphaseHandle()->m_aabbMin,
-                                     o->getBroadphaseHandle()->m_aabbMax))
-              sh.near_buildings.emplace_back(static_cast<std::uint32_t>(s), o);
+          I.building_cells.for_each_overlap(lo, hi, [&](const btCollisionObject* o) {
+            sh.near_buildings.emplace_back(static_cast<std::uint32_t>(s), o);
+          });
         }
       });
 
