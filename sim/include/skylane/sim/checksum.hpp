@@ -19,8 +19,17 @@ class Checksum {
   // Quantised to 1/scale (scale 1000: mm for metres), rounded half away from zero.
   void quantised(double x, double scale = 1000.0) { word(quantise(x, scale)); }
   // The word quantised() folds in (for callers that quantise in parallel and fold in order).
+  // std::llround(x * scale) exactly, without the library call where |x * scale| < 2^52 (every
+  // state of the run): there the truncation t and the fraction y - t are exact, and half away from
+  // zero is one comparison of the fraction. Larger, infinite or NaN values go to std::llround.
   static std::uint64_t quantise(double x, double scale = 1000.0) {
-    return static_cast<std::uint64_t>(std::llround(x * scale));
+    const double y = x * scale;
+    if (std::fabs(y) < 4503599627370496.0) {
+      const auto t = static_cast<std::int64_t>(y);
+      const double f = y - static_cast<double>(t);
+      return static_cast<std::uint64_t>(t + (f >= 0.5) - (f <= -0.5));
+    }
+    return static_cast<std::uint64_t>(std::llround(y));
   }
   void vec(const Eigen::Vector3d& v, double scale = 1000.0) {
     quantised(v.x(), scale);
