@@ -287,6 +287,46 @@ void Controller::gps(World& w, std::uint32_t s, std::int64_t tick) const {
   w.seen_m[s] = w.pos_m[s] + e;
 }
 
+// The attitude is bookkeeping for the published state (roll rate), read far less often than it
+// changes: each tick records only the horizontal velocity when the horizontal speed exceeds
+// 0.1 m/s (an attitude update), and attitude() computes the heading, bank and roll rate from the
+// last three such velocities when asked. |v_h| > 0.1 is decided on the square, with hypot only in
+// a band of 1e-9 around the threshold, far beyond the square's rounding: the same decision as
+// comparing hypot.
+void Controller::track_attitude(World& w, std::uint32_t s) {
+  const Eigen::Vector3d& v = w.vel_mps[s];
+  const double q = v.x() * v.x() + v.y() * v.y();
+  constexpr double kMin = 0.1, kMin2 = kMin * kMin;
+  if (q <= kMin2 * (1 - 1e-9) || (q < kMin2 * (1 + 1e-9) && !(std::hypot(v.x(), v.y()) > kMin)))
+    return;
+  auto& t = w.track_mps[s];
+  t[2] = t[1];
+  t[1] = t[0];
+  t[0] = v.head<2>();
+  if (w.track_count[s] < 3) ++w.track_count[s];
+}
+
+Attitude attitude(const World& w, std::uint32_t s, double dt_s, double gravity_mps2) {
+  // Update i (0 newest) set heading_i = atan2(v_i), bank_i = atan(|v_i| wrap(heading_i -
+  // heading_i+1) / dt / g), with heading and bank 0 before the first update, and the roll rate
+  // (bank_0 - bank_1) / dt: the arithmetic of a controller updating them every tick.
+  const int n = w.track_count[s];
+  const auto& t = w.track_mps[s];
+  const auto heading = [&](int i) { return i < n ? std::atan2(t[i].y(), t[i].x()) : 0.0; };
+  const auto bank = [&](int i) {
+    if (i >= n) return 0.0;
+    const double vh = std::hypot(t[i].x(), t[i].y());
+    const double turn = wrap_turn_rad(heading(i) - heading(i + 1));
+    return std::atan(vh * (turn / dt_s) / gravity_mps2);
+  };
+  Attitude a;
+  if (n == 0) return a;
+  a.heading_rad = heading(0);
+  a.bank_rad = bank(0);
+  a.roll_rate_rps = (a.bank_rad - bank(1)) / dt_s;
+  return a;
+}
+
 void Controller::update(World& w, std::span<const std::vector<Eigen::Vector3d>> routes_m,
                         std::int64_t tick, ControllerEvents& events, traffic::WorkerPool* pool) {
   if (memo_.size() < routes_m.size()) memo_.resize(routes_m.size());
@@ -413,17 +453,7 @@ void Controller::update_slots(World& w, std::span<const std::vector<Eigen::Vecto
     w.thrust_N[s] = m * (a - w.disturbance_mps2[s]) - drag_est;
     w.thrust_N[s].z() += m * config_.gravity_mps2;
 
-    // Attitude bookkeeping: heading from the track, bank of a coordinated turn.
-    const double vh = std::hypot(v.x(), v.y());
-    if (vh > 0.1) {
-      const double heading = std::atan2(v.y(), v.x());
-      double turn = heading - w.heading_rad[s];
-      turn = wrap_turn_rad(turn);
-      const double bank = std::atan(vh * (turn / dt) / config_.gravity_mps2);
-      w.roll_rate_rps[s] = (bank - w.bank_rad[s]) / dt;
-      w.bank_rad[s] = bank;
-      w.heading_rad[s] = heading;
-    }
+    track_attitude(w, s);
   }
 }
 

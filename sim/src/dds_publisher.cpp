@@ -291,7 +291,9 @@ void DdsPublisher::on_tick(const TickView& view, Simulation& sim) {
       m.id = id;
       m.pos_m = view.pos_m[s];
       m.vel_mps = view.vel_mps[s];
-      m.roll_rate_rps = w.roll_rate_rps[s];
+      m.roll_rate_rps =
+          attitude(w, static_cast<std::uint32_t>(s), sim.config().dt_s, sim.config().gravity_mps2)
+              .roll_rate_rps;
       m.echelon = echelon_code(view.echelon[s]);
       m.phase = wire_phase(view.phase[s]);
       if (w.flags[s] & kFlagExternal)

@@ -19,9 +19,8 @@ void for_each_array(W& w, F&& f) {
   f(w.last_vel_mps);
   f(w.gps_error_m);
   f(w.thrust_N);
-  f(w.heading_rad);
-  f(w.bank_rad);
-  f(w.roll_rate_rps);
+  f(w.track_mps);
+  f(w.track_count);
   f(w.phase);
   f(w.waypoint);
   f(w.echelon);
@@ -86,7 +85,8 @@ std::uint32_t World::add(UavId uid) {
   last_vel_mps[s].setZero();
   gps_error_m[s].setZero();
   thrust_N[s].setZero();
-  heading_rad[s] = bank_rad[s] = roll_rate_rps[s] = 0;
+  track_mps[s].fill(Eigen::Vector2d::Zero());
+  track_count[s] = 0;
   phase[s] = Phase::kTakeoff;
   waypoint[s] = 0;
   echelon[s] = -1;

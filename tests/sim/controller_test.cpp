@@ -382,5 +382,70 @@ TEST(Controller, GpsErrorHasTheGivenSigmaAndIsSeeded) {
   EXPECT_NE(std::get<3>(sample(4)), seen);
 }
 
+// The attitude computed when asked equals the bookkeeping of a controller that updates it every
+// tick (heading = atan2 of the velocity when the horizontal speed exceeds 0.1 m/s, bank of the
+// coordinated turn from the heading change, roll rate its difference), bit for bit, over a
+// velocity history that turns both ways, stops below 0.1 m/s, crosses +-pi and sits at exactly
+// 0.1 m/s; and a hand-computed quarter turn.
+TEST(Controller, AttitudeWhenAskedIsTheEveryTickBookkeeping) {
+  UavParams p;
+  ControllerConfig cfg;
+  Controller c(p, cfg);
+  World w;
+  const std::uint32_t s = w.add(0);
+  w.pos_m[s] = {0, 0, 40};
+  w.cruise_speed_mps[s] = 10;
+  w.waypoint[s] = 2;
+  std::vector<std::vector<Eigen::Vector3d>> routes = {
+      {{0, 0, 0}, {0, 0, 40}, {1000, 0, 40}, {1000, 0, 0}}};
+  ControllerEvents ev;
+  const Attitude none = attitude(w, s, cfg.dt_s, cfg.gravity_mps2);
+  EXPECT_EQ(none.heading_rad, 0.0);
+  EXPECT_EQ(none.roll_rate_rps, 0.0);
+  double heading = 0, bank = 0, roll = 0;  // the every-tick oracle
+  std::uint64_t state = 12345;
+  for (int tick = 0; tick < 400; ++tick) {
+    state = state * 6364136223846793005ull + 1442695040888963407ull;
+    const double u = static_cast<double>(state >> 11) / 9007199254740992.0;  // [0, 1)
+    const double ang = 7 * std::sin(0.05 * tick) + u;                        // wraps past +-pi
+    double speed = tick % 50 < 5 ? 0.05 : 5 + 5 * u;                         // stops sometimes
+    if (tick % 97 == 3) speed = 0.1;  // exactly at the threshold: not an update
+    w.vel_mps[s] = {speed * std::cos(ang), speed * std::sin(ang), 0.5 - u};
+    c.update(w, routes, tick, ev);
+    const Eigen::Vector3d& v = w.vel_mps[s];
+    const double vh = std::hypot(v.x(), v.y());
+    if (vh > 0.1) {
+      const double h = std::atan2(v.y(), v.x());
+      const double b =
+          std::atan(vh * (std::remainder(h - heading, 2 * M_PI) / cfg.dt_s) / cfg.gravity_mps2);
+      roll = (b - bank) / cfg.dt_s;
+      bank = b;
+      heading = h;
+    }
+    const Attitude a = attitude(w, s, cfg.dt_s, cfg.gravity_mps2);
+    ASSERT_EQ(std::bit_cast<std::uint64_t>(a.heading_rad), std::bit_cast<std::uint64_t>(heading))
+        << tick;
+    ASSERT_EQ(std::bit_cast<std::uint64_t>(a.bank_rad), std::bit_cast<std::uint64_t>(bank)) << tick;
+    ASSERT_EQ(std::bit_cast<std::uint64_t>(a.roll_rate_rps), std::bit_cast<std::uint64_t>(roll))
+        << tick;
+  }
+  // A quarter turn left in one tick at 1 m/s: bank atan(1 * (pi/2 / 0.1) / g) = 1.01269 rad.
+  World q;
+  const std::uint32_t t = q.add(1);
+  q.cruise_speed_mps[t] = 10;
+  q.waypoint[t] = 2;
+  routes.push_back(routes[0]);
+  q.pos_m[t] = {0, 0, 40};
+  q.vel_mps[t] = {1, 0, 0};
+  c.update(q, routes, 0, ev);
+  q.vel_mps[t] = {0, 1, 0};
+  c.update(q, routes, 1, ev);
+  const Attitude a = attitude(q, t, cfg.dt_s, cfg.gravity_mps2);
+  EXPECT_NEAR(a.heading_rad, M_PI / 2, 1e-15);
+  EXPECT_NEAR(a.bank_rad, std::atan(M_PI / 2 / 0.1 / 9.80665), 1e-15);
+  EXPECT_NEAR(a.bank_rad, 1.01269, 1e-5);
+  EXPECT_NEAR(a.roll_rate_rps, a.bank_rad / 0.1, 1e-12);  // from level (bank 0 heading east)
+}
+
 }  // namespace
 }  // namespace skylane::sim

@@ -58,6 +58,17 @@ struct ControllerEvents {
 // [-pi, pi]), without the library call for |x| <= 2 pi, the controller's case. Exposed for tests.
 double wrap_turn_rad(double x);
 
+// The attitude bookkeeping of a slot (published with its state), from its last attitude
+// updates (World::track_mps): the track angle (ENU, 0 = east, counter-clockwise), the bank of a
+// coordinated turn at the turn rate between the last two updates, and d(bank)/dt; all 0 before
+// the first update. The same values a controller computing them every tick would hold.
+struct Attitude {
+  double heading_rad = 0;
+  double bank_rad = 0;
+  double roll_rate_rps = 0;
+};
+Attitude attitude(const World& w, std::uint32_t slot, double dt_s, double gravity_mps2);
+
 class Controller {
  public:
   Controller(const UavParams& params, const ControllerConfig& config);
@@ -165,6 +176,7 @@ class Controller {
                                       const Eigen::Vector3d& vel_mps, double cruise_mps) const;
 
   void gps(World& w, std::uint32_t s, std::int64_t tick) const;
+  static void track_attitude(World& w, std::uint32_t s);
   void update_slots(World& w, std::span<const std::vector<Eigen::Vector3d>> routes_m,
                     std::int64_t tick, std::uint32_t begin, std::uint32_t end,
                     ControllerEvents& events);

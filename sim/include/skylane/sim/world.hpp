@@ -6,6 +6,7 @@
 //     iteration is in slot order and slot order is a pure function of the arrival/leave sequence.
 // Every array has the same length: size() active UAVs. Positions in the scenario's ENU frame.
 #include <Eigen/Core>
+#include <array>
 #include <cstdint>
 #include <string_view>
 #include <vector>
@@ -32,7 +33,8 @@ enum class AbortReason : std::uint8_t {
   kNoRoute,    // the route had fewer than two waypoints
   kTimeout,    // the run ended while it was still airborne
   kLeftArea,   // flew outside the simulated area
-  kHoldLimit,  // held (blocked by traffic) longer than the traffic layer's limit: landed where it is
+  kHoldLimit,  // held (blocked by traffic) longer than the traffic layer's limit: landed where it
+               // is
 };
 
 std::string_view to_string(Phase p);
@@ -74,16 +76,18 @@ struct World {
   std::vector<Eigen::Vector3d> last_vel_mps;      // (n x 3) velocity the observer saw last tick
   std::vector<Eigen::Vector3d> gps_error_m;       // (n x 3) current GPS error (Gauss-Markov state)
   std::vector<Eigen::Vector3d> thrust_N;          // (n x 3) controller output for the coming step
-  std::vector<double> heading_rad;       // (n) track angle, ENU: 0 = east, counter-clockwise
-  std::vector<double> bank_rad;          // (n) coordinated-turn bank angle from the turn rate
-  std::vector<double> roll_rate_rps;     // (n) d(bank)/dt
-  std::vector<Phase> phase;              // (n) never kWaiting or final while in a slot
-  std::vector<std::uint32_t> waypoint;   // (n) index of the next waypoint (the stack top)
-  std::vector<std::int32_t> echelon;     // (n) assigned echelon index, -1 none
-  std::vector<double> departure_s;       // (n) scheduled departure
-  std::vector<double> cruise_speed_mps;  // (n) planned cruise speed
-  std::vector<double> flown_m;           // (n) path length flown so far (truth)
-  std::vector<std::uint8_t> flags;       // (n) kFlag* bits
+  // (n x 3 x 2) horizontal velocity at the last three attitude updates (ticks with a horizontal
+  // speed above 0.1 m/s), newest first; the heading, bank and roll rate are computed from them
+  // when asked (sim::attitude in controller.hpp), not every tick.
+  std::vector<std::array<Eigen::Vector2d, 3>> track_mps;
+  std::vector<std::uint8_t> track_count;  // (n) attitude updates so far, at most 3
+  std::vector<Phase> phase;               // (n) never kWaiting or final while in a slot
+  std::vector<std::uint32_t> waypoint;    // (n) index of the next waypoint (the stack top)
+  std::vector<std::int32_t> echelon;      // (n) assigned echelon index, -1 none
+  std::vector<double> departure_s;        // (n) scheduled departure
+  std::vector<double> cruise_speed_mps;   // (n) planned cruise speed
+  std::vector<double> flown_m;            // (n) path length flown so far (truth)
+  std::vector<std::uint8_t> flags;        // (n) kFlag* bits
 
   std::vector<std::uint32_t> slot_of_id;  // (ids) dense id -> slot, kNoSlot when not active
 
