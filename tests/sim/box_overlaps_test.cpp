@@ -51,6 +51,22 @@ TEST(BoxOverlaps, RandomBoxesGiveExactlyTheBruteForcePairs) {
   }
 }
 
+// Many boxes in one column and row (3 m x 3 m), given in descending x: the insertion sort of the
+// row gives up and sorts it outright; the pairs are still exactly brute force's.
+TEST(BoxOverlaps, ACrowdedCellGivesTheBruteForcePairs) {
+  std::mt19937_64 rng(5);
+  std::vector<Eigen::AlignedBox3d> boxes;
+  for (int i = 0; i < 2000; ++i) {
+    const Eigen::Vector3d lo(3 - 3e-3 * i, 3 * unit(rng), 3 * unit(rng));
+    boxes.emplace_back(lo, lo + Eigen::Vector3d(0.01, 0.1, 0.1) * (1 + unit(rng)));
+  }
+  const auto want = brute_force(boxes);
+  ASSERT_GT(want.size(), 50u);
+  BoxOverlaps finder;
+  const auto got = finder.find(boxes);
+  EXPECT_EQ(std::vector<Pair>(got.begin(), got.end()), want);
+}
+
 TEST(BoxOverlaps, SharesOfAPoolGiveTheSamePairs) {
   const auto boxes = random_boxes(9000, 400.0, 11);
   const auto want = brute_force(boxes);
