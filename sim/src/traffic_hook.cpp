@@ -15,6 +15,7 @@
 #include "skylane/planner/line_of_sight.hpp"
 #include "skylane/planner/route_planner.hpp"
 #include "skylane/sim/conflict_stage.hpp"
+#include "skylane/sim/flown_path.hpp"
 #include "skylane/sim/scenario.hpp"
 #include "skylane/sim/simulation.hpp"
 #include "skylane/sim/slot_grid.hpp"
@@ -547,11 +548,25 @@ class TrafficHook::Impl {
     // along the trail: to the earliest trail point in sight, then from the trail's start to the
     // farthest waypoint it sees (the trail may start off the route when one manoeuvre followed
     // another; the controller may have popped waypoints while circling).
+    // The way back as the controller will fly it (flown_path.hpp): the straight-line tests
+    // below do not bound the velocity loop's swing at speed.
+    const double cruise = id < cruise_mps_.size() ? cruise_mps_[id] : cfg_.params.max_speed_mps;
+    auto flown_free = [&](const std::vector<Eigen::Vector3d>& head, std::size_t from) {
+      if (!guide_) guide_ = std::make_unique<Controller>(sim.config().uav, ControllerConfig{});
+      std::vector<Eigen::Vector3d>& r = flown_scratch_;
+      r.assign({p, p});
+      r.insert(r.end(), head.begin(), head.end());
+      r.insert(r.end(), route.begin() + static_cast<std::ptrdiff_t>(from), route.end());
+      FlownPathCheck check;
+      check.dt_s = v.dt_s;
+      return flown_path_free(*guide_, g, r, 2, p, v.vel_mps[s], cruise,
+                             static_cast<std::uint32_t>(2 + head.size()), check);
+    };
     auto join_from = [&](const Eigen::Vector3d& from_m, const Eigen::Vector3d& vel,
                          std::vector<Eigen::Vector3d> head) {
       for (std::size_t j = last + 1; j-- > k;)
         if (swing_free(g, from_m, vel, route[j]) &&
-            corner_free(g, from_m, route[j], route[j + 1])) {
+            corner_free(g, from_m, route[j], route[j + 1]) && flown_free(head, j)) {
           fly(std::move(head), j);
           return true;
         }
@@ -565,8 +580,10 @@ class TrafficHook::Impl {
       if (w <= last)
         for (std::size_t j = 0; j < st.trail_m.size(); ++j) {
           if (!swing_free(g, from_m, vel, st.trail_m[j])) continue;
-          for (std::size_t i = j + 1; i-- > 0;) head.push_back(st.trail_m[i]);
-          fly(std::move(head), w);
+          std::vector<Eigen::Vector3d> way = head;
+          for (std::size_t i = j + 1; i-- > 0;) way.push_back(st.trail_m[i]);
+          if (!flown_free(way, w)) continue;
+          fly(std::move(way), w);
           return true;
         }
       return false;
@@ -1175,6 +1192,8 @@ class TrafficHook::Impl {
   std::unique_ptr<planner::RoutePlanner> replanner_all_;  // round every zone (timed zones only)
   const Airspace* air_all_ = nullptr;
   std::vector<double> changes_;
+  std::unique_ptr<Controller> guide_;           // the controller's guidance, for flown_free
+  std::vector<Eigen::Vector3d> flown_scratch_;  // the way back flown_free predicts
   static constexpr double kEpisodeGap_s = 30.0;
   static constexpr double kStill_mps = 0.5;
   static constexpr double kProgress_m = 50.0;  // a cut in the remaining route that counts
