@@ -37,8 +37,8 @@ bool flown_path_free(const Controller& controller, const planner::VoxelGrid& g,
       ++k;
       while (k + 1 < n && (level[k] - level[k - 1]).norm() <= 1e-6) ++k;
     }
-    if (k > until) {
-      // On the leg out of `until`:
+    if (k >= until) {
+      // On the leg into `until` (the straight way to it) or a later one:
       const Eigen::Vector3d a = level[k - 1], b = level[k];
       const Eigen::Vector3d leg = b - a;
       const double len = leg.norm();

@@ -548,10 +548,13 @@ class TrafficHook::Impl {
     // along the trail: to the earliest trail point in sight, then from the trail's start to the
     // farthest waypoint it sees (the trail may start off the route when one manoeuvre followed
     // another; the controller may have popped waypoints while circling).
-    // The way back as the controller will fly it (flown_path.hpp): the straight-line tests
-    // below do not bound the velocity loop's swing at speed.
+    // The swing onto the way back as the controller will fly it (flown_path.hpp), until it is
+    // settled on a leg: the straight-line tests below do not bound the velocity loop's swing at
+    // speed. At most kFlownTries predictions per call (each up to a few hundred steps).
     const double cruise = id < cruise_mps_.size() ? cruise_mps_[id] : cfg_.params.max_speed_mps;
+    int tries = 0;
     auto flown_free = [&](const std::vector<Eigen::Vector3d>& head, std::size_t from) {
+      if (++tries > kFlownTries) return false;
       if (!guide_) guide_ = std::make_unique<Controller>(sim.config().uav, ControllerConfig{});
       std::vector<Eigen::Vector3d>& r = flown_scratch_;
       r.assign({p, p});
@@ -559,8 +562,7 @@ class TrafficHook::Impl {
       r.insert(r.end(), route.begin() + static_cast<std::ptrdiff_t>(from), route.end());
       FlownPathCheck check;
       check.dt_s = v.dt_s;
-      return flown_path_free(*guide_, g, r, 2, p, v.vel_mps[s], cruise,
-                             static_cast<std::uint32_t>(2 + head.size()), check);
+      return flown_path_free(*guide_, g, r, 2, p, v.vel_mps[s], cruise, 2, check);
     };
     auto join_from = [&](const Eigen::Vector3d& from_m, const Eigen::Vector3d& vel,
                          std::vector<Eigen::Vector3d> head) {
@@ -1194,6 +1196,7 @@ class TrafficHook::Impl {
   std::vector<double> changes_;
   std::unique_ptr<Controller> guide_;           // the controller's guidance, for flown_free
   std::vector<Eigen::Vector3d> flown_scratch_;  // the way back flown_free predicts
+  static constexpr int kFlownTries = 3;         // flown-path predictions per rejoin attempt
   static constexpr double kEpisodeGap_s = 30.0;
   static constexpr double kStill_mps = 0.5;
   static constexpr double kProgress_m = 50.0;  // a cut in the remaining route that counts

@@ -21,16 +21,16 @@ namespace skylane::sim {
 
 struct FlownPathCheck {
   double dt_s = 0.1;
-  double max_s = 60.0;  // at most this much flight is predicted
+  double max_s = 30.0;  // at most this much flight is predicted
 };
 
 // Does the UAV at pos_m moving at vel_mps (ENU, m and m/s), flying `route` from waypoint k on at
 // cruise_mps, stay in free cells of the level grid g (at pos_m's height, clamped into the grid's
-// band) until it pops waypoint `until` (the waypoint stack's rule: within the acceptance radius, or
-// a cruise waypoint passed within three) and is settled on the leg out of it (within two
-// acceptance radii of it, moving across it at 0.5 m/s at most)?
-// False as soon as a step of the predicted path touches a blocked cell, or when the prediction
-// ends (max_s) before that. Pure, deterministic.
+// band) until it is settled on the leg into waypoint `until` or a later one (within two acceptance
+// radii of it, moving across it at 0.5 m/s at most; waypoints popped by the waypoint stack's rule:
+// within the acceptance radius, or a cruise waypoint passed within three)? False as soon as a
+// step of the predicted path touches a blocked cell, or when the prediction ends (max_s) first.
+// Pure, deterministic.
 bool flown_path_free(const Controller& controller, const planner::VoxelGrid& g,
                      std::span<const Eigen::Vector3d> route, std::uint32_t k, Eigen::Vector3d pos_m,
                      Eigen::Vector3d vel_mps, double cruise_mps, std::uint32_t until,
