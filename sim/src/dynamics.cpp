@@ -258,14 +258,6 @@ struct Dynamics::Impl {
   std::vector<Share> shares;
   BoxOverlaps uav_pairs;
   BuildingCells building_cells;
-  // What every body has alike (they are made alike in add_body): Bullet's gravity force m g
-  // (btRigidBody::m_gravity), inverse mass, and whether Bullet integrates it (mass > 0).
-  btVector3 gravity_N{0, 0, 0};
-  btScalar inv_mass = 0;
-  bool integrated = true;
-  // Byte offsets in a btRigidBody of the first and last byte of each field the per-slot pass
-  // touches (the world and interpolation transforms' origins, the linear velocity): prefetched.
-  std::array<std::size_t, 6> touched_bytes{};
   FlightWorld world{&dispatcher, &broadphase, &solver, &collision_config};
 
   explicit Impl(double radius_m) : sphere(static_cast<btScalar>(radius_m)) {
@@ -340,22 +332,6 @@ void Dynamics::add_body(std::uint32_t slot, UavId id, const Eigen::Vector3d& pos
   body->setUserIndex(static_cast<int>(id));
   body->setUserIndex2(kTagUav);
   impl_->world.add_flying(body.get());
-  // btRigidBody::setGravity's m_gravity (getGravity() is the acceleration), in its arithmetic.
-  if (body->getInvMass() != btScalar(0))
-    impl_->gravity_N = body->getGravity() * (btScalar(1.0) / body->getInvMass());
-  impl_->inv_mass = body->getInvMass();
-  impl_->integrated = !body->isStaticOrKinematicObject();
-  const auto* base = reinterpret_cast<const char*>(body.get());
-  const auto offset = [&](const btVector3& v, std::size_t last) {
-    return static_cast<std::size_t>(reinterpret_cast<const char*>(&v) - base) + last;
-  };
-  impl_->touched_bytes = {
-      offset(body->getWorldTransform().getOrigin(), 0),
-      offset(body->getWorldTransform().getOrigin(), sizeof(btVector3) - 1),
-      offset(body->getInterpolationWorldTransform().getOrigin(), 0),
-      offset(body->getInterpolationWorldTransform().getOrigin(), sizeof(btVector3) - 1),
-      offset(body->getLinearVelocity(), 0),
-      offset(body->getLinearVelocity(), sizeof(btVector3) - 1)};
   if (slot != impl_->bodies.size()) std::abort();  // slots must mirror World::add
   impl_->bodies.push_back(std::move(body));
 }
@@ -406,8 +382,6 @@ void Dynamics::step(World& w, std::vector<Contact>& contacts, traffic::WorkerPoo
     sh.near_buildings.clear();
     sh.ground.clear();
   }
-  // Bullet's integrateVelocities factor (m_inverseMass * step), alike for every body.
-  const btScalar inv_mass_dt = I.inv_mass * step_s;
   const btScalar sphere_margin = I.sphere.getMargin();  // btSphereShape::getAabb's extent
   const btVector3 extent(sphere_margin, sphere_margin, sphere_margin);
   traffic::WorkerPool::for_shares(
@@ -415,37 +389,35 @@ void Dynamics::step(World& w, std::vector<Contact>& contacts, traffic::WorkerPoo
         Impl::Share& sh = I.shares[static_cast<std::size_t>(k)];
         for (std::size_t s = begin; s < end; ++s) {
           btRigidBody& b = *I.bodies[s];
-          // The bodies are separate allocations and, after swap-removes, not in slot order in
-          // memory: fetch the fields this pass touches (the world and interpolation origins and
-          // the linear velocity: 3 to 6 of a btRigidBody's 12 cache lines) a few slots ahead.
+          // The bodies are separate allocations (744 bytes, 12 cache lines each) and, after
+          // swap-removes, not in slot order in memory: fetch a body a few slots ahead.
           if (s + kPrefetchAhead < end) {
             const auto* ahead = reinterpret_cast<const char*>(I.bodies[s + kPrefetchAhead].get());
-            for (const std::size_t off : I.touched_bytes) __builtin_prefetch(ahead + off, 1);
+            for (std::size_t off = 0; off < sizeof(btRigidBody); off += 64)
+              __builtin_prefetch(ahead + off, 1);
           }
           I.start_m[s] = w.pos_m[s];
-          // Bullet's step for this body, field by field (the result is bit-identical to calling
-          // applyCentralForce, applyGravity, integrateVelocities, the predicted and end
-          // transforms and clearForces, as before, without reading what they leave unchanged):
-          // the total force is the one applied (from zero: forces were cleared) plus m g (linear
-          // factor 1); v += F (1/m dt); the angular velocity stays zero (no torque is ever
-          // applied, angular factor 0), so the basis stays the identity and only the origins of
-          // the world and interpolation transforms move, by v dt.
-          btVector3 force(0, 0, 0);
           if (w.flags[s] & kFlagExternal) {
             // Coasting on its telemetry: gravity cancelled, no thrust, no drag.
-            force += btVector3(0, 0, static_cast<btScalar>(params_.mass_kg * config_.gravity_mps2));
+            b.applyCentralForce(
+                btVector3(0, 0, static_cast<btScalar>(params_.mass_kg * config_.gravity_mps2)));
           } else {
-            force +=
-                bt(w.thrust_N[s] + drag_N(params_.drag_coeff_kg_m, w.vel_mps[s], config_.wind_mps));
+            const Eigen::Vector3d f =
+                w.thrust_N[s] + drag_N(params_.drag_coeff_kg_m, w.vel_mps[s], config_.wind_mps);
+            b.applyCentralForce(bt(f));
           }
+          // Bullet's applyGravity pass (every UAV is active: DISABLE_DEACTIVATION), then
+          // predictUnconstraintMotion's v += F/m dt.
+          if (b.isActive()) b.applyGravity();
+          b.integrateVelocities(step_s);
+          b.clearForces();
+          // The predicted end transform, which is the end of the step (integrateTransforms: no
+          // constraint moved it). The spheres never rotate (angular factor 0, no torque), so the
+          // basis stays the identity and only the origins of the world and interpolation
+          // transforms move, by v dt; that skips Bullet's quaternion integration.
           btVector3& origin = b.getWorldTransform().getOrigin();
           const btVector3 from = origin;
-          btVector3 vel = b.getLinearVelocity();
-          if (I.integrated) {
-            force += I.gravity_N;
-            vel += force * inv_mass_dt;
-            b.setLinearVelocity(vel);
-          }
+          const btVector3 vel = b.getLinearVelocity();
           origin += vel * step_s;
           b.getInterpolationWorldTransform().setOrigin(origin);
           w.pos_m[s] = eig(origin);
