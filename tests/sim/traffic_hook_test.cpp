@@ -2,14 +2,16 @@
 // construction: a head-on meeting in a street too narrow to circle (right of way: exactly one
 // yields by changing layer, both land), a departure whose climb column a cruising UAV crosses
 // (held on the ground until it has passed), a UAV blocked for good (ABORTED hold-limit, not a
-// timeout), a moving obstacle on the arc of a UAV avoiding another one (never touched), and a
-// jammed flight leaving for the least crowded layer round it rather than the next one up.
+// timeout), a moving obstacle on the arc of a UAV avoiding another one (never touched), a
+// jammed flight leaving for the least crowded layer round it rather than the next one up, and a
+// rejoin at speed beside a building checked as flown (never into the building's clearance).
 #include "skylane/sim/traffic_hook.hpp"
 
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -82,8 +84,8 @@ struct Scene {
       : sc(std::move(s)),
         air(std::move(a)),
         sim(skylane::sim::make_sim_config(sc), sc.airspace.buildings) {}
-  void start(skylane::sim::TrafficConfig cfg) {
-    std::vector<double> cruise(sim.flight_count(), 10.0);
+  void start(skylane::sim::TrafficConfig cfg, double cruise_mps = 10.0) {
+    std::vector<double> cruise(sim.flight_count(), cruise_mps);
     hook = std::make_unique<TrafficHook>(cfg, air, sc.obstacles, sim.flight_count(), cruise);
     sim.add_hook(HookStage::kTraffic, hook.get());
   }
@@ -580,6 +582,88 @@ TEST(TrafficHook, APairCirclingEachOtherDoesNotSpeedUpOrDrift) {
   EXPECT_EQ(s->sim.collisions().size(), 0u);
   for (const auto& e : s->hook->tracker().events())
     EXPECT_NE(e.kind, skylane::traffic::PairEventKind::kLoS) << "LoS at " << e.start_s << " s";
+}
+
+// The rejoin's flown-path check (flown_path.hpp) at work in the traffic layer, on the scene of
+// flown_path_test.cpp: one layer [40, 50] (cruise 45 m), buildings planned 2 m out (UAV radius
+// 0.5 m + margin 1.5 m), a tower E [27, 63] x N [-40, -8] and a block E [100, 120] x N [2, 40],
+// both 60 m tall. The UAV flies north along e = 0 at 14 m/s towards A = (0, 30); its route then
+// turns back to T = (21, -2.3) and runs east along n = -2.3 between the two buildings. A balloon
+// (radius 2 m) at (0, 34) is active only from 33.8 s to 34.4 s, while the UAV passes n = -7 to
+// n = 0 (hand timing: at cruise speed from n = -251 at 16.4 s, 14 m/s): a manoeuvre begins, the
+// balloon is gone, and the UAV rejoins at speed, still northbound. The block hides the route's
+// end from it; T passes every straight-line test (the chord, the swing triangle fanned by rays,
+// the run-on past it), yet flown from 14 m/s north the velocity loop's swing onto T carries the
+// UAV into the tower. With the check the rejoin takes A instead (the turn at A is flown as a
+// corner of the route, braked for). Measured: with the check 4.1 m from the tower's footprint at
+// the closest (the route's own corner at T), landed; with flown_free forced true, 0.55-0.65 m,
+// a collision and no landing.
+const char* kRejoinScene = R"(
+name: traffic-hook-rejoin
+seed: 1
+origin: {lat_deg: 52.0, lon_deg: 4.0, ground_height_m: 0}
+area: {size_m: [600, 600], max_alt_m: 100}
+resolution_m: 2
+building_margin_m: 1.5
+echelons: [[40, 50]]
+fleet: {count: 0}
+echelon_policy: single
+avoidance: {mode: circular, margin_m: 5}
+sim: {dt_s: 0.1, duration_s: 120}
+dds: {enabled: false}
+obstacles:
+  - {id: balloon, radius_m: 2, start_m: [0, 34, 45], velocity_mps: [0, 0, 0],
+     active: {start_s: 33.8, end_s: 34.4}}
+)";
+
+// Horizontal distance (m) from p to the rectangle E [e0, e1] x N [n0, n1] (exact).
+double to_box_m(const Vector3d& p, double e0, double n0, double e1, double n1) {
+  return std::hypot(std::max({e0 - p.x(), 0.0, p.x() - e1}),
+                    std::max({n0 - p.y(), 0.0, p.y() - n1}));
+}
+
+// UAV 0's closest approach to the tower in the layer, and its state when its manoeuvre ended.
+struct TowerWatch final : skylane::sim::TickHook {
+  double min_tower_m = std::numeric_limits<double>::infinity();
+  Phase last = Phase::kWaiting;
+  int rejoins = 0;
+  Vector3d rejoin_pos_m{0, 0, 0}, rejoin_vel_mps{0, 0, 0};
+  void on_tick(const skylane::sim::TickView& v, Simulation&) override {
+    if (v.ids.empty()) return;
+    const Vector3d p = v.pos_m[0];
+    if (p.z() > 40) min_tower_m = std::min(min_tower_m, to_box_m(p, 27, -40, 63, -8));
+    if (last == Phase::kAvoiding && v.phase[0] == Phase::kCruise && rejoins++ == 0) {
+      rejoin_pos_m = p;
+      rejoin_vel_mps = v.vel_mps[0];
+    }
+    last = v.phase[0];
+  }
+};
+
+TEST(TrafficHook, ARejoinAtSpeedBesideABuildingKeepsClearOfItAsFlown) {
+  Scenario sc = load(kRejoinScene);
+  sc.airspace.buildings = {wall("tower", 27, -40, 63, -8), wall("block", 100, 2, 120, 40)};
+  for (auto& b : sc.airspace.buildings) b.height_m = 60;
+  auto s = make_scene(std::move(sc));
+  FlightSpec f;
+  f.waypoints_m = {{0, -300, 0},   {0, -300, 45},   {0, 30, 45},
+                   {21, -2.3, 45}, {200, -2.3, 45}, {200, -2.3, 0}};
+  f.cruise_speed_mps = 14;
+  f.echelon = 0;
+  s->sim.add_flight(f);
+  s->start(skylane::sim::traffic_config(s->sc), 14.0);
+  TowerWatch watch;
+  s->sim.add_hook(HookStage::kTraffic, &watch);
+  s->run();
+  // The scene is as staged: one manoeuvre, ended near n = 0 at speed, northbound.
+  ASSERT_EQ(watch.rejoins, 1);
+  EXPECT_NEAR(watch.rejoin_pos_m.y(), 0.0, 3.0);
+  EXPECT_GT(watch.rejoin_vel_mps.y(), 12.0);
+  const auto& r = s->sim.records();
+  EXPECT_EQ(r[0].phase, Phase::kLanded);
+  EXPECT_GT(watch.min_tower_m, 2.0)
+      << "closest approach to the tower " << watch.min_tower_m << " m";
+  EXPECT_EQ(s->sim.collisions().size(), 0u);
 }
 
 }  // namespace
