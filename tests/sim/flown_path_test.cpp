@@ -13,12 +13,14 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <string>
 #include <vector>
 
 #include "skylane/planner/airspace.hpp"
 #include "skylane/planner/line_of_sight.hpp"
 #include "skylane/sim/scenario.hpp"
 #include "skylane/sim/simulation.hpp"
+#include "tower_layer.hpp"
 
 namespace {
 
@@ -30,19 +32,10 @@ using skylane::sim::Simulation;
 // One layer [40, 50] (cruise 45 m), buildings planned 2 m out (radius 0.5 + margin 1.5), one
 // building E [27, 63] x N [-40, -8], 60 m tall: south of the way back's leg on (n = -2.3, 5.7 m
 // from its wall).
-const char* kScene = R"(
+const std::string kScene = std::string(skylane::test::kTowerLayerYaml) + R"(
 name: flown-path
-seed: 1
-origin: {lat_deg: 52.0, lon_deg: 4.0, ground_height_m: 0}
-area: {size_m: [600, 600], max_alt_m: 100}
-resolution_m: 2
-building_margin_m: 1.5
-echelons: [[40, 50]]
-fleet: {count: 0}
-echelon_policy: single
 avoidance: {mode: none}
 sim: {dt_s: 0.1, duration_s: 60}
-dds: {enabled: false}
 )";
 
 constexpr double kZ = 45;

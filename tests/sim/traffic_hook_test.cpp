@@ -18,6 +18,7 @@
 #include "skylane/planner/airspace.hpp"
 #include "skylane/sim/scenario.hpp"
 #include "skylane/sim/simulation.hpp"
+#include "tower_layer.hpp"
 
 namespace {
 
@@ -598,19 +599,10 @@ TEST(TrafficHook, APairCirclingEachOtherDoesNotSpeedUpOrDrift) {
 // corner of the route, braked for). Measured: with the check 4.1 m from the tower's footprint at
 // the closest (the route's own corner at T), landed; with flown_free forced true, 0.55-0.65 m,
 // a collision and no landing.
-const char* kRejoinScene = R"(
+const std::string kRejoinScene = std::string(skylane::test::kTowerLayerYaml) + R"(
 name: traffic-hook-rejoin
-seed: 1
-origin: {lat_deg: 52.0, lon_deg: 4.0, ground_height_m: 0}
-area: {size_m: [600, 600], max_alt_m: 100}
-resolution_m: 2
-building_margin_m: 1.5
-echelons: [[40, 50]]
-fleet: {count: 0}
-echelon_policy: single
 avoidance: {mode: circular, margin_m: 5}
 sim: {dt_s: 0.1, duration_s: 120}
-dds: {enabled: false}
 obstacles:
   - {id: balloon, radius_m: 2, start_m: [0, 34, 45], velocity_mps: [0, 0, 0],
      active: {start_s: 33.8, end_s: 34.4}}
