@@ -213,7 +213,7 @@ std::vector<InvariantCheck> check_invariants(const std::string& scenario, const 
                                              std::uint64_t intents) {
   std::vector<InvariantCheck> out;
   auto add = [&](std::string rule, std::string detail, bool ok) {
-    out.push_back({scenario, std::move(rule), std::move(detail), ok});
+    out.push_back({scenario, std::move(rule), std::move(detail), ok, {}});
   };
   add("zone_intrusions == 0", "zone_intrusions " + std::to_string(r.zone_intrusions),
       r.zone_intrusions == 0);

@@ -120,8 +120,9 @@ TEST(GridShortcut, RandomGridsNeverLongerAlwaysValid) {
     EXPECT_EQ(out.front(), sp.start);
     EXPECT_EQ(out.back(), sp.goal);
     expect_unit_moves(g, out);
-    if (flat)
+    if (flat) {
       for (const Cell& c : out) EXPECT_EQ(c.z, 0);
+    }
     const double before = path_cost_m(w.cells, 1.0), after = path_cost_m(out, 1.0);
     EXPECT_LE(after, before + 1e-9);
     EXPECT_GE(after, optimal - 1e-9);

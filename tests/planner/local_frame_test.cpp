@@ -29,8 +29,8 @@ TEST(LocalFrame, GeodesicOffsetsMatchEnuDistances) {
 
 TEST(LocalFrame, RoundTrip) {
   LocalFrame f(GeoOrigin{-33.86, 151.21, 10.0});
-  for (const Eigen::Vector3d p : {Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(2500, -1800, 120),
-                                  Eigen::Vector3d(-40000, 35000, 5)}) {
+  for (const Eigen::Vector3d& p : {Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(2500, -1800, 120),
+                                   Eigen::Vector3d(-40000, 35000, 5)}) {
     const auto g = f.to_geodetic(p);
     EXPECT_LT((f.to_enu(g) - p).norm(), 1e-8);
   }

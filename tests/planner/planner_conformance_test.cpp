@@ -39,11 +39,15 @@ class Conformance : public ::testing::TestWithParam<std::string> {
       const auto& b = r.waypoints_m[i];
       EXPECT_TRUE(segment_free(g, a, b)) << GetParam() << " segment " << i;
       EXPECT_LE(segment_pitch_rad(a, b), sp.max_pitch_rad + 1e-9) << GetParam() << " segment " << i;
-      if (sp.connectivity == Connectivity::k8) EXPECT_EQ(a.z(), b.z());
+      if (sp.connectivity == Connectivity::k8) {
+        EXPECT_EQ(a.z(), b.z());
+      }
       len += (b - a).norm();
     }
     EXPECT_NEAR(len, r.length_m, 1e-6);
-    if (GetParam() != "lining-smoothed") EXPECT_TRUE(std::isinf(r.min_arc_radius_m));
+    if (GetParam() != "lining-smoothed") {
+      EXPECT_TRUE(std::isinf(r.min_arc_radius_m));
+    }
     EXPECT_GT(r.expansions, 0u);
     EXPECT_GE(r.time_s, 0);
   }

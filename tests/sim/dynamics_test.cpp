@@ -120,8 +120,12 @@ TEST(Dynamics, ConcaveBuildingIsHitOnlyWhereItsFootprintIs) {
   ASSERT_EQ(all.size(), 2u);
   for (const Contact& c : all) {
     EXPECT_EQ(c.kind, ContactKind::kBuilding);
-    if (c.uav == 0) EXPECT_NEAR(c.where_m.y(), 20.5, 0.02);
-    if (c.uav == 1) EXPECT_NEAR(c.where_m.x(), 14.5, 0.02);
+    if (c.uav == 0) {
+      EXPECT_NEAR(c.where_m.y(), 20.5, 0.02);
+    }
+    if (c.uav == 1) {
+      EXPECT_NEAR(c.where_m.x(), 14.5, 0.02);
+    }
   }
 }
 
