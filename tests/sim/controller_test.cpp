@@ -8,6 +8,16 @@
 namespace skylane::sim {
 namespace {
 
+// A world with one flight in slot 0 at pos_m, cruising at 10 m/s towards waypoint k.
+World one_flight(const Eigen::Vector3d& pos_m, std::uint32_t k) {
+  World w;
+  const std::uint32_t s = w.add(0);
+  w.pos_m[s] = pos_m;
+  w.cruise_speed_mps[s] = 10;
+  w.waypoint[s] = k;
+  return w;
+}
+
 TEST(Controller, SpeedLimitIsTheTightestOfTheFourLimits) {
   UavParams p;  // max 20 m/s, climb 5, descent 3
   Controller c(p, {});
@@ -146,11 +156,8 @@ TEST(Controller, HoverThrustBalancesGravityAndPopsWithinTheAcceptanceRadius) {
   UavParams p;
   ControllerConfig cfg;
   Controller c(p, cfg);
-  World w;
-  const std::uint32_t s = w.add(0);
-  w.pos_m[s] = {0.9, 0, 40};
-  w.cruise_speed_mps[s] = 10;
-  w.waypoint[s] = 1;
+  World w = one_flight({0.9, 0, 40}, 1);
+  const std::uint32_t s = 0;
   std::vector<std::vector<Eigen::Vector3d>> routes = {
       {{0, 0, 0}, {0, 0, 40}, {100, 0, 40}, {100, 0, 0}}};
   ControllerEvents ev;
@@ -173,11 +180,8 @@ TEST(Controller, NeverDescendsOnTheDiagonalFromOffTheColumn) {
   UavParams p;
   ControllerConfig cfg;
   Controller c(p, cfg);
-  World w;
-  const std::uint32_t s = w.add(0);
-  w.pos_m[s] = {70, 0, 40};
-  w.cruise_speed_mps[s] = 10;
-  w.waypoint[s] = 3;
+  World w = one_flight({70, 0, 40}, 3);
+  const std::uint32_t s = 0;
   std::vector<std::vector<Eigen::Vector3d>> routes = {
       {{0, 0, 0}, {0, 0, 40}, {100, 0, 40}, {100, 0, 0}}};
   ControllerEvents ev;
@@ -391,11 +395,8 @@ TEST(Controller, AttitudeWhenAskedIsTheEveryTickBookkeeping) {
   UavParams p;
   ControllerConfig cfg;
   Controller c(p, cfg);
-  World w;
-  const std::uint32_t s = w.add(0);
-  w.pos_m[s] = {0, 0, 40};
-  w.cruise_speed_mps[s] = 10;
-  w.waypoint[s] = 2;
+  World w = one_flight({0, 0, 40}, 2);
+  const std::uint32_t s = 0;
   std::vector<std::vector<Eigen::Vector3d>> routes = {
       {{0, 0, 0}, {0, 0, 40}, {1000, 0, 40}, {1000, 0, 0}}};
   ControllerEvents ev;
