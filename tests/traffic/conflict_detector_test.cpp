@@ -383,3 +383,72 @@ TEST(GridConflictDetector, ParallelKeySortMatchesBruteForce) {
     expect_same(grid.detect(f.view()), expected);  // warm buffers
   }
 }
+
+// The narrow phase with the 8-lane scan first decides most candidates without a division
+// (inside the zone now: accepted; no two horizontal roots, the vertical zone out of reach or not
+// closing: rejected) and takes only the rest through the full decision. Pairs placed at each of
+// those conditions' boundaries (tangent paths: disc = 0; b = 0; a = 0 inside, outside and on the
+// circle; dvz = 0 at |dz| = hpz; LoS at its edges), exactly and a few ulps either side, 1 km
+// apart so that each pair meets only itself: every scan width and thread count returns exactly
+// the all-pairs detector's list.
+TEST(GridConflictDetector, DivisionFreePretestKeepsEveryBoundaryPair) {
+  const SeparationSpec sep = sep_default();
+  const double r = sep.rpz_m, h = sep.hpz_m;
+  RandomStream rng(77);
+  Fleet f;
+  int placed = 0;
+  const auto add = [&](Vector3d pa, Vector3d va, Vector3d pb, Vector3d vb) {
+    const Vector3d off{1024.0 * (placed % 64), 1024.0 * (placed / 64), 0};
+    f.add(pa + off, va);
+    f.add(pb + off, vb);
+    ++placed;
+  };
+  const auto nudge = [&](double x, int ulps) {
+    const double to = ulps > 0 ? std::numeric_limits<double>::infinity() : 0.0;
+    for (int k = 0; k < std::abs(ulps); ++k) x = std::nextafter(x, to);
+    return x;
+  };
+  for (int ulps = -3; ulps <= 3; ++ulps) {
+    // Tangent: B passes A at exactly rpz (head-on offset), level and in the vertical zone.
+    add({0, 0, 50}, {10, 0, 0}, {200, nudge(r, ulps), 50}, {-10, 0, 0});
+    add({0, 0, 50}, {0, 7, 0}, {nudge(r, ulps), 300, 50}, {0, -8, 0});
+    // b = 0 exactly: moving perpendicular to the line of centres, outside, on and inside.
+    add({0, 0, 50}, {0, 0, 0}, {nudge(r, ulps), 0, 50}, {0, 5, 0});
+    add({0, 0, 50}, {0, 3, 0}, {nudge(r, ulps), 0, nudge(50 + h, ulps)}, {0, 3, -1});
+    // a = 0 (same horizontal velocity): c < 0, c = 0, c > 0, level or closing vertically.
+    add({0, 0, 50}, {6, 2, 0}, {nudge(r, ulps), 0, 50}, {6, 2, 0});
+    add({0, 0, 50}, {6, 2, 0}, {0, nudge(r, ulps), 70}, {6, 2, -2});
+    add({0, 0, 50}, {6, 2, 0}, {nudge(0.6 * r, ulps), nudge(0.8 * r, ulps), 50 + 3 * h},
+        {6, 2, 0.5});
+    // dvz = 0 at |dz| = hpz, inside horizontally and closing horizontally.
+    add({0, 0, 50}, {0, 0, 0}, {5, 0, nudge(50 + h, ulps)}, {0, 0, 0});
+    add({0, 0, 50}, {4, 0, 0}, {100, 0, nudge(50 - h, ulps)}, {-4, 0, 0});
+    // LoS at its edges (the direct test), moving apart.
+    add({0, 0, 50}, {-3, 0, 0}, {nudge(r, ulps), 0, nudge(50 + 0.999 * h, ulps)}, {3, 0, 0});
+    // Inside horizontally, vertically apart and diverging or closing slowly.
+    add({0, 0, 50}, {0, 0, 0}, {3, 4, nudge(50 + 2 * h, ulps)}, {0, 0, 0.5});
+    add({0, 0, 50}, {0, 0, 0}, {3, 4, nudge(50 + 2 * h, ulps)}, {0, 0, -nudge(0.381, ulps)});
+  }
+  // Random pairs near the circle, with velocities on a coarse grid (many exact zeros and ties).
+  for (int k = 0; k < 1500; ++k) {
+    const double ang = rng.uniform(0, 2 * M_PI), rad = r * (1 + rng.uniform(-1e-3, 1e-3));
+    const Vector3d pb{rad * std::cos(ang), rad * std::sin(ang),
+                      50 + h * static_cast<double>(rng.below(5)) * 0.5};
+    const auto q = [&] { return 0.5 * static_cast<double>(static_cast<int>(rng.below(21)) - 10); };
+    add({0, 0, 50}, {q(), q(), 0.5 * q()}, pb, {q(), q(), 0.5 * q()});
+  }
+  BruteForceConflictDetector brute(sep);
+  const auto b = brute.detect(f.view());
+  const std::vector<Conflict> expected(b.begin(), b.end());
+  ASSERT_GT(expected.size(), 500u);
+  ASSERT_LT(expected.size(), static_cast<std::size_t>(placed));  // rejections too
+  for (int lanes : {0, 8, 4, 1})
+    for (int threads : {1, 2}) {
+      SCOPED_TRACE(testing::Message() << "lanes " << lanes << " threads " << threads);
+      GridOptions opt;
+      opt.scan_lanes = lanes;
+      opt.threads = threads;
+      GridConflictDetector grid(sep, opt);
+      expect_same(grid.detect(f.view()), expected);
+    }
+}

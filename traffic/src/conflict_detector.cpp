@@ -5,6 +5,7 @@
 #include <atomic>
 #include <cmath>
 #include <cstdlib>
+#include <cstring>
 #include <limits>
 
 #include "narrow_phase.hpp"
@@ -119,6 +120,7 @@ constexpr std::size_t kPad = 8;
 struct BoxRows {
   const float *lx, *ly, *lz, *hx, *hy, *hz;
   const std::uint32_t* cls;
+  const std::uint32_t* uav;  // (stride) each entry's UAV (spatial order), the scan's output
   const float* prev;
   std::size_t stride;
   std::uint32_t n_prev;
@@ -126,16 +128,17 @@ struct BoxRows {
 
 // The entries j in [jb, je) whose boxes overlap entry i's in the slice of `r`, whose class has
 // no bit in common with i's (the pair's reference point is in this cell) and whose boxes overlap
-// i's in none of the earlier slices (the pair's first slice is this one), appended to hit in
-// ascending order (hit has room for je - jb + kPad); returns their count. Branch-free (about one
-// entry in ten is a hit, unpredictably): each step stores all lanes' indices compacted by a
-// table lookup on the hit mask. The lanes past je (the next cell's entries, or the spare
-// columns) are masked off. Exact float compares, so every variant returns the same hits.
+// i's in none of the earlier slices (the pair's first slice is this one): their UAVs appended to
+// hit in ascending entry order (hit has room for je - jb + kPad); returns their count. These are
+// the narrow phase's candidates (i's UAV with each). Branch-free (about one entry in six is a
+// hit, unpredictably): each step stores all lanes' UAVs compacted by the hit mask. The lanes past
+// je (the next cell's entries, or the spare columns) are masked off. Exact float compares, so
+// every variant returns the same hits.
 std::uint32_t box_hits_scalar(const BoxRows& r, std::uint32_t i, std::uint32_t jb, std::uint32_t je,
                               std::uint32_t* __restrict hit) {
   std::uint32_t n_hit = 0;
   for (std::uint32_t j = jb; j < je; ++j) {
-    hit[n_hit] = j;
+    hit[n_hit] = r.uav[j];
     bool earlier = false;
     for (std::uint32_t kk = 0; kk < r.n_prev; ++kk) {
       const float* p = r.prev + 6 * kk * r.stride;
@@ -184,9 +187,7 @@ std::uint32_t box_hits_sse2(const BoxRows& r, std::uint32_t i, std::uint32_t jb,
     unsigned bits = static_cast<unsigned>(_mm_movemask_ps(keep));
     if (je - j < 4) bits &= (1u << (je - j)) - 1;
     const Lanes& l = kLanes[bits];
-    const __m128i lanes = _mm_loadu_si128(reinterpret_cast<const __m128i*>(l.lane));
-    _mm_storeu_si128(reinterpret_cast<__m128i*>(hit + n_hit),
-                     _mm_add_epi32(_mm_set1_epi32(static_cast<int>(j)), lanes));
+    for (std::uint32_t b = 0; b < 4; ++b) hit[n_hit + b] = r.uav[j + l.lane[b]];
     n_hit += l.count;
   }
   return n_hit;
@@ -270,8 +271,9 @@ __attribute__((target("avx2,popcnt"))) std::uint32_t box_hits_avx2(const BoxRows
     if (je - j < 8) bits &= (1u << (je - j)) - 1;
     const __m256i lanes =
         _mm256_cvtepu8_epi32(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(&kLanes8[bits])));
+    const __m256i uj = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(r.uav + j));
     _mm256_storeu_si256(reinterpret_cast<__m256i*>(hit + n_hit),
-                        _mm256_add_epi32(_mm256_set1_epi32(static_cast<int>(j)), lanes));
+                        _mm256_permutevar8x32_epi32(uj, lanes));
     n_hit += static_cast<std::uint32_t>(__builtin_popcount(bits));
   }
   return n_hit;
@@ -295,6 +297,117 @@ inline std::uint32_t bin_of(float x, float inv_cell, std::size_t count) {
   const float top = static_cast<float>(count - 1);
   return static_cast<std::uint32_t>(f < top ? f : top);
 }
+
+// A UAV's state record in state6_: px, py, pz, vx, vy, vz, its slot (as a double, exact), 0;
+// 64 bytes, so that the narrow phase's gathers touch one cache line per UAV.
+constexpr std::size_t kRecord = 8;
+inline void set_record_slot(double* rec, std::uint32_t slot) {
+  rec[6] = static_cast<double>(slot);
+  rec[7] = 0;
+}
+inline std::uint32_t record_slot(const double* rec) { return static_cast<std::uint32_t>(rec[6]); }
+
+#if defined(SKYLANE_HAVE_AVX_NARROW)
+// Lane indices (as 32-bit halves) that move the doubles of the set lanes of a 4-bit mask to the
+// front, in order: compaction by one permute.
+constexpr std::array<std::array<std::int32_t, 8>, 16> kCompress4 = [] {
+  std::array<std::array<std::int32_t, 8>, 16> t{};
+  for (std::uint32_t m = 0; m < 16; ++m) {
+    std::uint32_t o = 0;
+    for (std::int32_t l = 0; l < 4; ++l)
+      if (m & (1u << l)) {
+        t[m][2 * o] = 2 * l;
+        t[m][2 * o + 1] = 2 * l + 1;
+        ++o;
+      }
+  }
+  return t;
+}();
+__attribute__((target("avx2"))) inline void store_compressed(double* dst, __m256d v, __m256i idx) {
+  _mm256_storeu_si256(reinterpret_cast<__m256i*>(dst),
+                      _mm256_permutevar8x32_epi32(_mm256_castpd_si256(v), idx));
+}
+
+// The narrow phase of a batch of candidates (UAV pairs (cand_a[q], cand_b[q]), q < n, either
+// order) with AVX, four at a time: each pair's relative state from the two records, lower slot
+// first (selected by the records' slots, exactly as the all-pairs detector evaluates the pair),
+// transposed into lane vectors. prefilter4() decides most pairs without a division; the rest are
+// compacted (relative states into rows, keys into need_key; room for n + 4 each) and go through
+// accept_batch4() at the end. The accepted pairs' keys (slot_lo << 32 | slot_hi) are appended
+// branch-free to keys[n_keys...] (room for n + 4 more); returns the new key count. The same
+// subtractions and the same decision as the row-wise path, so the same pairs (their order in
+// keys differs, and the keys are sorted afterwards). The records are fetched a few candidates
+// ahead: they are scattered.
+__attribute__((target("avx2,popcnt"))) std::size_t decide_avx(
+    const double* __restrict st, const std::uint32_t* __restrict cand_a,
+    const std::uint32_t* __restrict cand_b, std::uint32_t n, const SeparationSpec& sep,
+    double* const (&rows)[6], std::uint64_t* __restrict need_key, std::uint32_t* __restrict ok,
+    std::uint64_t* __restrict keys, std::size_t n_keys) {
+  const AvxConsts k(sep);
+  constexpr std::uint32_t kAhead = 8;
+  std::uint32_t n_need = 0;
+  for (std::uint32_t q = 0; q < n; q += 4) {
+#pragma GCC unroll 4
+    for (std::uint32_t l = 0; l < 4; ++l)
+      if (q + kAhead + l < n) __builtin_prefetch(st + kRecord * std::size_t{cand_b[q + kAhead + l]});
+    __m256d p[4];
+    __m128d v[4];
+    std::uint64_t key[4];
+#pragma GCC unroll 4
+    for (std::uint32_t l = 0; l < 4; ++l) {
+      const std::uint32_t c = std::min(q + l, n - 1);  // the last pair again past n
+      const std::uint32_t ia = cand_a[c], ib = cand_b[c];
+      const std::uint32_t sa = record_slot(st + kRecord * std::size_t{ia});
+      const std::uint32_t sb = record_slot(st + kRecord * std::size_t{ib});
+      const std::uint32_t fwd = 0u - static_cast<std::uint32_t>(sa < sb);
+      const std::uint32_t i_lo = ib ^ ((ia ^ ib) & fwd), s_lo = sb ^ ((sa ^ sb) & fwd);
+      const double* lo = st + kRecord * std::size_t{i_lo};
+      const double* hi = st + kRecord * std::size_t{ia ^ ib ^ i_lo};
+      p[l] = _mm256_sub_pd(_mm256_loadu_pd(hi), _mm256_loadu_pd(lo));
+      v[l] = _mm_sub_pd(_mm_loadu_pd(hi + 4), _mm_loadu_pd(lo + 4));
+      key[l] = (std::uint64_t{s_lo} << 32) | (sa ^ sb ^ s_lo);
+    }
+    const __m256d t0 = _mm256_unpacklo_pd(p[0], p[1]), t1 = _mm256_unpackhi_pd(p[0], p[1]);
+    const __m256d t2 = _mm256_unpacklo_pd(p[2], p[3]), t3 = _mm256_unpackhi_pd(p[2], p[3]);
+    const __m256d dx = _mm256_permute2f128_pd(t0, t2, 0x20);
+    const __m256d dy = _mm256_permute2f128_pd(t1, t3, 0x20);
+    const __m256d dz = _mm256_permute2f128_pd(t0, t2, 0x31);
+    const __m256d dvx = _mm256_permute2f128_pd(t1, t3, 0x31);
+    const __m256d dvy = _mm256_set_m128d(_mm_unpacklo_pd(v[2], v[3]), _mm_unpacklo_pd(v[0], v[1]));
+    const __m256d dvz = _mm256_set_m128d(_mm_unpackhi_pd(v[2], v[3]), _mm_unpackhi_pd(v[0], v[1]));
+    const Prefilter4 f = prefilter4(dx, dy, dz, dvx, dvy, dvz, k);
+    const unsigned valid = n - q < 4 ? (1u << (n - q)) - 1 : 15u;
+    const unsigned sure = static_cast<unsigned>(f.sure) & valid;
+    const unsigned need = static_cast<unsigned>(f.need) & valid;
+#pragma GCC unroll 4
+    for (std::uint32_t l = 0; l < 4; ++l) {
+      keys[n_keys] = key[l];
+      n_keys += (sure >> l) & 1u;
+    }
+    const __m256i idx = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(kCompress4[need].data()));
+    store_compressed(rows[0] + n_need, dx, idx);
+    store_compressed(rows[1] + n_need, dy, idx);
+    store_compressed(rows[2] + n_need, dz, idx);
+    store_compressed(rows[3] + n_need, dvx, idx);
+    store_compressed(rows[4] + n_need, dvy, idx);
+    store_compressed(rows[5] + n_need, dvz, idx);
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(need_key + n_need),
+                        _mm256_permutevar8x32_epi32(
+                            _mm256_set_epi64x(static_cast<long long>(key[3]),
+                                              static_cast<long long>(key[2]),
+                                              static_cast<long long>(key[1]),
+                                              static_cast<long long>(key[0])),
+                            idx));
+    n_need += static_cast<std::uint32_t>(__builtin_popcount(need));
+  }
+  accept_batch4(rows, n_need, sep, ok);
+  for (std::uint32_t q = 0; q < n_need; ++q) {
+    keys[n_keys] = need_key[q];
+    n_keys += ok[q];
+  }
+  return n_keys;
+}
+#endif
 
 }  // namespace
 
@@ -367,21 +480,18 @@ void GridConflictDetector::build_slice(std::size_t k) {
   const std::size_t stride = n_entries + kPad;
   grid.stride = stride;
   grid.box.resize(rows * stride);
-  grid.uav.resize(n_entries);
-  grid.slot.resize(n_entries);
+  grid.uav.resize(stride);
+  std::fill(grid.uav.begin() + static_cast<std::ptrdiff_t>(n_entries), grid.uav.end(), 0u);
   grid.cls.resize(stride);
   std::fill(grid.cls.begin() + static_cast<std::ptrdiff_t>(n_entries), grid.cls.end(), 0u);
   // begin[g] is the fill cursor, restored by shifting afterwards.
   std::uint32_t* __restrict uav = grid.uav.data();
-  std::uint32_t* __restrict slot = grid.slot.data();
   std::uint32_t* __restrict cls_of = grid.cls.data();
-  const std::uint32_t* __restrict slots = slots_.data();
   std::uint32_t* __restrict cursor = begin.data();
   for (std::size_t q0 = 0; q0 < n_entries; ++q0) {
     const std::uint32_t g = group[q0], a = owner[q0];
     const std::uint32_t q = cursor[g]++;
     uav[q] = a;
-    slot[q] = slots[a];
     cls_of[q] = kClassOfRank[g % kClassGroups];
   }
   for (std::size_t g = n_groups; g > 0; --g) begin[g] = begin[g - 1];
@@ -403,17 +513,38 @@ void GridConflictDetector::flush(Scan& out) const {
   // The batch's relative states (gathers), then the branch-free decision over the batch as one
   // loop the compiler vectorises, then the accepted pairs' keys.
   const std::uint32_t n = out.n_cand;
+  if (out.keys.size() < out.n_keys + n + 4)
+    out.keys.resize(std::max(2 * out.keys.size(), out.n_keys + n + 4));
+#if defined(SKYLANE_HAVE_AVX_NARROW)
+  if (lanes_ == 8) {
+    if (out.cand_key.size() < n + 4) {
+      for (auto& row : out.rel) row.resize(n + 4);
+      out.accepted.resize(n + 4);
+      out.cand_key.resize(n + 4);
+    }
+    double* const rows[6] = {out.rel[0].data(), out.rel[1].data(), out.rel[2].data(),
+                             out.rel[3].data(), out.rel[4].data(), out.rel[5].data()};
+    out.n_keys = decide_avx(state6_.data(), out.cand_a.data(), out.cand_b.data(), n, sep_, rows,
+                            out.cand_key.data(), out.accepted.data(), out.keys.data(), out.n_keys);
+    out.n_cand = 0;
+    return;
+  }
+#endif
   if (out.accepted.size() < n) {
     for (auto& row : out.rel) row.resize(n + 4);
     out.accepted.resize(n);
+    out.cand_key.resize(n);
   }
   double* const rel[6] = {out.rel[0].data(), out.rel[1].data(), out.rel[2].data(),
                           out.rel[3].data(), out.rel[4].data(), out.rel[5].data()};
   // From the per-UAV records (one cache line per UAV, not one per row), fetched a few
-  // candidates ahead: the records are scattered and the loop otherwise waits on each.
+  // candidates ahead: the records are scattered and the loop otherwise waits on each. Each pair
+  // is put lower slot first (the slot is in the record), exactly as the all-pairs detector
+  // evaluates it; selected with masks, not a branch: which of the two is lower is a coin toss.
   const double* __restrict st = state6_.data();
-  const std::uint32_t* __restrict cand_lo = out.cand_lo.data();
-  const std::uint32_t* __restrict cand_hi = out.cand_hi.data();
+  const std::uint32_t* __restrict cand_a = out.cand_a.data();
+  const std::uint32_t* __restrict cand_b = out.cand_b.data();
+  std::uint64_t* __restrict cand_key = out.cand_key.data();
   double* __restrict r0 = rel[0];
   double* __restrict r1 = rel[1];
   double* __restrict r2 = rel[2];
@@ -422,27 +553,28 @@ void GridConflictDetector::flush(Scan& out) const {
   double* __restrict r5 = rel[5];
   constexpr std::uint32_t kAhead = 8;
   for (std::uint32_t q = 0; q < n; ++q) {
-    if (q + kAhead < n) {
-      __builtin_prefetch(st + 8 * std::size_t{cand_lo[q + kAhead]});
-      __builtin_prefetch(st + 8 * std::size_t{cand_hi[q + kAhead]});
-    }
-    const double* __restrict lo = st + 8 * std::size_t{cand_lo[q]};
-    const double* __restrict hi = st + 8 * std::size_t{cand_hi[q]};
+    if (q + kAhead < n) __builtin_prefetch(st + kRecord * std::size_t{cand_b[q + kAhead]});
+    const std::uint32_t a = cand_a[q], b = cand_b[q];
+    const std::uint32_t slot_a = record_slot(st + kRecord * std::size_t{a});
+    const std::uint32_t slot_b = record_slot(st + kRecord * std::size_t{b});
+    const std::uint32_t fwd = 0u - static_cast<std::uint32_t>(slot_a < slot_b);
+    const std::uint32_t i_lo = b ^ ((a ^ b) & fwd);
+    const double* __restrict lo = st + kRecord * std::size_t{i_lo};
+    const double* __restrict hi = st + kRecord * std::size_t{a ^ b ^ i_lo};
     r0[q] = hi[0] - lo[0];
     r1[q] = hi[1] - lo[1];
     r2[q] = hi[2] - lo[2];
     r3[q] = hi[3] - lo[3];
     r4[q] = hi[4] - lo[4];
     r5[q] = hi[5] - lo[5];
+    const std::uint32_t slo = slot_b ^ ((slot_a ^ slot_b) & fwd);
+    cand_key[q] = (std::uint64_t{slo} << 32) | (slot_a ^ slot_b ^ slo);
   }
   std::uint32_t* __restrict ok = out.accepted.data();
   accept_any(lanes_, rel, n, sep_, ok);
   // Branch-free append (about a third of the candidates are accepted, unpredictably).
-  if (out.keys.size() < out.n_keys + n)
-    out.keys.resize(std::max(2 * out.keys.size(), out.n_keys + n));
   std::uint64_t* __restrict keys = out.keys.data();
   std::size_t n_keys = out.n_keys;
-  const std::uint64_t* __restrict cand_key = out.cand_key.data();
   for (std::uint32_t q = 0; q < n; ++q) {
     keys[n_keys] = cand_key[q];
     n_keys += ok[q];
@@ -464,42 +596,23 @@ void GridConflictDetector::scan_cells(std::size_t k, std::size_t c0, std::size_t
   const float* __restrict hz = lx + 5 * stride;
   // Tests entry i against the entries [jb, je) of the same cell: box overlap in this slice, no
   // class bit in common (the reference point is here) and no overlap in an earlier slice (taken
-  // there), 8 entries per step with AVX2. The hits, appended branch-free (about one entry in
-  // twelve, unpredictably), are the narrow phase's candidates.
-  const BoxRows rows{lx, ly, lz, hx, hy, hz, cls, box, stride, static_cast<std::uint32_t>(k)};
+  // there), 8 entries per step with AVX2. The hits' UAVs, appended branch-free (about one entry
+  // in six, unpredictably), pair with i's UAV as the narrow phase's candidates; flush() orders
+  // each pair by slot.
   const std::uint32_t* __restrict uav = grid.uav.data();
-  const std::uint32_t* __restrict slot = grid.slot.data();
+  const BoxRows rows{lx, ly, lz, hx, hy, hz, cls, uav, box, stride, static_cast<std::uint32_t>(k)};
   const auto test = [&](std::uint32_t i, std::uint32_t jb, std::uint32_t je) {
     out.visits += je - jb;
-    if (out.hit.size() < je - jb + kPad) out.hit.resize(2 * (je - jb) + kPad);
-    std::uint32_t* __restrict hit = out.hit.data();
-    const std::uint32_t n_hit = box_hits(lanes_, rows, i, jb, je, hit);
-    if (out.cand_lo.size() < out.n_cand + n_hit) {
-      out.cand_lo.resize(out.n_cand + n_hit);
-      out.cand_hi.resize(out.n_cand + n_hit);
-      out.cand_key.resize(out.n_cand + n_hit);
+    const std::uint32_t n_cand = out.n_cand;
+    if (out.cand_b.size() < n_cand + (je - jb) + kPad) {
+      out.cand_a.resize(2 * (n_cand + (je - jb)) + kPad);
+      out.cand_b.resize(2 * (n_cand + (je - jb)) + kPad);
     }
-    std::uint32_t* __restrict cand_lo = out.cand_lo.data();
-    std::uint32_t* __restrict cand_hi = out.cand_hi.data();
-    std::uint64_t* __restrict cand_key = out.cand_key.data();
-    std::uint32_t n_cand = out.n_cand;
-    const std::uint32_t a = uav[i];
-    const std::uint32_t slot_a = slot[i];
-    for (std::uint32_t q = 0; q < n_hit; ++q) {
-      const std::uint32_t b = uav[hit[q]], slot_b = slot[hit[q]];
-      // Lower slot first, exactly as the all-pairs detector evaluates the pair. Selected with
-      // masks, not a branch: which of the two has the lower slot is a coin toss.
-      const std::uint32_t fwd = 0u - static_cast<std::uint32_t>(slot_a < slot_b);
-      const std::uint32_t lo = b ^ ((a ^ b) & fwd);
-      cand_lo[n_cand] = lo;
-      cand_hi[n_cand] = a ^ b ^ lo;
-      const std::uint32_t slo = slot_b ^ ((slot_a ^ slot_b) & fwd);
-      cand_key[n_cand] = (std::uint64_t{slo} << 32) | (slot_a ^ slot_b ^ slo);
-      ++n_cand;
-    }
-    out.candidates += n_cand - out.n_cand;
-    out.n_cand = n_cand;
-    if (n_cand >= kBatch) flush(out);
+    const std::uint32_t n_hit = box_hits(lanes_, rows, i, jb, je, out.cand_b.data() + n_cand);
+    std::fill_n(out.cand_a.data() + n_cand, n_hit, uav[i]);
+    out.candidates += n_hit;
+    out.n_cand = n_cand + n_hit;
+    if (out.n_cand >= kBatch) flush(out);
   };
   // Every unordered pair of a cell's entries whose classes have no bit in common, once (see
   // kClassRank): class 0 against every later entry, class 1 against ranks 2-5, class 2 against
@@ -591,7 +704,7 @@ std::span<const Conflict> GridConflictDetector::detect(const TrafficView& t) {
   }
   for (std::size_t c = 0; c < volume; ++c) order_count_[c + 1] += order_count_[c];
   for (auto& row : state_) row.resize(m);
-  state6_.resize(8 * m);
+  state6_.resize(kRecord * m);
   order_.resize(m);
   for (std::size_t a = 0; a < m; ++a) {
     const std::uint32_t s = slots_[a];
@@ -604,13 +717,14 @@ std::span<const Conflict> GridConflictDetector::detect(const TrafficView& t) {
     state_[3][q] = v.x();
     state_[4][q] = v.y();
     state_[5][q] = v.z();
-    double* rec = &state6_[8 * std::size_t{q}];
+    double* rec = &state6_[kRecord * std::size_t{q}];
     rec[0] = p.x();
     rec[1] = p.y();
     rec[2] = p.z();
     rec[3] = v.x();
     rec[4] = v.y();
     rec[5] = v.z();
+    set_record_slot(rec, s);
     order_[q] = s;
   }
   slots_.swap(order_);
@@ -672,9 +786,11 @@ std::span<const Conflict> GridConflictDetector::detect(const TrafficView& t) {
   scans_.resize(std::max(scans_.size(), workers));
   for (auto& sc : scans_) {
     for (auto& row : sc.rel) row.resize(kBatch + 4);
-    sc.cand_lo.resize(kBatch);
-    sc.cand_hi.resize(kBatch);
-    sc.cand_key.resize(kBatch);
+    if (sc.cand_b.size() < kBatch + kPad) {
+      sc.cand_a.resize(kBatch + kPad);
+      sc.cand_b.resize(kBatch + kPad);
+    }
+    sc.cand_key.resize(std::max(sc.cand_key.size(), std::size_t{kBatch}));
     sc.accepted.resize(kBatch);
     sc.n_cand = 0;
     sc.n_keys = 0;

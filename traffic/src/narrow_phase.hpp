@@ -345,6 +345,46 @@ __attribute__((target("avx"))) inline Intrusion4 intrusion4(__m256d dx, __m256d 
   r.ok = _mm256_and_pd(h_ok_v_ok, _mm256_cmp_pd(r.t_in, r.t_out, _CMP_LT_OS));
   return r;
 }
+// accept_batch4()'s decision for four pairs given as the lane vectors of their relative states:
+// bit l of the result is pair l's flag.
+__attribute__((target("avx"))) inline int accept4(__m256d dx, __m256d dy, __m256d dz, __m256d dvx,
+                                                  __m256d dvy, __m256d dvz, const AvxConsts& k) {
+  const Intrusion4 r = intrusion4(dx, dy, dz, dvx, dvy, dvz, k);
+  const __m256d closing =
+      _mm256_or_pd(r.in_h, _mm256_cmp_pd(_mm256_xor_pd(r.minus_b, k.sign), k.zero, _CMP_NGE_US));
+  const __m256d future = _mm256_and_pd(_mm256_and_pd(r.ok, closing),
+                                       _mm256_and_pd(_mm256_cmp_pd(r.t_in, k.horizon, _CMP_LT_OS),
+                                                     _mm256_cmp_pd(r.t_out, k.zero, _CMP_GT_OS)));
+  return _mm256_movemask_pd(_mm256_or_pd(_mm256_and_pd(r.in_h, r.in_v), future));
+}
+// accept4()'s division- and root-free part, for four pairs, from the same operations on the same
+// values (so the same roundings): bit l of `sure` is set when pair l is in LoS now (accept4()
+// sets its bit then), bit l of `need` when pair l is not and accept4() may still set its bit
+// (two horizontal roots or inside horizontally, the vertical zone reachable, closing or inside).
+// A pair with neither bit is one accept4() rejects. Only `need` pairs have to go through
+// accept4(), with its four divisions and root: about a third of the candidates.
+struct Prefilter4 {
+  int sure, need;
+};
+__attribute__((target("avx"))) inline Prefilter4 prefilter4(__m256d dx, __m256d dy, __m256d dz,
+                                                            __m256d dvx, __m256d dvy, __m256d dvz,
+                                                            const AvxConsts& k) {
+  const __m256d h2 = _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy));
+  const __m256d in_h = _mm256_cmp_pd(h2, k.rpz2, _CMP_LT_OS);
+  const __m256d in_v = _mm256_cmp_pd(_mm256_andnot_pd(k.sign, dz), k.hpz, _CMP_LT_OS);
+  const __m256d a = _mm256_add_pd(_mm256_mul_pd(dvx, dvx), _mm256_mul_pd(dvy, dvy));
+  const __m256d b = _mm256_add_pd(_mm256_mul_pd(dx, dvx), _mm256_mul_pd(dy, dvy));
+  const __m256d c = _mm256_sub_pd(h2, k.rpz2);
+  const __m256d disc = _mm256_sub_pd(_mm256_mul_pd(b, b), _mm256_mul_pd(a, c));
+  const __m256d h_ok = blend4(_mm256_cmp_pd(a, k.zero, _CMP_GT_OS),
+                              _mm256_cmp_pd(disc, k.zero, _CMP_GT_OS),
+                              _mm256_cmp_pd(c, k.zero, _CMP_LT_OS));
+  const __m256d v_ok = _mm256_or_pd(_mm256_cmp_pd(dvz, k.zero, _CMP_NEQ_UQ), in_v);
+  const __m256d closing = _mm256_or_pd(in_h, _mm256_cmp_pd(b, k.zero, _CMP_NGE_US));
+  const __m256d sure = _mm256_and_pd(in_h, in_v);
+  const __m256d need = _mm256_andnot_pd(sure, _mm256_and_pd(_mm256_and_pd(h_ok, v_ok), closing));
+  return {_mm256_movemask_pd(sure), _mm256_movemask_pd(need)};
+}
 // accept_batch() four pairs at a time; the rows must have room for n rounded up to 4.
 __attribute__((target("avx"))) inline void accept_batch4(double* const (&rel)[6], std::uint32_t n,
                                                          const SeparationSpec& sep,
@@ -353,15 +393,9 @@ __attribute__((target("avx"))) inline void accept_batch4(double* const (&rel)[6]
   pad_batch4(rel, n);
   const AvxConsts k(sep);
   for (std::uint32_t q = 0; q < n; q += 4) {
-    const Intrusion4 r = intrusion4(_mm256_loadu_pd(rel[0] + q), _mm256_loadu_pd(rel[1] + q),
-                                    _mm256_loadu_pd(rel[2] + q), _mm256_loadu_pd(rel[3] + q),
-                                    _mm256_loadu_pd(rel[4] + q), _mm256_loadu_pd(rel[5] + q), k);
-    const __m256d closing =
-        _mm256_or_pd(r.in_h, _mm256_cmp_pd(_mm256_xor_pd(r.minus_b, k.sign), k.zero, _CMP_NGE_US));
-    const __m256d future = _mm256_and_pd(_mm256_and_pd(r.ok, closing),
-                                         _mm256_and_pd(_mm256_cmp_pd(r.t_in, k.horizon, _CMP_LT_OS),
-                                                       _mm256_cmp_pd(r.t_out, k.zero, _CMP_GT_OS)));
-    const int bits = _mm256_movemask_pd(_mm256_or_pd(_mm256_and_pd(r.in_h, r.in_v), future));
+    const int bits = accept4(_mm256_loadu_pd(rel[0] + q), _mm256_loadu_pd(rel[1] + q),
+                             _mm256_loadu_pd(rel[2] + q), _mm256_loadu_pd(rel[3] + q),
+                             _mm256_loadu_pd(rel[4] + q), _mm256_loadu_pd(rel[5] + q), k);
     for (std::uint32_t l = 0; l < 4 && q + l < n; ++l)
       ok[q + l] = static_cast<std::uint32_t>((bits >> l) & 1);
   }

@@ -137,8 +137,7 @@ class GridConflictDetector {
     std::vector<std::uint32_t> begin;  // (cells x 8 + 1) CSR over the entries, by class
     std::vector<float> box;            // (6 (k + 1) x stride) boxes of slices 0..k, SoA:
                                        // [(slice x 6 + lo x, y, z, hi x, y, z) x stride + q]
-    std::vector<std::uint32_t> uav;    // (entries) UAV index (spatial order)
-    std::vector<std::uint32_t> slot;   // (entries) that UAV's slot (slots_[uav]), read with uav
+    std::vector<std::uint32_t> uav;    // (stride) UAV index (spatial order), 0 in the spare columns
     std::vector<std::uint32_t> bins;   // (6 x m) each UAV's cell range, SoA: x0 y0 z0 x1 y1 z1
     std::vector<std::uint32_t> cls;    // (stride) axes on which the box starts in an earlier cell
     std::vector<std::uint32_t> group;  // (>= entries) scratch: each entry's (cell, class) group
@@ -146,9 +145,8 @@ class GridConflictDetector {
     std::size_t entries = 0, stride = 0;  // entries; row length (entries + spare columns)
   };
   struct Scan {                                   // one worker's scratch and findings
-    std::vector<std::uint32_t> hit;               // box-test hits of one entry (entry indices)
-    std::vector<std::uint32_t> cand_lo, cand_hi;  // (>= kBatch) candidate pairs (UAV indices)
-    std::vector<std::uint64_t> cand_key;          // (>= kBatch) their (slot_a << 32) | slot_b
+    std::vector<std::uint32_t> cand_a, cand_b;  // candidate pairs (UAV indices), either order
+    std::vector<std::uint64_t> cand_key;        // (>= the batch) their (slot_lo << 32) | slot_hi
     std::uint32_t n_cand = 0;                     // pending candidates
     std::vector<double> rel[6];                   // (>= kBatch + 4) their relative states
     std::vector<std::uint32_t> accepted;          // (>= kBatch) narrow-phase flags
@@ -175,7 +173,7 @@ class GridConflictDetector {
   std::vector<std::uint32_t> order_count_;  // (volume + 1) counting sort into spatial order
   std::vector<std::uint32_t> order_;        // (m) its output (the slots in spatial order)
   std::vector<double> state_[6];            // (m) px, py, pz, vx, vy, vz in spatial order
-  std::vector<double> state6_;              // (m x 8) the same per UAV (6 used), for gathers
+  std::vector<double> state6_;              // (m x 8) the same per UAV and its slot, gathers
   std::vector<float> box_;                  // (K x 6 x m) slice boxes, SoA: [(k x 6 + c) x m + a]
   std::shared_ptr<WorkerPool> pool_;        // threads > 1 or GridOptions::pool only
   std::vector<SliceGrid> grids_;            // (K)
