@@ -1,8 +1,10 @@
 #include "skylane/traffic/worker_pool.hpp"
 
+#include <algorithm>
+
 namespace skylane::traffic {
 
-WorkerPool::WorkerPool(int threads) {
+WorkerPool::WorkerPool(int threads) : claimed_(static_cast<std::size_t>(std::max(threads, 1)), 0) {
   for (int k = 1; k < threads; ++k) workers_.emplace_back([this, k] { loop(k); });
 }
 
@@ -20,16 +22,27 @@ void WorkerPool::run(const std::function<void(int)>& f) {
     f(0);
     return;
   }
+  std::size_t gen = 0;
   {
     std::lock_guard<std::mutex> lock(mu_);
     job_ = &f;
-    pending_ = static_cast<int>(workers_.size());
-    ++generation_;
+    gen = ++generation_;
   }
   wake_.notify_all();
   f(0);
+  // The shares no worker has started yet are run here: a worker that is slow to wake (the other
+  // core busy) then costs nothing, instead of holding up the call until it is scheduled.
+  const int parts = size();
+  for (int k = 1; k < parts; ++k) {
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      if (claimed_[static_cast<std::size_t>(k)] == gen) continue;  // a worker has it
+      claimed_[static_cast<std::size_t>(k)] = gen;
+    }
+    f(k);
+  }
   std::unique_lock<std::mutex> lock(mu_);
-  done_.wait(lock, [this] { return pending_ == 0; });
+  done_.wait(lock, [this] { return running_ == 0; });
   job_ = nullptr;
 }
 
@@ -50,6 +63,7 @@ int WorkerPool::for_shares(WorkerPool* pool, std::size_t n, std::size_t min_shar
 
 void WorkerPool::loop(int k) {
   std::size_t seen = 0;
+  const auto mine = static_cast<std::size_t>(k);
   for (;;) {
     const std::function<void(int)>* job = nullptr;
     {
@@ -57,12 +71,15 @@ void WorkerPool::loop(int k) {
       wake_.wait(lock, [&] { return stop_ || generation_ != seen; });
       if (stop_) return;
       seen = generation_;
+      if (claimed_[mine] == seen) continue;  // the caller ran share k already
+      claimed_[mine] = seen;
+      ++running_;
       job = job_;
     }
     (*job)(k);
     {
       std::lock_guard<std::mutex> lock(mu_);
-      if (--pending_ == 0) done_.notify_one();
+      if (--running_ == 0) done_.notify_one();
     }
   }
 }

@@ -2,8 +2,10 @@
 // A small persistent pool for the per-tick parallel loops (the conflict detector's pair scan, the
 // simulator's controller and force loops): size() - 1 worker threads sleep between calls, the
 // calling thread is worker 0. run(f) calls f(k) once for every k in [0, size()) and returns when
-// all are done. Callers give worker k a fixed share of the work (contiguous slots or cells) and
-// merge the shares in k order, so results never depend on scheduling or on the thread count.
+// all are done: f(0) on the calling thread, f(k) on worker thread k, or on the calling thread
+// after f(0) when worker k has not started it by then (so f(k) must not wait for another share).
+// Callers give share k a fixed part of the work (contiguous slots or cells) and merge the shares
+// in k order, so results never depend on scheduling or on the thread count.
 #include <condition_variable>
 #include <cstddef>
 #include <functional>
@@ -39,7 +41,8 @@ class WorkerPool {
   std::condition_variable wake_, done_;
   const std::function<void(int)>* job_ = nullptr;
   std::size_t generation_ = 0;
-  int pending_ = 0;
+  std::vector<std::size_t> claimed_;  // (size()) the last generation whose share k was started
+  int running_ = 0;                   // shares started by workers and not finished
   bool stop_ = false;
 };
 
