@@ -513,28 +513,22 @@ void GridConflictDetector::flush(Scan& out) const {
   // The batch's relative states (gathers), then the branch-free decision over the batch as one
   // loop the compiler vectorises, then the accepted pairs' keys.
   const std::uint32_t n = out.n_cand;
+  if (n == 0) return;
   if (out.keys.size() < out.n_keys + n + 4)
     out.keys.resize(std::max(2 * out.keys.size(), out.n_keys + n + 4));
 #if defined(SKYLANE_HAVE_AVX_NARROW)
+  out.reserve_batch(n);
+  const std::size_t first_key = out.n_keys;
   if (lanes_ == 8) {
-    if (out.cand_key.size() < n + 4) {
-      for (auto& row : out.rel) row.resize(n + 4);
-      out.accepted.resize(n + 4);
-      out.cand_key.resize(n + 4);
-    }
     double* const rows[6] = {out.rel[0].data(), out.rel[1].data(), out.rel[2].data(),
                              out.rel[3].data(), out.rel[4].data(), out.rel[5].data()};
     out.n_keys = decide_avx(state6_.data(), out.cand_a.data(), out.cand_b.data(), n, sep_, rows,
                             out.cand_key.data(), out.accepted.data(), out.keys.data(), out.n_keys);
     out.n_cand = 0;
+    count_slot_b(out, first_key);
     return;
   }
 #endif
-  if (out.accepted.size() < n) {
-    for (auto& row : out.rel) row.resize(n + 4);
-    out.accepted.resize(n);
-    out.cand_key.resize(n);
-  }
   double* const rel[6] = {out.rel[0].data(), out.rel[1].data(), out.rel[2].data(),
                           out.rel[3].data(), out.rel[4].data(), out.rel[5].data()};
   // From the per-UAV records (one cache line per UAV, not one per row), fetched a few
@@ -581,6 +575,21 @@ void GridConflictDetector::flush(Scan& out) const {
   }
   out.n_keys = n_keys;
   out.n_cand = 0;
+  count_slot_b(out, first_key);
+}
+
+void GridConflictDetector::count_slot_b(Scan& out, std::size_t first_key) {
+  // The key sort's first histogram (on slot_b), counted while the new keys are in cache.
+  std::uint32_t* __restrict h = out.hist.data();
+  const std::uint64_t* __restrict keys = out.keys.data();
+  for (std::size_t q = first_key; q < out.n_keys; ++q) ++h[static_cast<std::uint32_t>(keys[q])];
+}
+
+void GridConflictDetector::Scan::reserve_batch(std::size_t n) {
+  if (accepted.size() >= n + 4) return;
+  for (auto& row : rel) row.resize(n + 4);
+  accepted.resize(n + 4);
+  cand_key.resize(n + 4);
 }
 
 void GridConflictDetector::scan_cells(std::size_t k, std::size_t c0, std::size_t c1, Scan& out) {
@@ -785,13 +794,12 @@ std::span<const Conflict> GridConflictDetector::detect(const TrafficView& t) {
   // rows of about equal cost (entries squared).
   scans_.resize(std::max(scans_.size(), workers));
   for (auto& sc : scans_) {
-    for (auto& row : sc.rel) row.resize(kBatch + 4);
+    sc.reserve_batch(kBatch);
     if (sc.cand_b.size() < kBatch + kPad) {
       sc.cand_a.resize(kBatch + kPad);
       sc.cand_b.resize(kBatch + kPad);
     }
-    sc.cand_key.resize(std::max(sc.cand_key.size(), std::size_t{kBatch}));
-    sc.accepted.resize(kBatch);
+    sc.hist.assign(n, 0);
     sc.n_cand = 0;
     sc.n_keys = 0;
     sc.visits = sc.candidates = 0;
@@ -840,9 +848,11 @@ std::span<const Conflict> GridConflictDetector::detect(const TrafficView& t) {
   // Phase 3: the accepted pairs in (slot_a, slot_b) order: a two-pass LSD counting sort (on
   // slot_b, then stably on slot_a; no comparison sort, whose branches on short unpredictable
   // buckets cost more). The pairs are unique, so the order does not depend on which worker found
-  // what. With several workers both passes run in parallel: pass 1 on each worker's own keys,
-  // pass 2 on contiguous shares of pass 1's output (stable: share w's keys of a bucket go after
-  // shares 0..w-1's), each with its own histogram turned into per-(worker, bucket) offsets.
+  // what. Each worker's slot_b counts were taken as its keys were appended (count_slot_b()), and
+  // pass 1 counts the slot_a buckets as it places the keys, so the sort reads the keys twice.
+  // With several workers both passes run in parallel: pass 1 on each worker's own keys, pass 2
+  // on contiguous shares of pass 1's output (stable: share w's keys of a bucket go after shares
+  // 0..w-1's); pass 1 counts slot_a per (its worker, the share a key lands in).
   std::size_t total = 0;
   for (std::size_t w = 0; w < workers; ++w) {
     const Scan& sc = scans_[w];
@@ -855,72 +865,66 @@ std::span<const Conflict> GridConflictDetector::detect(const TrafficView& t) {
   std::uint64_t* __restrict by_b = by_b_.data();
   std::uint64_t* __restrict sorted = sorted_.data();
   const std::size_t sorters = workers > 1 && total >= 16384 ? workers : 1;
+  // Per-(worker, bucket) counts to offsets, in place: bucket s of worker w starts after buckets
+  // < s of every worker and bucket s of workers < w.
+  const auto offsets = [&](std::size_t parts, const auto& count_of) {
+    std::uint32_t run = 0;
+    for (std::size_t s = 0; s < n; ++s)
+      for (std::size_t w = 0; w < parts; ++w) {
+        std::uint32_t& h = count_of(w, s);
+        const std::uint32_t c = h;
+        h = run;
+        run += c;
+      }
+  };
   if (sorters == 1) {
-    bucket_.assign(2 * (n + 1), 0);
+    offsets(workers, [&](std::size_t w, std::size_t s) -> std::uint32_t& {
+      return scans_[w].hist[s];
+    });
+    bucket_.assign(n + 1, 0);
     std::uint32_t* __restrict count_a = bucket_.data();
-    std::uint32_t* __restrict count_b = bucket_.data() + n + 1;
     for (std::size_t w = 0; w < workers; ++w) {
+      std::uint32_t* __restrict h = scans_[w].hist.data();
       const std::uint64_t* __restrict keys = scans_[w].keys.data();
       for (std::size_t q = 0; q < scans_[w].n_keys; ++q) {
+        by_b[h[static_cast<std::uint32_t>(keys[q])]++] = keys[q];
         ++count_a[(keys[q] >> 32) + 1];
-        ++count_b[static_cast<std::uint32_t>(keys[q]) + 1];
       }
     }
-    for (std::size_t s = 0; s < n; ++s) {
-      count_a[s + 1] += count_a[s];
-      count_b[s + 1] += count_b[s];
-    }
-    for (std::size_t w = 0; w < workers; ++w) {
-      const std::uint64_t* __restrict keys = scans_[w].keys.data();
-      for (std::size_t q = 0; q < scans_[w].n_keys; ++q)
-        by_b[count_b[static_cast<std::uint32_t>(keys[q])]++] = keys[q];
-    }
+    for (std::size_t s = 0; s < n; ++s) count_a[s + 1] += count_a[s];
     for (std::size_t q = 0; q < total; ++q) sorted[count_a[by_b[q] >> 32]++] = by_b[q];
   } else {
-    // Histograms to offsets: bucket s of worker w starts after buckets < s of every worker and
-    // bucket s of workers < w.
-    const auto offsets = [&] {
-      std::uint32_t run = 0;
-      for (std::size_t s = 0; s < n; ++s)
-        for (std::size_t w = 0; w < workers; ++w) {
-          std::uint32_t& h = scans_[w].hist[s];
-          const std::uint32_t c = h;
-          h = run;
-          run += c;
-        }
-    };
-    const auto share = [&](int w, std::size_t& b, std::size_t& e) {
-      b = total * static_cast<std::size_t>(w) / workers;
-      e = total * (static_cast<std::size_t>(w) + 1) / workers;
-    };
+    const auto bound = [&](std::size_t w) { return total * w / workers; };  // pass 2's shares
+    offsets(workers, [&](std::size_t w, std::size_t s) -> std::uint32_t& {
+      return scans_[w].hist[s];
+    });
     pool_->run([&](int w) {
       Scan& sc = scans_[static_cast<std::size_t>(w)];
-      sc.hist.assign(n, 0);
+      sc.hist_a.assign(workers * n, 0);
       std::uint32_t* __restrict h = sc.hist.data();
+      std::uint32_t* __restrict ha = sc.hist_a.data();
       const std::uint64_t* __restrict keys = sc.keys.data();
-      for (std::size_t q = 0; q < sc.n_keys; ++q) ++h[static_cast<std::uint32_t>(keys[q])];
+      for (std::size_t q = 0; q < sc.n_keys; ++q) {
+        const std::uint32_t pos = h[static_cast<std::uint32_t>(keys[q])]++;
+        by_b[pos] = keys[q];
+        std::size_t share = 0;
+        for (std::size_t v = 1; v < workers; ++v) share += pos >= bound(v);
+        ++ha[share * n + (keys[q] >> 32)];
+      }
     });
-    offsets();
-    pool_->run([&](int w) {
-      Scan& sc = scans_[static_cast<std::size_t>(w)];
-      std::uint32_t* __restrict h = sc.hist.data();
-      const std::uint64_t* __restrict keys = sc.keys.data();
-      for (std::size_t q = 0; q < sc.n_keys; ++q)
-        by_b[h[static_cast<std::uint32_t>(keys[q])]++] = keys[q];
-    });
-    pool_->run([&](int w) {
-      Scan& sc = scans_[static_cast<std::size_t>(w)];
-      std::fill(sc.hist.begin(), sc.hist.end(), 0u);
-      std::uint32_t* __restrict h = sc.hist.data();
-      std::size_t b = 0, e = 0;
-      share(w, b, e);
-      for (std::size_t q = b; q < e; ++q) ++h[by_b[q] >> 32];
-    });
-    offsets();
-    pool_->run([&](int w) {
-      std::uint32_t* __restrict h = scans_[static_cast<std::size_t>(w)].hist.data();
-      std::size_t b = 0, e = 0;
-      share(w, b, e);
+    // Share v's pass-2 counts (over every worker's pass 1) into offsets in scans_[v].hist.
+    std::uint32_t run = 0;
+    for (std::size_t s = 0; s < n; ++s)
+      for (std::size_t v = 0; v < workers; ++v) {
+        std::uint32_t c = 0;
+        for (std::size_t w = 0; w < workers; ++w) c += scans_[w].hist_a[v * n + s];
+        scans_[v].hist[s] = run;
+        run += c;
+      }
+    pool_->run([&](int v) {
+      std::uint32_t* __restrict h = scans_[static_cast<std::size_t>(v)].hist.data();
+      const std::size_t b = bound(static_cast<std::size_t>(v));
+      const std::size_t e = bound(static_cast<std::size_t>(v) + 1);
       for (std::size_t q = b; q < e; ++q) sorted[h[by_b[q] >> 32]++] = by_b[q];
     });
   }

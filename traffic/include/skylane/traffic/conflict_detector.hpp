@@ -153,12 +153,15 @@ class GridConflictDetector {
     std::vector<std::uint64_t> keys;  // (capacity) accepted pairs, (slot_a << 32) | slot_b
     std::size_t n_keys = 0;           // how many of keys are this call's
     std::size_t visits = 0, candidates = 0;
-    std::vector<std::uint32_t> hist;  // (n) the parallel key sort's histogram, then offsets
+    std::vector<std::uint32_t> hist;  // (n) its keys' slot_b counts, then the sort's offsets
+    std::vector<std::uint32_t> hist_a;  // (shares x n) the 2nd sort pass's counts by share
+    void reserve_batch(std::size_t n);  // rel, accepted, cand_key: room for n + 4
   };
   static constexpr std::uint32_t kBatch = 256;  // candidates per narrow-phase batch (at least)
   void build_slice(std::size_t k);
   void fill_box_row(std::size_t k, std::size_t c);
   void flush(Scan& out) const;
+  static void count_slot_b(Scan& out, std::size_t first_key);
   void scan_cells(std::size_t k, std::size_t c0, std::size_t c1, Scan& out);
 
   SeparationSpec sep_;
@@ -179,7 +182,7 @@ class GridConflictDetector {
   std::vector<SliceGrid> grids_;            // (K)
   std::vector<double> cost_;                // (K x volume + 1) prefix of the scan cost
   std::vector<Scan> scans_;                 // (workers)
-  std::vector<std::uint32_t> bucket_;       // (2 (n + 1)) counting sorts on slot_a and slot_b
+  std::vector<std::uint32_t> bucket_;       // (n + 1) the one-sorter pass 2 counts (slot_a)
   std::vector<std::uint64_t> by_b_;         // (conflicts) keys in slot_b order
   std::vector<std::uint64_t> sorted_;       // (conflicts) keys in (slot_a, slot_b) order
   std::vector<Conflict> out_;
