@@ -207,7 +207,10 @@ constexpr std::array<std::uint64_t, 256> kLanes8 = [] {
   return t;
 }();
 
-// Eight lanes per step, compiled for AVX2 and chosen at run time (box_hits()).
+// Eight lanes per step, compiled for AVX2 and chosen at run time (box_hits()). kPrev: the
+// number of earlier slices, 0, 1 or more (2): a loop of its own for each (slice 1 of the default
+// two tests slice 0 only), which keeps the loop's pointers and counters in registers.
+template <int kPrev>
 __attribute__((target("avx2,popcnt"))) std::uint32_t box_hits_avx2(const BoxRows& r,
                                                                    std::uint32_t i,
                                                                    std::uint32_t jb,
@@ -222,7 +225,7 @@ __attribute__((target("avx2,popcnt"))) std::uint32_t box_hits_avx2(const BoxRows
   // only that earlier slice, and six broadcasts per step were a third of the loop's loads);
   // unused when this is slice 0.
   const std::size_t s0 = r.stride;
-  const bool has0 = r.n_prev > 0;
+  const bool has0 = kPrev > 0;
   const float* p0 = r.prev;
   const __m256 p0lx = _mm256_set1_ps(has0 ? p0[i] : 1.0f);
   const __m256 p0ly = _mm256_set1_ps(has0 ? p0[s0 + i] : 1.0f);
@@ -230,30 +233,44 @@ __attribute__((target("avx2,popcnt"))) std::uint32_t box_hits_avx2(const BoxRows
   const __m256 p0hx = _mm256_set1_ps(has0 ? p0[3 * s0 + i] : 0.0f);
   const __m256 p0hy = _mm256_set1_ps(has0 ? p0[4 * s0 + i] : 0.0f);
   const __m256 p0hz = _mm256_set1_ps(has0 ? p0[5 * s0 + i] : 0.0f);
+  const float* __restrict lx = r.lx;
+  const float* __restrict ly = r.ly;
+  const float* __restrict lz = r.lz;
+  const float* __restrict hx = r.hx;
+  const float* __restrict hy = r.hy;
+  const float* __restrict hz = r.hz;
+  const std::uint32_t* __restrict cls = r.cls;
+  const std::uint32_t* __restrict uav = r.uav;
+  const float* __restrict q0lx = p0;
+  const float* __restrict q0ly = p0 + s0;
+  const float* __restrict q0lz = p0 + 2 * s0;
+  const float* __restrict q0hx = p0 + 3 * s0;
+  const float* __restrict q0hy = p0 + 4 * s0;
+  const float* __restrict q0hz = p0 + 5 * s0;
   std::uint32_t n_hit = 0;
   for (std::uint32_t j = jb; j < je; j += 8) {
-    const __m256 mx = _mm256_and_ps(_mm256_cmp_ps(_mm256_loadu_ps(r.lx + j), hix, _CMP_LE_OQ),
-                                    _mm256_cmp_ps(_mm256_loadu_ps(r.hx + j), lox, _CMP_GE_OQ));
-    const __m256 my = _mm256_and_ps(_mm256_cmp_ps(_mm256_loadu_ps(r.ly + j), hiy, _CMP_LE_OQ),
-                                    _mm256_cmp_ps(_mm256_loadu_ps(r.hy + j), loy, _CMP_GE_OQ));
-    const __m256 mz = _mm256_and_ps(_mm256_cmp_ps(_mm256_loadu_ps(r.lz + j), hiz, _CMP_LE_OQ),
-                                    _mm256_cmp_ps(_mm256_loadu_ps(r.hz + j), loz, _CMP_GE_OQ));
-    const __m256i cj = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(r.cls + j));
+    const __m256 mx = _mm256_and_ps(_mm256_cmp_ps(_mm256_loadu_ps(lx + j), hix, _CMP_LE_OQ),
+                                    _mm256_cmp_ps(_mm256_loadu_ps(hx + j), lox, _CMP_GE_OQ));
+    const __m256 my = _mm256_and_ps(_mm256_cmp_ps(_mm256_loadu_ps(ly + j), hiy, _CMP_LE_OQ),
+                                    _mm256_cmp_ps(_mm256_loadu_ps(hy + j), loy, _CMP_GE_OQ));
+    const __m256 mz = _mm256_and_ps(_mm256_cmp_ps(_mm256_loadu_ps(lz + j), hiz, _CMP_LE_OQ),
+                                    _mm256_cmp_ps(_mm256_loadu_ps(hz + j), loz, _CMP_GE_OQ));
+    const __m256i cj = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(cls + j));
     const __m256 mc = _mm256_castsi256_ps(_mm256_cmpeq_epi32(_mm256_and_si256(cj, ci), zero));
     __m256 keep = _mm256_and_ps(_mm256_and_ps(mx, my), _mm256_and_ps(mz, mc));
     if (has0) {
       const __m256 ox =
-          _mm256_and_ps(_mm256_cmp_ps(_mm256_loadu_ps(p0 + j), p0hx, _CMP_LE_OQ),
-                        _mm256_cmp_ps(_mm256_loadu_ps(p0 + 3 * s0 + j), p0lx, _CMP_GE_OQ));
+          _mm256_and_ps(_mm256_cmp_ps(_mm256_loadu_ps(q0lx + j), p0hx, _CMP_LE_OQ),
+                        _mm256_cmp_ps(_mm256_loadu_ps(q0hx + j), p0lx, _CMP_GE_OQ));
       const __m256 oy =
-          _mm256_and_ps(_mm256_cmp_ps(_mm256_loadu_ps(p0 + s0 + j), p0hy, _CMP_LE_OQ),
-                        _mm256_cmp_ps(_mm256_loadu_ps(p0 + 4 * s0 + j), p0ly, _CMP_GE_OQ));
+          _mm256_and_ps(_mm256_cmp_ps(_mm256_loadu_ps(q0ly + j), p0hy, _CMP_LE_OQ),
+                        _mm256_cmp_ps(_mm256_loadu_ps(q0hy + j), p0ly, _CMP_GE_OQ));
       const __m256 oz =
-          _mm256_and_ps(_mm256_cmp_ps(_mm256_loadu_ps(p0 + 2 * s0 + j), p0hz, _CMP_LE_OQ),
-                        _mm256_cmp_ps(_mm256_loadu_ps(p0 + 5 * s0 + j), p0lz, _CMP_GE_OQ));
+          _mm256_and_ps(_mm256_cmp_ps(_mm256_loadu_ps(q0lz + j), p0hz, _CMP_LE_OQ),
+                        _mm256_cmp_ps(_mm256_loadu_ps(q0hz + j), p0lz, _CMP_GE_OQ));
       keep = _mm256_andnot_ps(_mm256_and_ps(_mm256_and_ps(ox, oy), oz), keep);
     }
-    for (std::uint32_t kk = 1; kk < r.n_prev; ++kk) {
+    for (std::uint32_t kk = 1; kPrev > 1 && kk < r.n_prev; ++kk) {
       const float* p = r.prev + 6 * kk * r.stride;
       const std::size_t s = r.stride;
       const __m256 ox = _mm256_and_ps(
@@ -271,7 +288,7 @@ __attribute__((target("avx2,popcnt"))) std::uint32_t box_hits_avx2(const BoxRows
     if (je - j < 8) bits &= (1u << (je - j)) - 1;
     const __m256i lanes =
         _mm256_cvtepu8_epi32(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(&kLanes8[bits])));
-    const __m256i uj = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(r.uav + j));
+    const __m256i uj = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(uav + j));
     _mm256_storeu_si256(reinterpret_cast<__m256i*>(hit + n_hit),
                         _mm256_permutevar8x32_epi32(uj, lanes));
     n_hit += static_cast<std::uint32_t>(__builtin_popcount(bits));
@@ -283,7 +300,11 @@ __attribute__((target("avx2,popcnt"))) std::uint32_t box_hits_avx2(const BoxRows
 std::uint32_t box_hits(int lanes, const BoxRows& r, std::uint32_t i, std::uint32_t jb,
                        std::uint32_t je, std::uint32_t* __restrict hit) {
 #if defined(SKYLANE_HAVE_AVX2_SCAN)
-  if (lanes == 8) return box_hits_avx2(r, i, jb, je, hit);
+  if (lanes == 8) {
+    if (r.n_prev == 0) return box_hits_avx2<0>(r, i, jb, je, hit);
+    if (r.n_prev == 1) return box_hits_avx2<1>(r, i, jb, je, hit);
+    return box_hits_avx2<2>(r, i, jb, je, hit);
+  }
 #endif
 #if defined(__SSE2__)
   if (lanes == 4) return box_hits_sse2(r, i, jb, je, hit);
