@@ -41,10 +41,10 @@ TEST(WorkerPool, ForSharesCoversTheRangeOnce) {
   WorkerPool pool(2);
   std::vector<int> hit(100000, 0);
   for (int round = 0; round < 50; ++round) {
-    const int parts = WorkerPool::for_shares(&pool, hit.size(), 1000,
-                                             [&](int, std::size_t b, std::size_t e) {
-                                               for (std::size_t i = b; i < e; ++i) ++hit[i];
-                                             });
+    const int parts =
+        WorkerPool::for_shares(&pool, hit.size(), 1000, [&](int, std::size_t b, std::size_t e) {
+          for (std::size_t i = b; i < e; ++i) ++hit[i];
+        });
     EXPECT_EQ(parts, 2);
   }
   for (int h : hit) ASSERT_EQ(h, 50);

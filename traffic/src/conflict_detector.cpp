@@ -259,15 +259,12 @@ __attribute__((target("avx2,popcnt"))) std::uint32_t box_hits_avx2(const BoxRows
     const __m256 mc = _mm256_castsi256_ps(_mm256_cmpeq_epi32(_mm256_and_si256(cj, ci), zero));
     __m256 keep = _mm256_and_ps(_mm256_and_ps(mx, my), _mm256_and_ps(mz, mc));
     if (has0) {
-      const __m256 ox =
-          _mm256_and_ps(_mm256_cmp_ps(_mm256_loadu_ps(q0lx + j), p0hx, _CMP_LE_OQ),
-                        _mm256_cmp_ps(_mm256_loadu_ps(q0hx + j), p0lx, _CMP_GE_OQ));
-      const __m256 oy =
-          _mm256_and_ps(_mm256_cmp_ps(_mm256_loadu_ps(q0ly + j), p0hy, _CMP_LE_OQ),
-                        _mm256_cmp_ps(_mm256_loadu_ps(q0hy + j), p0ly, _CMP_GE_OQ));
-      const __m256 oz =
-          _mm256_and_ps(_mm256_cmp_ps(_mm256_loadu_ps(q0lz + j), p0hz, _CMP_LE_OQ),
-                        _mm256_cmp_ps(_mm256_loadu_ps(q0hz + j), p0lz, _CMP_GE_OQ));
+      const __m256 ox = _mm256_and_ps(_mm256_cmp_ps(_mm256_loadu_ps(q0lx + j), p0hx, _CMP_LE_OQ),
+                                      _mm256_cmp_ps(_mm256_loadu_ps(q0hx + j), p0lx, _CMP_GE_OQ));
+      const __m256 oy = _mm256_and_ps(_mm256_cmp_ps(_mm256_loadu_ps(q0ly + j), p0hy, _CMP_LE_OQ),
+                                      _mm256_cmp_ps(_mm256_loadu_ps(q0hy + j), p0ly, _CMP_GE_OQ));
+      const __m256 oz = _mm256_and_ps(_mm256_cmp_ps(_mm256_loadu_ps(q0lz + j), p0hz, _CMP_LE_OQ),
+                                      _mm256_cmp_ps(_mm256_loadu_ps(q0hz + j), p0lz, _CMP_GE_OQ));
       keep = _mm256_andnot_ps(_mm256_and_ps(_mm256_and_ps(ox, oy), oz), keep);
     }
     for (std::uint32_t kk = 1; kPrev > 1 && kk < r.n_prev; ++kk) {
@@ -370,7 +367,8 @@ __attribute__((target("avx2,popcnt"))) std::size_t decide_avx(
   for (std::uint32_t q = 0; q < n; q += 4) {
 #pragma GCC unroll 4
     for (std::uint32_t l = 0; l < 4; ++l)
-      if (q + kAhead + l < n) __builtin_prefetch(st + kRecord * std::size_t{cand_b[q + kAhead + l]});
+      if (q + kAhead + l < n)
+        __builtin_prefetch(st + kRecord * std::size_t{cand_b[q + kAhead + l]});
     __m256d p[4];
     __m128d v[4];
     std::uint64_t key[4];
@@ -405,20 +403,20 @@ __attribute__((target("avx2,popcnt"))) std::size_t decide_avx(
       keys[n_keys] = key[l];
       n_keys += (sure >> l) & 1u;
     }
-    const __m256i idx = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(kCompress4[need].data()));
+    const __m256i idx =
+        _mm256_loadu_si256(reinterpret_cast<const __m256i*>(kCompress4[need].data()));
     store_compressed(rows[0] + n_need, dx, idx);
     store_compressed(rows[1] + n_need, dy, idx);
     store_compressed(rows[2] + n_need, dz, idx);
     store_compressed(rows[3] + n_need, dvx, idx);
     store_compressed(rows[4] + n_need, dvy, idx);
     store_compressed(rows[5] + n_need, dvz, idx);
-    _mm256_storeu_si256(reinterpret_cast<__m256i*>(need_key + n_need),
-                        _mm256_permutevar8x32_epi32(
-                            _mm256_set_epi64x(static_cast<long long>(key[3]),
-                                              static_cast<long long>(key[2]),
-                                              static_cast<long long>(key[1]),
-                                              static_cast<long long>(key[0])),
-                            idx));
+    _mm256_storeu_si256(
+        reinterpret_cast<__m256i*>(need_key + n_need),
+        _mm256_permutevar8x32_epi32(
+            _mm256_set_epi64x(static_cast<long long>(key[3]), static_cast<long long>(key[2]),
+                              static_cast<long long>(key[1]), static_cast<long long>(key[0])),
+            idx));
     n_need += static_cast<std::uint32_t>(__builtin_popcount(need));
   }
   accept_batch4(rows, n_need, sep, ok);
@@ -899,9 +897,8 @@ std::span<const Conflict> GridConflictDetector::detect(const TrafficView& t) {
       }
   };
   if (sorters == 1) {
-    offsets(workers, [&](std::size_t w, std::size_t s) -> std::uint32_t& {
-      return scans_[w].hist[s];
-    });
+    offsets(workers,
+            [&](std::size_t w, std::size_t s) -> std::uint32_t& { return scans_[w].hist[s]; });
     bucket_.assign(n + 1, 0);
     std::uint32_t* __restrict count_a = bucket_.data();
     for (std::size_t w = 0; w < workers; ++w) {
@@ -916,9 +913,8 @@ std::span<const Conflict> GridConflictDetector::detect(const TrafficView& t) {
     for (std::size_t q = 0; q < total; ++q) sorted[count_a[by_b[q] >> 32]++] = by_b[q];
   } else {
     const auto bound = [&](std::size_t w) { return total * w / workers; };  // pass 2's shares
-    offsets(workers, [&](std::size_t w, std::size_t s) -> std::uint32_t& {
-      return scans_[w].hist[s];
-    });
+    offsets(workers,
+            [&](std::size_t w, std::size_t s) -> std::uint32_t& { return scans_[w].hist[s]; });
     pool_->run([&](int w) {
       Scan& sc = scans_[static_cast<std::size_t>(w)];
       sc.hist_a.assign(workers * n, 0);

@@ -376,9 +376,9 @@ __attribute__((target("avx"))) inline Prefilter4 prefilter4(__m256d dx, __m256d 
   const __m256d b = _mm256_add_pd(_mm256_mul_pd(dx, dvx), _mm256_mul_pd(dy, dvy));
   const __m256d c = _mm256_sub_pd(h2, k.rpz2);
   const __m256d disc = _mm256_sub_pd(_mm256_mul_pd(b, b), _mm256_mul_pd(a, c));
-  const __m256d h_ok = blend4(_mm256_cmp_pd(a, k.zero, _CMP_GT_OS),
-                              _mm256_cmp_pd(disc, k.zero, _CMP_GT_OS),
-                              _mm256_cmp_pd(c, k.zero, _CMP_LT_OS));
+  const __m256d h_ok =
+      blend4(_mm256_cmp_pd(a, k.zero, _CMP_GT_OS), _mm256_cmp_pd(disc, k.zero, _CMP_GT_OS),
+             _mm256_cmp_pd(c, k.zero, _CMP_LT_OS));
   const __m256d v_ok = _mm256_or_pd(_mm256_cmp_pd(dvz, k.zero, _CMP_NEQ_UQ), in_v);
   const __m256d closing = _mm256_or_pd(in_h, _mm256_cmp_pd(b, k.zero, _CMP_NGE_US));
   const __m256d sure = _mm256_and_pd(in_h, in_v);

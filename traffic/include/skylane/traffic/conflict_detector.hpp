@@ -144,16 +144,16 @@ class GridConflictDetector {
     std::vector<std::uint32_t> owner;  // (>= entries) scratch: its UAV, in walk order
     std::size_t entries = 0, stride = 0;  // entries; row length (entries + spare columns)
   };
-  struct Scan {                                   // one worker's scratch and findings
+  struct Scan {                                 // one worker's scratch and findings
     std::vector<std::uint32_t> cand_a, cand_b;  // candidate pairs (UAV indices), either order
     std::vector<std::uint64_t> cand_key;        // (>= the batch) their (slot_lo << 32) | slot_hi
-    std::uint32_t n_cand = 0;                     // pending candidates
-    std::vector<double> rel[6];                   // (>= kBatch + 4) their relative states
-    std::vector<std::uint32_t> accepted;          // (>= kBatch) narrow-phase flags
+    std::uint32_t n_cand = 0;                   // pending candidates
+    std::vector<double> rel[6];                 // (>= kBatch + 4) their relative states
+    std::vector<std::uint32_t> accepted;        // (>= kBatch) narrow-phase flags
     std::vector<std::uint64_t> keys;  // (capacity) accepted pairs, (slot_a << 32) | slot_b
     std::size_t n_keys = 0;           // how many of keys are this call's
     std::size_t visits = 0, candidates = 0;
-    std::vector<std::uint32_t> hist;  // (n) its keys' slot_b counts, then the sort's offsets
+    std::vector<std::uint32_t> hist;    // (n) its keys' slot_b counts, then the sort's offsets
     std::vector<std::uint32_t> hist_a;  // (shares x n) the 2nd sort pass's counts by share
     void reserve_batch(std::size_t n);  // rel, accepted, cand_key: room for n + 4
   };
