@@ -57,6 +57,7 @@ class TrafficHook::Impl {
       avoid(v, sim);
       hold_departures(v, sim);
       hold_landings(v, sim);
+      hold_climbs(v, sim);
     }
   }
 
@@ -66,10 +67,12 @@ class TrafficHook::Impl {
       spdlog::info(
           "traffic: {} replans, {} layer changes ({} of jammed flights), {} hold-limit aborts, {} "
           "departures held on the ground ({:.1f} s in all), {} landings held at the column top "
-          "({:.1f} s in all)",
+          "({:.1f} s in all), {} climbs held in the column ({:.1f} s in all, {} let go at the "
+          "limit)",
           replans_, layer_changes_, jam_layer_changes_, hold_aborts_, ground_held_flights_,
           static_cast<double>(ground_hold_ticks_) * dt_s_, landing_holds_,
-          static_cast<double>(landing_hold_ticks_) * dt_s_);
+          static_cast<double>(landing_hold_ticks_) * dt_s_, climb_holds_,
+          static_cast<double>(climb_hold_ticks_) * dt_s_, climb_give_ups_);
   }
   void set_cruise(UavId id, double cruise_mps) {
     if (id >= cruise_mps_.size()) cruise_mps_.resize(id + 1, cfg_.params.max_speed_mps);
@@ -190,11 +193,15 @@ class TrafficHook::Impl {
     // prediction is 3D: it is a threat only while its climb or descent brings it into the layer).
     // An external UAV is a threat in any phase (its phase is not flown by us) and is never
     // offered one (it is not steered).
+    // A climb held in its column (hold_climbs) hovers there AVOIDING but is vertical traffic:
+    // it takes no threats (it cannot leave its column) and is one to the layers.
     auto level = [&](std::uint32_t s) {
-      return v.phase[s] == Phase::kCruise || v.phase[s] == Phase::kAvoiding;
+      return (v.phase[s] == Phase::kCruise || v.phase[s] == Phase::kAvoiding) &&
+             !climb_held(v.ids[s]);
     };
     auto vertical = [&](std::uint32_t s) {
-      return v.phase[s] == Phase::kTakeoff || v.phase[s] == Phase::kLanding;
+      return v.phase[s] == Phase::kTakeoff || v.phase[s] == Phase::kLanding ||
+             climb_held(v.ids[s]);
     };
     // A landing held at its column top (hold_landings) takes no UAV of ours in the layers as a
     // threat: those give way to it (it hovers, and to them it is a threat), and its own
@@ -203,9 +210,7 @@ class TrafficHook::Impl {
     // lower, it was held again, circled again, and so on, until it was 0.5 m below the top, past
     // the hold's test, and descended onto the layer below while blocked (policies `length`,
     // seed 809: a severe LoS, the lander against a UAV crossing 12 m below it).
-    auto held = [&](std::uint32_t s) {
-      return v.ids[s] < landing_since_.size() && landing_since_[v.ids[s]] >= 0;
-    };
+    auto held = [&](std::uint32_t s) { return landing_held(v.ids[s]); };
     for (const auto& c : conflicts) {
       const bool xa = external(sim, c.slot_a), xb = external(sim, c.slot_b);
       const bool la = level(c.slot_a) && !xa, lb = level(c.slot_b) && !xb;
@@ -268,7 +273,8 @@ class TrafficHook::Impl {
       if (id >= state_.size()) state_.resize(id + 1);  // flights added while running (serve)
       AvoidState& st = state_[id];
       const Phase ph = v.phase[s];
-      if (ph != Phase::kCruise && ph != Phase::kAvoiding) {
+      // A climb held in its column is hold_climbs' (below its layer's band: no arc there).
+      if ((ph != Phase::kCruise && ph != Phase::kAvoiding) || climb_held(id)) {
         st.active = false;
         continue;
       }
@@ -1025,6 +1031,8 @@ class TrafficHook::Impl {
   // Departures are held on the ground (WAITING) while their climb column or the first seconds of
   // their first cruise leg are in conflict with a UAV in the air, instead of taking off into it;
   // re-checked every tick, for at most max_ground_hold_s past the scheduled time (then it goes).
+  // Departures let go this tick count against the ones after them in the list (the order they
+  // fell due): two pads a few metres apart due together otherwise climbed side by side.
   void hold_departures(const TickView& v, Simulation& sim) {
     const auto& rec = sim.records();
     dt_s_ = v.dt_s;
@@ -1042,15 +1050,21 @@ class TrafficHook::Impl {
       due_.pop_back();
     }
     std::size_t keep = 0;
+    leaving_.clear();
     for (const UavId id : ground_) {
       const FlightRecord& r = rec[id];
       if (r.phase != Phase::kWaiting) continue;
+      const ClimbPath path = departure_path(sim, id);
       if (v.t_s - r.scheduled_departure_s >= cfg_.max_ground_hold_s) {
         spdlog::debug("uav {} departs after {:.0f} s held on the ground", id,
                       v.t_s - r.scheduled_departure_s);
+        leaving_.push_back(path);
         continue;
       }
-      if (!departure_blocked(v, sim, id)) continue;
+      if (!departure_blocked(v, sim, path)) {
+        leaving_.push_back(path);
+        continue;
+      }
       sim.queue(make_command(next, id, CommandKind::kHold));
       if (id >= ground_held_.size()) ground_held_.resize(id + 1, 0);
       if (ground_held_[id] == 0) ++ground_held_flights_;
@@ -1061,54 +1075,234 @@ class TrafficHook::Impl {
     ground_.resize(keep);
   }
 
-  // Would the flight, departing now, meet a UAV in the air? Its nominal path (straight up the
-  // climb column at the climb rate, then kDepartureLegS_s along the first leg at its cruise
-  // speed) against every airborne UAV (path_meets).
-  bool departure_blocked(const TickView& v, const Simulation& sim, UavId id) const {
+  // A nominal vertical start: straight up from `from_m` at the climb rate to the height of
+  // `top_m`, then along the first leg (unit direction `dir`, `leg_m` long) at `speed_mps`.
+  struct ClimbPath {
+    Eigen::Vector3d from_m{0, 0, 0};
+    double top_z_m = 0;
+    Eigen::Vector2d dir{0, 0};
+    double leg_m = 0, speed_mps = 0, climb_s = 0;
+    bool valid = false;
+    Eigen::Vector3d at(double t) const {
+      if (t <= climb_s) {
+        const double z = climb_s > 0 ? from_m.z() + (top_z_m - from_m.z()) * (t / climb_s) : top_z_m;
+        return {from_m.x(), from_m.y(), z};
+      }
+      const double d = std::min(leg_m, (t - climb_s) * speed_mps);
+      return {from_m.x() + dir.x() * d, from_m.y() + dir.y() * d, top_z_m};
+    }
+  };
+  // The climb of flight `id` from `from_m` up its route's column (route[1]) and onto its first
+  // leg (route[1] -> route[2]), flown from from_m's ground point; invalid without a first leg.
+  ClimbPath climb_path(const Simulation& sim, UavId id, const Eigen::Vector3d& from_m) const {
+    ClimbPath c;
     const auto& r = sim.route(id);
-    if (r.size() < 3) return false;
-    const Eigen::Vector3d o = r[0], top = r[1];
-    const Eigen::Vector3d leg = r[2] - top;
-    const double leg_m = leg.norm();
-    const double climb_s = std::max(0.0, top.z() - o.z()) / std::max(cfg_.max_climb_mps, 0.1);
-    const double cruise = id < cruise_mps_.size() ? cruise_mps_[id] : cfg_.params.max_speed_mps;
-    auto at = [&](double t) -> Eigen::Vector3d {
-      if (t <= climb_s) return climb_s > 0 ? Eigen::Vector3d(o + (top - o) * (t / climb_s)) : top;
-      if (leg_m < 1e-9) return top;
-      return top + leg * std::min(1.0, (t - climb_s) * cruise / leg_m);
-    };
-    return path_meets(v, o, cfg_.sep.rpz_m + cruise * kDepartureLegS_s, climb_s + kDepartureLegS_s,
+    if (r.size() < 3) return c;
+    c.valid = true;
+    c.from_m = from_m;
+    c.top_z_m = r[1].z();
+    const Eigen::Vector2d leg = (r[2] - r[1]).head<2>();
+    c.leg_m = leg.norm();
+    if (c.leg_m > 1e-9) c.dir = leg / c.leg_m;
+    c.speed_mps = id < cruise_mps_.size() ? cruise_mps_[id] : cfg_.params.max_speed_mps;
+    c.climb_s = std::max(0.0, c.top_z_m - from_m.z()) / std::max(cfg_.max_climb_mps, 0.1);
+    return c;
+  }
+  ClimbPath departure_path(const Simulation& sim, UavId id) const {
+    const auto& r = sim.route(id);
+    return r.empty() ? ClimbPath{} : climb_path(sim, id, r[0]);
+  }
+
+  // Would the flight, departing now, meet a UAV in the air or one departing with it? Its nominal
+  // path (straight up the climb column at the climb rate, then kDepartureLegS_s along the first
+  // leg at its cruise speed) against every airborne UAV (path_meets) and against the nominal
+  // paths of the departures let go this tick.
+  bool departure_blocked(const TickView& v, const Simulation& sim, const ClimbPath& c) const {
+    if (!c.valid) return false;
+    const double horizon_s = c.climb_s + kDepartureLegS_s;
+    auto at = [&](double t) { return c.at(t); };
+    for (const ClimbPath& o : leaving_)
+      if (paths_meet(at, [&](double t) { return o.at(t); }, horizon_s)) return true;
+    return path_meets(v, sim, c.from_m, cfg_.sep.rpz_m + c.speed_mps * kDepartureLegS_s, horizon_s,
                       at, [](std::size_t) { return false; });
   }
 
-  // Does a nominal path at(t), t in [0, horizon_s] (within reach_m of o_m horizontally), meet
-  // another UAV's straight-line extrapolation, sampled every 0.5 s? Meeting: a horizontal
-  // distance under rpz with a vertical one under hpz. skip(j): slots not to count.
-  template <class At, class Skip>
-  bool path_meets(const TickView& v, const Eigen::Vector3d& o_m, double reach_m, double horizon_s,
-                  At&& at, Skip&& skip) const {
-    const double rpz = cfg_.sep.rpz_m, hpz = cfg_.sep.hpz_m;
-    // The slots' grid, once per tick (positions do not change within it): the queries come from
-    // every waiting departure and every landing at its column top, so a scan of every slot per
-    // query grew as N^2.
-    if (slot_grid_tick_ != v.tick) {
-      slot_grid_.build(v.pos_m, v.vel_mps);
-      slot_grid_tick_ = v.tick;
+  // Do two nominal paths come within rpz horizontally and hpz vertically at one of the times
+  // 0, 0.5, ... horizon_s?
+  template <class A, class B>
+  bool paths_meet(A&& a, B&& b, double horizon_s) const {
+    for (double t = 0; t <= horizon_s; t += 0.5) {
+      const Eigen::Vector3d p = a(t), q = b(t);
+      if ((p.head<2>() - q.head<2>()).norm() < cfg_.sep.rpz_m &&
+          std::abs(p.z() - q.z()) < cfg_.sep.hpz_m)
+        return true;
     }
+    return false;
+  }
+
+  // This tick's slots for the holds' path queries, once per tick (positions do not change within
+  // it): the slot grid, and what each slot is predicted to do. A UAV of ours in TAKEOFF flies its
+  // route: up its column to the top, then along its first leg (its ClimbPath from where it is).
+  // Every other UAV is extrapolated in a straight line at its velocity. (Extrapolated, a
+  // climbing UAV kept rising for ever, so a departure 5 m from its pad and 2.4 s behind it was
+  // let go and met it at the top as it turned onto its leg: policies `single` and `heading`,
+  // seed 29, a severe LoS at 7.6 m.) The grid indexes a climber at its cruise speed, the fastest
+  // it can move horizontally in the prediction, so the grid's bound still holds.
+  void index_slots(const TickView& v, const Simulation& sim) const {
+    if (slot_grid_tick_ == v.tick) return;
+    const std::size_t n = v.ids.size();
+    intent_.assign(n, ClimbPath{});
+    bound_vel_.assign(v.vel_mps.begin(), v.vel_mps.end());
+    for (std::size_t j = 0; j < n; ++j) {
+      if (v.phase[j] != Phase::kTakeoff || external(sim, j) || v.waypoint[j] > 1) continue;
+      intent_[j] = climb_path(sim, v.ids[j], v.pos_m[j]);
+      if (!intent_[j].valid) continue;
+      const double vh = v.vel_mps[j].head<2>().norm();
+      bound_vel_[j] = Eigen::Vector3d(std::max(vh, intent_[j].speed_mps), 0, v.vel_mps[j].z());
+    }
+    slot_grid_.build(v.pos_m, bound_vel_);
+    slot_grid_tick_ = v.tick;
+  }
+
+  // Where slot j is predicted t seconds from now (index_slots).
+  Eigen::Vector3d predicted(const TickView& v, std::size_t j, double t) const {
+    if (intent_[j].valid) return intent_[j].at(t);
+    return v.pos_m[j] + v.vel_mps[j] * t;
+  }
+
+  // Does a nominal path at(t), t in [0, horizon_s] (within reach_m of o_m horizontally), meet
+  // another UAV's prediction (predicted), sampled every 0.5 s? Meeting: a horizontal distance
+  // under rpz with a vertical one under hpz. skip(j): slots not to count. hit: the first slot
+  // met (when not null).
+  template <class At, class Skip>
+  bool path_meets(const TickView& v, const Simulation& sim, const Eigen::Vector3d& o_m,
+                  double reach_m, double horizon_s, At&& at, Skip&& skip,
+                  std::size_t* hit = nullptr) const {
+    // The slots' grid, once per tick: the queries come from every waiting departure, every
+    // landing at its column top and every climb, so a scan of every slot per query grew as N^2.
+    index_slots(v, sim);
     return slot_grid_.any_near(o_m, reach_m, horizon_s, [&](std::size_t j) {
       if (skip(j)) return false;
-      const Eigen::Vector3d& q = v.pos_m[j];
-      const Eigen::Vector3d& u = v.vel_mps[j];
       // Too far to meet it within the horizon at the speeds involved.
-      if ((q.head<2>() - o_m.head<2>()).norm() > reach_m + u.head<2>().norm() * horizon_s)
+      if ((v.pos_m[j].head<2>() - o_m.head<2>()).norm() >
+          reach_m + bound_vel_[j].head<2>().norm() * horizon_s)
         return false;
-      for (double t = 0; t <= horizon_s; t += 0.5) {
-        const Eigen::Vector3d p = at(t), qt = q + u * t;
-        if ((p.head<2>() - qt.head<2>()).norm() < rpz && std::abs(p.z() - qt.z()) < hpz)
-          return true;
-      }
-      return false;
+      if (!paths_meet(at, [&](double t) { return predicted(v, j, t); }, horizon_s)) return false;
+      if (hit != nullptr) *hit = j;
+      return true;
     });
+  }
+
+  // Climbs are held in their column (a hover, AVOIDING) while the rest of the climb would meet
+  // other traffic, as departures are held on the ground: the departure hold sees the column only
+  // from the ground, and a UAV that took off climbed into its layer whatever came over it since
+  // (a cruiser that turned, one circling another, a landing: of 14 severe LoS traced in session 8,
+  // 10 had a UAV in TAKEOFF). Each tick, a UAV of ours in TAKEOFF checks its climb from where it
+  // is (climb_blocked: its ClimbPath, the rest of the column and kDepartureLegS_s of its first
+  // leg, against every other UAV's prediction). When it is blocked and the point where it can
+  // stop (braking at half its acceleration) is clear for as long (hover_blocked), it hovers there;
+  // when it cannot stop clear it climbs on (a UAV in its column is a threat the layers' traffic
+  // gives way to). A held climb is let go as soon as its way up is clear again, or after
+  // max_climb_hold_s from the flight's first climb hold (logged with its blocker; it then climbs
+  // and is not held again). Climbs do not wait for UAVs behind them: climbers lower in the
+  // column (or as high and of lower rank), which wait for them instead, nor a landing held at its
+  // column top right above them (held for them: they go first, and the lander, in its layer,
+  // manoeuvres round a climber as it does round any UAV in a column). So no two of them wait on
+  // each other.
+  void hold_climbs(const TickView& v, Simulation& sim) {
+    for (std::size_t s = 0; s < v.ids.size(); ++s) {
+      if (external(sim, s)) continue;
+      const UavId id = v.ids[s];
+      if (id >= climb_since_.size()) {
+        climb_since_.resize(id + 1, -1.0);
+        climb_first_.resize(id + 1, -1.0);
+      }
+      double& since = climb_since_[id];
+      const Phase ph = v.phase[s];
+      if (since < 0 && ph != Phase::kTakeoff) continue;
+      if (since >= 0) {
+        if (ph != Phase::kAvoiding) {
+          since = -1;  // something else flies it now (a zone replan, say)
+          continue;
+        }
+        std::size_t hit = s;
+        const bool blocked = climb_blocked(v, sim, s, &hit);
+        if (blocked && v.t_s - climb_first_[id] >= cfg_.max_climb_hold_s) {
+          spdlog::debug(
+              "uav {} climbs after {:.0f} s held in its column at ({:.1f}, {:.1f}, {:.1f}): "
+              "hold limit, still blocked by uav {}",
+              id, v.t_s - climb_first_[id], v.pos_m[s].x(), v.pos_m[s].y(), v.pos_m[s].z(),
+              v.ids[hit]);
+          ++climb_give_ups_;
+        }
+        if (!blocked || v.t_s - climb_first_[id] >= cfg_.max_climb_hold_s) {
+          sim.queue(make_command(v.tick + 1, id, CommandKind::kRelease));
+          since = -1;
+          continue;
+        }
+        ++climb_hold_ticks_;
+        continue;
+      }
+      if (v.waypoint[s] > 1) continue;
+      if (climb_first_[id] >= 0 && v.t_s - climb_first_[id] >= cfg_.max_climb_hold_s) continue;
+      std::size_t hit = s;
+      if (!climb_blocked(v, sim, s, &hit) || hover_blocked(v, sim, s)) continue;
+      spdlog::trace("uav {} holds its climb at ({:.1f}, {:.1f}, {:.1f}) at t {:.1f} s for uav {}",
+                    id, v.pos_m[s].x(), v.pos_m[s].y(), v.pos_m[s].z(), v.t_s, v.ids[hit]);
+      sim.queue(make_command(v.tick + 1, id, CommandKind::kHold));
+      since = v.t_s;
+      if (climb_first_[id] < 0) climb_first_[id] = v.t_s;
+      ++climb_holds_;
+      ++climb_hold_ticks_;
+    }
+  }
+
+  bool climb_held(UavId id) const { return id < climb_since_.size() && climb_since_[id] >= 0; }
+  bool landing_held(UavId id) const {
+    return id < landing_since_.size() && landing_since_[id] >= 0;
+  }
+
+  // The UAVs a climb in slot s does not wait for (see hold_climbs): itself; climbers below it in
+  // the column (in TAKEOFF or held), or as high and of lower rank; a landing held right above it
+  // (within rpz horizontally), whose descent it blocks.
+  bool climb_ignores(const TickView& v, const Simulation& sim, std::size_t s,
+                     std::size_t j) const {
+    if (j == s) return true;
+    const Eigen::Vector3d& p = v.pos_m[s];
+    const Eigen::Vector3d& q = v.pos_m[j];
+    const UavId id = v.ids[j];
+    if (intent_[j].valid || climb_held(id))
+      return q.z() < p.z() || (q.z() == p.z() && outranks(sim, v.ids[s], id));
+    return landing_held(id) && q.z() > p.z() &&
+           (q.head<2>() - p.head<2>()).norm() < cfg_.sep.rpz_m;
+  }
+
+  // Would slot s, climbing on from where it is (its ClimbPath: the rest of the column and
+  // kDepartureLegS_s of its first leg), meet another UAV (path_meets, climb_ignores)?
+  bool climb_blocked(const TickView& v, const Simulation& sim, std::size_t s,
+                     std::size_t* hit) const {
+    const ClimbPath c = climb_path(sim, v.ids[s], v.pos_m[s]);
+    if (!c.valid) return false;
+    index_slots(v, sim);
+    return path_meets(
+        v, sim, c.from_m, cfg_.sep.rpz_m + c.speed_mps * kDepartureLegS_s,
+        c.climb_s + kDepartureLegS_s, [&](double t) { return c.at(t); },
+        [&](std::size_t j) { return climb_ignores(v, sim, s, j); }, hit);
+  }
+
+  // Would slot s, braking now to a hover in its column (at half its acceleration), meet another
+  // UAV there within the time its climb would take (path_meets, climb_ignores)?
+  bool hover_blocked(const TickView& v, const Simulation& sim, std::size_t s) const {
+    const ClimbPath c = climb_path(sim, v.ids[s], v.pos_m[s]);
+    const Eigen::Vector3d p = v.pos_m[s];
+    const double vz = std::max(0.0, v.vel_mps[s].z());
+    const double stop_z = p.z() + vz * vz / std::max(cfg_.max_accel_mps2, 0.1);
+    auto at = [&](double t) -> Eigen::Vector3d {
+      return {p.x(), p.y(), std::min(stop_z, p.z() + vz * t)};
+    };
+    return path_meets(
+        v, sim, p, cfg_.sep.rpz_m, c.climb_s + kDepartureLegS_s, at,
+        [&](std::size_t j) { return climb_ignores(v, sim, s, j); });
   }
 
   // Landings are held at the top of their descent column (a hover, AVOIDING) while the descent
@@ -1143,7 +1337,7 @@ class TrafficHook::Impl {
           continue;
         }
         if (v.t_s - landing_first_[id] >= cfg_.max_landing_hold_s ||
-            !descent_blocked(v, s, r[n - 1])) {
+            !descent_blocked(v, sim, s, r[n - 1])) {
           sim.queue(make_command(v.tick + 1, id, CommandKind::kRelease));
           since = -1;
           continue;
@@ -1157,7 +1351,7 @@ class TrafficHook::Impl {
       // The limit counts from the flight's first landing hold, however many came between.
       if (landing_first_[id] >= 0 && v.t_s - landing_first_[id] >= cfg_.max_landing_hold_s)
         continue;
-      if (!descent_blocked(v, s, r[n - 1])) continue;
+      if (!descent_blocked(v, sim, s, r[n - 1])) continue;
       sim.queue(make_command(v.tick + 1, id, CommandKind::kHold));
       since = v.t_s;
       if (landing_first_[id] < 0) landing_first_[id] = v.t_s;
@@ -1170,7 +1364,8 @@ class TrafficHook::Impl {
   // rate, meet another UAV (path_meets)? UAVs flying level within hpz of its height are not
   // counted: they are its layer's traffic, which the avoidance resolves and which the descent
   // leaves (holding would keep it among them).
-  bool descent_blocked(const TickView& v, std::size_t s, const Eigen::Vector3d& ground_m) const {
+  bool descent_blocked(const TickView& v, const Simulation& sim, std::size_t s,
+                       const Eigen::Vector3d& ground_m) const {
     const Eigen::Vector3d p = v.pos_m[s];
     const Eigen::Vector3d top(ground_m.x(), ground_m.y(), p.z());
     const double rate = std::max(cfg_.max_descent_mps, 0.1);
@@ -1180,10 +1375,11 @@ class TrafficHook::Impl {
     };
     auto skip = [&](std::size_t j) {
       if (j == s) return true;
-      const bool level = v.phase[j] == Phase::kCruise || v.phase[j] == Phase::kAvoiding;
+      const bool level = (v.phase[j] == Phase::kCruise || v.phase[j] == Phase::kAvoiding) &&
+                         !climb_held(v.ids[j]);
       return level && std::abs(v.pos_m[j].z() - p.z()) < cfg_.sep.hpz_m;
     };
-    return path_meets(v, top, cfg_.sep.rpz_m, descent_s, at, skip);
+    return path_meets(v, sim, top, cfg_.sep.rpz_m, descent_s, at, skip);
   }
 
   struct Best {
@@ -1226,8 +1422,17 @@ class TrafficHook::Impl {
   std::vector<double> landing_first_;  // by id: start of its first landing hold, < 0: none
   std::uint64_t landing_holds_ = 0;
   std::uint64_t landing_hold_ticks_ = 0;
-  mutable SlotGrid slot_grid_;  // path_meets' index of this tick's slots
+  std::vector<double> climb_since_;  // by id: start of its climb hold, < 0: none
+  std::vector<double> climb_first_;  // by id: start of its first climb hold, < 0: none
+  std::uint64_t climb_holds_ = 0;
+  std::uint64_t climb_hold_ticks_ = 0;
+  std::uint64_t climb_give_ups_ = 0;
+  std::vector<ClimbPath> leaving_;  // departures let go this tick (hold_departures)
+  // path_meets' index of this tick's slots, their predictions and speed bounds (index_slots).
+  mutable SlotGrid slot_grid_;
   mutable std::int64_t slot_grid_tick_ = -1;
+  mutable std::vector<ClimbPath> intent_;          // by slot; valid: a climb of ours
+  mutable std::vector<Eigen::Vector3d> bound_vel_;  // by slot
   double dt_s_ = 0.1;
   std::uint64_t replans_ = 0;
   std::uint64_t layer_changes_ = 0;
