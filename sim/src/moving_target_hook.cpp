@@ -95,6 +95,25 @@ void MovingTargetHook::release_landers(const Simulation& sim) {
   }
 }
 
+void MovingTargetHook::place_waiters(const Simulation& sim) {
+  const World& w = sim.world();
+  for (traffic::RingSlot& sl : slot_) sl.radius_m = 0;  // none but this tick's waiters
+  for (std::size_t k = 0; k < targets_.size(); ++k) {
+    const auto& ids = waiting_[k];
+    if (ids.empty()) continue;
+    bearings_.clear();
+    for (const UavId id : ids) {
+      const Eigen::Vector2d rel = w.pos_m[w.slot(id)].head<2>() - pos_m_[k];
+      bearings_.push_back(rel.norm() > 1e-9 ? std::atan2(rel.y(), rel.x()) : 0.0);
+    }
+    const auto slots = traffic::ring_slots(bearings_, cfg_.standoff_m, cfg_.standoff_m);
+    for (std::size_t i = 0; i < ids.size(); ++i) {
+      if (slot_.size() <= ids[i]) slot_.resize(ids[i] + 1);
+      slot_[ids[i]] = slots[i];
+    }
+  }
+}
+
 bool MovingTargetHook::way_free(const Eigen::Vector3d& p_m, const Eigen::Vector3d& vel_mps,
                                 int echelon, double t_s) const {
   if (echelon < 0) return false;
@@ -112,6 +131,7 @@ void MovingTargetHook::on_tick(const TickView& v, Simulation& sim) {
   for (std::size_t k = 0; k < targets_.size(); ++k) pos_m_[k] = targets_[k].position(v.t_s);
   const double accel = cfg_.approach.max_accel_mps2;
   release_landers(sim);
+  place_waiters(sim);
   for (std::size_t s = 0; s < v.ids.size(); ++s) {
     const UavId id = v.ids[s];
     if (id >= tracks_.size() || tracks_[id].target < 0) continue;
@@ -158,8 +178,11 @@ void MovingTargetHook::on_tick(const TickView& v, Simulation& sim) {
     if (lander_[ti] == id) {
       vel = traffic::approach_velocity(p, tgt, v.t_s, tr.hold_alt_m, tr.ground_z_m, ap);
     } else {
-      // Waiting, off the planned route: where the way onto the ring is not free, a hover.
-      vel = traffic::standoff_velocity(p, tgt, v.t_s, tr.hold_alt_m, cfg_.standoff_m, ap);
+      // Waiting, off the planned route, at its place on the ring (a flight not yet in the queue:
+      // on its own side); where the way there is not free, a hover.
+      const bool placed = id < slot_.size() && slot_[id].radius_m > 0;
+      vel = placed ? traffic::ring_velocity(p, tgt, v.t_s, tr.hold_alt_m, slot_[id], ap)
+                   : traffic::standoff_velocity(p, tgt, v.t_s, tr.hold_alt_m, cfg_.standoff_m, ap);
       if (!way_free(p, vel, v.echelon[s], v.t_s)) vel.setZero();
     }
     sim.queue(make_command(v.tick + 1, id, CommandKind::kApproach, goal, vel));

@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <string>
+#include <vector>
 
 #include "skylane/sim/run_pipeline.hpp"
 
@@ -157,6 +158,47 @@ TEST(MovingTargetHook, TwoFlightsForOneTargetLandOneAfterTheOther) {
   // One after the other: the second touches down after the first, from the ring (37 m out at
   // 12 m/s, then the descent of 40 m or more at <= 3 m/s: at least 13 s later).
   EXPECT_GT(std::max(a.t_s, b.t_s) - std::min(a.t_s, b.t_s), 13.0);
+}
+
+// Three flights for the van from its north side, one layer, departing together 60 m apart 330 m
+// north of its track. The first to begin its final approach holds the van; the other two wait
+// their turn on the ring 37 m round it, both coming from the north. On their own bearings
+// (before) the two waiters were in LoS for 18.1 s (84.9-103.0 s), 24.6 m apart at one height,
+// heading for nearly one point of the ring: only the order of the landings kept them apart. Now
+// each has its own place, 37 m (rpz + margin) from the other's: the LoS ends as they take their
+// places (5.2 s; it begins while the third is still circling the second, before it waits), and
+// all three land on the van one after the other.
+TEST(MovingTargetHook, WaitersForOneTargetTakeSeparatePlacesOnTheRing) {
+  Scenario sc = load();
+  RunOptions o;
+  std::vector<FlightIntent> f;
+  for (int k = 0; k < 3; ++k) {
+    FlightIntent i = flight({-100 + 60.0 * k, 330}, 0, 12);
+    i.index = static_cast<std::uint32_t>(k);
+    i.departure_s = 42;
+    f.push_back(i);
+  }
+  o.intents = f;
+  auto r = run_scenario(sc, o);
+  ASSERT_TRUE(r.ok()) << r.error();
+  ASSERT_EQ(r->target_landings.size(), 3u);
+  EXPECT_EQ(r->landed, 3u);
+  EXPECT_EQ(r->collisions, 0u);
+  EXPECT_EQ(r->severe_los, 0u);
+  std::vector<double> t;
+  for (const auto& l : r->target_landings) {
+    ASSERT_TRUE(l.landed);
+    EXPECT_LT(l.miss_m, 1.5);
+    t.push_back(l.t_s);
+  }
+  std::sort(t.begin(), t.end());
+  EXPECT_GT(t[1] - t[0], 13.0);
+  EXPECT_GT(t[2] - t[1], 13.0);
+  for (const auto& e : r->events) {
+    if (e.type == "los" && e.a == 1 && e.b == 2) {
+      EXPECT_LT(e.end_s - e.start_s, 8.0) << "waiters 1 and 2 in LoS from " << e.start_s << " s";
+    }
+  }
 }
 
 TEST(MovingTargetHook, InitialDestinationIsTheInterception) {

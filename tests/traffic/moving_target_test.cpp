@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <vector>
 
 namespace {
 
@@ -12,6 +13,9 @@ using skylane::traffic::approach_velocity;
 using skylane::traffic::ApproachParams;
 using skylane::traffic::intercept_time;
 using skylane::traffic::MovingTargetSpec;
+using skylane::traffic::ring_slots;
+using skylane::traffic::ring_velocity;
+using skylane::traffic::RingSlot;
 using skylane::traffic::standoff_velocity;
 using skylane::traffic::turn_radius_m;
 
@@ -133,6 +137,69 @@ TEST(MovingTarget, StandoffKeepsToTheRingOnItsSideAndDoesNotDescend) {
   v = standoff_velocity({50, 0, 60}, t, 10, 60, 37, p);
   EXPECT_NEAR(v.x(), 5 + std::sqrt(148.0), 1e-12);
   EXPECT_NEAR(v.y(), 0, 1e-12);
+}
+
+// Waiters' places, by hand: on a ring of 37 m a chord of 37 m spans 60 degrees. The first keeps
+// its bearing (10 degrees); the second (at 30) is within 60 of it and takes the nearest free
+// angle, 70 (50 degrees of turn the other way would be -50: farther); the third (at 20) fits
+// neither 10 +- 59 nor 70 +- 59: the nearest free angle is -50 (70 degrees of turn) against 130
+// (110). A fourth at 190 keeps it. Seven waiters at one bearing fill the ring's six places
+// (0, 60, -60, 120, -120, 180: the smaller turn first, anticlockwise on a tie) and the seventh
+// goes to the ring of 74 m at its own bearing. Brute force: every pair on one ring is at least
+// 37 m apart as a chord.
+TEST(MovingTarget, RingSlotsKeepWaitersApartNearestTheirOwnSide) {
+  const double d = kPi / 180;
+  const std::vector<double> b = {10 * d, 30 * d, 20 * d, 190 * d};
+  const auto s = ring_slots(b, 37, 37);
+  ASSERT_EQ(s.size(), 4u);
+  const double want[] = {10, 70, -50, -170};
+  for (int i = 0; i < 4; ++i) {
+    EXPECT_EQ(s[i].radius_m, 37) << i;
+    EXPECT_NEAR(s[i].bearing_rad, want[i] * d, 1e-9) << i;
+  }
+  const std::vector<double> same(7, 0.0);
+  const auto f = ring_slots(same, 37, 37);
+  ASSERT_EQ(f.size(), 7u);
+  const double full[] = {0, 60, -60, 120, -120, 180};
+  for (int i = 0; i < 6; ++i) {
+    EXPECT_EQ(f[i].radius_m, 37) << i;
+    EXPECT_NEAR(std::abs(std::remainder(f[i].bearing_rad - full[i] * d, 2 * kPi)), 0, 1e-9) << i;
+  }
+  EXPECT_EQ(f[6].radius_m, 74);
+  EXPECT_NEAR(f[6].bearing_rad, 0, 1e-12);
+  for (std::size_t i = 0; i < f.size(); ++i)
+    for (std::size_t j = i + 1; j < f.size(); ++j) {
+      const Eigen::Vector2d pi = f[i].radius_m * Eigen::Vector2d(std::cos(f[i].bearing_rad),
+                                                                 std::sin(f[i].bearing_rad));
+      const Eigen::Vector2d pj = f[j].radius_m * Eigen::Vector2d(std::cos(f[j].bearing_rad),
+                                                                 std::sin(f[j].bearing_rad));
+      EXPECT_GE((pi - pj).norm(), 37 - 1e-6) << i << " " << j;
+    }
+}
+
+// The way to a place goes round the ring: a waiter on the ring at bearing 0 bound for 90
+// degrees aims at 30 degrees round (kRingStepRad), not straight at its place; one within 30
+// degrees of its place aims at the place itself; at its place on the ring of a still target it
+// stays put.
+TEST(MovingTarget, RingVelocityGoesRoundTheRingToItsPlace) {
+  MovingTargetSpec t = line({0, 0}, {0, 0});
+  const ApproachParams p = params();
+  const double d = kPi / 180;
+  // From (37, 0) towards (37 cos 30, 37 sin 30): 2 * 37 sin 15 = 19.15 m away.
+  const Eigen::Vector3d v = ring_velocity({37, 0, 60}, t, 10, 60, RingSlot{37, 90 * d}, p);
+  const Eigen::Vector2d goal(37 * std::cos(30 * d), 37 * std::sin(30 * d));
+  const Eigen::Vector2d dir = (goal - Eigen::Vector2d(37, 0)).normalized();
+  EXPECT_NEAR(v.head<2>().normalized().dot(dir), 1, 1e-12);
+  const double e = (goal - Eigen::Vector2d(37, 0)).norm();
+  EXPECT_NEAR(v.head<2>().norm(), std::min(0.6 * e, std::sqrt(2 * 2 * e)), 1e-9);
+  EXPECT_NEAR(v.z(), 0, 1e-12);
+  const Eigen::Vector3d w = ring_velocity({37, 0, 60}, t, 10, 60, RingSlot{37, 20 * d}, p);
+  const Eigen::Vector2d place(37 * std::cos(20 * d), 37 * std::sin(20 * d));
+  EXPECT_NEAR(w.head<2>().normalized().dot((place - Eigen::Vector2d(37, 0)).normalized()), 1,
+              1e-12);
+  const Eigen::Vector3d still =
+      ring_velocity({place.x(), place.y(), 60}, t, 10, 60, RingSlot{37, 20 * d}, p);
+  EXPECT_NEAR(still.norm(), 0, 1e-9);
 }
 
 }  // namespace

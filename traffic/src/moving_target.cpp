@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 
 namespace skylane::traffic {
 
@@ -97,6 +98,52 @@ Eigen::Vector3d standoff_velocity(const Eigen::Vector3d& pos_m, const MovingTarg
   const double d = rel.norm();
   const Eigen::Vector2d side = d > 1e-9 ? Eigen::Vector2d(rel / d) : Eigen::Vector2d(1, 0);
   const Eigen::Vector2d v = track_point(pos_m, tp + side * standoff_m, target, t_s, p);
+  return {v.x(), v.y(), to_height(pos_m.z(), hold_alt_m, p)};
+}
+
+std::vector<RingSlot> ring_slots(std::span<const double> bearings_rad, double ring_m,
+                                 double spacing_m) {
+  constexpr double kPi = std::numbers::pi;
+  constexpr double kStep = kPi / 180;
+  auto gap = [](double a, double b) {  // angular distance, [0, pi]
+    return std::abs(std::remainder(a - b, 2 * kPi));
+  };
+  std::vector<RingSlot> out;
+  out.reserve(bearings_rad.size());
+  for (const double own : bearings_rad) {
+    bool placed = false;
+    for (int ring = 1; !placed; ++ring) {
+      const double r = ring * ring_m;
+      // The angle a chord of spacing_m spans on this ring (a little slack for rounding).
+      const double need = 2 * std::asin(std::min(1.0, spacing_m / (2 * r))) - 1e-9;
+      for (int k = 0; k <= 180 && !placed; ++k)
+        for (const int sign : {1, -1}) {
+          if (k == 0 && sign < 0) continue;
+          const double a = std::remainder(own + sign * k * kStep, 2 * kPi);
+          const bool free = std::all_of(out.begin(), out.end(), [&](const RingSlot& o) {
+            return std::abs(o.radius_m - r) > 1e-9 || gap(o.bearing_rad, a) >= need;
+          });
+          if (!free) continue;
+          out.push_back({r, a});
+          placed = true;
+          break;
+        }
+    }
+  }
+  return out;
+}
+
+Eigen::Vector3d ring_velocity(const Eigen::Vector3d& pos_m, const MovingTargetSpec& target,
+                              double t_s, double hold_alt_m, const RingSlot& slot,
+                              const ApproachParams& p) {
+  const Eigen::Vector2d tp = target.position(t_s);
+  const Eigen::Vector2d rel = pos_m.head<2>() - tp;
+  const double own = rel.norm() > 1e-9 ? std::atan2(rel.y(), rel.x()) : 0.0;
+  const double turn = std::clamp(std::remainder(slot.bearing_rad - own, 2 * std::numbers::pi),
+                                 -kRingStepRad, kRingStepRad);
+  const Eigen::Vector2d goal =
+      tp + slot.radius_m * Eigen::Vector2d(std::cos(own + turn), std::sin(own + turn));
+  const Eigen::Vector2d v = track_point(pos_m, goal, target, t_s, p);
   return {v.x(), v.y(), to_height(pos_m.z(), hold_alt_m, p)};
 }
 

@@ -14,9 +14,11 @@
 //     radii away sends the flight back to a replanned route.
 //   - one flight at a time descends onto a target: the first to begin its final approach holds the
 //     target until it has landed (or left the air, or gone back to a route); the others bound
-//     for it wait their turn at standoff_m from it (traffic::standoff_velocity, at their cruise
-//     altitude; a hover where that way is not free of buildings and zones), then approach in
-//     the order they began waiting.
+//     for it wait their turn on a ring standoff_m from it (traffic::ring_velocity, at their
+//     cruise altitude; a hover where that way is not free of buildings and zones), each at its
+//     own place, standoff_m from every other waiter's (traffic::ring_slots: the first keeps its
+//     side, the others take the nearest free places, a wider ring when one is full), then
+//     approach in the order they began waiting.
 // Deterministic: slots in order, the planner single-threaded, commands applied at tick boundaries.
 #include <Eigen/Core>
 #include <cstdint>
@@ -88,6 +90,9 @@ class MovingTargetHook final : public TickHook {
   // Frees the targets whose lander has landed, left the air or gone back to a route, and hands
   // each to its first waiter.
   void release_landers(const Simulation& sim);
+  // Gives each target's waiters their places on the rings round it (traffic::ring_slots, in the
+  // order they began waiting, standoff_m apart).
+  void place_waiters(const Simulation& sim);
   // Does the level way from p_m along vel_mps (its stopping distance plus 3 m, at least one
   // second of it) stay in free cells of the echelon's grid?
   bool way_free(const Eigen::Vector3d& p_m, const Eigen::Vector3d& vel_mps, int echelon,
@@ -103,6 +108,9 @@ class MovingTargetHook final : public TickHook {
   // the order they began to.
   std::vector<UavId> lander_;
   std::vector<std::vector<UavId>> waiting_;
+  // By id: a waiter's place on the rings round its target this tick (place_waiters).
+  std::vector<traffic::RingSlot> slot_;
+  std::vector<double> bearings_;  // scratch
   static constexpr UavId kNoLander = ~UavId{0};
   std::uint64_t replans_ = 0;
 };

@@ -7,7 +7,9 @@
 // Frame: ENU metres, horizontal only (a target is a ground vehicle); time in simulation seconds.
 #include <Eigen/Core>
 #include <limits>
+#include <span>
 #include <string>
+#include <vector>
 
 namespace skylane::traffic {
 
@@ -83,5 +85,31 @@ Eigen::Vector3d approach_velocity(const Eigen::Vector3d& pos_m, const MovingTarg
 Eigen::Vector3d standoff_velocity(const Eigen::Vector3d& pos_m, const MovingTargetSpec& target,
                                   double t_s, double hold_alt_m, double standoff_m,
                                   const ApproachParams& p);
+
+// A waiter's place on the rings round a target: radius_m from it, at bearing_rad (from east,
+// anticlockwise).
+struct RingSlot {
+  double radius_m = 0;
+  double bearing_rad = 0;
+};
+
+// Places for the flights waiting on one target, in their order (bearings_rad: each one's bearing
+// from the target now), so that no two are closer than spacing_m: each takes, in that order, the
+// angle nearest its own bearing (1 degree steps, the smaller turn first, anticlockwise on a tie)
+// at least spacing_m (as a chord) from every place already given on the ring of radius ring_m;
+// when that ring is full, the same on the ring of 2 ring_m, and so on. Rings ring_m apart keep
+// spacing_m <= ring_m. The first keeps its own bearing; deterministic.
+std::vector<RingSlot> ring_slots(std::span<const double> bearings_rad, double ring_m,
+                                 double spacing_m);
+
+// standoff_velocity onto a given place on a ring round the target: towards the point on the ring
+// radius slot.radius_m round the target at most kRingStepRad round from the UAV's own bearing
+// towards slot.bearing_rad, so a waiter moving to its place goes round the ring (a chord of
+// 30 degrees keeps 97% of the radius from the target) rather than across the middle, where the
+// lander descends.
+Eigen::Vector3d ring_velocity(const Eigen::Vector3d& pos_m, const MovingTargetSpec& target,
+                              double t_s, double hold_alt_m, const RingSlot& slot,
+                              const ApproachParams& p);
+inline constexpr double kRingStepRad = 0.5235987755982988;  // 30 degrees
 
 }  // namespace skylane::traffic
