@@ -1210,6 +1210,7 @@ class TrafficHook::Impl {
   // manoeuvres round a climber as it does round any UAV in a column). So no two of them wait on
   // each other.
   void hold_climbs(const TickView& v, Simulation& sim) {
+    if (cfg_.max_climb_hold_s <= 0) return;
     for (std::size_t s = 0; s < v.ids.size(); ++s) {
       if (external(sim, s)) continue;
       const UavId id = v.ids[s];
@@ -1291,7 +1292,10 @@ class TrafficHook::Impl {
   }
 
   // Would slot s, braking now to a hover in its column (at half its acceleration), meet another
-  // UAV there within the time its climb would take (path_meets, climb_ignores)?
+  // UAV there within the time its climb would take (path_meets, climb_ignores)? Climbers in
+  // TAKEOFF do not count: those below wait for it, those above rise away from where it stops
+  // (two climbs a few metres apart within hpz of each other are in LoS now, whatever the lower
+  // one does; stopping it is what separates them).
   bool hover_blocked(const TickView& v, const Simulation& sim, std::size_t s) const {
     const ClimbPath c = climb_path(sim, v.ids[s], v.pos_m[s]);
     const Eigen::Vector3d p = v.pos_m[s];
@@ -1302,7 +1306,7 @@ class TrafficHook::Impl {
     };
     return path_meets(
         v, sim, p, cfg_.sep.rpz_m, c.climb_s + kDepartureLegS_s, at,
-        [&](std::size_t j) { return climb_ignores(v, sim, s, j); });
+        [&](std::size_t j) { return intent_[j].valid || climb_ignores(v, sim, s, j); });
   }
 
   // Landings are held at the top of their descent column (a hover, AVOIDING) while the descent
@@ -1345,8 +1349,8 @@ class TrafficHook::Impl {
         ++landing_hold_ticks_;
         continue;
       }
-      // Just at the top: LANDING, heading for the touchdown point, not yet below the top.
-      if (ph != Phase::kLanding || v.waypoint[s] + 1 != n || v.pos_m[s].z() < r[n - 2].z() - 0.5)
+      // LANDING, heading for the touchdown point, at the top or still able to stop in its layer.
+      if (ph != Phase::kLanding || v.waypoint[s] + 1 != n || !may_hold_descent(v, s, r[n - 2]))
         continue;
       // The limit counts from the flight's first landing hold, however many came between.
       if (landing_first_[id] >= 0 && v.t_s - landing_first_[id] >= cfg_.max_landing_hold_s)
@@ -1358,6 +1362,21 @@ class TrafficHook::Impl {
       ++landing_holds_;
       ++landing_hold_ticks_;
     }
+  }
+
+  // May a landing in slot s be held where it is? At the top of its column (not yet 0.5 m below
+  // it), or lower while it can still stop (braking at half its acceleration) inside its layer's
+  // band, where it may manoeuvre. A landing that had begun its descent was never held: one that
+  // came back to its column top from a manoeuvre 1 m low descended past a climb held 10 m beside
+  // its column (policies `heading`, `length`, `single`, seed 8, a severe LoS at 10.6 m).
+  bool may_hold_descent(const TickView& v, std::size_t s, const Eigen::Vector3d& top_m) const {
+    const Eigen::Vector3d& p = v.pos_m[s];
+    if (p.z() >= top_m.z() - 0.5) return true;
+    const int e = v.echelon[s];
+    const auto& layers = air_.spec().echelons;
+    if (e < 0 || static_cast<std::size_t>(e) >= layers.size()) return false;
+    const double vz = std::max(0.0, -v.vel_mps[s].z());
+    return p.z() - vz * vz / std::max(cfg_.max_accel_mps2, 0.1) >= layers[e].floor_m;
   }
 
   // Would the UAV in slot s, descending now straight down its column to ground_m at the descent

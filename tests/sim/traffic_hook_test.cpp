@@ -659,3 +659,153 @@ TEST(TrafficHook, ARejoinAtSpeedBesideABuildingKeepsClearOfItAsFlown) {
 }
 
 }  // namespace
+
+namespace {
+
+// Flies the external drone (id 1) of AClimbIsHeldInItsColumnWhileAUavCrossesOverIt by
+// telemetry: at 66 m north along e = -40 from (-40, -150) at t = 40 s, east from (-40, 0) at
+// t = 55 s, landed at t = 100 s (e = 410 m).
+struct DroneFlight final : skylane::sim::TickHook {
+  void on_tick(const skylane::sim::TickView& v, Simulation& sim) override {
+    using skylane::sim::CommandKind;
+    using skylane::sim::make_command;
+    const auto k = std::llround(v.t_s / v.dt_s);
+    if (k == 400)
+      sim.queue(make_command(v.tick + 1, 1, CommandKind::kSetState, Vector3d(-40, -150, 66),
+                             Vector3d(0, 10, 0)));
+    else if (k == 550)
+      sim.queue(make_command(v.tick + 1, 1, CommandKind::kSetState, Vector3d(-40, 0, 66),
+                             Vector3d(10, 0, 0)));
+    else if (k == 1000)
+      sim.queue(make_command(v.tick + 1, 1, CommandKind::kLand));
+  }
+};
+
+// UAV 0 against UAV 1: the closest horizontal approach while less than hpz apart vertically,
+// and its hover in its column (AVOIDING below 60 m): when it began, how long, how high, and
+// where UAV 1 was when it ended.
+struct ClimbWatch final : skylane::sim::TickHook {
+  double min_h_m = std::numeric_limits<double>::infinity();
+  double held_s = 0, held_from_s = -1, max_held_z_m = 0;
+  double drone_e_at_release_m = -1e9;
+  bool was_held = false;
+  void on_tick(const skylane::sim::TickView& v, Simulation& sim) override {
+    const auto s0 = sim.world().slot(0), s1 = sim.world().slot(1);
+    if (s0 == skylane::sim::kNoSlot) return;
+    const bool held = v.phase[s0] == Phase::kAvoiding && v.pos_m[s0].z() < 60;
+    if (held) {
+      if (held_from_s < 0) held_from_s = v.t_s;
+      held_s += v.dt_s;
+      max_held_z_m = std::max(max_held_z_m, v.pos_m[s0].z());
+    }
+    if (was_held && !held && s1 != skylane::sim::kNoSlot) drone_e_at_release_m = v.pos_m[s1].x();
+    was_held = held;
+    if (s1 == skylane::sim::kNoSlot) return;
+    if (std::abs(v.pos_m[s0].z() - v.pos_m[s1].z()) < 7.62)
+      min_h_m = std::min(min_h_m, (v.pos_m[s0] - v.pos_m[s1]).head<2>().norm());
+  }
+};
+
+}  // namespace
+
+// An external drone (telemetry: it is not ours to steer and does not give way) flies north at
+// 66 m along e = -40 from t = 40 s and turns east at (-40, 0) at t = 55 s, straight over the
+// pad of UAV 1 at (0, 0), whose climb (to 66 m at 5 m/s) was let go at t = 46 s: the departure
+// hold saw the drone on its northbound line, 40 m from the column at its closest. Hand timing:
+// the drone is over the column at t = 59 s, when UAV 1 (13.2 s of climb after about 0.5 s
+// spinning up) reaches 66 m. Without the climb hold UAV 1 climbs on into the drone's path (a
+// severe LoS: it passes right over the column); with it, it stops in its column (the turn is
+// seen at about 45 m, and the braking takes it to about 50 m, more than hpz below the layer)
+// and climbs once the drone has passed: no LoS, and it lands.
+TEST(TrafficHook, AClimbIsHeldInItsColumnWhileAUavCrossesOverIt) {
+  for (const bool hold : {false, true}) {
+    auto s = make_scene(load(kOpen));
+    s->sim.add_flight(flight({0, 0}, {0, 250}, 66, 46));
+    FlightSpec drone;
+    drone.external = true;
+    drone.waypoints_m = {{-40, -150, 66}};
+    drone.departure_s = 40;
+    s->sim.add_flight(drone);
+    auto cfg = skylane::sim::traffic_config(s->sc);
+    if (!hold) cfg.max_climb_hold_s = 0;
+    s->start(cfg);
+    DroneFlight fly;
+    s->sim.add_hook(HookStage::kTraffic, &fly);
+    ClimbWatch watch;
+    s->sim.add_hook(HookStage::kMetrics, &watch);
+    s->run();
+    const auto& c = s->hook->tracker().counters();
+    if (!hold) {
+      EXPECT_GE(c.severe_los, 1u);
+      EXPECT_LT(watch.min_h_m, 16.0);
+      EXPECT_EQ(watch.held_s, 0.0);
+      continue;
+    }
+    EXPECT_EQ(s->sim.records()[0].phase, Phase::kLanded);
+    EXPECT_EQ(s->sim.collisions().size(), 0u);
+    EXPECT_EQ(c.los, 0u);
+    EXPECT_GE(watch.min_h_m, 32.0);
+    // Held in its column, more than hpz below the layer, from the turn on, for a few seconds.
+    EXPECT_GT(watch.held_from_s, 55.0);
+    EXPECT_LT(watch.held_from_s, 58.0);
+    EXPECT_LT(watch.max_held_z_m, 66 - 7.62);
+    EXPECT_GT(watch.held_s, 2.0);
+    EXPECT_LT(watch.held_s, 15.0);
+    // It climbed on only once the drone was past the column (east of it, moving away).
+    EXPECT_GT(watch.drone_e_at_release_m, 0.0);
+  }
+}
+
+
+// Each in the other's way: UAV 1 comes to land at (0, 5) from the upper layer (78 m) while
+// UAV 0 climbs to that layer from a pad 10 m away, (10, 5), let go at t = 50 s (UAV 1 still
+// 80 m from its column, passing it at the layer's height only after UAV 0's climb). UAV 1 reaches
+// its column top at about t = 58 s with UAV 0 at about 40 m below it: its descent is blocked by
+// the climb (a landing hold), and the climb by the held UAV 1 hovering 10 m from the top of the
+// column. Had each waited for the other (checked without climb_ignores' rule for a landing held
+// right above), both hovered for their limits (58.6 s of landing hold, 60 s of climb hold,
+// landed at 181 s and 168 s). The climb goes first: the held landing, in its layer, circles
+// clear of the climber as of any UAV in a column, and comes back to land once it has gone.
+TEST(TrafficHook, AClimbAndALandingInEachOthersWayDoNotWaitForEachOther) {
+  auto s = make_scene(load(kOpen));
+  s->sim.add_flight(flight({10, 5}, {10, 250}, 78, 50, 1));
+  s->sim.add_flight(flight({300, 250}, {0, 5}, 78, 0, 1));
+  s->start(skylane::sim::traffic_config(s->sc));
+  ClimbWatch watch;
+  s->sim.add_hook(HookStage::kMetrics, &watch);
+  s->run();
+  const auto& r = s->sim.records();
+  EXPECT_EQ(r[0].phase, Phase::kLanded);
+  EXPECT_EQ(r[1].phase, Phase::kLanded);
+  EXPECT_LT(watch.held_s, 10.0);
+  EXPECT_LT(r[0].end_s, 140.0);
+  EXPECT_LT(r[1].end_s, 140.0);
+  EXPECT_EQ(s->sim.collisions().size(), 0u);
+  EXPECT_EQ(s->hook->tracker().counters().los, 0u);
+  EXPECT_GE(watch.min_h_m, 32.0);
+}
+
+// Two pads 7.5 m apart; UAV 1 is due 2.4 s after UAV 0 (policies seed 29, a severe LoS at
+// 7.6 m), or at the same tick. Extrapolated in a straight line, UAV 0 climbing kept rising for
+// ever, 12 m above UAV 1 all the way, and UAV 1 was let go: it reached the layer 2.4 s after UAV
+// 0, which was then turning onto its leg a few metres away. Due together, neither saw the other
+// (neither was airborne). Now the departure hold flies UAV 0 up its column and along its leg,
+// and a departure let go counts against those after it: UAV 1 waits on the ground until UAV 0
+// is clear of the column top (it departs at 14.9 s either way), and no LoS. (With neither, the
+// pair due together had a LoS, and UAV 1 left at once in both cases.)
+TEST(TrafficHook, ADepartureFromTheNextPadWaitsForTheClimbAhead) {
+  for (const double behind_s : {0.0, 2.4}) {
+    auto s = make_scene(load(kOpen));
+    s->sim.add_flight(flight({0, 0}, {-150, 200}, 66, 10));
+    s->sim.add_flight(flight({6.5, 3.7}, {-140, 210}, 66, 10 + behind_s));
+    s->start(skylane::sim::traffic_config(s->sc));
+    s->run();
+    const auto& r = s->sim.records();
+    EXPECT_EQ(r[0].phase, Phase::kLanded);
+    EXPECT_EQ(r[1].phase, Phase::kLanded);
+    EXPECT_EQ(r[0].departure_s, 10.0);
+    EXPECT_GT(r[1].departure_s, 10 + behind_s + 1.0) << "behind " << behind_s << " s";
+    EXPECT_EQ(s->hook->tracker().counters().los, 0u) << "behind " << behind_s << " s";
+    EXPECT_EQ(s->sim.collisions().size(), 0u);
+  }
+}

@@ -48,7 +48,7 @@ struct TrafficConfig {
   // below is in conflict with other traffic; then it descends.
   double max_landing_hold_s = 60.0;
   // A climb is held in its column (a hover) at most this long (s) from the flight's first climb
-  // hold while the way up is in conflict with other traffic; then it climbs.
+  // hold while the way up is in conflict with other traffic; then it climbs. 0: no climb holds.
   double max_climb_hold_s = 60.0;
   std::string planner_name;
 };
