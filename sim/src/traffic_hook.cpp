@@ -1108,6 +1108,18 @@ class TrafficHook::Impl {
     c.climb_s = std::max(0.0, c.top_z_m - from_m.z()) / std::max(cfg_.max_climb_mps, 0.1);
     return c;
   }
+  // A nominal end of flight: level from `from_m` straight to the column top `top_m` at
+  // `speed_mps` (its height reached on the way), then straight down at the descent rate to
+  // ground_z_m, and there.
+  struct LandPath {
+    Eigen::Vector3d from_m{0, 0, 0}, top_m{0, 0, 0};
+    double ground_z_m = 0, rate_mps = 1, level_s = 0;
+    bool valid = false;
+    Eigen::Vector3d at(double t) const {
+      if (t <= level_s) return level_s > 0 ? Eigen::Vector3d(from_m + (top_m - from_m) * (t / level_s)) : top_m;
+      return {top_m.x(), top_m.y(), std::max(ground_z_m, top_m.z() - rate_mps * (t - level_s))};
+    }
+  };
   ClimbPath departure_path(const Simulation& sim, UavId id) const {
     const auto& r = sim.route(id);
     return r.empty() ? ClimbPath{} : climb_path(sim, id, r[0]);
@@ -1152,12 +1164,32 @@ class TrafficHook::Impl {
     if (slot_grid_tick_ == v.tick) return;
     const std::size_t n = v.ids.size();
     intent_.assign(n, ClimbPath{});
+    land_.assign(n, LandPath{});
     bound_vel_.assign(v.vel_mps.begin(), v.vel_mps.end());
     for (std::size_t j = 0; j < n; ++j) {
-      if (v.phase[j] != Phase::kTakeoff || external(sim, j) || v.waypoint[j] > 1) continue;
-      intent_[j] = climb_path(sim, v.ids[j], v.pos_m[j]);
-      if (!intent_[j].valid) continue;
+      if (external(sim, j)) continue;
+      const UavId id = v.ids[j];
       const double vh = v.vel_mps[j].head<2>().norm();
+      const double cruise = id < cruise_mps_.size() ? cruise_mps_[id] : cfg_.params.max_speed_mps;
+      if (v.phase[j] == Phase::kCruise) {
+        // On the way to its column top, to land: there, then down.
+        const auto& r = sim.route(id);
+        const std::size_t m = r.size();
+        if (m < 2 || v.waypoint[j] + 2 != m || (r[m - 1] - r[m - 2]).head<2>().norm() > 1e-6)
+          continue;
+        LandPath& l = land_[j];
+        l.valid = true;
+        l.from_m = v.pos_m[j];
+        l.top_m = r[m - 2];
+        l.ground_z_m = r[m - 1].z();
+        l.rate_mps = std::max(cfg_.max_descent_mps, 0.1);
+        l.level_s = (l.top_m - l.from_m).head<2>().norm() / std::max(cruise, 0.1);
+        bound_vel_[j] = Eigen::Vector3d(std::max(vh, cruise), 0, v.vel_mps[j].z());
+        continue;
+      }
+      if (v.phase[j] != Phase::kTakeoff || v.waypoint[j] > 1) continue;
+      intent_[j] = climb_path(sim, id, v.pos_m[j]);
+      if (!intent_[j].valid) continue;
       bound_vel_[j] = Eigen::Vector3d(std::max(vh, intent_[j].speed_mps), 0, v.vel_mps[j].z());
     }
     slot_grid_.build(v.pos_m, bound_vel_);
@@ -1167,6 +1199,7 @@ class TrafficHook::Impl {
   // Where slot j is predicted t seconds from now (index_slots).
   Eigen::Vector3d predicted(const TickView& v, std::size_t j, double t) const {
     if (intent_[j].valid) return intent_[j].at(t);
+    if (land_[j].valid) return land_[j].at(t);
     return v.pos_m[j] + v.vel_mps[j] * t;
   }
 
@@ -1451,6 +1484,7 @@ class TrafficHook::Impl {
   mutable SlotGrid slot_grid_;
   mutable std::int64_t slot_grid_tick_ = -1;
   mutable std::vector<ClimbPath> intent_;          // by slot; valid: a climb of ours
+  mutable std::vector<LandPath> land_;             // by slot; valid: ours, to its column top
   mutable std::vector<Eigen::Vector3d> bound_vel_;  // by slot
   double dt_s_ = 0.1;
   std::uint64_t replans_ = 0;
