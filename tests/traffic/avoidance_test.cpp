@@ -144,6 +144,34 @@ TEST(Avoidance, LegApproachTurnsTheVelocityAtTheGivenAcceleration) {
   EXPECT_NEAR(b.t_in_s, 6.3, 1e-9);
 }
 
+// Any new velocity, turned at a finite acceleration (the traffic layer's check of a circle
+// velocity against the other UAVs). Hand computation: a UAV at the origin flying east at
+// 10 m/s, an obstacle standing 50 m east, R_a 16 m (radius 15.5 + 0.5, margin 0). Keeping its
+// velocity it is inside at (50 - 16) / 10 = 3.4 s. Turning to north at 10 m/s at 4 m/s^2 takes
+// |(-10, 10)| / 4 = 3.54 s; its x is 10 t - (10 / 3.54) t^2 / 2, at most 17.7 m at the turn's
+// end, and stays there: never closer than 32.3 m. The leg prediction is this one with the
+// leg's velocity.
+TEST(Avoidance, TurnApproachOfAnyNewVelocity) {
+  AvoidanceParams p;
+  p.margin_m = 0;
+  p.turn_accel_mps2 = 4;
+  const CircularObstacle east{{50, 0, 50}, {0, 0, 0}, 15.5, 7.12};
+  const UavKinematics u = uav({0, 0, 50}, {10, 0, 0});
+  const ApproachPrediction keep = predict_turn_approach(u, east, {10, 0, 0}, p);
+  EXPECT_TRUE(keep.needed);
+  EXPECT_NEAR(keep.t_in_s, 3.4, 1e-9);
+  EXPECT_FALSE(predict_turn_approach(u, east, {0, 10, 0}, p).needed);
+  // The leg prediction is the same with the leg's velocity.
+  for (const Vector3d& wp : {Vector3d(0, 300, 50), Vector3d(300, -300, 50)}) {
+    const Vector3d v_leg = (wp - u.pos_m).normalized() * 10;
+    const ApproachPrediction a = predict_leg_approach(u, east, wp, 10, p);
+    const ApproachPrediction b = predict_turn_approach(u, east, v_leg, p);
+    EXPECT_EQ(a.needed, b.needed);
+    EXPECT_NEAR(a.t_in_s, b.t_in_s, 1e-9);
+    EXPECT_NEAR(a.tcpa_s, b.tcpa_s, 1e-9);
+  }
+}
+
 TEST(Avoidance, DecisionWithVeto) {
   AvoidanceParams p;
   const CircularObstacle ahead{{150, 5, 50}, {0, 0, 0}, 10, 10};  // slightly left: D > 0

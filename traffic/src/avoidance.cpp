@@ -103,6 +103,11 @@ ApproachPrediction predict_leg_approach(const UavKinematics& uav, const Circular
   const double n = to_wp.norm();
   const Eigen::Vector3d v_leg =
       n > 0 ? Eigen::Vector3d(to_wp * (cruise_speed_mps / n)) : Eigen::Vector3d::Zero();
+  return predict_turn_approach(uav, obs, v_leg, p);
+}
+
+ApproachPrediction predict_turn_approach(const UavKinematics& uav, const CircularObstacle& obs,
+                                         const Eigen::Vector3d& v_leg, const AvoidanceParams& p) {
   const Eigen::Vector3d dv = v_leg - uav.vel_mps;
   const double turn_s =
       p.turn_accel_mps2 > 0 ? std::min(dv.norm() / p.turn_accel_mps2, p.lookahead_s) : 0.0;

@@ -93,6 +93,11 @@ double omega_angle(const Eigen::Vector3d& pos_m, const Eigen::Vector3d& obstacle
 ApproachPrediction predict_leg_approach(const UavKinematics& uav, const CircularObstacle& obs,
                                         const Eigen::Vector3d& next_wp_m, double cruise_speed_mps,
                                         const AvoidanceParams& p);
+// The same for any new velocity v_new_mps (ENU): the present velocity turns to it at
+// p.turn_accel_mps2, then stays there. predict_leg_approach is this with the leg's velocity.
+ApproachPrediction predict_turn_approach(const UavKinematics& uav, const CircularObstacle& obs,
+                                         const Eigen::Vector3d& v_new_mps,
+                                         const AvoidanceParams& p);
 // Resume when omega > 90 degrees and the way back to next_wp at cruise_speed_mps
 // (predict_leg_approach) predicts no approach to the moving obstacle. Deciding a manoeuvre's
 // start on the same prediction (for a UAV flying its route) keeps the two consistent: a UAV that
