@@ -63,9 +63,6 @@ constexpr std::size_t kMinShare = 2048;
 // Slots ahead whose body the per-slot pass prefetches.
 constexpr std::size_t kPrefetchAhead = 8;
 
-// User index 3 of a body that left (removed at the start of the next step, with the others).
-constexpr int kLeft = 1;
-
 // Bullet's world without the parts a touch-is-a-crash world never needs: no constraint solver
 // pass (there are no constraints and no contact manifolds), no islands, no sleeping, no
 // narrowphase dispatch, no kinematic or motion-state bookkeeping. Measured: these were ~15% of a
@@ -106,10 +103,12 @@ class FlightWorld : public btDiscreteDynamicsWorld {
   void predictUnconstraintMotion(btScalar) override {}
   void integrateTransforms(btScalar) override {}
   // Nothing in the broadphase moves (the buildings are static and the UAVs have no proxy), and
-  // Bullet's narrowphase is not used: only the broadphase's own housekeeping (its buildings
-  // settle into its fixed tree).
+  // Bullet's narrowphase is not used. The broadphase pass would only re-balance its tree of
+  // buildings, a few hundred leaf re-insertions per step at 100,000 UAVs (measured: 0.4 ms
+  // serial per step on 12 city tiles), and nothing reads that tree after add_buildings (the
+  // candidates come from BuildingCells; the exact tests call the shapes directly).
   void updateAabbs() override {}
-  void performDiscreteCollisionDetection() override { computeOverlappingPairs(); }
+  void performDiscreteCollisionDetection() override {}
   void solveConstraints(btContactSolverInfo&) override {}
   // Bullet's CCD is not used (the swept tests in step() replace it); this pass only predicted
   // every body's motion once more.
@@ -121,16 +120,17 @@ class FlightWorld : public btDiscreteDynamicsWorld {
   void synchronizeMotionStates() override {}
 
  public:
-  // Removes the bodies (each marked kLeft): btCollisionWorld's O(1) removal per object, then one
-  // pass that compacts the rigid-body list (Bullet's removeRigidBody searches it linearly per
-  // body).
-  void remove_left(std::span<const std::unique_ptr<btRigidBody>> bodies) {
-    for (const auto& b : bodies) btCollisionWorld::removeCollisionObject(b.get());
-    int k = 0;
-    for (int i = 0; i < m_nonStaticRigidBodies.size(); ++i)
-      if (m_nonStaticRigidBodies[i]->getUserIndex3() != kLeft)
-        m_nonStaticRigidBodies[k++] = m_nonStaticRigidBodies[i];
-    m_nonStaticRigidBodies.resize(k);
+  // Removes the bodies that left (btCollisionWorld's O(1) removal per object) and sets the
+  // rigid-body list to the bodies still flying, `flying` (Bullet's removeRigidBody searches the
+  // list linearly per body; compacting it in place read every body's memory, a cache miss per
+  // body: 0.8 ms serial per step at 100,000 UAVs). The list's order means nothing here: every
+  // pass of Bullet's step that walks it is done per slot in Dynamics::step.
+  void remove_left(std::span<const std::unique_ptr<btRigidBody>> left,
+                   std::span<const std::unique_ptr<btRigidBody>> flying) {
+    for (const auto& b : left) btCollisionWorld::removeCollisionObject(b.get());
+    m_nonStaticRigidBodies.resize(static_cast<int>(flying.size()));
+    for (std::size_t i = 0; i < flying.size(); ++i)
+      m_nonStaticRigidBodies[static_cast<int>(i)] = flying[i].get();
   }
 };
 
@@ -266,7 +266,7 @@ struct Dynamics::Impl {
   // The bodies that left since the last step leave Bullet's world, all at once.
   void flush_left() {
     if (left.empty()) return;
-    world.remove_left(left);
+    world.remove_left(left, bodies);
     left.clear();
   }
 };
@@ -339,8 +339,7 @@ void Dynamics::add_body(std::uint32_t slot, UavId id, const Eigen::Vector3d& pos
 void Dynamics::remove_body(std::uint32_t slot) {
   auto& bodies = impl_->bodies;
   // Leaves Bullet's world at the start of the next step (flush_left), with every other body that
-  // left by then: one pass over the pairs for all of them.
-  bodies[slot]->setUserIndex3(kLeft);
+  // left by then: one pass over the rigid-body list for all of them.
   impl_->left.push_back(std::move(bodies[slot]));
   if (slot + 1 != bodies.size()) bodies[slot] = std::move(bodies.back());
   bodies.pop_back();

@@ -260,7 +260,6 @@ class Simulation {
   std::vector<Contact> contacts_;
   std::vector<UavId> leaving_;
   std::vector<Command> due_;
-  std::vector<std::uint64_t> sum_words_;  // (n x 8) the checksum's words of this tick
 };
 
 }  // namespace skylane::sim
