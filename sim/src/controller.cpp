@@ -25,7 +25,11 @@ double wrap_turn_rad(double x) {
 }
 
 Controller::Controller(const UavParams& params, const ControllerConfig& config)
-    : params_(params), config_(config) {
+    : params_(params),
+      config_(config),
+      brake_mps2_(0.5 * params.max_accel_mps2),
+      lag_mps_(brake_mps2_ / params.velocity_gain_per_s),
+      lateral_mps2_(kLateralShare * params.max_accel_mps2) {
   gps_decay_ = config.gps_tau_s > 0 ? std::exp(-config.dt_s / config.gps_tau_s) : 0.0;
   gps_drive_ = std::sqrt(1.0 - gps_decay_ * gps_decay_);
 }
@@ -111,6 +115,10 @@ struct Controller::DirectFacts {
   double cruise_mps;
   double corner(std::uint32_t j) const { return c.corner_speed(route, j, cruise_mps); }
   double leg_in(std::uint32_t j) const { return (route[j] - route[j - 1]).norm(); }
+  Eigen::Vector3d dir_in(std::uint32_t j) const {
+    const Eigen::Vector3d leg = route[j] - route[j - 1];
+    return leg / leg.norm();
+  }
   TurnGeometry turn(std::uint32_t k) const { return turn_geometry(route, k); }
 };
 
@@ -125,39 +133,49 @@ struct Controller::MemoFacts {
     if (std::isnan(v)) v = c.corner_speed(route, j, cruise_mps);
     return v;
   }
-  double leg_in(std::uint32_t j) const {
-    double& l = m.wp[j].leg_in_m;
-    if (std::isnan(l)) l = (route[j] - route[j - 1]).norm();
-    return l;
-  }
-  TurnGeometry turn(std::uint32_t k) const {
+  double leg_in(std::uint32_t j) const { return leg(j).leg_in_m; }
+  const Eigen::Vector3d& dir_in(std::uint32_t j) const { return leg(j).dir_in; }
+  const TurnGeometry& turn(std::uint32_t k) const {
     if (m.turn_k != k) {
       m.turn = turn_geometry(route, k);
       m.turn_k = k;
     }
     return m.turn;
   }
+  // The leg into j, its length and direction filled together (the direction's division by the
+  // length is the one DirectFacts::dir_in does).
+  const WaypointMemo& leg(std::uint32_t j) const {
+    WaypointMemo& e = m.wp[j];
+    if (std::isnan(e.leg_in_m)) {
+      const Eigen::Vector3d l = route[j] - route[j - 1];
+      e.leg_in_m = l.norm();
+      e.dir_in = l / e.leg_in_m;
+    }
+    return e;
+  }
 };
 
 double Controller::approach_speed(std::span<const Eigen::Vector3d> route, std::uint32_t k,
                                   const Eigen::Vector3d& pos_m, double cruise_mps,
                                   double limit_mps) const {
-  return approach_speed_with(DirectFacts{*this, route, cruise_mps}, route, k, pos_m, limit_mps);
+  return approach_speed_with(DirectFacts{*this, route, cruise_mps}, route, k,
+                             (route[k] - pos_m).norm(), limit_mps);
 }
 
 template <class Facts>
 double Controller::approach_speed_with(const Facts& f, std::span<const Eigen::Vector3d> route,
-                                       std::uint32_t k, const Eigen::Vector3d& pos_m,
+                                       std::uint32_t k, double dist_k_m,
                                        double limit_mps) const {
   // Braking at half the max acceleration b: the speed now may be at most sqrt(v_j^2 + 2 b D_j)
   // for every waypoint j ahead (v_j its corner speed, D_j the distance along the route to it).
   // Only waypoints within the braking distance of the limit can bind, so the scan stops there:
   // on a long straight leg it looks at one waypoint.
-  const double brake = 0.5 * params_.max_accel_mps2;
-  const double lag = brake / params_.velocity_gain_per_s;
+  // dist_k_m is |route[k] - pos|, the distance to waypoint k (the caller has it).
+  const double brake = brake_mps2_;
+  const double lag = lag_mps_;
   const double horizon = (limit_mps + lag) * (limit_mps + lag) / (2 * brake);
   double s = limit_mps;
-  double d = (route[k] - pos_m).norm();
+  double d = dist_k_m;
   for (std::uint32_t j = k; j < route.size() && d < horizon; ++j) {
     if (j > k) d += f.leg_in(j);
     const double v = f.corner(j);
@@ -188,28 +206,27 @@ Controller::TurnGeometry Controller::turn_geometry(std::span<const Eigen::Vector
   if (half < 1e-3) return {};
   // Turns beyond 120 degrees are flown slowly (corner_speed) and led as a 120-degree one.
   return {static_cast<std::uint32_t>(a), static_cast<std::uint32_t>(b), l_in,
-          std::tan(std::min(half, 1.0471975511965976))};
+          std::tan(std::min(half, 1.0471975511965976)), in / l_in};
 }
 
 std::size_t Controller::turn_leg(std::span<const Eigen::Vector3d> route, std::uint32_t k,
                                  const Eigen::Vector3d& pos_m, const Eigen::Vector3d& vel_mps,
                                  double cruise_mps) const {
-  return turn_leg_with(DirectFacts{*this, route, cruise_mps}, route, k, pos_m, vel_mps);
+  return turn_leg_with(DirectFacts{*this, route, cruise_mps}, route, k, pos_m, vel_mps.norm());
 }
 
 template <class Facts>
 std::size_t Controller::turn_leg_with(const Facts& f, std::span<const Eigen::Vector3d> route,
                                       std::uint32_t k, const Eigen::Vector3d& pos_m,
-                                      const Eigen::Vector3d& vel_mps) const {
-  const TurnGeometry g = f.turn(k);
+                                      double speed_mps) const {
+  const TurnGeometry& g = f.turn(k);
   if (g.b == 0) return 0;
-  const double v = vel_mps.norm();
+  const double v = speed_mps;
   if (v < 0.5) return 0;
   // Only from the incoming leg itself (within two acceptance radii of it): the early turn then
   // stays in the corner the planner checked. A UAV off the leg (after a manoeuvre) is first
   // brought back onto it by the cross-track guidance.
-  const Eigen::Vector3d in = route[k] - route[g.a - 1];
-  const Eigen::Vector3d u = in / g.l_in_m;
+  const Eigen::Vector3d& u = g.u_in;
   const Eigen::Vector3d rel = pos_m - route[g.a - 1];
   const double along = rel.dot(u);
   if ((rel - along * u).norm() > 2 * params_.acceptance_radius_m) return 0;
@@ -221,7 +238,7 @@ std::size_t Controller::turn_leg_with(const Facts& f, std::span<const Eigen::Vec
   // corner by metres, into what the outgoing leg runs beside. The speed is the one the UAV will
   // turn at (it is still braking to the corner speed).
   const double v_turn = std::min(v, f.corner(k));
-  const double r = v_turn * v_turn / (kLateralShare * params_.max_accel_mps2);
+  const double r = v_turn * v_turn / lateral_mps2_;
   const double lead = r * g.tan_lead + v_turn / params_.velocity_gain_per_s;
   return g.l_in_m - along <= lead ? g.b : 0;
 }
@@ -230,19 +247,19 @@ Eigen::Vector3d Controller::track_velocity(std::span<const Eigen::Vector3d> rout
                                            const Eigen::Vector3d& pos_m,
                                            const Eigen::Vector3d& vel_mps,
                                            double cruise_mps) const {
-  return track_velocity_with(DirectFacts{*this, route, cruise_mps}, route, k, pos_m, vel_mps,
-                             cruise_mps);
+  return track_velocity_with(DirectFacts{*this, route, cruise_mps}, route, k, pos_m,
+                             vel_mps.norm(), (route[k] - pos_m).norm(), cruise_mps);
 }
 
 template <class Facts>
 Eigen::Vector3d Controller::track_velocity_with(const Facts& f,
                                                 std::span<const Eigen::Vector3d> route,
                                                 std::uint32_t k, const Eigen::Vector3d& pos_m,
-                                                const Eigen::Vector3d& vel_mps,
+                                                double speed_mps, double dist_k_m,
                                                 double cruise_mps) const {
   // The leg flown: the one into waypoint k, or, once the turn at k must begin, the one out of it.
   std::size_t to = k;
-  if (const std::size_t b = turn_leg_with(f, route, k, pos_m, vel_mps); b != 0) to = b;
+  if (const std::size_t b = turn_leg_with(f, route, k, pos_m, speed_mps); b != 0) to = b;
   const Eigen::Vector3d& target = route[to];
   Eigen::Vector3d aim = target;
   if (to > 0) {
@@ -250,13 +267,17 @@ Eigen::Vector3d Controller::track_velocity_with(const Facts& f,
     // one second of flight (at least two acceptance radii) ahead of the UAV's projection on it,
     // so the UAV flies the leg the planner checked instead of the chord from wherever it is to
     // the waypoint (which cuts corners towards what the route goes round).
-    const Eigen::Vector3d from = to == k ? route[k - 1] : route[k];
+    // From waypoint to - 1 (the leg into k, or out of k onto the next distinct one when that is
+    // k + 1) its length and direction are the route's own (memoised); after repeats, computed.
+    const Eigen::Vector3d& from = to == k ? route[k - 1] : route[k];
+    const bool leg_in_to = to == k || to == k + 1;
     const Eigen::Vector3d leg = target - from;
-    const double len = leg.norm();
+    const double len = leg_in_to ? f.leg_in(static_cast<std::uint32_t>(to)) : leg.norm();
     if (len > 1e-6) {
-      const Eigen::Vector3d u = leg / len;
+      const Eigen::Vector3d u =
+          leg_in_to ? Eigen::Vector3d(f.dir_in(static_cast<std::uint32_t>(to))) : leg / len;
       const double along = std::clamp((pos_m - from).dot(u), 0.0, len);
-      const double look = std::max(2 * params_.acceptance_radius_m, vel_mps.norm() * 1.0);
+      const double look = std::max(2 * params_.acceptance_radius_m, speed_mps * 1.0);
       aim = along + look >= len ? target : Eigen::Vector3d(from + u * (along + look));
     }
   }
@@ -264,7 +285,7 @@ Eigen::Vector3d Controller::track_velocity_with(const Facts& f,
   const double dist = d.norm();
   if (dist <= 1e-9) return Eigen::Vector3d::Zero();
   const Eigen::Vector3d dir = d / dist;
-  return dir * approach_speed_with(f, route, k, pos_m, speed_limit(dir, cruise_mps));
+  return dir * approach_speed_with(f, route, k, dist_k_m, speed_limit(dir, cruise_mps));
 }
 
 void Controller::route_changed(UavId id) {
@@ -347,6 +368,37 @@ void Controller::update(World& w, std::span<const std::vector<Eigen::Vector3d>> 
   }
 }
 
+// The per-flight memory a slot's update reads outside the slot arrays, which stream: its route's
+// header and memo (by id), then the waypoints about the next one and their memo entries, each a
+// separate allocation (measured: these misses were most of the controller's time at 100,000
+// UAVs). Two stages, since the second needs the first's pointers: the headers kFar slots ahead,
+// the waypoints kNear slots ahead (their headers then in cache).
+void Controller::prefetch_route(const World& w,
+                                std::span<const std::vector<Eigen::Vector3d>> routes_m,
+                                std::uint32_t s, std::uint32_t end) const {
+  constexpr std::uint32_t kNear = 6, kFar = 12;
+  if (s + kFar < end) {
+    const UavId id = w.id[s + kFar];
+    __builtin_prefetch(&routes_m[id]);
+    const auto* m = reinterpret_cast<const char*>(&memo_[id]);
+    __builtin_prefetch(m);
+    __builtin_prefetch(m + sizeof(RouteMemo) - 1);
+  }
+  if (s + kNear < end) {
+    const UavId id = w.id[s + kNear];
+    const std::vector<Eigen::Vector3d>& route = routes_m[id];
+    const std::size_t k = w.waypoint[s + kNear];
+    if (k < route.size()) {
+      // Waypoints k - 1 to k + 1 (the leg flown and the next corner): 72 bytes.
+      const auto* q = reinterpret_cast<const char*>(route.data() + k);
+      __builtin_prefetch(q - sizeof(Eigen::Vector3d));
+      __builtin_prefetch(q + 2 * sizeof(Eigen::Vector3d) - 1);
+    }
+    const RouteMemo& m = memo_[id];
+    if (k < m.wp.size()) __builtin_prefetch(m.wp.data() + k);
+  }
+}
+
 void Controller::update_slots(World& w, std::span<const std::vector<Eigen::Vector3d>> routes_m,
                               std::int64_t tick, std::uint32_t begin, std::uint32_t end,
                               ControllerEvents& events) {
@@ -355,6 +407,7 @@ void Controller::update_slots(World& w, std::span<const std::vector<Eigen::Vecto
   const bool gps_on = config_.gps_sigma_h_m > 0 || config_.gps_sigma_v_m > 0;
   const double acc_r = params_.acceptance_radius_m;
   for (std::uint32_t s = begin; s < end; ++s) {
+    prefetch_route(w, routes_m, s, end);
     if (w.flags[s] & kFlagExternal) continue;
     if (gps_on) w.flags[s] |= kFlagGpsError;
     gps(w, s, tick);
@@ -374,7 +427,16 @@ void Controller::update_slots(World& w, std::span<const std::vector<Eigen::Vecto
       const Eigen::Vector3d d = route[j] - route[j - 1];
       return (p - route[j]).dot(d) > 0 && (route[j] - p).norm() < 3 * acc_r;
     };
-    while (k + 1 < n && ((route[k] - p).norm() < acc_r || passed(k))) {
+    // dist_k: |route[k] - p| for the final k when the loop computed it (the guidance needs it).
+    double dist_k = 0;
+    bool have_dist_k = false;
+    while (k + 1 < n) {
+      const double d = (route[k] - p).norm();
+      if (!(d < acc_r) && !passed(k)) {
+        dist_k = d;
+        have_dist_k = true;
+        break;
+      }
       ++k;
       events.popped.push_back(w.id[s]);
       // A repeated waypoint is the one just reached: popped with it (else, a metre past the
@@ -394,8 +456,10 @@ void Controller::update_slots(World& w, std::span<const std::vector<Eigen::Vecto
       const Eigen::Vector3d& ground = route[n - 1];
       const bool column = std::hypot(top.x() - ground.x(), top.y() - ground.y()) <= 1e-6;
       if (column && std::hypot(p.x() - top.x(), p.y() - top.y()) > 2 * acc_r &&
-          p.z() > top.z() - 2 * acc_r)
+          p.z() > top.z() - 2 * acc_r) {
         k = static_cast<std::uint32_t>(n - 2);
+        have_dist_k = false;
+      }
     }
     if (w.phase[s] != Phase::kAvoiding) w.phase[s] = route_phase(k, n);
     if (w.phase[s] == Phase::kLanding && n > 0) {
@@ -408,6 +472,8 @@ void Controller::update_slots(World& w, std::span<const std::vector<Eigen::Vecto
       }
     }
 
+    const Eigen::Vector3d& v = w.vel_mps[s];
+    const double speed = v.norm();
     Eigen::Vector3d v_want;
     if (w.phase[s] == Phase::kAvoiding || (w.flags[s] & kFlagApproach)) {
       v_want =
@@ -419,15 +485,15 @@ void Controller::update_slots(World& w, std::span<const std::vector<Eigen::Vecto
         memo.n = n;
         memo.cruise_mps = cruise;
         const double nan = std::numeric_limits<double>::quiet_NaN();
-        memo.wp.assign(n, {nan, nan});
+        memo.wp.assign(n, {nan, nan, Eigen::Vector3d::Zero()});
         memo.turn_k = kNoTurn;
       }
-      v_want = track_velocity_with(MemoFacts{*this, route, cruise, memo}, route, k, p, w.vel_mps[s],
-                                   cruise);
+      if (!have_dist_k) dist_k = (route[k] - p).norm();
+      v_want = track_velocity_with(MemoFacts{*this, route, cruise, memo}, route, k, p, speed,
+                                   dist_k, cruise);
     }
 
     // Disturbance observer: the acceleration measured over the last tick minus the one asked.
-    const Eigen::Vector3d& v = w.vel_mps[s];
     {
       const Eigen::Vector3d a_meas = (v - w.last_vel_mps[s]) / dt;
       const Eigen::Vector3d e = a_meas - w.accel_cmd_mps2[s] + w.disturbance_mps2[s];
@@ -449,7 +515,7 @@ void Controller::update_slots(World& w, std::span<const std::vector<Eigen::Vecto
       if (ah > h_budget) a.head<2>() *= h_budget / ah;
     }
     w.accel_cmd_mps2[s] = a;
-    const Eigen::Vector3d drag_est = -params_.drag_coeff_kg_m * v.norm() * v;
+    const Eigen::Vector3d drag_est = -params_.drag_coeff_kg_m * speed * v;
     w.thrust_N[s] = m * (a - w.disturbance_mps2[s]) - drag_est;
     w.thrust_N[s].z() += m * config_.gravity_mps2;
 

@@ -142,13 +142,15 @@ class Controller {
   // to recomputing everything every tick. Written only by the share that flies the id's slot.
   struct WaypointMemo {
     double corner_mps;
-    double leg_in_m;
+    double leg_in_m;          // length of the leg into the waypoint (from the one before)
+    Eigen::Vector3d dir_in;   // that leg divided by its length (filled with leg_in_m)
   };
   struct TurnGeometry {   // of cruise corner k, from turn_leg's route-only part
     std::uint32_t a = 0;  // first index of the incoming leg's end point's run of repeats
     std::uint32_t b = 0;  // the waypoint after the corner (repeats skipped); 0: no turn to lead
     double l_in_m = 0;    // length of the incoming leg
     double tan_lead = 0;  // tan(min(theta / 2, 60 degrees)), theta the turn angle
+    Eigen::Vector3d u_in = Eigen::Vector3d::Zero();  // the incoming leg divided by l_in_m
   };
   struct RouteMemo {
     const Eigen::Vector3d* data = nullptr;  // the route the memo is of (address and size)
@@ -164,25 +166,33 @@ class Controller {
   // functions) or memoised (MemoFacts, update()); the guidance itself is written once, below.
   struct DirectFacts;
   struct MemoFacts;
+  // The same as the public functions, given |vel_mps| (speed_mps) and |route[k] - pos_m|
+  // (dist_k_m), which update() has already computed.
   template <class Facts>
   double approach_speed_with(const Facts& f, std::span<const Eigen::Vector3d> route,
-                             std::uint32_t k, const Eigen::Vector3d& pos_m, double limit_mps) const;
+                             std::uint32_t k, double dist_k_m, double limit_mps) const;
   template <class Facts>
   std::size_t turn_leg_with(const Facts& f, std::span<const Eigen::Vector3d> route, std::uint32_t k,
-                            const Eigen::Vector3d& pos_m, const Eigen::Vector3d& vel_mps) const;
+                            const Eigen::Vector3d& pos_m, double speed_mps) const;
   template <class Facts>
   Eigen::Vector3d track_velocity_with(const Facts& f, std::span<const Eigen::Vector3d> route,
                                       std::uint32_t k, const Eigen::Vector3d& pos_m,
-                                      const Eigen::Vector3d& vel_mps, double cruise_mps) const;
+                                      double speed_mps, double dist_k_m, double cruise_mps) const;
 
   void gps(World& w, std::uint32_t s, std::int64_t tick) const;
   static void track_attitude(World& w, std::uint32_t s);
+  void prefetch_route(const World& w, std::span<const std::vector<Eigen::Vector3d>> routes_m,
+                      std::uint32_t s, std::uint32_t end) const;
   void update_slots(World& w, std::span<const std::vector<Eigen::Vector3d>> routes_m,
                     std::int64_t tick, std::uint32_t begin, std::uint32_t end,
                     ControllerEvents& events);
 
   UavParams params_;
   ControllerConfig config_;
+  // Constants of the guidance, computed once as the guidance would each time (the same values).
+  double brake_mps2_;    // 0.5 max_accel: the braking deceleration the speed plan assumes
+  double lag_mps_;       // brake / velocity gain: the velocity loop's lag while braking
+  double lateral_mps2_;  // kLateralShare max_accel: the turns' lateral acceleration
   double gps_decay_ = 0;                        // exp(-dt / tau)
   double gps_drive_ = 0;                        // sqrt(1 - decay^2)
   std::vector<ControllerEvents> share_events_;  // (pool size) scratch of the parallel update
