@@ -218,6 +218,11 @@ struct PointMassFlight {
   void step(Controller& c, std::int64_t tick, const UavParams& p, const ControllerConfig& cfg) {
     ControllerEvents ev;
     c.update(w, routes, tick, ev);
+    move(p, cfg);
+  }
+  // The thrust applied to a point mass for one tick (drag without wind, as the controller
+  // expects).
+  void move(const UavParams& p, const ControllerConfig& cfg) {
     Eigen::Vector3d a = w.thrust_N[0] / p.mass_kg;
     a.z() -= cfg.gravity_mps2;
     a += p.drag_coeff_kg_m / p.mass_kg * (-w.vel_mps[0].norm() * w.vel_mps[0]);
@@ -301,6 +306,41 @@ TEST(Controller, MemoNoticesAReplacedRouteAndAnotherCruiseSpeed) {
     b.step(reference, t, p, cfg);
     ASSERT_TRUE(a.same_as(b)) << "tick " << t;
   }
+}
+
+// update() flies the guidance from memoised route facts and from the distances and speed it has
+// already computed; the public track_velocity() computes everything afresh. Wherever the velocity
+// loop does not clamp, update()'s commanded acceleration must be gain * (track_velocity - v) bit
+// for bit, over a route with cruise corners, a repeated corner point (the turn leg skipping it)
+// and the descent.
+TEST(Controller, UpdateCommandsTheVelocityLoopOnTheFreshlyComputedTrackVelocity) {
+  UavParams p;
+  ControllerConfig cfg;
+  const std::vector<Eigen::Vector3d> route = {
+      {0, 0, 0},     {0, 0, 40},    {0, 0, 40},   {40, 0, 40}, {40, 40, 40}, {40, 40, 40},
+      {80, 40, 40},  {110, 70, 40}, {150, 70, 40}, {150, 70, 0}};
+  Controller c(p, cfg);
+  PointMassFlight f(route);
+  int compared = 0, turning = 0;
+  for (int t = 0; t < 600 && f.w.phase[0] != Phase::kLanded; ++t) {
+    const Eigen::Vector3d v = f.w.vel_mps[0];
+    ControllerEvents ev;
+    c.update(f.w, f.routes, t, ev);
+    if (f.w.phase[0] == Phase::kLanded) break;
+    const std::uint32_t k = f.w.waypoint[0];
+    const Eigen::Vector3d want = c.track_velocity(route, k, f.w.seen_m[0], v, 10);
+    const Eigen::Vector3d a = p.velocity_gain_per_s * (want - v);
+    const double h_budget2 = p.max_accel_mps2 * p.max_accel_mps2 - a.z() * a.z();
+    if (std::abs(a.z()) < p.max_accel_mps2 && a.x() * a.x() + a.y() * a.y() < 0.99 * h_budget2) {
+      ++compared;
+      EXPECT_EQ(f.w.accel_cmd_mps2[0], a) << "tick " << t;
+      turning += c.turn_leg(route, k, f.w.seen_m[0], v, 10) != 0;
+    }
+    f.move(p, cfg);
+  }
+  EXPECT_EQ(f.w.phase[0], Phase::kLanded);
+  EXPECT_GT(compared, 200);
+  EXPECT_GT(turning, 5);  // the turn lead was flown, not only the legs
 }
 
 // The heading difference wrap is std::remainder's result, bit for bit (sign of zero included),
