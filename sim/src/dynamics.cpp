@@ -364,8 +364,8 @@ void Dynamics::step(World& w, std::vector<Contact>& contacts, traffic::WorkerPoo
   I.start_m.resize(n);
   const double dt = config_.dt_s;
   const auto step_s = static_cast<btScalar>(dt);
-  // Bullet's step of the world, for its own bookkeeping (its broadphase settles the buildings into
-  // the fixed tree); every per-body pass of it is done below, per slot, in one pass.
+  // Bullet's step of the world, for its own bookkeeping (its clock); every per-body pass of it is
+  // done below, per slot, in one pass, and it has no broadphase pass (FlightWorld).
   I.world.stepSimulation(step_s, 0, step_s);
   // Per slot, in one pass over its body (each body is touched by its own slot only, so the shares
   // are independent): the forces, Bullet's velocity integration and motion prediction, the end

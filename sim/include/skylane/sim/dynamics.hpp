@@ -5,8 +5,8 @@
 // footprints. One fixed Bullet step of exactly dt per tick (stepSimulation(dt, 0)).
 //
 // Contacts: the candidates are the pairs whose swept AABBs for the step (start to end position)
-// overlap: a UAV's building candidates from Bullet's btDbvtBroadphase, which holds the buildings
-// only (the UAV bodies have no proxy), queried with its swept box; UAV pairs from BoxOverlaps.
+// overlap: a UAV's building candidates from the boxes Bullet's btDbvtBroadphase gives the buildings
+// (bucketed once on a ground grid; the UAV bodies have no proxy), UAV pairs from BoxOverlaps.
 // Every candidate is then tested exactly over the whole step, so a fast UAV cannot tunnel through
 // a wall or through another UAV between two ticks:
 //   - UAV vs building: Bullet's swept-sphere cast (objectQuerySingle) from the start to the end
