@@ -2,18 +2,17 @@
 
 #include <algorithm>
 #include <tuple>
-#include <type_traits>
 
 // How an update works. The tables are kept in the detector's output order, by the slots where
-// each pair's UAVs were last seen (slot key), then by id key; from one detection time to the
-// next the same pairs are mostly in conflict and the slots mostly stay, so:
+// each pair's UAVs were last seen and the ids in that slot order (the keys sk, pk); from one
+// detection time to the next the same pairs are mostly in conflict and the slots mostly stay, so:
 //  1. pass(): one merge of the observations (in slot order, read once, sequentially) with the
-//     tables (in place): a pair seen at its slot key takes the sample; an entry not seen clears
-//     or, its hysteresis run out, closes. An observation with no entry at its slot key is set
-//     aside: a new pair, or a pair whose UAVs changed slots (swap-remove when a UAV leaves).
+//     tables (in place): a pair seen at its keys takes the sample; an entry not seen clears or,
+//     its hysteresis run out, closes. An observation with no entry at its keys is set aside: a
+//     new pair, or a pair whose UAVs changed slots (swap-remove when a UAV leaves).
 //  2. note_moves(), rekey(): a UAV seen at a slot other than its last one moved (every one of
 //     its observations is set aside, as its entries are at its old slots): the entries with a
-//     moved UAV (found by one scan of the id keys) take their new slot key.
+//     moved UAV (found by one scan of the id keys) take their new keys.
 //  3. resolve(): the set-aside observations go to their moved entry, or open a new one.
 // Moved and new entries go to a small side table, merged into the main one when it has grown
 // (or the main one has many dead entries). Ageing an entry in step 1 that is then claimed in
@@ -36,35 +35,43 @@ constexpr std::uint32_t kNoSlot = 0xffffffffu;
 // Items per share of the parallel passes (below it the hand-over costs more).
 constexpr std::size_t kMinShare = 8192;
 
-// Observations (and main entries) ahead of the pass whose memory is prefetched.
-constexpr std::size_t kAhead = 8;
-
 // Recent update times kept (a power of two dividing 2^29).
 constexpr std::uint32_t kTimeRing = 4096;
 
-std::uint64_t slot_key(const Conflict& c) {
-  return (std::uint64_t{std::min(c.slot_a, c.slot_b)} << 32) | std::max(c.slot_a, c.slot_b);
+std::uint64_t pack(std::uint32_t hi, std::uint32_t lo) { return (std::uint64_t{hi} << 32) | lo; }
+
+// An entry's or an observation's keys: (sk, pk) as in EventTracker::Hot.
+struct Key {
+  std::uint64_t sk, pk;
+  friend bool operator==(const Key&, const Key&) = default;
+  friend bool operator<(const Key& x, const Key& y) {
+    return x.sk < y.sk || (x.sk == y.sk && x.pk < y.pk);
+  }
+};
+template <class Hot>
+Key key_of(const Hot& h) {
+  return {h.sk, h.pk};
 }
-std::uint64_t id_key(const Conflict& c) {
-  return (std::uint64_t{std::min(c.id_a, c.id_b)} << 32) | std::max(c.id_a, c.id_b);
+// An observation's keys, its slots in either order.
+Key obs_key(const Conflict& c) {
+  if (c.slot_b < c.slot_a) return {pack(c.slot_b, c.slot_a), pack(c.id_b, c.id_a)};
+  return {pack(c.slot_a, c.slot_b), pack(c.id_a, c.id_b)};
 }
-bool key_less(std::uint64_t s0, std::uint64_t i0, std::uint64_t s1, std::uint64_t i1) {
-  return s0 < s1 || (s0 == s1 && i0 < i1);
+// The event's id key (id_a << 32) | id_b, id_a < id_b, from the ids in slot order.
+std::uint64_t id_key(std::uint64_t pk) {
+  const auto a = static_cast<std::uint32_t>(pk >> 32), b = static_cast<std::uint32_t>(pk);
+  return pack(std::min(a, b), std::max(a, b));
 }
 
 }  // namespace
 
 void EventTracker::Table::clear() {
-  sk.clear();
-  ik.clear();
   hot.clear();
   cold.clear();
   dead = 0;
 }
 
 void EventTracker::Table::reserve(std::size_t n) {
-  sk.reserve(n);
-  ik.reserve(n);
   hot.reserve(n);
   cold.reserve(n);
 }
@@ -78,18 +85,18 @@ void merge_live(Table& out, const Table& a, const Table& b) {
   // A quarter more when it must grow, so that buffers are rarely replaced: fresh memory costs a
   // page fault per 4 KiB on first write (measured: 40 ms for a 180k-entry table here).
   const std::size_t n = a.live() + b.live();
-  if (out.sk.capacity() < n) out.reserve(n + n / 4);
+  if (out.hot.capacity() < n) out.reserve(n + n / 4);
   std::size_t i = 0, j = 0;
   while (i < a.size() || j < b.size()) {
     if (i < a.size() && (a.hot[i].state & kDead)) {
       ++i;
     } else if (j < b.size() && (b.hot[j].state & kDead)) {
       ++j;
-    } else if (j >= b.size() || (i < a.size() && key_less(a.sk[i], a.ik[i], b.sk[j], b.ik[j]))) {
-      out.push(a.sk[i], a.ik[i], a.hot[i], a.cold[i]);
+    } else if (j >= b.size() || (i < a.size() && key_of(a.hot[i]) < key_of(b.hot[j]))) {
+      out.push(a.hot[i], a.cold[i]);
       ++i;
     } else {
-      out.push(b.sk[j], b.ik[j], b.hot[j], b.cold[j]);
+      out.push(b.hot[j], b.cold[j]);
       ++j;
     }
   }
@@ -103,34 +110,26 @@ void absorb(Table& main, const Table& side) {
   for (std::size_t i = 0; i < main.size(); ++i) {
     if (main.hot[i].state & kDead) continue;
     if (w != i) {
-      main.sk[w] = main.sk[i];
-      main.ik[w] = main.ik[i];
       main.hot[w] = main.hot[i];
       main.cold[w] = main.cold[i];
     }
     ++w;
   }
   const std::size_t n = w + side.live();
-  if (main.sk.capacity() < n) main.reserve(n + n / 4);  // a quarter more: rarely replaced
-  main.sk.resize(n);
-  main.ik.resize(n);
+  if (main.hot.capacity() < n) main.reserve(n + n / 4);  // a quarter more: rarely replaced
   main.hot.resize(n);
   main.cold.resize(n);
   main.dead = 0;
   std::size_t i = w, out = n;
   for (std::size_t j = side.size(); j-- > 0;) {
     if (side.hot[j].state & kDead) continue;
-    while (i > 0 && key_less(side.sk[j], side.ik[j], main.sk[i - 1], main.ik[i - 1])) {
+    while (i > 0 && key_of(side.hot[j]) < key_of(main.hot[i - 1])) {
       --i;
       --out;
-      main.sk[out] = main.sk[i];
-      main.ik[out] = main.ik[i];
       main.hot[out] = main.hot[i];
       main.cold[out] = main.cold[i];
     }
     --out;
-    main.sk[out] = side.sk[j];
-    main.ik[out] = side.ik[j];
     main.hot[out] = side.hot[j];
     main.cold[out] = side.cold[j];
   }
@@ -143,9 +142,9 @@ std::uint32_t streak_state(std::uint32_t tick, std::uint32_t flags) {
 
 }  // namespace
 
-PairEvent EventTracker::event_of(std::uint64_t ik, const Hot& h, const Cold& c,
-                                 PairEventKind kind) const {
+PairEvent EventTracker::event_of(const Hot& h, const Cold& c, PairEventKind kind) const {
   const bool cleared = (h.state & kCleared) != 0;
+  const std::uint64_t ik = id_key(h.pk);
   PairEvent ev;
   ev.kind = kind;
   ev.id_a = static_cast<std::uint32_t>(ik >> 32);
@@ -165,14 +164,17 @@ PairEvent EventTracker::event_of(std::uint64_t ik, const Hot& h, const Cold& c,
 namespace {
 
 // A new event at t_s (update `tick`), its phases those of the UAVs of observation c (id_a's
-// first), its first sighting's streak begun (the minima still to take).
+// first), its first sighting's streak begun (the minima still to take). The keys stay.
 template <class Hot, class Cold>
 void open_event(Hot& h, Cold& k, double t_s, std::uint32_t tick, const Conflict& c,
                 std::span<const std::uint8_t> phase_by_slot) {
   const bool swap = c.id_b < c.id_a;
   const std::uint8_t pa = phase_by_slot.empty() ? 0 : phase_by_slot[c.slot_a];
   const std::uint8_t pb = phase_by_slot.empty() ? 0 : phase_by_slot[c.slot_b];
+  const std::uint64_t sk = h.sk, pk = h.pk;
   h = Hot{};
+  h.sk = sk;
+  h.pk = pk;
   h.state = streak_state(tick, 0);
   k = Cold{};
   k.start_s = t_s;
@@ -195,18 +197,18 @@ template <class Hot>
   }
 }
 
-// The live entry with keys (s, i) in a table in key order, or its size.
+// The live entry with key k in a table in key order, or its size.
 template <class Table>
-std::size_t find_live(const Table& tb, std::uint64_t s, std::uint64_t i) {
+std::size_t find_live(const Table& tb, const Key& k) {
   std::size_t lo = 0, hi = tb.size();
   while (lo < hi) {
     const std::size_t mid = lo + (hi - lo) / 2;
-    if (key_less(tb.sk[mid], tb.ik[mid], s, i))
+    if (key_of(tb.hot[mid]) < k)
       lo = mid + 1;
     else
       hi = mid;
   }
-  if (lo < tb.size() && tb.sk[lo] == s && tb.ik[lo] == i && !(tb.hot[lo].state & kDead)) return lo;
+  if (lo < tb.size() && key_of(tb.hot[lo]) == k && !(tb.hot[lo].state & kDead)) return lo;
   return tb.size();
 }
 
@@ -224,16 +226,188 @@ std::size_t split_at(std::size_t lo, std::size_t hi, std::uint64_t key, const Ke
   return lo;
 }
 
+constexpr std::size_t kNone = ~std::size_t{0};
+
 }  // namespace
 
-// Step 1, both kinds in one pass over the conflicts (the LoS ones are a subset, in the same
-// order): each share takes a slot-key range, its entries of the four tables and the observations
-// of that range; an observation out of order or out of its share's range is set aside as
-// unsorted (step 3 looks its entry up). Outputs joined in share order.
+// Step 1 for one share: slot keys [lo, hi) (hi unbounded in the last share), its entries of the
+// four tables and the observations of that range. Both kinds in one pass over the conflicts (the
+// LoS ones are a subset, in the same order). An observation out of order or out of the share's
+// range is set aside as unsorted (step 3 looks its entry up).
+struct EventTracker::Merge {
+  // One kind's cursors in its two tables ([mi, me) of the main one, [si, se) of the side one)
+  // and the last observation taken in order, with its entry (null: set aside).
+  struct Cursor {
+    Table* mt;
+    Table* st;
+    std::size_t mi, me, si, se;
+    Found* f;
+    std::size_t last = kNone;
+    Hot* target = nullptr;
+  };
+
+  const EventTracker& tr;
+  std::span<const Conflict> cs;
+  std::span<const std::uint8_t> phase_by_slot;
+  double t_s, hyst_s, severe_h_m;
+  std::uint32_t tick;
+  std::uint64_t lo, hi;
+  bool last_share;
+
+  // Not seen at this detection time: clear from now on (its streak joins its samples), or
+  // closed once the hysteresis ran out.
+  void age(Table& tb, std::size_t i, std::size_t& dead, Found& f, PairEventKind kind) const {
+    Hot& h = tb.hot[i];
+    if (h.state & kDead) return;
+    if (!(h.state & kCleared)) {
+      h.samples += (tick - since(h.state)) & kTickMask;
+      // The clearance's update index takes the streak's place (no streak runs while clear).
+      h.state = streak_state(tick, (h.state & kFlags) | kCleared);
+      tb.cold[i].end_s = t_s;
+      return;
+    }
+    // Its end_s is the time of the update it cleared at: read from the ring of recent update
+    // times (so the cold part is not read every update while it waits), from cold when older.
+    const std::uint32_t at = since(h.state);
+    const double end_s =
+        ((tick - at) & kTickMask) < kTimeRing ? tr.times_[at % kTimeRing] : tb.cold[i].end_s;
+    if (t_s - end_s > hyst_s) {
+      f.closed.push_back(tr.event_of(h, tb.cold[i], kind));
+      h.state |= kDead;
+      ++dead;
+    }
+  }
+
+  template <std::size_t Q>
+  [[gnu::noinline]] void slow(Cursor& cu, const Conflict& c, std::size_t j) {
+    constexpr bool los_kind = Q == 1;
+    constexpr auto kind = los_kind ? PairEventKind::kLoS : PairEventKind::kConflict;
+    Found& f = *cu.f;
+    const Key k = obs_key(c);
+    if (cu.last != kNone) {
+      const Key prev = obs_key(cs[cu.last]);
+      if (k == prev) {  // the same pair again in this update
+        if (cu.target != nullptr) {
+          cu.target->samples += 1;
+          take_minima(*cu.target, c, los_kind, severe_h_m, f.severe);
+        } else {
+          f.unmatched.push_back(static_cast<std::uint32_t>(j));
+        }
+        return;
+      }
+      if (k < prev) {
+        f.unsorted = true;
+        f.unmatched.push_back(static_cast<std::uint32_t>(j));
+        return;
+      }
+    }
+    if (k.sk < lo || (!last_share && k.sk >= hi)) {
+      f.unsorted = true;
+      f.unmatched.push_back(static_cast<std::uint32_t>(j));
+      return;
+    }
+    cu.last = j;
+    cu.target = nullptr;
+    Table& mt = *cu.mt;
+    Table& st = *cu.st;
+    // The entries below the pair in either table are not seen; the order entries are aged in
+    // does not matter. A live key is in one table only.
+    while (cu.mi < cu.me && key_of(mt.hot[cu.mi]) < k) age(mt, cu.mi++, f.dead_main, f, kind);
+    while (cu.si < cu.se && key_of(st.hot[cu.si]) < k) age(st, cu.si++, f.dead_side, f, kind);
+    Table* tb = nullptr;
+    std::size_t at = 0;
+    if (cu.mi < cu.me && key_of(mt.hot[cu.mi]) == k) {
+      if (!(mt.hot[cu.mi].state & kDead)) {
+        tb = &mt;
+        at = cu.mi;
+      }
+      ++cu.mi;
+    }
+    if (tb == nullptr && cu.si < cu.se && key_of(st.hot[cu.si]) == k) {
+      if (!(st.hot[cu.si].state & kDead)) {
+        tb = &st;
+        at = cu.si;
+      }
+      ++cu.si;
+    }
+    if (tb == nullptr) {
+      f.unmatched.push_back(static_cast<std::uint32_t>(j));
+      return;
+    }
+    Hot& h = tb->hot[at];
+    cu.target = &h;
+    if (h.state & kCleared) {
+      Cold& cold = tb->cold[at];
+      if (t_s - cold.end_s > hyst_s) {
+        // Expired: the hysteresis ran out while clear; this onset opens a new event in its place.
+        f.closed.push_back(tr.event_of(h, cold, kind));
+        open_event(h, cold, t_s, tick, c, phase_by_slot);
+        ++f.onsets;
+      } else {
+        h.state = streak_state(tick, h.state & kFlags & ~kCleared);  // a re-onset continues
+      }
+    }
+    take_minima(h, c, los_kind, severe_h_m, f.severe);
+  }
+
+  // The loop over the observations. Mostly the main table's next entry is the pair, live and
+  // seen at the last update too: that is taken here, with the cursors in registers; the rest
+  // (entries not seen, new pairs, re-onsets, the side table, repeats, disorder) in slow().
+  void run(Cursor (&cur)[2], std::size_t ob, std::size_t oe) {
+    struct Fast {
+      Hot* mh;
+      std::size_t mi, me, last;
+      Hot* target;
+      std::uint64_t severe;
+    };
+    Fast fc[2];
+    for (std::size_t q = 0; q < 2; ++q)
+      fc[q] = {cur[q].mt->hot.data(), cur[q].mi, cur[q].me, cur[q].last, cur[q].target, 0};
+    const auto take = [&](auto kind_index, const Conflict& c, std::size_t j, std::uint64_t sk,
+                          std::uint64_t pk) {
+      constexpr std::size_t q = decltype(kind_index)::value;
+      Fast& x = fc[q];
+      if (x.mi < x.me) {
+        Hot& h = x.mh[x.mi];
+        if (h.sk == sk && h.pk == pk && !(h.state & (kCleared | kDead))) {
+          take_minima(h, c, q == 1, severe_h_m, x.severe);
+          x.target = &h;
+          x.last = j;
+          ++x.mi;
+          return;
+        }
+      }
+      Cursor& cu = cur[q];
+      cu.mi = x.mi;
+      cu.last = x.last;
+      cu.target = x.target;
+      slow<q>(cu, c, j);
+      x.mi = cu.mi;
+      x.last = cu.last;
+      x.target = cu.target;
+    };
+    for (std::size_t j = ob; j < oe; ++j) {
+      const Conflict& c = cs[j];
+      // With slot_a < slot_b (a detector's output) these are the observation's keys; otherwise
+      // they match no entry's and slow() takes it.
+      const std::uint64_t sk = pack(c.slot_a, c.slot_b), pk = pack(c.id_a, c.id_b);
+      take(std::integral_constant<std::size_t, 0>{}, c, j, sk, pk);
+      if (c.geo.los) take(std::integral_constant<std::size_t, 1>{}, c, j, sk, pk);
+    }
+    for (std::size_t q = 0; q < 2; ++q) {
+      Cursor& cu = cur[q];
+      cu.mi = fc[q].mi;
+      cu.f->severe += fc[q].severe;
+      const auto kind = q == 1 ? PairEventKind::kLoS : PairEventKind::kConflict;
+      while (cu.mi < cu.me) age(*cu.mt, cu.mi++, cu.f->dead_main, *cu.f, kind);
+      while (cu.si < cu.se) age(*cu.st, cu.si++, cu.f->dead_side, *cu.f, kind);
+    }
+  }
+};
+
+// Step 1, in shares: each takes a slot-key range (Merge); outputs joined in share order.
 void EventTracker::pass(double t_s, std::span<const Conflict> conflicts,
                         std::span<const std::uint8_t> phase_by_slot, WorkerPool* pool) {
-  const double hyst_s = sep_.hysteresis_s;
-  const double severe_h_m = 0.5 * sep_.rpz_m;
   const std::size_t m = conflicts.size();
   const std::size_t n = kinds_[0].main.size();
   const std::size_t parts = pool != nullptr ? static_cast<std::size_t>(pool->size()) : 1;
@@ -251,16 +425,15 @@ void EventTracker::pass(double t_s, std::span<const Conflict> conflicts,
   range_[kR * p + 4] = m;
   for (std::size_t kk = 1; kk < p; ++kk) {
     const std::uint64_t key =
-        m >= n ? slot_key(conflicts[m * kk / p]) : kinds_[0].main.sk[n * kk / p];
+        m >= n ? obs_key(conflicts[m * kk / p]).sk : kinds_[0].main.hot[n * kk / p].sk;
     bound_[kk] = std::max(bound_[kk - 1], key);
     for (std::size_t t = 0; t < 4; ++t)
       range_[kR * kk + t] = split_at(0, tables[t]->size(), bound_[kk],
-                                     [&](std::size_t i) { return tables[t]->sk[i]; });
-    range_[kR * kk + 4] =
-        std::max(range_[kR * kk - 1],
-                 split_at(0, m, bound_[kk], [&](std::size_t j) { return slot_key(conflicts[j]); }));
+                                     [&](std::size_t i) { return tables[t]->hot[i].sk; });
+    range_[kR * kk + 4] = std::max(
+        range_[kR * kk - 1],
+        split_at(0, m, bound_[kk], [&](std::size_t j) { return obs_key(conflicts[j]).sk; }));
   }
-  const std::uint32_t tick = tick_;
   const auto share = [&](int kk_) {
     const auto kk = static_cast<std::size_t>(kk_);
     Share& sh = shares_[kk];
@@ -271,147 +444,18 @@ void EventTracker::pass(double t_s, std::span<const Conflict> conflicts,
       f.dead_main = f.dead_side = 0;
       f.unsorted = false;
     }
-    const std::uint64_t lo = bound_[kk], hi = bound_[kk + 1];
-    const bool last = kk + 1 == p;
-    // One kind's cursors in its two tables, and the last observation taken in order.
-    struct Cursor {
-      Table* mt;
-      Table* st;
-      std::size_t mi, me, si, se;
-      std::uint64_t psk = 0, pik = 0;
-      bool have_prev = false;
-      Hot* target = nullptr;  // the last observation's entry (null: set aside)
-    };
-    Cursor cur[2];
+    Merge mg{*this,  conflicts,    phase_by_slot,  t_s, sep_.hysteresis_s, 0.5 * sep_.rpz_m,
+             tick_,  bound_[kk],   bound_[kk + 1], kk + 1 == p};
+    Merge::Cursor cur[2];
     for (std::size_t q = 0; q < 2; ++q)
       cur[q] = {tables[2 * q],
                 tables[2 * q + 1],
                 range_[kR * kk + 2 * q],
                 range_[kR * (kk + 1) + 2 * q],
                 range_[kR * kk + 2 * q + 1],
-                range_[kR * (kk + 1) + 2 * q + 1]};
-    // Not seen at this detection time: clear from now on (its streak joins its samples), or
-    // closed once the hysteresis ran out.
-    const auto age = [&](Table& tb, std::size_t i, std::size_t& dead, Found& f,
-                         PairEventKind kind) {
-      Hot& h = tb.hot[i];
-      if (h.state & kDead) return;
-      if (!(h.state & kCleared)) {
-        h.samples += (tick - since(h.state)) & kTickMask;
-        // The clearance's update index takes the streak's place (no streak runs while clear).
-        h.state = streak_state(tick, (h.state & kFlags) | kCleared);
-        tb.cold[i].end_s = t_s;
-        return;
-      }
-      // Its end_s is the time of the update it cleared at: read from the ring of recent update
-      // times (so the cold part is not read every update while it waits), from cold when older.
-      const std::uint32_t at = since(h.state);
-      const double end_s =
-          ((tick - at) & kTickMask) < kTimeRing ? times_[at % kTimeRing] : tb.cold[i].end_s;
-      if (t_s - end_s > hyst_s) {
-        f.closed.push_back(event_of(tb.ik[i], h, tb.cold[i], kind));
-        h.state |= kDead;
-        ++dead;
-      }
-    };
-    // One observation for one kind.
-    const auto take = [&](auto kind_index, const Conflict& c, std::uint32_t ci, std::uint64_t s,
-                          std::uint64_t i, bool out_of_order) {
-      constexpr std::size_t q = decltype(kind_index)::value;
-      Cursor& cu = cur[q];
-      Found& f = sh.kind[q];
-      const bool los_kind = q == 1;
-      const auto kind = los_kind ? PairEventKind::kLoS : PairEventKind::kConflict;
-      if (cu.have_prev && s == cu.psk && i == cu.pik) {  // the same pair again in this update
-        if (cu.target != nullptr) {
-          cu.target->samples += 1;
-          take_minima(*cu.target, c, los_kind, severe_h_m, f.severe);
-        } else {
-          f.unmatched.push_back(ci);
-        }
-        return;
-      }
-      if (out_of_order) {
-        f.unsorted = true;
-        f.unmatched.push_back(ci);
-        return;
-      }
-      cu.have_prev = true;
-      cu.psk = s;
-      cu.pik = i;
-      Table& mt = *cu.mt;
-      Table& st = *cu.st;
-      if (cu.mi + kAhead < cu.me) __builtin_prefetch(&mt.hot[cu.mi + kAhead]);
-      // Mostly the next entry of one table is the pair, live: then the other table holds no
-      // live entry of it, and its entries below the pair are aged later (by a later
-      // observation's advance or at the end); the order entries are aged in does not matter.
-      cu.target = nullptr;
-      Table* tb = nullptr;
-      std::size_t at_i = 0;
-      if (cu.mi < cu.me && mt.sk[cu.mi] == s && mt.ik[cu.mi] == i &&
-          !(mt.hot[cu.mi].state & kDead)) {
-        tb = &mt;
-        at_i = cu.mi++;
-      } else if (cu.si < cu.se && st.sk[cu.si] == s && st.ik[cu.si] == i &&
-                 !(st.hot[cu.si].state & kDead)) {
-        tb = &st;
-        at_i = cu.si++;
-      } else {
-        while (cu.mi < cu.me && key_less(mt.sk[cu.mi], mt.ik[cu.mi], s, i))
-          age(mt, cu.mi++, f.dead_main, f, kind);
-        while (cu.si < cu.se && key_less(st.sk[cu.si], st.ik[cu.si], s, i))
-          age(st, cu.si++, f.dead_side, f, kind);
-        if (cu.mi < cu.me && mt.sk[cu.mi] == s && mt.ik[cu.mi] == i) {
-          if (!(mt.hot[cu.mi].state & kDead)) {
-            tb = &mt;
-            at_i = cu.mi;
-          }
-          ++cu.mi;
-        }
-        if (tb == nullptr && cu.si < cu.se && st.sk[cu.si] == s && st.ik[cu.si] == i) {
-          if (!(st.hot[cu.si].state & kDead)) {
-            tb = &st;
-            at_i = cu.si;
-          }
-          ++cu.si;
-        }
-      }
-      if (tb == nullptr) {
-        f.unmatched.push_back(ci);
-        return;
-      }
-      Hot& h = tb->hot[at_i];
-      cu.target = &h;
-      if (h.state & kCleared) {
-        Cold& k = tb->cold[at_i];
-        if (t_s - k.end_s > hyst_s) {
-          // Expired: the hysteresis ran out while clear; this onset opens a new event in its
-          // place.
-          f.closed.push_back(event_of(i, h, k, kind));
-          open_event(h, k, t_s, tick, c, phase_by_slot);
-          ++f.onsets;
-        } else {
-          h.state = streak_state(tick, h.state & kFlags & ~kCleared);  // a re-onset continues
-        }
-      }
-      take_minima(h, c, los_kind, severe_h_m, f.severe);
-    };
-    const std::size_t ob = range_[kR * kk + 4], oe = range_[kR * (kk + 1) + 4];
-    for (std::size_t j = ob; j < oe; ++j) {
-      const Conflict& c = conflicts[j];
-      const std::uint64_t s = slot_key(c), i = id_key(c);
-      const auto ci = static_cast<std::uint32_t>(j);
-      const bool out_of_order = (cur[0].have_prev && key_less(s, i, cur[0].psk, cur[0].pik)) ||
-                                s < lo || (!last && s >= hi);
-      take(std::integral_constant<std::size_t, 0>{}, c, ci, s, i, out_of_order);
-      if (c.geo.los) take(std::integral_constant<std::size_t, 1>{}, c, ci, s, i, out_of_order);
-    }
-    for (std::size_t q = 0; q < 2; ++q) {
-      Cursor& cu = cur[q];
-      const auto kind = q == 1 ? PairEventKind::kLoS : PairEventKind::kConflict;
-      while (cu.mi < cu.me) age(*cu.mt, cu.mi++, sh.kind[q].dead_main, sh.kind[q], kind);
-      while (cu.si < cu.se) age(*cu.st, cu.si++, sh.kind[q].dead_side, sh.kind[q], kind);
-    }
+                range_[kR * (kk + 1) + 2 * q + 1],
+                &sh.kind[q]};
+    mg.run(cur, range_[kR * kk + 4], range_[kR * (kk + 1) + 4]);
   };
   if (p > 1)
     pool->run(share);
@@ -435,9 +479,8 @@ void EventTracker::pass(double t_s, std::span<const Conflict> conflicts,
     // Set aside in order, unless some were out of order: then by keys, then input order.
     if (unsorted)
       std::sort(unmatched_[q].begin(), unmatched_[q].end(), [&](std::uint32_t x, std::uint32_t y) {
-        const std::uint64_t sx = slot_key(conflicts[x]), sy = slot_key(conflicts[y]);
-        const std::uint64_t ix = id_key(conflicts[x]), iy = id_key(conflicts[y]);
-        return std::tie(sx, ix, x) < std::tie(sy, iy, y);
+        const Key kx = obs_key(conflicts[x]), ky = obs_key(conflicts[y]);
+        return kx < ky || (kx == ky && x < y);
       });
     unsorted_[q] = unsorted;
   }
@@ -465,7 +508,7 @@ void EventTracker::note_moves(std::span<const Conflict> conflicts) {
 }
 
 // Step 2b: every live entry with a moved UAV leaves its table (dead there) for moved_, with the
-// slot key of its UAVs' current slots; moved_ in key order.
+// keys of its UAVs' current slots; moved_ in key order.
 void EventTracker::rekey(Kind& k, WorkerPool* pool) {
   moved_.clear();
   if (moved_ids_.empty()) return;
@@ -480,16 +523,18 @@ void EventTracker::rekey(Kind& k, WorkerPool* pool) {
         for (std::size_t g = b; g < e; ++g) {
           Table& tb = g < n ? k.main : k.side;
           const std::size_t i = g < n ? g : g - n;
-          const std::uint64_t ik = tb.ik[i];
-          const auto ia = static_cast<std::uint32_t>(ik >> 32);
-          const auto ib = static_cast<std::uint32_t>(ik & 0xffffffffu);
-          if (!moved_id_[ia] && !moved_id_[ib]) continue;
           Hot& h = tb.hot[i];
+          const auto ia = static_cast<std::uint32_t>(h.pk >> 32);
+          const auto ib = static_cast<std::uint32_t>(h.pk & 0xffffffffu);
+          if (!moved_id_[ia] && !moved_id_[ib]) continue;
           if (h.state & kDead) continue;
           const std::uint32_t sa = last_slot_[ia], sb = last_slot_[ib];
-          const std::uint64_t sk = (std::uint64_t{std::min(sa, sb)} << 32) | std::max(sa, sb);
-          if (sk == tb.sk[i]) continue;
-          sh.moved.push_back({sk, ik, h, tb.cold[i]});
+          const Key nk = sb < sa ? Key{pack(sb, sa), pack(ib, ia)} : Key{pack(sa, sb), h.pk};
+          if (nk == key_of(h)) continue;
+          Moved mv{h, tb.cold[i]};
+          mv.hot.sk = nk.sk;
+          mv.hot.pk = nk.pk;
+          sh.moved.push_back(mv);
           h.state |= kDead;
           ++(g < n ? sh.dead_main : sh.dead_side);
         }
@@ -501,7 +546,7 @@ void EventTracker::rekey(Kind& k, WorkerPool* pool) {
     k.side.dead += sh.dead_side;
   }
   std::sort(moved_.begin(), moved_.end(),
-            [](const Moved& x, const Moved& y) { return key_less(x.sk, x.ik, y.sk, y.ik); });
+            [](const Moved& x, const Moved& y) { return key_of(x.hot) < key_of(y.hot); });
 }
 
 // Step 3 for one kind: each group of set-aside observations of one pair (in key order) goes to
@@ -523,9 +568,7 @@ void EventTracker::resolve(std::size_t q, double t_s, std::span<const Conflict> 
   Table& fr = fresh_;
   std::size_t groups = 0;
   for (std::size_t u = 0; u < unmatched.size(); ++u)
-    groups += u == 0 ||
-              slot_key(conflicts[unmatched[u]]) != slot_key(conflicts[unmatched[u - 1]]) ||
-              id_key(conflicts[unmatched[u]]) != id_key(conflicts[unmatched[u - 1]]);
+    groups += u == 0 || obs_key(conflicts[unmatched[u]]) != obs_key(conflicts[unmatched[u - 1]]);
   fr.clear();
   // With empty tables (the first detection time) this becomes the main table: a quarter more
   // room, so that its first compaction does not move it to fresh pages.
@@ -535,26 +578,24 @@ void EventTracker::resolve(std::size_t q, double t_s, std::span<const Conflict> 
   const std::uint32_t tick = tick_;
   for (std::size_t u = 0; u < unmatched.size();) {
     const Conflict& c0 = conflicts[unmatched[u]];
-    const std::uint64_t s = slot_key(c0), i = id_key(c0);
+    const Key k = obs_key(c0);
     std::size_t u1 = u + 1;
-    while (u1 < unmatched.size() && slot_key(conflicts[unmatched[u1]]) == s &&
-           id_key(conflicts[unmatched[u1]]) == i)
-      ++u1;
-    for (; r < moved_.size() && key_less(moved_[r].sk, moved_[r].ik, s, i); ++r)
-      fr.push(moved_[r].sk, moved_[r].ik, moved_[r].hot, moved_[r].cold);
+    while (u1 < unmatched.size() && obs_key(conflicts[unmatched[u1]]) == k) ++u1;
+    for (; r < moved_.size() && key_of(moved_[r].hot) < k; ++r)
+      fr.push(moved_[r].hot, moved_[r].cold);
     // The pair's entry: moved here, or (observations out of order) in place in a table, or new.
     Hot* h = nullptr;
-    Cold* k = nullptr;
-    const bool moved = r < moved_.size() && moved_[r].sk == s && moved_[r].ik == i;
+    Cold* cold = nullptr;
+    const bool moved = r < moved_.size() && key_of(moved_[r].hot) == k;
     if (moved) {
       h = &moved_[r].hot;
-      k = &moved_[r].cold;
+      cold = &moved_[r].cold;
     } else if (unsorted_[q]) {
       for (Table* tb : {&kd.main, &kd.side}) {
-        const std::size_t at = find_live(*tb, s, i);
+        const std::size_t at = find_live(*tb, k);
         if (h == nullptr && at < tb->size()) {
           h = &tb->hot[at];
-          k = &tb->cold[at];
+          cold = &tb->cold[at];
         }
       }
     }
@@ -562,15 +603,17 @@ void EventTracker::resolve(std::size_t q, double t_s, std::span<const Conflict> 
     Cold fresh_cold;
     bool opened = false;
     if (h == nullptr) {
+      fresh_hot.sk = k.sk;
+      fresh_hot.pk = k.pk;
       h = &fresh_hot;
-      k = &fresh_cold;
-      open_event(*h, *k, t_s, tick, c0, phase_by_slot);
+      cold = &fresh_cold;
+      open_event(*h, *cold, t_s, tick, c0, phase_by_slot);
       ++onsets;
       opened = true;
-    } else if ((h->state & kCleared) && t_s - k->end_s > hyst_s) {
+    } else if ((h->state & kCleared) && t_s - cold->end_s > hyst_s) {
       // Not reached with step 1 having aged every unseen entry; kept for the rule's sake.
-      tick_closed.push_back(event_of(i, *h, *k, kind));
-      open_event(*h, *k, t_s, tick, c0, phase_by_slot);
+      tick_closed.push_back(event_of(*h, *cold, kind));
+      open_event(*h, *cold, t_s, tick, c0, phase_by_slot);
       ++onsets;
       opened = true;
     }
@@ -585,13 +628,13 @@ void EventTracker::resolve(std::size_t q, double t_s, std::span<const Conflict> 
       take_minima(*h, conflicts[unmatched[u]], los_kind, severe_h_m, counters_.severe_los);
     }
     if (moved) {
-      fr.push(s, i, moved_[r].hot, moved_[r].cold);
+      fr.push(moved_[r].hot, moved_[r].cold);
       ++r;
     } else if (h == &fresh_hot) {
-      fr.push(s, i, fresh_hot, fresh_cold);
+      fr.push(fresh_hot, fresh_cold);
     }
   }
-  for (; r < moved_.size(); ++r) fr.push(moved_[r].sk, moved_[r].ik, moved_[r].hot, moved_[r].cold);
+  for (; r < moved_.size(); ++r) fr.push(moved_[r].hot, moved_[r].cold);
 
   // This detection time's closed events of the kind, by id key.
   std::sort(tick_closed.begin(), tick_closed.end(), [](const PairEvent& x, const PairEvent& y) {
@@ -644,7 +687,7 @@ void EventTracker::finish(double t_s) {
       for (std::size_t i = 0; i < tb->size(); ++i) {
         const Hot& h = tb->hot[i];
         if (h.state & kDead) continue;
-        PairEvent ev = event_of(tb->ik[i], h, tb->cold[i], static_cast<PairEventKind>(kind));
+        PairEvent ev = event_of(h, tb->cold[i], static_cast<PairEventKind>(kind));
         if (!(h.state & kCleared)) {
           ev.end_s = t_s;
           ev.open_at_end = true;
@@ -666,8 +709,7 @@ std::vector<PairEvent> EventTracker::events() const {
     for (const Table* tb : {&kinds_[kind].main, &kinds_[kind].side})
       for (std::size_t i = 0; i < tb->size(); ++i)
         if (!(tb->hot[i].state & kDead))
-          all.push_back(
-              event_of(tb->ik[i], tb->hot[i], tb->cold[i], static_cast<PairEventKind>(kind)));
+          all.push_back(event_of(tb->hot[i], tb->cold[i], static_cast<PairEventKind>(kind)));
   std::sort(all.begin(), all.end(), [](const PairEvent& x, const PairEvent& y) {
     return std::tie(x.start_s, x.kind, x.id_a, x.id_b) <
            std::tie(y.start_s, y.kind, y.id_a, y.id_b);

@@ -72,13 +72,16 @@ class EventTracker {
   std::size_t open_count() const { return kinds_[0].live() + kinds_[1].live(); }
 
  private:
-  // One live event, without its keys, in the part every update reads (Hot, 32 bytes) and the
-  // part read or written only at its onset, clearance and close (Cold): an update that changes
-  // nothing in an event does not write it. A sighting streak (the consecutive updates it was
-  // seen at) is counted from its first update index, so a sighting writes nothing unless it
-  // lowers a minimum or starts a streak; an event not cleared was seen at the last update, so
-  // its end is that update's time.
+  // One live event: the part every update reads (Hot, 48 bytes: its keys, minima and state) and
+  // the part read or written only at its onset, clearance and close (Cold). A sighting streak
+  // (the consecutive updates it was seen at) is counted from its first update index, so a
+  // sighting writes nothing but the minima unless it starts a streak; an event not cleared was
+  // seen at the last update, so its end is that update's time.
   struct Hot {
+    // Where the pair was last seen, as a detector writes it: slot key (lower slot << 32) |
+    // higher slot, and the ids in that slot order (id at the lower slot << 32) | the other's.
+    // The tables are in (sk, pk) order.
+    std::uint64_t sk = 0, pk = 0;
     double min_h_m = std::numeric_limits<double>::infinity();
     double min_v_m = std::numeric_limits<double>::infinity();
     double min_dcpa_m = std::numeric_limits<double>::infinity();
@@ -90,23 +93,18 @@ class EventTracker {
     double start_s = 0, end_s = 0;  // end_s: the clearance time (cleared events only)
     std::uint8_t phase_a = 0, phase_b = 0;
   };
-  // Live events of one kind in (slot key, id key) order, struct of arrays: the slot key is
-  // (lower slot << 32) | higher slot where the pair's UAVs were last seen, the order of a
-  // detector's output, so a detection time's observations merge into it in one pass without
-  // sorting, and entries are updated in place. Dead entries (closed or moved) stay until the
-  // next compaction.
+  // Live events of one kind in (sk, pk) order, the order of a detector's output, so a detection
+  // time's observations merge into it in one pass without sorting, and entries are updated in
+  // place. Dead entries (closed or moved) stay until the next compaction.
   struct Table {
-    std::vector<std::uint64_t> sk, ik;  // slot key; id key (id_a << 32) | id_b, id_a < id_b
     std::vector<Hot> hot;
     std::vector<Cold> cold;
     std::size_t dead = 0;
-    std::size_t size() const { return sk.size(); }
-    std::size_t live() const { return sk.size() - dead; }
+    std::size_t size() const { return hot.size(); }
+    std::size_t live() const { return hot.size() - dead; }
     void clear();
     void reserve(std::size_t n);
-    void push(std::uint64_t s, std::uint64_t i, const Hot& h, const Cold& c) {
-      sk.push_back(s);
-      ik.push_back(i);
+    void push(const Hot& h, const Cold& c) {
       hot.push_back(h);
       cold.push_back(c);
     }
@@ -117,8 +115,7 @@ class EventTracker {
     Table main, side, side_spare;
     std::size_t live() const { return main.live() + side.live(); }
   };
-  struct Moved {  // an entry whose UAVs changed slots: its new slot key and its entry
-    std::uint64_t sk, ik;
+  struct Moved {  // an entry whose UAVs changed slots, with its new keys
     Hot hot;
     Cold cold;
   };
@@ -135,13 +132,14 @@ class EventTracker {
     std::vector<Moved> moved;  // rekey()'s
     std::size_t dead_main = 0, dead_side = 0;
   };
+  struct Merge;  // one share of pass()
   void pass(double t_s, std::span<const Conflict> conflicts,
             std::span<const std::uint8_t> phase_by_slot, WorkerPool* pool);
   void note_moves(std::span<const Conflict> conflicts);
   void rekey(Kind& k, WorkerPool* pool);
   void resolve(std::size_t kind, double t_s, std::span<const Conflict> conflicts,
                std::span<const std::uint8_t> phase_by_slot, WorkerPool* pool);
-  PairEvent event_of(std::uint64_t ik, const Hot& h, const Cold& c, PairEventKind kind) const;
+  PairEvent event_of(const Hot& h, const Cold& c, PairEventKind kind) const;
 
   SeparationSpec sep_;
   EventCounters counters_;
