@@ -78,32 +78,22 @@ void EventTracker::Table::reserve(std::size_t n) {
 
 namespace {
 
-// `out` = the live entries of a and b (both in key order, keys disjoint), in key order.
-template <class Table>
-void merge_live(Table& out, const Table& a, const Table& b) {
-  out.clear();
-  // A quarter more when it must grow, so that buffers are rarely replaced: fresh memory costs a
-  // page fault per 4 KiB on first write (measured: 40 ms for a 180k-entry table here).
-  const std::size_t n = a.live() + b.live();
-  if (out.hot.capacity() < n) out.reserve(n + n / 4);
-  std::size_t i = 0, j = 0;
-  while (i < a.size() || j < b.size()) {
-    if (i < a.size() && (a.hot[i].state & kDead)) {
-      ++i;
-    } else if (j < b.size() && (b.hot[j].state & kDead)) {
-      ++j;
-    } else if (j >= b.size() || (i < a.size() && key_of(a.hot[i]) < key_of(b.hot[j]))) {
-      out.push(a.hot[i], a.cold[i]);
-      ++i;
-    } else {
-      out.push(b.hot[j], b.cold[j]);
-      ++j;
-    }
-  }
+// Room for n items, twice that when it must grow. Fresh memory costs a page fault per 4 KiB on
+// first write (about 10 us on the VM measured), and a replaced buffer is written again in full;
+// growing by a quarter wrote up to 5 times a table's final size, by doubling at most twice. The
+// spare capacity is address space only until written.
+template <class Buffer>
+void make_room(Buffer& b, std::size_t n) {
+  if (b.capacity() < n) b.reserve(2 * n);
 }
 
-// The main table's compaction, in place (no second buffer, so no fresh pages to fault in): its
-// dead entries dropped (forward), then the side table's live entries merged in from the back.
+}  // namespace
+
+namespace {
+
+// `main` = the live entries of main and side (both in key order, live keys disjoint), in place
+// (no second buffer, so no fresh pages to fault in): main's dead entries dropped (forward), then
+// side's live entries merged in from the back. Also the side table's rewrite with the new ones.
 template <class Table>
 void absorb(Table& main, const Table& side) {
   std::size_t w = 0;
@@ -116,7 +106,7 @@ void absorb(Table& main, const Table& side) {
     ++w;
   }
   const std::size_t n = w + side.live();
-  if (main.hot.capacity() < n) main.reserve(n + n / 4);  // a quarter more: rarely replaced
+  make_room(main, n);
   main.hot.resize(n);
   main.cold.resize(n);
   main.dead = 0;
@@ -226,8 +216,6 @@ std::size_t split_at(std::size_t lo, std::size_t hi, std::uint64_t key, const Ke
   return lo;
 }
 
-constexpr std::size_t kNone = ~std::size_t{0};
-
 }  // namespace
 
 // Step 1 for one share: slot keys [lo, hi) (hi unbounded in the last share), its entries of the
@@ -235,15 +223,18 @@ constexpr std::size_t kNone = ~std::size_t{0};
 // LoS ones are a subset, in the same order). An observation out of order or out of the share's
 // range is set aside as unsorted (step 3 looks its entry up).
 struct EventTracker::Merge {
-  // One kind's cursors in its two tables ([mi, me) of the main one, [si, se) of the side one)
-  // and the last observation taken in order, with its entry (null: set aside).
+  // One kind's cursors: entries [mi, me) of the main table, [si, se) of the side one; the last
+  // observation taken in order, with its entry (null: set aside); the share's findings.
   struct Cursor {
-    Table* mt;
-    Table* st;
+    Hot* mh;
+    Cold* mc;
+    Hot* sh;
+    Cold* sc;
     std::size_t mi, me, si, se;
     Found* f;
-    std::size_t last = kNone;
-    Hot* target = nullptr;
+    bool any = false;    // an observation was taken in order
+    Key last{0, 0};      // the last one's keys (any)
+    Hot* target = nullptr;  // its entry (null: set aside)
   };
 
   const EventTracker& tr;
@@ -256,36 +247,86 @@ struct EventTracker::Merge {
 
   // Not seen at this detection time: clear from now on (its streak joins its samples), or
   // closed once the hysteresis ran out.
-  void age(Table& tb, std::size_t i, std::size_t& dead, Found& f, PairEventKind kind) const {
-    Hot& h = tb.hot[i];
+  template <std::size_t Q>
+  [[gnu::always_inline]] void age(Hot& h, Cold& k, std::size_t& dead, Found& f) const {
     if (h.state & kDead) return;
     if (!(h.state & kCleared)) {
       h.samples += (tick - since(h.state)) & kTickMask;
       // The clearance's update index takes the streak's place (no streak runs while clear).
       h.state = streak_state(tick, (h.state & kFlags) | kCleared);
-      tb.cold[i].end_s = t_s;
+      k.end_s = t_s;
       return;
     }
     // Its end_s is the time of the update it cleared at: read from the ring of recent update
     // times (so the cold part is not read every update while it waits), from cold when older.
     const std::uint32_t at = since(h.state);
     const double end_s =
-        ((tick - at) & kTickMask) < kTimeRing ? tr.times_[at % kTimeRing] : tb.cold[i].end_s;
-    if (t_s - end_s > hyst_s) {
-      f.closed.push_back(tr.event_of(h, tb.cold[i], kind));
-      h.state |= kDead;
-      ++dead;
+        ((tick - at) & kTickMask) < kTimeRing ? tr.times_[at % kTimeRing] : k.end_s;
+    if (t_s - end_s > hyst_s) close<Q>(h, k, dead, f);
+  }
+  template <std::size_t Q>
+  [[gnu::noinline]] void close(Hot& h, const Cold& k, std::size_t& dead, Found& f) const {
+    f.closed.push_back(tr.event_of(h, k, Q == 1 ? PairEventKind::kLoS : PairEventKind::kConflict));
+    h.state |= kDead;
+    ++dead;
+  }
+
+  // One observation for kind Q, keys (sk, pk) when slot_a < slot_b (a detector's output; else
+  // they match no entry's). Mostly the next entry of one table is the pair, live and seen at the
+  // last update too, or entries not seen lie before it (aged here). New pairs, re-onsets,
+  // repeats and disorder take slow().
+  template <std::size_t Q>
+  [[gnu::always_inline]] void take(Cursor& cu, const Conflict& c, std::size_t j, std::uint64_t sk,
+                                   std::uint64_t pk) {
+    const Key k{sk, pk};
+    // The next entries of the two tables below the pair's keys are not seen in this update; the
+    // main table's next entry is past the last observation taken in order (so is the pair when
+    // it matches it), the side table's may not be.
+    while (c.slot_a < c.slot_b) {
+      if (cu.mi < cu.me) {
+        Hot& h = cu.mh[cu.mi];
+        if (h.sk == sk && h.pk == pk) {
+          if (h.state & (kCleared | kDead)) break;
+          ++cu.mi;
+          cu.any = true;
+          cu.last = k;
+          cu.target = &h;
+          take_minima(h, c, Q == 1, severe_h_m, cu.f->severe);
+          return;
+        }
+        if (key_of(h) < k) {
+          age<Q>(h, cu.mc[cu.mi++], cu.f->dead_main, *cu.f);
+          continue;
+        }
+      }
+      if (cu.si < cu.se) {
+        Hot& h = cu.sh[cu.si];
+        if (h.sk == sk && h.pk == pk) {
+          if ((h.state & (kCleared | kDead)) || !(cu.last < k)) break;
+          ++cu.si;
+          cu.any = true;
+          cu.last = k;
+          cu.target = &h;
+          take_minima(h, c, Q == 1, severe_h_m, cu.f->severe);
+          return;
+        }
+        if (key_of(h) < k) {
+          age<Q>(h, cu.sc[cu.si++], cu.f->dead_side, *cu.f);
+          continue;
+        }
+      }
+      break;
     }
+    slow<Q>(cu, c, j);
   }
 
   template <std::size_t Q>
   [[gnu::noinline]] void slow(Cursor& cu, const Conflict& c, std::size_t j) {
     constexpr bool los_kind = Q == 1;
-    constexpr auto kind = los_kind ? PairEventKind::kLoS : PairEventKind::kConflict;
     Found& f = *cu.f;
     const Key k = obs_key(c);
-    if (cu.last != kNone) {
-      const Key prev = obs_key(cs[cu.last]);
+    if (cu.any) {
+      const Key prev = cu.last;
       if (k == prev) {  // the same pair again in this update
         if (cu.target != nullptr) {
           cu.target->samples += 1;
@@ -306,101 +347,65 @@ struct EventTracker::Merge {
       f.unmatched.push_back(static_cast<std::uint32_t>(j));
       return;
     }
-    cu.last = j;
+    cu.any = true;
+    cu.last = k;
     cu.target = nullptr;
-    Table& mt = *cu.mt;
-    Table& st = *cu.st;
     // The entries below the pair in either table are not seen; the order entries are aged in
     // does not matter. A live key is in one table only.
-    while (cu.mi < cu.me && key_of(mt.hot[cu.mi]) < k) age(mt, cu.mi++, f.dead_main, f, kind);
-    while (cu.si < cu.se && key_of(st.hot[cu.si]) < k) age(st, cu.si++, f.dead_side, f, kind);
-    Table* tb = nullptr;
-    std::size_t at = 0;
-    if (cu.mi < cu.me && key_of(mt.hot[cu.mi]) == k) {
-      if (!(mt.hot[cu.mi].state & kDead)) {
-        tb = &mt;
-        at = cu.mi;
+    for (; cu.mi < cu.me && key_of(cu.mh[cu.mi]) < k; ++cu.mi)
+      age<Q>(cu.mh[cu.mi], cu.mc[cu.mi], f.dead_main, f);
+    for (; cu.si < cu.se && key_of(cu.sh[cu.si]) < k; ++cu.si)
+      age<Q>(cu.sh[cu.si], cu.sc[cu.si], f.dead_side, f);
+    Hot* h = nullptr;
+    Cold* cold = nullptr;
+    if (cu.mi < cu.me && key_of(cu.mh[cu.mi]) == k) {
+      if (!(cu.mh[cu.mi].state & kDead)) {
+        h = &cu.mh[cu.mi];
+        cold = &cu.mc[cu.mi];
       }
       ++cu.mi;
     }
-    if (tb == nullptr && cu.si < cu.se && key_of(st.hot[cu.si]) == k) {
-      if (!(st.hot[cu.si].state & kDead)) {
-        tb = &st;
-        at = cu.si;
+    if (h == nullptr && cu.si < cu.se && key_of(cu.sh[cu.si]) == k) {
+      if (!(cu.sh[cu.si].state & kDead)) {
+        h = &cu.sh[cu.si];
+        cold = &cu.sc[cu.si];
       }
       ++cu.si;
     }
-    if (tb == nullptr) {
+    if (h == nullptr) {
       f.unmatched.push_back(static_cast<std::uint32_t>(j));
       return;
     }
-    Hot& h = tb->hot[at];
-    cu.target = &h;
-    if (h.state & kCleared) {
-      Cold& cold = tb->cold[at];
-      if (t_s - cold.end_s > hyst_s) {
+    cu.target = h;
+    if (h->state & kCleared) {
+      if (t_s - cold->end_s > hyst_s) {
         // Expired: the hysteresis ran out while clear; this onset opens a new event in its place.
-        f.closed.push_back(tr.event_of(h, cold, kind));
-        open_event(h, cold, t_s, tick, c, phase_by_slot);
+        f.closed.push_back(
+            tr.event_of(*h, *cold, los_kind ? PairEventKind::kLoS : PairEventKind::kConflict));
+        open_event(*h, *cold, t_s, tick, c, phase_by_slot);
         ++f.onsets;
       } else {
-        h.state = streak_state(tick, h.state & kFlags & ~kCleared);  // a re-onset continues
+        h->state = streak_state(tick, h->state & kFlags & ~kCleared);  // a re-onset continues
       }
     }
-    take_minima(h, c, los_kind, severe_h_m, f.severe);
+    take_minima(*h, c, los_kind, severe_h_m, f.severe);
   }
 
-  // The loop over the observations. Mostly the main table's next entry is the pair, live and
-  // seen at the last update too: that is taken here, with the cursors in registers; the rest
-  // (entries not seen, new pairs, re-onsets, the side table, repeats, disorder) in slow().
   void run(Cursor (&cur)[2], std::size_t ob, std::size_t oe) {
-    struct Fast {
-      Hot* mh;
-      std::size_t mi, me, last;
-      Hot* target;
-      std::uint64_t severe;
-    };
-    Fast fc[2];
-    for (std::size_t q = 0; q < 2; ++q)
-      fc[q] = {cur[q].mt->hot.data(), cur[q].mi, cur[q].me, cur[q].last, cur[q].target, 0};
-    const auto take = [&](auto kind_index, const Conflict& c, std::size_t j, std::uint64_t sk,
-                          std::uint64_t pk) {
-      constexpr std::size_t q = decltype(kind_index)::value;
-      Fast& x = fc[q];
-      if (x.mi < x.me) {
-        Hot& h = x.mh[x.mi];
-        if (h.sk == sk && h.pk == pk && !(h.state & (kCleared | kDead))) {
-          take_minima(h, c, q == 1, severe_h_m, x.severe);
-          x.target = &h;
-          x.last = j;
-          ++x.mi;
-          return;
-        }
-      }
-      Cursor& cu = cur[q];
-      cu.mi = x.mi;
-      cu.last = x.last;
-      cu.target = x.target;
-      slow<q>(cu, c, j);
-      x.mi = cu.mi;
-      x.last = cu.last;
-      x.target = cu.target;
-    };
     for (std::size_t j = ob; j < oe; ++j) {
       const Conflict& c = cs[j];
-      // With slot_a < slot_b (a detector's output) these are the observation's keys; otherwise
-      // they match no entry's and slow() takes it.
       const std::uint64_t sk = pack(c.slot_a, c.slot_b), pk = pack(c.id_a, c.id_b);
-      take(std::integral_constant<std::size_t, 0>{}, c, j, sk, pk);
-      if (c.geo.los) take(std::integral_constant<std::size_t, 1>{}, c, j, sk, pk);
+      take<0>(cur[0], c, j, sk, pk);
+      if (c.geo.los) take<1>(cur[1], c, j, sk, pk);
     }
-    for (std::size_t q = 0; q < 2; ++q) {
-      Cursor& cu = cur[q];
-      cu.mi = fc[q].mi;
-      cu.f->severe += fc[q].severe;
-      const auto kind = q == 1 ? PairEventKind::kLoS : PairEventKind::kConflict;
-      while (cu.mi < cu.me) age(*cu.mt, cu.mi++, cu.f->dead_main, *cu.f, kind);
-      while (cu.si < cu.se) age(*cu.st, cu.si++, cu.f->dead_side, *cu.f, kind);
+    for (Cursor& cu : cur) {
+      const bool los_kind = &cu == &cur[1];
+      for (; cu.mi < cu.me; ++cu.mi)
+        los_kind ? age<1>(cu.mh[cu.mi], cu.mc[cu.mi], cu.f->dead_main, *cu.f)
+                 : age<0>(cu.mh[cu.mi], cu.mc[cu.mi], cu.f->dead_main, *cu.f);
+      for (; cu.si < cu.se; ++cu.si)
+        los_kind ? age<1>(cu.sh[cu.si], cu.sc[cu.si], cu.f->dead_side, *cu.f)
+                 : age<0>(cu.sh[cu.si], cu.sc[cu.si], cu.f->dead_side, *cu.f);
     }
   }
 };
@@ -447,14 +452,19 @@ void EventTracker::pass(double t_s, std::span<const Conflict> conflicts,
     Merge mg{*this,  conflicts,    phase_by_slot,  t_s, sep_.hysteresis_s, 0.5 * sep_.rpz_m,
              tick_,  bound_[kk],   bound_[kk + 1], kk + 1 == p};
     Merge::Cursor cur[2];
-    for (std::size_t q = 0; q < 2; ++q)
-      cur[q] = {tables[2 * q],
-                tables[2 * q + 1],
+    for (std::size_t q = 0; q < 2; ++q) {
+      Table& mt = *tables[2 * q];
+      Table& st = *tables[2 * q + 1];
+      cur[q] = {mt.hot.data(),
+                mt.cold.data(),
+                st.hot.data(),
+                st.cold.data(),
                 range_[kR * kk + 2 * q],
                 range_[kR * (kk + 1) + 2 * q],
                 range_[kR * kk + 2 * q + 1],
                 range_[kR * (kk + 1) + 2 * q + 1],
                 &sh.kind[q]};
+    }
     mg.run(cur, range_[kR * kk + 4], range_[kR * (kk + 1) + 4]);
   };
   if (p > 1)
@@ -570,10 +580,13 @@ void EventTracker::resolve(std::size_t q, double t_s, std::span<const Conflict> 
   for (std::size_t u = 0; u < unmatched.size(); ++u)
     groups += u == 0 || obs_key(conflicts[unmatched[u]]) != obs_key(conflicts[unmatched[u - 1]]);
   fr.clear();
-  // With empty tables (the first detection time) this becomes the main table: a quarter more
-  // room, so that its first compaction does not move it to fresh pages.
+  // With empty tables (the first detection time) this becomes the main table: room to grow, so
+  // that its compactions do not move it to fresh pages.
   const std::size_t need = groups + moved_.size();
-  fr.reserve(kd.main.live() == 0 && kd.side.live() == 0 ? need + need / 4 : need);
+  if (kd.main.live() == 0 && kd.side.live() == 0)
+    make_room(fr, need);
+  else
+    fr.reserve(need);
   std::size_t r = 0;  // moved_ cursor
   const std::uint32_t tick = tick_;
   for (std::size_t u = 0; u < unmatched.size();) {
@@ -640,6 +653,10 @@ void EventTracker::resolve(std::size_t q, double t_s, std::span<const Conflict> 
   std::sort(tick_closed.begin(), tick_closed.end(), [](const PairEvent& x, const PairEvent& y) {
     return std::tie(x.id_a, x.id_b) < std::tie(y.id_a, y.id_b);
   });
+  // The closed events only grow: four times the room when full (a vector's doubling wrote twice
+  // their size, this about 4/3; see make_room).
+  if (const std::size_t n = closed_.size() + tick_closed.size(); closed_.capacity() < n)
+    closed_.reserve(4 * n);
   closed_.insert(closed_.end(), tick_closed.begin(), tick_closed.end());
 
   if (kd.main.live() == 0 && kd.side.live() == 0) {  // e.g. the first detection time
@@ -647,10 +664,7 @@ void EventTracker::resolve(std::size_t q, double t_s, std::span<const Conflict> 
     kd.side.clear();
     return;
   }
-  if (fr.size() > 0 || kd.side.dead > 0) {
-    merge_live(kd.side_spare, kd.side, fr);
-    std::swap(kd.side, kd.side_spare);
-  }
+  if (fr.size() > 0 || kd.side.dead > 0) absorb(kd.side, fr);
   // The main table is rewritten when the side table reaches an eighth of it (the side table is
   // rewritten at every update, the main one only here) or its dead entries a quarter.
   if (8 * kd.side.size() > kd.main.size() || 4 * kd.main.dead > kd.main.size()) {

@@ -102,6 +102,7 @@ class EventTracker {
     std::size_t dead = 0;
     std::size_t size() const { return hot.size(); }
     std::size_t live() const { return hot.size() - dead; }
+    std::size_t capacity() const { return hot.capacity(); }
     void clear();
     void reserve(std::size_t n);
     void push(const Hot& h, const Cold& c) {
@@ -112,7 +113,7 @@ class EventTracker {
   // One event kind: a large table updated in place and a small one (the pairs opened or moved
   // since the last compaction) rewritten each update; both are merged with the observations.
   struct Kind {
-    Table main, side, side_spare;
+    Table main, side;
     std::size_t live() const { return main.live() + side.live(); }
   };
   struct Moved {  // an entry whose UAVs changed slots, with its new keys
