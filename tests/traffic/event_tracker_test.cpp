@@ -170,6 +170,42 @@ TEST(EventTracker, PairKeyIgnoresSlotOrder) {
   EXPECT_EQ(s.tr.closed_events()[0].phase_a, 5);  // phase of id 3 at onset
 }
 
+// Two UAVs exchange slots while three pairs among three UAVs are in conflict (in detector order,
+// slot_a < slot_b): the tables are keyed by slots and ids in slot order, so every pair is found
+// under its new keys, and all three events continue (no new onsets, every sighting counted).
+TEST(EventTracker, UavsExchangingSlotsKeepTheirEvents) {
+  Script s;
+  const auto obs = [](std::uint32_t sa, std::uint32_t sb, std::uint32_t ia, std::uint32_t ib,
+                      double h) {
+    Conflict c = make(sa, sb, h, 1, h < 32);
+    c.id_a = ia;
+    c.id_b = ib;
+    return c;
+  };
+  // Slots 0, 1, 2 hold ids 3, 7, 9; then 3 and 7 exchange slots.
+  s.at(0, {obs(0, 1, 3, 7, 30), obs(0, 2, 3, 9, 60), obs(1, 2, 7, 9, 70)});
+  s.at(0.5, {obs(0, 1, 3, 7, 29), obs(0, 2, 3, 9, 61), obs(1, 2, 7, 9, 71)});
+  s.at(1, {obs(0, 1, 7, 3, 28), obs(0, 2, 7, 9, 72), obs(1, 2, 3, 9, 62)});
+  s.at(1.5, {obs(0, 1, 7, 3, 27), obs(0, 2, 7, 9, 73), obs(1, 2, 3, 9, 63)});
+  EXPECT_EQ(s.tr.counters().conflicts, 3u);
+  EXPECT_EQ(s.tr.counters().los, 1u);
+  s.tr.finish(2);
+  const auto ev = s.tr.events();
+  ASSERT_EQ(ev.size(), 4u);
+  for (const PairEvent& e : ev) {
+    EXPECT_EQ(e.samples, 4u) << e.id_a << "-" << e.id_b;
+    EXPECT_EQ(e.start_s, 0.0);
+    EXPECT_TRUE(e.open_at_end);
+  }
+  // (start, kind, ids) order: conflicts 3-7, 3-9, 7-9, then the LoS 3-7.
+  EXPECT_EQ(ev[0].min_h_m, 27);
+  EXPECT_EQ(ev[1].min_h_m, 60);
+  EXPECT_EQ(ev[1].id_b, 9u);
+  EXPECT_EQ(ev[2].min_h_m, 70);
+  EXPECT_EQ(ev[3].kind, PairEventKind::kLoS);
+  EXPECT_EQ(ev[3].min_h_m, 27);
+}
+
 TEST(EventTracker, Collisions) {
   EventTracker tr{SeparationSpec{}};
   tr.record_collision(3.0, 5, 9);
