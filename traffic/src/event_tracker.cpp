@@ -246,15 +246,20 @@ struct EventTracker::Merge {
   bool last_share;
 
   // Not seen at this detection time: clear from now on (its streak joins its samples), or
-  // closed once the hysteresis ran out.
-  template <std::size_t Q>
-  [[gnu::always_inline]] void age(Hot& h, Cold& k, std::size_t& dead, Found& f) const {
+  // closed once the hysteresis ran out. Entry i of the side table (Side) or the main one; one
+  // still live is listed for the re-key (the only entries that may have moved UAVs).
+  template <std::size_t Q, bool Side>
+  [[gnu::always_inline]] void age(Cursor& cu, std::size_t i) const {
+    Hot& h = Side ? cu.sh[i] : cu.mh[i];
+    Cold& k = Side ? cu.sc[i] : cu.mc[i];
+    Found& f = *cu.f;
     if (h.state & kDead) return;
     if (!(h.state & kCleared)) {
       h.samples += (tick - since(h.state)) & kTickMask;
       // The clearance's update index takes the streak's place (no streak runs while clear).
       h.state = streak_state(tick, (h.state & kFlags) | kCleared);
       k.end_s = t_s;
+      f.aged[Side].push_back(static_cast<std::uint32_t>(i));
       return;
     }
     // Its end_s is the time of the update it cleared at: read from the ring of recent update
@@ -262,7 +267,10 @@ struct EventTracker::Merge {
     const std::uint32_t at = since(h.state);
     const double end_s =
         ((tick - at) & kTickMask) < kTimeRing ? tr.times_[at % kTimeRing] : k.end_s;
-    if (t_s - end_s > hyst_s) close<Q>(h, k, dead, f);
+    if (t_s - end_s > hyst_s)
+      close<Q>(h, k, Side ? f.dead_side : f.dead_main, f);
+    else
+      f.aged[Side].push_back(static_cast<std::uint32_t>(i));
   }
   template <std::size_t Q>
   [[gnu::noinline]] void close(Hot& h, const Cold& k, std::size_t& dead, Found& f) const {
@@ -279,6 +287,12 @@ struct EventTracker::Merge {
   [[gnu::always_inline]] void take(Cursor& cu, const Conflict& c, std::size_t j, std::uint64_t sk,
                                    std::uint64_t pk) {
     const Key k{sk, pk};
+    const auto seen = [&](Hot& h) {  // the pair's live entry, seen at the last update too
+      cu.any = true;
+      cu.last = k;
+      cu.target = &h;
+      take_minima(h, c, Q == 1, severe_h_m, cu.f->severe);
+    };
     // The next entries of the two tables below the pair's keys are not seen in this update; the
     // main table's next entry is past the last observation taken in order (so is the pair when
     // it matches it), the side table's may not be.
@@ -288,14 +302,11 @@ struct EventTracker::Merge {
         if (h.sk == sk && h.pk == pk) {
           if (h.state & (kCleared | kDead)) break;
           ++cu.mi;
-          cu.any = true;
-          cu.last = k;
-          cu.target = &h;
-          take_minima(h, c, Q == 1, severe_h_m, cu.f->severe);
+          seen(h);
           return;
         }
         if (key_of(h) < k) {
-          age<Q>(h, cu.mc[cu.mi++], cu.f->dead_main, *cu.f);
+          age<Q, false>(cu, cu.mi++);
           continue;
         }
       }
@@ -304,14 +315,11 @@ struct EventTracker::Merge {
         if (h.sk == sk && h.pk == pk) {
           if ((h.state & (kCleared | kDead)) || !(cu.last < k)) break;
           ++cu.si;
-          cu.any = true;
-          cu.last = k;
-          cu.target = &h;
-          take_minima(h, c, Q == 1, severe_h_m, cu.f->severe);
+          seen(h);
           return;
         }
         if (key_of(h) < k) {
-          age<Q>(h, cu.sc[cu.si++], cu.f->dead_side, *cu.f);
+          age<Q, true>(cu, cu.si++);
           continue;
         }
       }
@@ -352,10 +360,8 @@ struct EventTracker::Merge {
     cu.target = nullptr;
     // The entries below the pair in either table are not seen; the order entries are aged in
     // does not matter. A live key is in one table only.
-    for (; cu.mi < cu.me && key_of(cu.mh[cu.mi]) < k; ++cu.mi)
-      age<Q>(cu.mh[cu.mi], cu.mc[cu.mi], f.dead_main, f);
-    for (; cu.si < cu.se && key_of(cu.sh[cu.si]) < k; ++cu.si)
-      age<Q>(cu.sh[cu.si], cu.sc[cu.si], f.dead_side, f);
+    for (; cu.mi < cu.me && key_of(cu.mh[cu.mi]) < k; ++cu.mi) age<Q, false>(cu, cu.mi);
+    for (; cu.si < cu.se && key_of(cu.sh[cu.si]) < k; ++cu.si) age<Q, true>(cu, cu.si);
     Hot* h = nullptr;
     Cold* cold = nullptr;
     if (cu.mi < cu.me && key_of(cu.mh[cu.mi]) == k) {
@@ -398,15 +404,10 @@ struct EventTracker::Merge {
       take<0>(cur[0], c, j, sk, pk);
       if (c.geo.los) take<1>(cur[1], c, j, sk, pk);
     }
-    for (Cursor& cu : cur) {
-      const bool los_kind = &cu == &cur[1];
-      for (; cu.mi < cu.me; ++cu.mi)
-        los_kind ? age<1>(cu.mh[cu.mi], cu.mc[cu.mi], cu.f->dead_main, *cu.f)
-                 : age<0>(cu.mh[cu.mi], cu.mc[cu.mi], cu.f->dead_main, *cu.f);
-      for (; cu.si < cu.se; ++cu.si)
-        los_kind ? age<1>(cu.sh[cu.si], cu.sc[cu.si], cu.f->dead_side, *cu.f)
-                 : age<0>(cu.sh[cu.si], cu.sc[cu.si], cu.f->dead_side, *cu.f);
-    }
+    for (Cursor& cu = cur[0]; cu.mi < cu.me; ++cu.mi) age<0, false>(cu, cu.mi);
+    for (Cursor& cu = cur[0]; cu.si < cu.se; ++cu.si) age<0, true>(cu, cu.si);
+    for (Cursor& cu = cur[1]; cu.mi < cu.me; ++cu.mi) age<1, false>(cu, cu.mi);
+    for (Cursor& cu = cur[1]; cu.si < cu.se; ++cu.si) age<1, true>(cu, cu.si);
   }
 };
 
@@ -418,6 +419,7 @@ void EventTracker::pass(double t_s, std::span<const Conflict> conflicts,
   const std::size_t parts = pool != nullptr ? static_cast<std::size_t>(pool->size()) : 1;
   const std::size_t p = parts > 1 && std::max(m, n) >= kMinShare * parts ? parts : 1;
   if (shares_.size() < p) shares_.resize(p);
+  passes_ = p;
   // Share kk: slot keys [bound_[kk], bound_[kk + 1]) (the last one unbounded); its start in the
   // four tables (conflict main, side, LoS main, side) and the observations: range_[5 kk ..]
   // (each up to the next share's start). The bounds split the larger of the conflict table and
@@ -444,6 +446,8 @@ void EventTracker::pass(double t_s, std::span<const Conflict> conflicts,
     Share& sh = shares_[kk];
     for (Found& f : sh.kind) {
       f.unmatched.clear();
+      f.aged[0].clear();
+      f.aged[1].clear();
       f.closed.clear();
       f.onsets = f.severe = 0;
       f.dead_main = f.dead_side = 0;
@@ -518,39 +522,42 @@ void EventTracker::note_moves(std::span<const Conflict> conflicts) {
 }
 
 // Step 2b: every live entry with a moved UAV leaves its table (dead there) for moved_, with the
-// keys of its UAVs' current slots; moved_ in key order.
-void EventTracker::rekey(Kind& k, WorkerPool* pool) {
+// keys of its UAVs' current slots; moved_ in key order. Only entries the pass did not see can
+// hold a moved UAV at its old slot (a sighting puts both UAVs at the entry's slots), so only the
+// pass's aged lists are read, each share's by its thread.
+void EventTracker::rekey(std::size_t q, WorkerPool* pool) {
   moved_.clear();
   if (moved_ids_.empty()) return;
-  const std::size_t n = k.main.size(), total = n + k.side.size();
-  const std::size_t parts = pool != nullptr ? static_cast<std::size_t>(pool->size()) : 1;
-  if (shares_.size() < parts) shares_.resize(parts);
-  const int used =
-      WorkerPool::for_shares(pool, total, kMinShare, [&](int kk, std::size_t b, std::size_t e) {
-        Share& sh = shares_[static_cast<std::size_t>(kk)];
-        sh.moved.clear();
-        sh.dead_main = sh.dead_side = 0;
-        for (std::size_t g = b; g < e; ++g) {
-          Table& tb = g < n ? k.main : k.side;
-          const std::size_t i = g < n ? g : g - n;
-          Hot& h = tb.hot[i];
-          const auto ia = static_cast<std::uint32_t>(h.pk >> 32);
-          const auto ib = static_cast<std::uint32_t>(h.pk & 0xffffffffu);
-          if (!moved_id_[ia] && !moved_id_[ib]) continue;
-          if (h.state & kDead) continue;
-          const std::uint32_t sa = last_slot_[ia], sb = last_slot_[ib];
-          const Key nk = sb < sa ? Key{pack(sb, sa), pack(ib, ia)} : Key{pack(sa, sb), h.pk};
-          if (nk == key_of(h)) continue;
-          Moved mv{h, tb.cold[i]};
-          mv.hot.sk = nk.sk;
-          mv.hot.pk = nk.pk;
-          sh.moved.push_back(mv);
-          h.state |= kDead;
-          ++(g < n ? sh.dead_main : sh.dead_side);
-        }
-      });
-  for (int kk = 0; kk < used; ++kk) {
-    const Share& sh = shares_[static_cast<std::size_t>(kk)];
+  Kind& k = kinds_[q];
+  const auto share = [&](int kk_) {
+    Share& sh = shares_[static_cast<std::size_t>(kk_)];
+    sh.moved.clear();
+    sh.dead_main = sh.dead_side = 0;
+    for (const bool side : {false, true}) {
+      Table& tb = side ? k.side : k.main;
+      for (const std::uint32_t i : sh.kind[q].aged[side]) {
+        Hot& h = tb.hot[i];
+        const auto ia = static_cast<std::uint32_t>(h.pk >> 32);
+        const auto ib = static_cast<std::uint32_t>(h.pk & 0xffffffffu);
+        if ((!moved_id_[ia] && !moved_id_[ib]) || (h.state & kDead)) continue;
+        const std::uint32_t sa = last_slot_[ia], sb = last_slot_[ib];
+        const Key nk = sb < sa ? Key{pack(sb, sa), pack(ib, ia)} : Key{pack(sa, sb), h.pk};
+        if (nk == key_of(h)) continue;
+        Moved mv{h, tb.cold[i]};
+        mv.hot.sk = nk.sk;
+        mv.hot.pk = nk.pk;
+        sh.moved.push_back(mv);
+        h.state |= kDead;
+        ++(side ? sh.dead_side : sh.dead_main);
+      }
+    }
+  };
+  if (passes_ > 1)
+    pool->run(share);
+  else
+    share(0);
+  for (std::size_t kk = 0; kk < passes_; ++kk) {
+    const Share& sh = shares_[kk];
     moved_.insert(moved_.end(), sh.moved.begin(), sh.moved.end());
     k.main.dead += sh.dead_main;
     k.side.dead += sh.dead_side;
@@ -573,7 +580,7 @@ void EventTracker::resolve(std::size_t q, double t_s, std::span<const Conflict> 
   const double severe_h_m = 0.5 * sep_.rpz_m;
   std::uint64_t& onsets = los_kind ? counters_.los : counters_.conflicts;
   if (!los_kind) note_moves(conflicts);
-  rekey(kd, pool);
+  rekey(q, pool);
   // The new and moved entries, in key order (counted first, for one reservation).
   Table& fr = fresh_;
   std::size_t groups = 0;

@@ -123,6 +123,7 @@ class EventTracker {
   // One share's findings for one kind in a pass, joined in share order.
   struct Found {
     std::vector<std::uint32_t> unmatched;  // observations (conflict indices) with no entry
+    std::vector<std::uint32_t> aged[2];    // entries not seen and still live (main, side table)
     std::vector<PairEvent> closed;
     std::uint64_t onsets = 0, severe = 0;
     std::size_t dead_main = 0, dead_side = 0;
@@ -137,7 +138,7 @@ class EventTracker {
   void pass(double t_s, std::span<const Conflict> conflicts,
             std::span<const std::uint8_t> phase_by_slot, WorkerPool* pool);
   void note_moves(std::span<const Conflict> conflicts);
-  void rekey(Kind& k, WorkerPool* pool);
+  void rekey(std::size_t kind, WorkerPool* pool);
   void resolve(std::size_t kind, double t_s, std::span<const Conflict> conflicts,
                std::span<const std::uint8_t> phase_by_slot, WorkerPool* pool);
   PairEvent event_of(const Hot& h, const Cold& c, PairEventKind kind) const;
@@ -149,6 +150,7 @@ class EventTracker {
   std::uint32_t tick_ = 0;                   // index of the current (or last) update, mod 2^29
   std::vector<double> times_;                // t_s of the last updates, by index mod its size
   std::vector<Share> shares_;                // pass scratch, one per share
+  std::size_t passes_ = 1;                   // shares used by the last pass
   std::vector<std::uint64_t> bound_;         // pass scratch: the shares' first slot keys
   std::vector<std::size_t> range_;           // pass scratch: the shares' index ranges
   Table fresh_;                              // this pass's new and moved entries (scratch)
