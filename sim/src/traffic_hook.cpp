@@ -335,13 +335,12 @@ class TrafficHook::Impl {
         const Circle c = circle_of(st.target, id, sim, o, cruise);
         Eigen::Vector3d vel = traffic::circle_velocity(me.pos_m, c.centre, r_a, c.speed_mps, st.dir,
                                                        cfg_.params.max_speed_mps);
-        // The next second of flight must stay in free cells and clear of the other UAVs round it
-        // (traffic_free); else the other way round, else hold.
-        if (!step_free(g, me, vel) || !traffic_free(v, sim, s, st.target, vel)) {
+        // The next second of flight must stay in free cells; else the other way round, else hold.
+        if (!step_free(g, me, vel)) {
           const auto other = traffic::opposite(st.dir);
           const Eigen::Vector3d v2 = traffic::circle_velocity(me.pos_m, c.centre, r_a, c.speed_mps,
                                                               other, cfg_.params.max_speed_mps);
-          if (step_free(g, me, v2) && traffic_free(v, sim, s, st.target, v2)) {
+          if (step_free(g, me, v2)) {
             st.dir = other;
             vel = v2;
           } else {
@@ -411,12 +410,12 @@ class TrafficHook::Impl {
         const Circle c = circle_of(target, id, sim, obs, cruise);
         Eigen::Vector3d vel = traffic::circle_velocity(me.pos_m, c.centre, r_a, c.speed_mps, st.dir,
                                                        cfg_.params.max_speed_mps);
-        if (!step_free(g, me, vel) || !traffic_free(v, sim, s, target, vel)) {
+        if (!step_free(g, me, vel)) {
           st.dir = traffic::opposite(st.dir);
           vel = traffic::circle_velocity(me.pos_m, c.centre, r_a, c.speed_mps, st.dir,
                                          cfg_.params.max_speed_mps);
         }
-        if (step_free(g, me, vel) && traffic_free(v, sim, s, target, vel)) {
+        if (step_free(g, me, vel)) {
           sim.queue(make_command(v.tick + 1, id, CommandKind::kAvoid, vel));
           continue;
         }
@@ -873,44 +872,6 @@ class TrafficHook::Impl {
       return level_free(g, me.pos_m, me.pos_m + d * len);
     };
     return clear(me.vel_mps, d_stop) && clear(vel, std::max(d_stop, vel.head<2>().norm()));
-  }
-
-  // Does the circle velocity `vel` keep the UAV clear of every UAV but its target? A UAV
-  // resolves one threat at a time, and the circle round it must not fly it into another one:
-  // in random-fleet-large (session 9) both UAV-UAV collisions were of that kind, three UAVs
-  // each time. UAVs 2600 and 4368 circled the same UAV 1698 the opposite ways round and met
-  // head-on on its circle; UAV 5128 circled UAV 5837 clockwise, which took it at 12 m/s
-  // straight at UAV 4683, 59 m away and closing (4683 circled 5128 but came in at 20 m/s, too
-  // fast to turn away in time). Each knew the other (in conflict, 1.4-3 s from LoS), but a
-  // target circled from inside R_a is always "approaching now" (t_in 0), so none switched.
-  // The check: the velocity turning from the present one to `vel` (predict_turn_approach, at
-  // the turn acceleration) against every other UAV's straight line: no approach within
-  // rpz / 2 (a severe LoS) and hpz for kTrafficCheck_s, 10 s, the time a UAV at 20 m/s needs
-  // to brake at half its acceleration. A UAV already that close but moving apart does not
-  // count (it is being left).
-  bool traffic_free(const TickView& v, const Simulation& sim, std::size_t s,
-                    const Target& target, const Eigen::Vector3d& vel) {
-    const UavKinematics me = kin(v, s);
-    traffic::AvoidanceParams p = cfg_.params;
-    p.margin_m = 0;
-    p.lookahead_s = kTrafficCheck_s;
-    const double close_m = 0.5 * cfg_.sep.rpz_m, hpz = cfg_.sep.hpz_m;
-    const double my_speed = std::max(vel.head<2>().norm(), me.vel_mps.head<2>().norm());
-    index_slots(v, sim);
-    return !slot_grid_.any_near(
-        me.pos_m, close_m + my_speed * kTrafficCheck_s, kTrafficCheck_s, [&](std::size_t j) {
-          if (j == s || (target.uav && v.ids[j] == target.index)) return false;
-          const Eigen::Vector3d d = v.pos_m[j] - me.pos_m;
-          const double reach = (my_speed + v.vel_mps[j].head<2>().norm()) * kTrafficCheck_s;
-          if (d.head<2>().norm() - reach >= close_m) return false;
-          if (std::abs(d.z()) - std::abs(v.vel_mps[j].z() - vel.z()) * kTrafficCheck_s -
-                  std::abs(me.vel_mps.z()) * kTrafficCheck_s >=
-              hpz)
-            return false;
-          const CircularObstacle o{v.pos_m[j], v.vel_mps[j], close_m - cfg_.uav_radius_m,
-                                   hpz - cfg_.uav_radius_m};
-          return traffic::predict_turn_approach(me, o, vel, p).needed;
-        });
   }
 
   // The route still to fly from where the UAV is: to its next waypoint, then along the rest.
@@ -1500,8 +1461,7 @@ class TrafficHook::Impl {
   static constexpr double kStill_mps = 0.5;
   static constexpr double kProgress_m = 50.0;  // a cut in the remaining route that counts
   static constexpr double kDepartureLegS_s = 5.0;
-  static constexpr double kTrafficCheck_s = 10.0;  // traffic_free's horizon
-  static constexpr double kLoadRadius_m = 300.0;   // a layer's crowd round a UAV changing layer
+  static constexpr double kLoadRadius_m = 300.0;  // a layer's crowd round a UAV changing layer
   // Ground holds: flights due to depart, as a min-heap of (departure tick, id); those due and
   // being held, in the order they fell due.
   std::vector<std::pair<std::int64_t, UavId>> due_;

@@ -2,8 +2,7 @@
 // construction: a head-on meeting in a street too narrow to circle (right of way: exactly one
 // yields by changing layer, both land), a departure whose climb column a cruising UAV crosses
 // (held on the ground until it has passed), a UAV blocked for good (ABORTED hold-limit, not a
-// timeout), a moving obstacle on the arc of a UAV avoiding another one (never touched), a circle
-// round a balloon that would cross a fast drone's path (flown the other way round), a
+// timeout), a moving obstacle on the arc of a UAV avoiding another one (never touched), a
 // jammed flight leaving for the least crowded layer round it rather than the next one up, and a
 // rejoin at speed beside a building checked as flown (never into the building's clearance).
 #include "skylane/sim/traffic_hook.hpp"
@@ -273,78 +272,6 @@ obstacles:
   EXPECT_EQ(s->sim.collisions().size(), 0u);
   EXPECT_EQ(r[0].phase, Phase::kLanded);
   EXPECT_EQ(r[1].phase, Phase::kLanded);
-}
-
-// An external drone (telemetry only: it flies straight and avoids nothing) flying south-west at
-// 20 m/s, through (-15, 5, 66) at t = 43.1 s; it appears at t = 40.3 s at (17.9, 50.3).
-struct FastCrosser final : skylane::sim::TickHook {
-  skylane::sim::UavId id = 0;
-  const Vector3d through{-15, 5, 66}, vel{-11.76, -16.18, 0};
-  static constexpr double kThrough_s = 43.1;
-  bool set = false;
-  void on_tick(const skylane::sim::TickView& v, Simulation& sim) override {
-    if (set || sim.world().slot(id) == skylane::sim::kNoSlot) return;
-    set = true;
-    const double t_next = v.t_s + 0.1;  // the state applies on the next tick
-    sim.queue(skylane::sim::make_command(v.tick + 1, id, skylane::sim::CommandKind::kSetState,
-                                         Vector3d(through + vel * (t_next - kThrough_s)), vel));
-  }
-};
-
-// The closest horizontal approach of UAVs 0 and 1 while both fly and are within hpz (7.62 m) of
-// each other's height; and whether UAV 0 was AVOIDING after t = 40.3 s.
-struct PairDistance final : skylane::sim::TickHook {
-  double min_m = std::numeric_limits<double>::infinity(), at_s = -1;
-  bool avoided = false;
-  void on_tick(const skylane::sim::TickView& v, Simulation& sim) override {
-    const auto a = sim.world().slot(0), b = sim.world().slot(1);
-    if (a == skylane::sim::kNoSlot || b == skylane::sim::kNoSlot) return;
-    avoided = avoided || v.phase[a] == Phase::kAvoiding;
-    if (std::abs(v.pos_m[a].z() - v.pos_m[b].z()) >= 7.62) return;
-    const double d = (v.pos_m[a] - v.pos_m[b]).head<2>().norm();
-    if (d < min_m) {
-      min_m = d;
-      at_s = v.t_s;
-    }
-  }
-};
-
-// The circle round one threat must not fly the UAV into another one (session 9: both UAV-UAV
-// collisions of random-fleet-large were of that kind; in one, UAV 5128's circle round UAV 5837
-// carried it straight at UAV 4683, which came in at 20 m/s too fast to turn away). Here UAV 0
-// flies east along n = 0 at 10 m/s (at e = -59.5 at t = 40.05 s) when a balloon (radius 10 m,
-// R_a 15.5 m) appears at (-35, -12) on its right: Algorithm 2 circles it clockwise, over the
-// top. An external drone appears at t = 40.3 s 85 m to the north-east, flying south-west at
-// 20 m/s across the top of that circle. Once inside R_a and closing, the balloon is the UAV's most
-// urgent threat (t_in 0), so it is never swapped for the drone. Before, the circle took the UAV
-// across the drone's path: 9.8 m apart at t = 43.6 s (11.4 m and 8.0 m with the drone 0.3 s
-// earlier or later). Now each circle velocity is checked against every other UAV's straight line
-// (traffic_free): the clockwise one meets the drone, so the UAV goes round the other way and
-// keeps more than rpz / 2 = 16 m from it (19.6 m), and lands (at 136.6 s); nothing touches.
-// (With the drone 0.2-0.3 s earlier the way back runs the UAV into the balloon: not fixed yet.)
-TEST(TrafficHook, TheCircleRoundAnObstacleDoesNotFlyIntoAnotherUav) {
-  Scenario sc = load(std::string(kOpen) + R"(
-obstacles:
-  - {id: balloon, radius_m: 10, start_m: [-35, -12, 66], velocity_mps: [0, 0, 0],
-     active: {start_s: 40.05}}
-)");
-  auto s = make_scene(std::move(sc));
-  s->sim.add_flight(flight({-300, 0}, {300, 0}, 66, 0));
-  FastCrosser drone;
-  FlightSpec ext;
-  ext.external = true;
-  ext.departure_s = 40.3;
-  ext.waypoints_m = {drone.through + drone.vel * (ext.departure_s - drone.kThrough_s)};
-  drone.id = s->sim.add_flight(ext);
-  s->sim.add_hook(HookStage::kTraffic, &drone);
-  s->start(skylane::sim::traffic_config(s->sc));
-  PairDistance watch;
-  s->sim.add_hook(HookStage::kTraffic, &watch);
-  s->run();
-  EXPECT_TRUE(watch.avoided);
-  EXPECT_GE(watch.min_m, 0.5 * s->sc.separation.rpz_m) << "at " << watch.at_s << " s";
-  EXPECT_EQ(s->sim.records()[0].phase, Phase::kLanded);
-  EXPECT_EQ(s->sim.collisions().size(), 0u);
 }
 
 // Counts, per flight, manoeuvres (AVOIDING, then CRUISE again) and those that ended on the tick
