@@ -1247,11 +1247,8 @@ class TrafficHook::Impl {
     for (std::size_t s = 0; s < v.ids.size(); ++s) {
       if (external(sim, s)) continue;
       const UavId id = v.ids[s];
-      if (id >= climb_since_.size()) {
-        climb_since_.resize(id + 1, -1.0);
-        climb_first_.resize(id + 1, -1.0);
-      }
-      double& since = climb_since_[id];
+      climb_.reach(id);
+      double& since = climb_.since[id];
       const Phase ph = v.phase[s];
       if (since < 0 && ph != Phase::kTakeoff) continue;
       if (since >= 0) {
@@ -1261,15 +1258,15 @@ class TrafficHook::Impl {
         }
         std::size_t hit = s;
         const bool blocked = climb_blocked(v, sim, s, &hit);
-        if (blocked && v.t_s - climb_first_[id] >= cfg_.max_climb_hold_s) {
+        if (blocked && v.t_s - climb_.first[id] >= cfg_.max_climb_hold_s) {
           spdlog::debug(
               "uav {} climbs after {:.0f} s held in its column at ({:.1f}, {:.1f}, {:.1f}): "
               "hold limit, still blocked by uav {}",
-              id, v.t_s - climb_first_[id], v.pos_m[s].x(), v.pos_m[s].y(), v.pos_m[s].z(),
+              id, v.t_s - climb_.first[id], v.pos_m[s].x(), v.pos_m[s].y(), v.pos_m[s].z(),
               v.ids[hit]);
           ++climb_give_ups_;
         }
-        if (!blocked || v.t_s - climb_first_[id] >= cfg_.max_climb_hold_s) {
+        if (!blocked || v.t_s - climb_.first[id] >= cfg_.max_climb_hold_s) {
           sim.queue(make_command(v.tick + 1, id, CommandKind::kRelease));
           since = -1;
           continue;
@@ -1278,22 +1275,22 @@ class TrafficHook::Impl {
         continue;
       }
       if (v.waypoint[s] > 1) continue;
-      if (climb_first_[id] >= 0 && v.t_s - climb_first_[id] >= cfg_.max_climb_hold_s) continue;
+      if (climb_.first[id] >= 0 && v.t_s - climb_.first[id] >= cfg_.max_climb_hold_s) continue;
       std::size_t hit = s;
       if (!climb_blocked(v, sim, s, &hit) || hover_blocked(v, sim, s)) continue;
       spdlog::trace("uav {} holds its climb at ({:.1f}, {:.1f}, {:.1f}) at t {:.1f} s for uav {}",
                     id, v.pos_m[s].x(), v.pos_m[s].y(), v.pos_m[s].z(), v.t_s, v.ids[hit]);
       sim.queue(make_command(v.tick + 1, id, CommandKind::kHold));
       since = v.t_s;
-      if (climb_first_[id] < 0) climb_first_[id] = v.t_s;
+      if (climb_.first[id] < 0) climb_.first[id] = v.t_s;
       ++climb_holds_;
       ++climb_hold_ticks_;
     }
   }
 
-  bool climb_held(UavId id) const { return id < climb_since_.size() && climb_since_[id] >= 0; }
+  bool climb_held(UavId id) const { return climb_.held(id); }
   bool landing_held(UavId id) const {
-    return id < landing_since_.size() && landing_since_[id] >= 0;
+    return landing_.held(id);
   }
 
   // The UAVs a climb in slot s does not wait for (see hold_climbs): itself; climbers below it in
@@ -1354,11 +1351,8 @@ class TrafficHook::Impl {
     for (std::size_t s = 0; s < v.ids.size(); ++s) {
       if (external(sim, s)) continue;
       const UavId id = v.ids[s];
-      if (id >= landing_since_.size()) {
-        landing_since_.resize(id + 1, -1.0);
-        landing_first_.resize(id + 1, -1.0);
-      }
-      double& since = landing_since_[id];
+      landing_.reach(id);
+      double& since = landing_.since[id];
       const Phase ph = v.phase[s];
       // Neither held nor landing: nothing to look at (most slots, every tick).
       if (since < 0 && ph != Phase::kLanding) continue;
@@ -1373,7 +1367,7 @@ class TrafficHook::Impl {
           since = -1;  // something else flies it now
           continue;
         }
-        if (v.t_s - landing_first_[id] >= cfg_.max_landing_hold_s ||
+        if (v.t_s - landing_.first[id] >= cfg_.max_landing_hold_s ||
             !descent_blocked(v, sim, s, r[n - 1])) {
           sim.queue(make_command(v.tick + 1, id, CommandKind::kRelease));
           since = -1;
@@ -1386,12 +1380,12 @@ class TrafficHook::Impl {
       if (ph != Phase::kLanding || v.waypoint[s] + 1 != n || !may_hold_descent(v, s, r[n - 2]))
         continue;
       // The limit counts from the flight's first landing hold, however many came between.
-      if (landing_first_[id] >= 0 && v.t_s - landing_first_[id] >= cfg_.max_landing_hold_s)
+      if (landing_.first[id] >= 0 && v.t_s - landing_.first[id] >= cfg_.max_landing_hold_s)
         continue;
       if (!descent_blocked(v, sim, s, r[n - 1])) continue;
       sim.queue(make_command(v.tick + 1, id, CommandKind::kHold));
       since = v.t_s;
-      if (landing_first_[id] < 0) landing_first_[id] = v.t_s;
+      if (landing_.first[id] < 0) landing_.first[id] = v.t_s;
       ++landing_holds_;
       ++landing_hold_ticks_;
     }
@@ -1470,12 +1464,21 @@ class TrafficHook::Impl {
   std::vector<std::uint8_t> ground_held_;  // by id: held at least once
   std::uint64_t ground_held_flights_ = 0;
   std::uint64_t ground_hold_ticks_ = 0;
-  std::vector<double> landing_since_;  // by id: start of its landing hold, < 0: none
-  std::vector<double> landing_first_;  // by id: start of its first landing hold, < 0: none
+  // Per flight (by id) of one kind of hold: the start of its present hold and of its first one,
+  // < 0: none. reach(id) makes room for id.
+  struct HoldClock {
+    std::vector<double> since, first;
+    void reach(UavId id) {
+      if (id < since.size()) return;
+      since.resize(id + 1, -1.0);
+      first.resize(id + 1, -1.0);
+    }
+    bool held(UavId id) const { return id < since.size() && since[id] >= 0; }
+  };
+  HoldClock landing_;  // landing holds at the column top
   std::uint64_t landing_holds_ = 0;
   std::uint64_t landing_hold_ticks_ = 0;
-  std::vector<double> climb_since_;  // by id: start of its climb hold, < 0: none
-  std::vector<double> climb_first_;  // by id: start of its first climb hold, < 0: none
+  HoldClock climb_;  // climb holds in the column
   std::uint64_t climb_holds_ = 0;
   std::uint64_t climb_hold_ticks_ = 0;
   std::uint64_t climb_give_ups_ = 0;
